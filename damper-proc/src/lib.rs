@@ -48,6 +48,16 @@ impl StrokeInput {
         (x, v)
     }
 
+    /// The stroke of a damper command.
+    pub fn from_command(cmd: &schemas::wire::DamperCommand) -> Self {
+        Self {
+            stroke_start_m: cmd.stroke_start_m,
+            stroke_end_m: cmd.stroke_end_m,
+            velocity_start_m_per_s: cmd.velocity_start_m_per_s,
+            velocity_end_m_per_s: cmd.velocity_end_m_per_s,
+        }
+    }
+
     /// A constant-velocity step from `(x, v)` over `dt_s` (Jacobi extrapolation).
     pub fn extrapolated(stroke_m: f64, velocity_m_per_s: f64, dt_s: f64) -> Self {
         Self {
@@ -71,6 +81,38 @@ pub trait Damper: Send {
     /// Advances the model over one coupling step of `dt_s` seconds and returns the outputs at its
     /// end.
     fn step(&mut self, input: &StrokeInput, dt_s: f64) -> DamperSignals;
+
+    /// [`Damper::step`], with the interface Jacobian at the end of the step in the outputs
+    /// (`dforce_dstroke_n_per_m`, `dforce_dvelocity_ns_per_m`): how the force responds to the
+    /// stroke and stroke velocity over the next step of the same length, which the vehicle uses
+    /// to integrate the damper's stiff part implicitly (interface-Jacobian coupling). The default
+    /// reports zeros (the vehicle then holds the force, as in Jacobi); models override it
+    /// analytically or with [`directional_jacobian`]. Never changes the step itself: the force
+    /// is bit-identical to `step`'s.
+    fn step_with_jacobian(&mut self, input: &StrokeInput, dt_s: f64) -> DamperSignals {
+        self.step(input, dt_s)
+    }
+}
+
+/// Stroke perturbation of [`directional_jacobian`], m: 1 µm, about 1e-3 of the strokes on the
+/// track, small enough for the linearisation and large against the integrator's round-off.
+pub const JACOBIAN_STROKE_PERTURBATION_M: f64 = 1e-6;
+
+/// The interface Jacobian of a model that has no analytic one: steps `model`, then steps a copy
+/// of its state from before the step with the end stroke moved by
+/// [`JACOBIAN_STROKE_PERTURBATION_M`] (the perturbation ramps in over the step, as a stroke
+/// deviation the vehicle produces would); ∂F/∂s is the force difference over the perturbation,
+/// the discrete-step stiffness. ∂F/∂v is reported 0: the models that use this (the hydraulic
+/// damper) compute the force from chamber pressures, which are state, not from the velocity.
+/// Costs one extra step on a copy.
+pub fn directional_jacobian<D: Damper + Clone>(model: &mut D, input: &StrokeInput, dt_s: f64) -> DamperSignals {
+    let mut probe = model.clone();
+    let mut out = model.step(input, dt_s);
+    let perturbed = StrokeInput { stroke_end_m: input.stroke_end_m + JACOBIAN_STROKE_PERTURBATION_M, ..*input };
+    let f = probe.step(&perturbed, dt_s).force_n;
+    out.dforce_dstroke_n_per_m = (f - out.force_n) / JACOBIAN_STROKE_PERTURBATION_M;
+    out.dforce_dvelocity_ns_per_m = 0.0;
+    out
 }
 
 /// Errors of building a model from its configuration.

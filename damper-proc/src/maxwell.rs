@@ -135,7 +135,10 @@ impl Damper for Maxwell {
     fn step(&mut self, input: &StrokeInput, dt_s: f64) -> DamperSignals {
         let n = (dt_s / self.p.max_substep_s).ceil().max(1.0) as usize;
         let h = dt_s / n as f64;
-        let mut x_prev = input.stroke_start_m;
+        // From the stroke the spring last saw, not the commanded start: under Jacobi coupling the
+        // new start (the vehicle's actual stroke) differs from the previous step's extrapolated
+        // end, and the spring must take that jump too or its extension drifts by it every step.
+        let mut x_prev = self.stroke_m;
         for i in 1..=n {
             let (x, _) = input.at(i as f64 / n as f64, dt_s);
             self.substep(x - x_prev, h);
@@ -143,6 +146,19 @@ impl Damper for Maxwell {
         }
         self.stroke_m = x_prev;
         self.signals()
+    }
+
+    /// Analytic: over a step `h` the trapezoidal Maxwell update gives
+    /// `∂F₁/∂Δx = k / (1 + k h / (2 c'))`, `c'` the slope of the force–velocity branch the force
+    /// is on (c below blow-off, c₂ past it): the discrete-step stiffness. ∂F/∂v = 0 (the force is
+    /// the spring's, a state).
+    fn step_with_jacobian(&mut self, input: &StrokeInput, dt_s: f64) -> DamperSignals {
+        let mut out = self.step(input, dt_s);
+        let p = &self.p;
+        let slope = if self.force_n.abs() <= p.blowoff_force_n { p.damping_ns_per_m } else { p.post_blowoff_damping_ns_per_m };
+        let k = p.series_stiffness_n_per_m;
+        out.dforce_dstroke_n_per_m = k / (1.0 + k * dt_s / (2.0 * slope));
+        out
     }
 }
 
@@ -186,6 +202,13 @@ impl Damper for LinearDashpot {
     fn step(&mut self, input: &StrokeInput, _dt_s: f64) -> DamperSignals {
         self.force_n = self.damping_ns_per_m * input.velocity_end_m_per_s;
         DamperSignals { force_n: self.force_n, piston_stroke_m: input.stroke_end_m, ..Default::default() }
+    }
+
+    /// Analytic: `F = c v`, so ∂F/∂s = 0 and ∂F/∂v = c (the vehicle then applies exactly c v).
+    fn step_with_jacobian(&mut self, input: &StrokeInput, dt_s: f64) -> DamperSignals {
+        let mut out = self.step(input, dt_s);
+        out.dforce_dvelocity_ns_per_m = self.damping_ns_per_m;
+        out
     }
 }
 

@@ -4,7 +4,7 @@
 //! bit-identical results.
 
 use crate::{Damper, DamperConfig, ModelError, StrokeInput};
-use schemas::wire::{DamperCommand, DamperReply, DamperSignals, kind};
+use schemas::wire::{DamperCommand, DamperReply, DamperSignals, flags, kind};
 
 /// A damper model behind the protocol state machine.
 pub struct DamperHandler {
@@ -66,13 +66,9 @@ impl DamperHandler {
                 if !(cmd.dt_ns > 0) {
                     return (self.err(cmd, &format!("dt_ns = {} must be > 0", cmd.dt_ns)), true);
                 }
-                let input = StrokeInput {
-                    stroke_start_m: cmd.stroke_start_m,
-                    stroke_end_m: cmd.stroke_end_m,
-                    velocity_start_m_per_s: cmd.velocity_start_m_per_s,
-                    velocity_end_m_per_s: cmd.velocity_end_m_per_s,
-                };
-                let mut s = self.model.step(&input, ns_to_s(cmd.dt_ns));
+                let input = StrokeInput::from_command(cmd);
+                let dt_s = ns_to_s(cmd.dt_ns);
+                let mut s = if cmd.flags & flags::JACOBIAN != 0 { self.model.step_with_jacobian(&input, dt_s) } else { self.model.step(&input, dt_s) };
                 if self.inject_nan_at_step.is_some_and(|n| cmd.step >= n) {
                     s.force_n = f64::NAN;
                 }

@@ -80,6 +80,10 @@ class Handler:
                                     cmd.velocity_end_m_per_s, cmd.dt_ns * 1e-9)
             self.next_step = cmd.step + 1
             r = self._reply(cmd, cmd.t_ns + cmd.dt_ns, f, xp)
+            if cmd.flags & wire.FLAG_JACOBIAN:
+                k, c = self.model.jacobian(cmd.dt_ns * 1e-9)
+                r.signals.dforce_dstroke_n_per_m = k
+                r.signals.dforce_dvelocity_ns_per_m = c
             if self.faults.get("wrong-step") == cmd.step:
                 r.step = cmd.step + 1
             return r, False

@@ -94,6 +94,15 @@ class Maxwell:
         self.force_n = 0.0
         self.stroke_m = 0.0
 
+    def jacobian(self, dt_s: float):
+        """Interface Jacobian (dF/ds, dF/dv) at the end of a step of dt_s: the trapezoidal
+        discrete-step stiffness k / (1 + k dt / (2 c')), c' the slope of the branch the force is
+        on, and 0 (`damper_proc::maxwell`, analytic)."""
+        p = self.p
+        slope = p.damping_ns_per_m if abs(self.force_n) <= p.blowoff_force_n else p.post_blowoff_damping_ns_per_m
+        k = p.series_stiffness_n_per_m
+        return k / (1.0 + k * dt_s / (2.0 * slope)), 0.0
+
     def _outputs(self):
         return self.force_n, self.stroke_m - self.force_n / self.p.series_stiffness_n_per_m
 
@@ -121,7 +130,10 @@ class Maxwell:
         """Advances over one coupling step of dt_s from stroke/velocity (x0, v0) to (x1, v1)."""
         n = int(max(float(math.ceil(dt_s / self.p.max_substep_s)), 1.0))
         h = dt_s / float(n)
-        x_prev = x0
+        # From the stroke the spring last saw, not x0: under Jacobi coupling x0 (the vehicle's
+        # actual stroke) differs from the last step's extrapolated end, and the spring takes
+        # that jump too (as damper_proc::maxwell does).
+        x_prev = self.stroke_m
         for i in range(1, n + 1):
             x = hermite_stroke(x0, x1, v0, v1, float(i) / float(n), dt_s)
             self._substep(x - x_prev, h)

@@ -85,7 +85,7 @@ class Protocol(unittest.TestCase):
     def test_hello_initialize_step_stop_in_order(self):
         h = Handler('{"model":"c800"}', {})
         r, stop = h.handle(self.cmd(wire.HELLO))
-        self.assertEqual((r.kind, r.status, r.schema_version, stop), (wire.HELLO, wire.STATUS_OK, 1, False))
+        self.assertEqual((r.kind, r.status, r.schema_version, stop), (wire.HELLO, wire.STATUS_OK, wire.SCHEMA_VERSION, False))
         self.assertEqual(wire.get_str(r.implementation), "python-c800")
         h.handle(self.cmd(wire.INITIALIZE))
         r, stop = h.handle(self.cmd(wire.STEP, 0))

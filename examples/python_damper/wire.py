@@ -9,7 +9,7 @@ import ctypes
 
 #: Version of the wire layout (`schemas::SCHEMA_VERSION`). Hello replies carry it; a command
 #: carrying another one is refused.
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 #: Command and reply kinds (`schemas::wire::kind`).
 HELLO = 1
@@ -20,6 +20,9 @@ STOP = 4
 #: Reply status (`schemas::wire::status`).
 STATUS_OK = 0
 STATUS_ERROR = 1
+
+#: Bits of `DamperCommand.flags` (`schemas::wire::flags`).
+FLAG_JACOBIAN = 1
 
 NAME_LEN = 64
 MESSAGE_LEN = 192
@@ -36,7 +39,7 @@ def service_name(run_id: str, participant: str, direction: str) -> str:
 
 
 class DamperCommand(ctypes.Structure):
-    """Orchestrator -> damper, 64 bytes, alignment 8."""
+    """Orchestrator -> damper, 72 bytes, alignment 8."""
 
     _fields_ = [
         ("kind", ctypes.c_uint32),
@@ -48,6 +51,9 @@ class DamperCommand(ctypes.Structure):
         ("stroke_end_m", ctypes.c_double),
         ("velocity_start_m_per_s", ctypes.c_double),
         ("velocity_end_m_per_s", ctypes.c_double),
+        # bit 0 (JACOBIAN): the orchestrator asks for dforce_dstroke / dforce_dvelocity
+        ("flags", ctypes.c_uint32),
+        ("_reserved", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -56,7 +62,7 @@ class DamperCommand(ctypes.Structure):
 
 
 class DamperSignals(ctypes.Structure):
-    """Outputs of a damper at the end of a step, 72 bytes, alignment 8."""
+    """Outputs of a damper at the end of a step, 88 bytes, alignment 8."""
 
     _fields_ = [
         ("force_n", ctypes.c_double),
@@ -68,6 +74,9 @@ class DamperSignals(ctypes.Structure):
         ("fsd_flow_rebound_m3_per_s", ctypes.c_double),
         ("fsd_flow_compression_m3_per_s", ctypes.c_double),
         ("piston_stroke_m", ctypes.c_double),
+        # Interface Jacobian (asked by flags bit 0); zeros are allowed: the vehicle then holds F.
+        ("dforce_dstroke_n_per_m", ctypes.c_double),
+        ("dforce_dvelocity_ns_per_m", ctypes.c_double),
     ]
 
     @staticmethod
@@ -76,7 +85,7 @@ class DamperSignals(ctypes.Structure):
 
 
 class DamperReply(ctypes.Structure):
-    """Damper -> orchestrator, 368 bytes, alignment 8."""
+    """Damper -> orchestrator, 384 bytes, alignment 8."""
 
     _fields_ = [
         ("kind", ctypes.c_uint32),

@@ -32,6 +32,8 @@ pub enum Command {
 pub enum AlgorithmArg {
     Jacobi,
     GaussSeidel,
+    /// Jacobi schedule with the dampers' interface Jacobians applied inside the vehicle.
+    InterfaceJacobian,
 }
 
 impl From<AlgorithmArg> for schemas::Algorithm {
@@ -39,6 +41,7 @@ impl From<AlgorithmArg> for schemas::Algorithm {
         match a {
             AlgorithmArg::Jacobi => schemas::Algorithm::Jacobi,
             AlgorithmArg::GaussSeidel => schemas::Algorithm::GaussSeidel,
+            AlgorithmArg::InterfaceJacobian => schemas::Algorithm::InterfaceJacobian,
         }
     }
 }

@@ -51,8 +51,12 @@ pub struct StepRecord {
     /// Simulation time at the end of the step, ns.
     pub t_ns: i64,
     pub vehicle: VehicleSignals,
-    /// Damper forces the vehicle was given over this step, N.
+    /// Damper forces the vehicle applied at the start of this step, N (Jacobi, Gauss-Seidel: F_n,
+    /// held over the step).
     pub damper_force_applied_n: [f64; 4],
+    /// Damper forces the vehicle applied at the end of this step, N (interface Jacobian: F_n
+    /// corrected by the stroke's deviation; otherwise F_n again).
+    pub damper_force_applied_end_n: [f64; 4],
     /// Damper outputs at the end of the step (by position; `None` where no damper is).
     pub dampers: [Option<DamperSample>; 4],
 }

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 /// Version of the wire layout. A participant whose `hello` carries another version is refused.
 /// Bump it on any change of a `#[repr(C)]` type in [`wire`].
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// The four yaw-damper positions, numbered as on the wire (index into the `[f64; 4]` arrays).
 /// "Front" is the leading bogie (bogie 1); "left" is +y.
@@ -83,6 +83,12 @@ pub enum Algorithm {
     /// The vehicle steps first with F_n; the dampers then step on the stroke interpolated
     /// between the vehicle's t_n and t_{n+1} outputs.
     GaussSeidel,
+    /// Linear-implicit (interface-Jacobian) coupling: the Jacobi schedule (all in parallel), but
+    /// each damper also returns ∂F/∂s and ∂F/∂v at the end of its step, and the vehicle applies
+    /// `F_n + ∂F/∂s·(s − s_ref) + ∂F/∂v·(v − v_ref)` inside its own sub-steps: the stiff part of
+    /// the damper is integrated implicitly by the vehicle, so the one-step delay no longer feeds
+    /// energy into the damper–frame–carbody modes. No extra round trip.
+    InterfaceJacobian,
 }
 
 impl Algorithm {
@@ -90,6 +96,7 @@ impl Algorithm {
         match self {
             Algorithm::Jacobi => "jacobi",
             Algorithm::GaussSeidel => "gauss-seidel",
+            Algorithm::InterfaceJacobian => "interface-jacobian",
         }
     }
 }

@@ -86,6 +86,17 @@ pub struct DamperCommand {
     /// Stroke velocity at t_n and at t_n + dt, m/s.
     pub velocity_start_m_per_s: f64,
     pub velocity_end_m_per_s: f64,
+    /// Bit set of [`flags`]: what the orchestrator asks for besides the force (STEP only).
+    pub flags: u32,
+    pub _reserved: u32,
+}
+
+/// Bits of [`DamperCommand::flags`].
+pub mod flags {
+    /// Reply with the interface Jacobian (`dforce_dstroke_n_per_m`, `dforce_dvelocity_ns_per_m`)
+    /// at the end of the step. A damper that cannot compute it replies zeros (the vehicle then
+    /// holds the force over the step, as in Jacobi).
+    pub const JACOBIAN: u32 = 1;
 }
 
 /// Outputs of a damper at the end of a step (also the in-process model output).
@@ -109,6 +120,11 @@ pub struct DamperSignals {
     /// Oil-column (piston) displacement relative to the damper body, m: stroke minus the joint
     /// deflection.
     pub piston_stroke_m: f64,
+    /// Interface Jacobian at the end of the step (only when asked by [`flags::JACOBIAN`],
+    /// otherwise 0): how the force changes with the stroke over the next coupling step, N/m (for
+    /// a spring-like element the discrete-step stiffness), and with the stroke velocity, N·s/m.
+    pub dforce_dstroke_n_per_m: f64,
+    pub dforce_dvelocity_ns_per_m: f64,
 }
 
 /// Damper → orchestrator.
@@ -146,6 +162,15 @@ pub struct VehicleCommand {
     /// vehicle-first Gauss-Seidel pass F_n in both.
     pub damper_force_start_n: [f64; 4],
     pub damper_force_end_n: [f64; 4],
+    /// Interface-Jacobian coupling: the force the vehicle applies at damper `i` over the step is
+    /// `F_i(t) + K_i (s_i(t) − s_ref_i) + C_i (v_i(t) − v_ref_i)` with `F_i(t)` the line between
+    /// the two force fields above, `s_i, v_i` the vehicle's own damper stroke and velocity, K and
+    /// C the damper's reported derivatives and `s_ref, v_ref` the stroke and velocity the damper
+    /// was driven to when it computed F. All zero for Jacobi and Gauss-Seidel (force held).
+    pub damper_stiffness_n_per_m: [f64; 4],
+    pub damper_damping_ns_per_m: [f64; 4],
+    pub damper_stroke_ref_m: [f64; 4],
+    pub damper_velocity_ref_m_per_s: [f64; 4],
 }
 
 /// Outputs of a vehicle (or bench rig) at the end of a step.
@@ -246,6 +271,8 @@ impl DamperCommand {
             stroke_end_m: 0.0,
             velocity_start_m_per_s: 0.0,
             velocity_end_m_per_s: 0.0,
+            flags: 0,
+            _reserved: 0,
         }
     }
 }
@@ -260,6 +287,10 @@ impl VehicleCommand {
             dt_ns,
             damper_force_start_n: [0.0; 4],
             damper_force_end_n: [0.0; 4],
+            damper_stiffness_n_per_m: [0.0; 4],
+            damper_damping_ns_per_m: [0.0; 4],
+            damper_stroke_ref_m: [0.0; 4],
+            damper_velocity_ref_m_per_s: [0.0; 4],
         }
     }
 }
@@ -272,13 +303,14 @@ mod tests {
     /// The layouts documented in docs/protocol.md; an external implementation relies on them.
     #[test]
     fn wire_layouts_are_the_documented_ones() {
-        assert_eq!(size_of::<DamperCommand>(), 64);
+        assert_eq!(size_of::<DamperCommand>(), 72);
         assert_eq!(offset_of!(DamperCommand, stroke_start_m), 32);
-        assert_eq!(size_of::<DamperSignals>(), 72);
+        assert_eq!(offset_of!(DamperCommand, flags), 64);
+        assert_eq!(size_of::<DamperSignals>(), 88);
         assert_eq!(offset_of!(DamperReply, implementation), 40);
         assert_eq!(offset_of!(DamperReply, signals), 104);
-        assert_eq!(size_of::<DamperReply>(), 104 + 72 + MESSAGE_LEN);
-        assert_eq!(size_of::<VehicleCommand>(), 32 + 64);
+        assert_eq!(size_of::<DamperReply>(), 104 + 88 + MESSAGE_LEN);
+        assert_eq!(size_of::<VehicleCommand>(), 32 + 6 * 32);
         assert_eq!(align_of::<VehicleReply>(), 8);
     }
 
@@ -359,11 +391,13 @@ mod tests {
         check_doc::<DamperCommand>(doc, fields!(DamperCommand {
             kind: u32, schema_version: u32, step: u64, t_ns: i64, dt_ns: i64,
             stroke_start_m: f64, stroke_end_m: f64, velocity_start_m_per_s: f64, velocity_end_m_per_s: f64,
+            flags: u32, _reserved: u32,
         }));
         check_doc::<DamperSignals>(doc, fields!(DamperSignals {
             force_n: f64, pressure_rebound_pa: f64, pressure_compression_pa: f64, pressure_reservoir_pa: f64,
             aux_travel_rebound_m: f64, aux_travel_compression_m: f64, fsd_flow_rebound_m3_per_s: f64,
-            fsd_flow_compression_m3_per_s: f64, piston_stroke_m: f64,
+            fsd_flow_compression_m3_per_s: f64, piston_stroke_m: f64, dforce_dstroke_n_per_m: f64,
+            dforce_dvelocity_ns_per_m: f64,
         }));
         check_doc::<DamperReply>(doc, fields!(DamperReply {
             kind: u32, status: u32, step: u64, t_ns: i64, schema_version: u32, _reserved: u32, param_digest: u64,
@@ -372,6 +406,8 @@ mod tests {
         check_doc::<VehicleCommand>(doc, fields!(VehicleCommand {
             kind: u32, schema_version: u32, step: u64, t_ns: i64, dt_ns: i64,
             damper_force_start_n: [f64; 4], damper_force_end_n: [f64; 4],
+            damper_stiffness_n_per_m: [f64; 4], damper_damping_ns_per_m: [f64; 4],
+            damper_stroke_ref_m: [f64; 4], damper_velocity_ref_m_per_s: [f64; 4],
         }));
         check_doc::<VehicleSignals>(doc, fields!(VehicleSignals {
             damper_stroke_m: [f64; 4], damper_velocity_m_per_s: [f64; 4], distance_m: f64, speed_m_per_s: f64,

@@ -57,7 +57,7 @@ impl VehicleHandler {
                 if cmd.dt_ns <= 0 {
                     return (self.err(cmd, &format!("dt_ns = {} must be > 0", cmd.dt_ns)), true);
                 }
-                let forces = ForceInput { damper_force_start_n: cmd.damper_force_start_n, damper_force_end_n: cmd.damper_force_end_n };
+                let forces = ForceInput::from_command(cmd);
                 let mut s = self.model.step(&forces, cmd.dt_ns as f64 * 1e-9);
                 if self.inject_nan_at_step.is_some_and(|n| cmd.step >= n) {
                     s.damper_stroke_m[0] = f64::NAN;

@@ -81,6 +81,16 @@ impl TestBogie {
         [s[1], (m - self.p.yaw_stiffness_n_m_per_rad * s[0]) / self.p.frame_yaw_inertia_kg_m2]
     }
 
+    /// The derivative of frame `j`'s state under the forces of `forces` at fraction `frac`,
+    /// each damper's force evaluated at that state's own stroke (interface-Jacobian coupling).
+    fn derivative_under(&self, j: usize, s: [f64; 2], forces: &ForceInput, frac: f64) -> [f64; 2] {
+        let b = self.p.damper_half_spacing_m;
+        let (l, r) = (2 * j, 2 * j + 1);
+        let fl = forces.applied(l, frac, b * s[0], b * s[1]);
+        let fr = forces.applied(r, frac, -b * s[0], -b * s[1]);
+        self.derivative(s, fl, fr)
+    }
+
     fn signals(&self) -> VehicleSignals {
         let b = self.p.damper_half_spacing_m;
         let mut out = VehicleSignals::default();
@@ -116,23 +126,19 @@ impl Vehicle for TestBogie {
         let n = self.p.substeps as usize;
         let h = dt_s / n as f64;
         for j in 0..2 {
-            let (l, r) = (2 * j, 2 * j + 1);
             let mut s = self.state[j];
             for i in 0..n {
                 let s0 = i as f64 / n as f64;
-                let fa = forces.at(s0);
-                let fm = forces.at(s0 + 0.5 / n as f64);
-                let fb = forces.at(s0 + 1.0 / n as f64);
-                let k1 = self.derivative(s, fa[l], fa[r]);
-                let k2 = self.derivative([s[0] + 0.5 * h * k1[0], s[1] + 0.5 * h * k1[1]], fm[l], fm[r]);
-                let k3 = self.derivative([s[0] + 0.5 * h * k2[0], s[1] + 0.5 * h * k2[1]], fm[l], fm[r]);
-                let k4 = self.derivative([s[0] + h * k3[0], s[1] + h * k3[1]], fb[l], fb[r]);
+                let (sm, s1) = (s0 + 0.5 / n as f64, s0 + 1.0 / n as f64);
+                let k1 = self.derivative_under(j, s, forces, s0);
+                let k2 = self.derivative_under(j, [s[0] + 0.5 * h * k1[0], s[1] + 0.5 * h * k1[1]], forces, sm);
+                let k3 = self.derivative_under(j, [s[0] + 0.5 * h * k2[0], s[1] + 0.5 * h * k2[1]], forces, sm);
+                let k4 = self.derivative_under(j, [s[0] + h * k3[0], s[1] + h * k3[1]], forces, s1);
                 s[0] += h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]);
                 s[1] += h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]);
             }
             self.state[j] = s;
-            let fe = forces.damper_force_end_n;
-            self.accel[j] = self.derivative(s, fe[l], fe[r])[1];
+            self.accel[j] = self.derivative_under(j, s, forces, 1.0)[1];
         }
         self.signals()
     }

@@ -588,6 +588,7 @@ impl HydraulicDamper {
             fsd_flow_rebound_m3_per_s: self.fsd_flow[0],
             fsd_flow_compression_m3_per_s: self.fsd_flow[1],
             piston_stroke_m: self.piston_stroke_m,
+            ..DamperSignals::default()
         }
     }
 }
@@ -658,5 +659,12 @@ impl Damper for HydraulicDamper {
             self.h_next = h * (0.9 * err.max(1e-12).powf(-1.0 / 3.0)).clamp(0.2, 2.0);
         }
         self.signals()
+    }
+
+    /// By [`crate::directional_jacobian`] on a copy of the state (no analytic Jacobian of the
+    /// valve network): ∂F/∂s is the discrete-step stiffness of joints and oil column in series
+    /// with the valves, ∂F/∂v = 0.
+    fn step_with_jacobian(&mut self, input: &StrokeInput, dt_s: f64) -> DamperSignals {
+        crate::directional_jacobian(self, input, dt_s)
     }
 }

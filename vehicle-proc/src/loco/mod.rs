@@ -669,7 +669,9 @@ impl Locomotive {
     }
 
     /// The equations of motion at carbody track coordinate `s`.
-    fn eval(&self, s: f64, q: &[f64; NDOF], v: &[f64; NDOF], f_damper: &[f64; 4], out: &mut Eval) {
+    /// The damper forces are `forces` at fraction `frac` of the coupling step, each evaluated at
+    /// the damper's stroke and velocity in this state ([`ForceInput::applied`]).
+    fn eval(&self, s: f64, q: &[f64; NDOF], v: &[f64; NDOF], forces: &ForceInput, frac: f64, out: &mut Eval) {
         let bq: [[f64; 6]; NBODY] = std::array::from_fn(|i| Self::body_vec(q, i));
         let bv: [[f64; 6]; NBODY] = std::array::from_fn(|i| Self::body_vec(v, i));
         let mut gf = [[0.0f64; 6]; NBODY];
@@ -724,7 +726,7 @@ impl Locomotive {
             let e = [r[0] / len, r[1] / len, r[2] / len];
             out.stroke[pos] = len - d.length0;
             out.stroke_vel[pos] = e[0] * (vc[0] - vf[0]) + e[1] * (vc[1] - vf[1]) + e[2] * (vc[2] - vf[2]);
-            let fm = f_damper[pos];
+            let fm = forces.applied(pos, frac, out.stroke[pos], out.stroke_vel[pos]);
             let on_frame = [fm * e[0], fm * e[1], fm * e[2]];
             apply(&mut gf[d.b], &bq[d.b], &d.d_frame, &to_frame_b(&on_frame, psi_ab));
             apply(&mut gf[0], &bq[0], &d.d_carbody, &[-on_frame[0], -on_frame[1], -on_frame[2]]);
@@ -824,7 +826,7 @@ impl Locomotive {
     /// Accelerations and damper kinematics at a given state (for the linearisation).
     fn rhs(&self, t: f64, q: &[f64; NDOF], v: &[f64; NDOF], f: &[f64; 4]) -> Eval {
         let mut e = Eval::default();
-        self.eval(self.s_at(t), q, v, f, &mut e);
+        self.eval(self.s_at(t), q, v, &ForceInput::held(*f), 0.0, &mut e);
         e
     }
 }
@@ -852,19 +854,17 @@ impl Vehicle for Locomotive {
         let add = |x: &[f64; NDOF], dx: &[f64; NDOF], c: f64| -> [f64; NDOF] { std::array::from_fn(|i| x[i] + c * dx[i]) };
         for i in 0..n {
             let ta = t0 + i as f64 * h;
-            let fa = forces.at(i as f64 / n as f64);
-            let fm = forces.at((i as f64 + 0.5) / n as f64);
-            let fb = forces.at((i as f64 + 1.0) / n as f64);
-            self.eval(self.s_at(ta), &q, &v, &fa, &mut e);
+            let (fa, fm, fb) = (i as f64 / n as f64, (i as f64 + 0.5) / n as f64, (i as f64 + 1.0) / n as f64);
+            self.eval(self.s_at(ta), &q, &v, forces, fa, &mut e);
             let (k1q, k1v) = (v, e.acc);
             let (q2, v2) = (add(&q, &k1q, 0.5 * h), add(&v, &k1v, 0.5 * h));
-            self.eval(self.s_at(ta + 0.5 * h), &q2, &v2, &fm, &mut e);
+            self.eval(self.s_at(ta + 0.5 * h), &q2, &v2, forces, fm, &mut e);
             let (k2q, k2v) = (v2, e.acc);
             let (q3, v3) = (add(&q, &k2q, 0.5 * h), add(&v, &k2v, 0.5 * h));
-            self.eval(self.s_at(ta + 0.5 * h), &q3, &v3, &fm, &mut e);
+            self.eval(self.s_at(ta + 0.5 * h), &q3, &v3, forces, fm, &mut e);
             let (k3q, k3v) = (v3, e.acc);
             let (q4, v4) = (add(&q, &k3q, h), add(&v, &k3v, h));
-            self.eval(self.s_at(ta + h), &q4, &v4, &fb, &mut e);
+            self.eval(self.s_at(ta + h), &q4, &v4, forces, fb, &mut e);
             let (k4q, k4v) = (v4, e.acc);
             for j in 0..NDOF {
                 q[j] += h / 6.0 * (k1q[j] + 2.0 * k2q[j] + 2.0 * k3q[j] + k4q[j]);
@@ -875,7 +875,7 @@ impl Vehicle for Locomotive {
         self.v = v;
         self.t_s = t0 + dt_s;
         let s = self.s_at(self.t_s);
-        self.eval(s, &self.q, &self.v, &forces.damper_force_end_n, &mut e);
+        self.eval(s, &self.q, &self.v, forces, 1.0, &mut e);
         self.last = e;
         self.signals_from(s, &e)
     }

@@ -1,0 +1,160 @@
+//! The coupling algorithms: what each participant is sent for step n, from what both sides
+//! returned at the end of step n − 1 (the [`Interface`]). One function per question; the loop
+//! in `execution` only sends, collects and checks.
+//!
+//! Step n (from t_n to t_n + dt):
+//! * **Jacobi**: the vehicle gets F_n held over the step; each damper gets the stroke
+//!   extrapolated from (x_n, v_n) at constant velocity; all step in parallel.
+//! * **Gauss-Seidel** (vehicle first): the vehicle steps with F_n held and returns (x_{n+1},
+//!   v_{n+1}); then the dampers step on the stroke interpolated (cubic Hermite) between
+//!   (x_n, v_n) and (x_{n+1}, v_{n+1}).
+//! * **Interface Jacobian** (linear-implicit): the Jacobi schedule, the dampers asked for their
+//!   interface Jacobian (∂F/∂s, ∂F/∂v); the vehicle applies
+//!   `F_n + ∂F/∂s (s − s_ref) + ∂F/∂v (v − v_ref)` inside its own sub-steps, `s_ref, v_ref` the
+//!   stroke and velocity the damper computed F_n at (the Jacobi extrapolation), so the
+//!   extrapolation error is corrected at once and the damper's stiffness is integrated
+//!   implicitly by the vehicle.
+
+use schemas::Algorithm;
+use schemas::wire::{DamperCommand, DamperSignals, VehicleCommand, VehicleSignals, flags, kind};
+
+/// The order in which the participants of a step run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Schedule {
+    /// Vehicle and dampers in parallel on the outputs of t_n.
+    Parallel,
+    /// The vehicle first, then the dampers on its t_{n+1} outputs.
+    VehicleFirst,
+}
+
+pub(crate) fn schedule(a: Algorithm) -> Schedule {
+    match a {
+        Algorithm::Jacobi | Algorithm::InterfaceJacobian => Schedule::Parallel,
+        Algorithm::GaussSeidel => Schedule::VehicleFirst,
+    }
+}
+
+/// One damper's last output, with the stroke and velocity it was computed at.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct DamperState {
+    pub signals: DamperSignals,
+    pub stroke_m: f64,
+    pub velocity_m_per_s: f64,
+}
+
+/// What the coupling knows at t_n: the vehicle's outputs and each damper's (by position).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct Interface {
+    pub vehicle: VehicleSignals,
+    pub dampers: [DamperState; 4],
+}
+
+impl Interface {
+    /// The damper forces at t_n by position (0 where no damper is).
+    pub fn forces(&self) -> [f64; 4] {
+        std::array::from_fn(|i| self.dampers[i].signals.force_n)
+    }
+}
+
+/// The vehicle's command for step n.
+pub(crate) fn vehicle_command(a: Algorithm, at: &Interface, n: u64, t_ns: i64, dt_ns: i64) -> VehicleCommand {
+    let mut c = VehicleCommand::new(kind::STEP, n, t_ns, dt_ns);
+    c.damper_force_start_n = at.forces();
+    c.damper_force_end_n = c.damper_force_start_n;
+    if a == Algorithm::InterfaceJacobian {
+        for (i, d) in at.dampers.iter().enumerate() {
+            c.damper_stiffness_n_per_m[i] = d.signals.dforce_dstroke_n_per_m;
+            c.damper_damping_ns_per_m[i] = d.signals.dforce_dvelocity_ns_per_m;
+            c.damper_stroke_ref_m[i] = d.stroke_m;
+            c.damper_velocity_ref_m_per_s[i] = d.velocity_m_per_s;
+        }
+    }
+    c
+}
+
+/// The command of the damper at position index `k` for step n; `vehicle_end` is the vehicle's
+/// t_{n+1} output under [`Schedule::VehicleFirst`].
+pub(crate) fn damper_command(a: Algorithm, at: &Interface, k: usize, n: u64, t_ns: i64, dt_ns: i64, vehicle_end: Option<&VehicleSignals>) -> DamperCommand {
+    let mut c = DamperCommand::new(kind::STEP, n, t_ns, dt_ns);
+    c.stroke_start_m = at.vehicle.damper_stroke_m[k];
+    c.velocity_start_m_per_s = at.vehicle.damper_velocity_m_per_s[k];
+    match (schedule(a), vehicle_end) {
+        (Schedule::VehicleFirst, Some(v)) => {
+            c.stroke_end_m = v.damper_stroke_m[k];
+            c.velocity_end_m_per_s = v.damper_velocity_m_per_s[k];
+        }
+        _ => {
+            let x = damper_proc::StrokeInput::extrapolated(c.stroke_start_m, c.velocity_start_m_per_s, dt_ns as f64 * 1e-9);
+            c.stroke_end_m = x.stroke_end_m;
+            c.velocity_end_m_per_s = x.velocity_end_m_per_s;
+        }
+    }
+    if a == Algorithm::InterfaceJacobian {
+        c.flags |= flags::JACOBIAN;
+    }
+    c
+}
+
+/// The force the vehicle applied at position `k` at fraction `frac` of the step given by `cmd`,
+/// where its own damper stroke and velocity were those of `at` (the same rule the vehicle
+/// uses, [`vehicle_proc::ForceInput::applied`]).
+pub(crate) fn applied_force(cmd: &VehicleCommand, k: usize, frac: f64, at: &VehicleSignals) -> f64 {
+    vehicle_proc::ForceInput::from_command(cmd).applied(k, frac, at.damper_stroke_m[k], at.damper_velocity_m_per_s[k])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn iface() -> Interface {
+        let mut at = Interface::default();
+        at.vehicle.damper_stroke_m = [1e-3, 2e-3, 3e-3, 4e-3];
+        at.vehicle.damper_velocity_m_per_s = [0.01, -0.02, 0.03, -0.04];
+        for (i, d) in at.dampers.iter_mut().enumerate() {
+            d.signals.force_n = 100.0 * (i as f64 + 1.0);
+            d.signals.dforce_dstroke_n_per_m = 1e7;
+            d.signals.dforce_dvelocity_ns_per_m = 5e3;
+            d.stroke_m = at.vehicle.damper_stroke_m[i] - 1e-5;
+            d.velocity_m_per_s = at.vehicle.damper_velocity_m_per_s[i];
+        }
+        at
+    }
+
+    #[test]
+    fn jacobi_holds_the_force_and_extrapolates_the_stroke() {
+        let at = iface();
+        let v = vehicle_command(Algorithm::Jacobi, &at, 3, 3_000_000, 1_000_000);
+        assert_eq!(v.damper_force_start_n, [100.0, 200.0, 300.0, 400.0]);
+        assert_eq!(v.damper_force_end_n, v.damper_force_start_n);
+        assert_eq!(v.damper_stiffness_n_per_m, [0.0; 4]);
+        let d = damper_command(Algorithm::Jacobi, &at, 1, 3, 3_000_000, 1_000_000, None);
+        assert_eq!((d.stroke_start_m, d.velocity_start_m_per_s), (2e-3, -0.02));
+        assert!((d.stroke_end_m - (2e-3 - 0.02e-3)).abs() < 1e-18);
+        assert_eq!(d.flags, 0);
+        // The vehicle applies exactly F_n whatever its stroke.
+        assert_eq!(applied_force(&v, 2, 0.7, &at.vehicle), 300.0);
+    }
+
+    #[test]
+    fn gauss_seidel_drives_the_dampers_to_the_vehicles_new_state() {
+        let at = iface();
+        let mut end = at.vehicle;
+        end.damper_stroke_m[0] = 9e-3;
+        end.damper_velocity_m_per_s[0] = 0.5;
+        let d = damper_command(Algorithm::GaussSeidel, &at, 0, 0, 0, 1_000_000, Some(&end));
+        assert_eq!((d.stroke_end_m, d.velocity_end_m_per_s), (9e-3, 0.5));
+    }
+
+    #[test]
+    fn interface_jacobian_corrects_the_force_by_the_strokes_deviation() {
+        let at = iface();
+        let v = vehicle_command(Algorithm::InterfaceJacobian, &at, 0, 0, 1_000_000);
+        let d = damper_command(Algorithm::InterfaceJacobian, &at, 0, 0, 0, 1_000_000, None);
+        assert_eq!(d.flags & flags::JACOBIAN, flags::JACOBIAN);
+        // F + K (s − s_ref) + C (v − v_ref) with s − s_ref = 1e-5 m, v = v_ref: 100 + 1e7·1e-5.
+        assert!((applied_force(&v, 0, 0.0, &at.vehicle) - 200.0).abs() < 1e-9);
+        let mut moved = at.vehicle;
+        moved.damper_velocity_m_per_s[0] += 0.01;
+        assert!((applied_force(&v, 0, 1.0, &moved) - (200.0 + 5e3 * 0.01)).abs() < 1e-9);
+    }
+}

@@ -6,12 +6,24 @@
 //! S1002 flange and flange root are kept for y ≤ y_b, where y_b is the point at which the
 //! S1002 tread slope equals the taper t; beyond it the tread is a cone of taper t (the
 //! `shape` family also allows a hollow parabola, which the scans showed to give negative
-//! centre conicity at this flange back, so it is not used). The joint is C¹. High: the S1002
-//! with its flange moved toward the tread (`thick_flange`): realistic hollow tread wear
-//! (`hollow_worn`, up to 4 mm) reached only about 0.41 at 3 mm with the 1353 mm flange back.
+//! centre conicity at this flange back, so it is not used). The joint is C¹.
+//!
+//! High (ASSUMED construction, a hollow-worn wheel): the S1002 with a wear band removed from
+//! its radius (`band_worn`): radius loss 0 outside y1 < y < y2, rising as a half cosine from
+//! y1 = −48 mm (on the flange flank) to its maximum of 4 mm at y_p = +12.5 mm (the running band
+//! at flange back 1353 mm) and falling as a half cosine to 0 at y2 = +58 mm (C¹ at all three
+//! points). It is a tread hollow combined with flange-root wear; the four numbers were chosen
+//! from `scan band` grids as the shape whose conicity stays in 0.60–0.80 over 1–4 mm with no
+//! step (an earlier, symmetric band −22…+45 mm (`hollow_worn`) reached only about 0.41 at
+//! 3 mm, and symmetric cos² hollows (`tread_hollow`) give a conicity that falls steeply with
+//! amplitude). The previous high state, an S1002 with its flange moved 6 mm toward the tread
+//! (`thick_flange`), had a flange step (0.64 at 2 mm, 1.63 at 4 mm) and was replaced.
 //! Every profile is shifted so that z(0) = 0 (the nominal radius at the tread datum).
 //! Scans: `… -- scan <taper> <1/R…>`, `… -- scan worn <y1_mm> <y2_mm> <depth_mm…>`,
-//! `… -- scan thick <shift_mm…>`; `… -- curves` rewrites only the CSV curves.
+//! `… -- scan thick <shift_mm…>`, `… -- scan hollow <centre_mm> <width_mm> <depth_mm…>`,
+//! `… -- scan band <y1_mm,…> <yp_mm,…> <y2_mm,…> <depth_mm,…>` (grid, best 15 printed);
+//! `… -- curves` rewrites only the CSV curves; `… -- table` prints λe at 1–5 mm of the shipped
+//! files and draws `docs/wheel_rail_states_conicity.png`.
 //! Run: `cargo run --release -p vehicle-proc --example design_wheel_states [scan]`.
 use vehicle_proc::wheelrail::{conicity::equivalent_conicity, contact::*, profile::*};
 
@@ -90,6 +102,89 @@ fn thick_flange(s1002: &Profile, shift_m: f64) -> Profile {
     Profile::from_points(format!("S1002 with flange moved {:.4} mm toward the tread", shift_m * 1e3), ProfileKind::Wheel, &pts).unwrap()
 }
 
+/// S1002 with a tread hollow: radius loss `depth_m`·cos²(π (y − y_c)/w) for |y − y_c| < w/2.
+fn tread_hollow(s1002: &Profile, depth_m: f64, width_m: f64, centre_m: f64) -> Profile {
+    let pts: Vec<(f64, f64)> = s1002
+        .y_m
+        .iter()
+        .zip(&s1002.z_m)
+        .map(|(&y, &z)| {
+            let u = (y - centre_m) / width_m;
+            let b = if u.abs() < 0.5 { (std::f64::consts::PI * u).cos().powi(2) } else { 0.0 };
+            (y, z - depth_m * b)
+        })
+        .collect();
+    let p = Profile::from_points("tmp", ProfileKind::Wheel, &pts).unwrap();
+    let z0 = p.z_at(0.0);
+    let pts: Vec<(f64, f64)> = p.y_m.iter().zip(&p.z_m).map(|(&y, &z)| (y, z - z0)).collect();
+    Profile::from_points(format!("S1002 with tread hollow {:.3} mm deep, {:.1} mm wide, centred at {:.1} mm", depth_m * 1e3, width_m * 1e3, centre_m * 1e3), ProfileKind::Wheel, &pts).unwrap()
+}
+
+/// High state (ASSUMED, a constructed worn wheel): depth of the radius loss of the wear band at
+/// its deepest point, m. Hollow (tread) wear in service is described e.g. by Fröhling, Ekberg &
+/// Kabo, "The detrimental effects of hollow wear — field experiences and numerical
+/// simulations", Wear 265 (2008) 1283–1291; the value here is not taken from it: 4 mm was
+/// chosen with the band limits below from the `scan band` grid as the shape whose EN 15302
+/// conicity stays in 0.60–0.80 over 1–4 mm at flange back 1353 mm. Not a measured profile.
+const HIGH_DEPTH_M: f64 = 4.0e-3;
+/// High state (ASSUMED): flange-side end of the wear band (wheel-profile y, toward the field
+/// side positive), m: on the flange flank, so that the flange root is worn too (0.8 mm radius
+/// loss at y = −30 mm), as on a wheel with combined tread hollow and flange-root wear.
+const HIGH_BAND_START_M: f64 = -48.0e-3;
+/// High state (ASSUMED): deepest point of the hollow, m (+12.5 mm: the running band of the
+/// centred wheelset at flange back 1353 mm, whose centred contact on S1002 is at about +11 mm).
+const HIGH_DEEPEST_M: f64 = 12.5e-3;
+/// High state (ASSUMED): field-side end of the wear band, m (+58 mm, near the outer edge of the
+/// S1002 tread; the wear ends C¹ there, no false flange beyond the S1002 chamfer).
+const HIGH_BAND_END_M: f64 = 58.0e-3;
+
+/// Radius loss of an asymmetric wear band: 0 outside (y1, y2), `depth_m` at y_p, half-cosine
+/// flanks on each side (C¹ everywhere).
+fn wear_band(y: f64, depth_m: f64, y1: f64, yp: f64, y2: f64) -> f64 {
+    use std::f64::consts::PI;
+    if y <= y1 || y >= y2 {
+        0.0
+    } else if y <= yp {
+        depth_m * 0.5 * (1.0 - (PI * (y - y1) / (yp - y1)).cos())
+    } else {
+        depth_m * 0.5 * (1.0 + (PI * (y - yp) / (y2 - yp)).cos())
+    }
+}
+
+fn band_worn(s1002: &Profile, depth_m: f64, y1: f64, yp: f64, y2: f64) -> Profile {
+    let pts: Vec<(f64, f64)> = s1002.y_m.iter().zip(&s1002.z_m).map(|(&y, &z)| (y, z - wear_band(y, depth_m, y1, yp, y2))).collect();
+    let p = Profile::from_points("tmp", ProfileKind::Wheel, &pts).unwrap();
+    let z0 = p.z_at(0.0);
+    let pts: Vec<(f64, f64)> = p.y_m.iter().zip(&p.z_m).map(|(&y, &z)| (y, z - z0)).collect();
+    Profile::from_points(format!("S1002 with a tread hollow {:.3} mm deep at {:.1} mm, band {:.1}..{:.1} mm", depth_m * 1e3, yp * 1e3, y1 * 1e3, y2 * 1e3), ProfileKind::Wheel, &pts).unwrap()
+}
+
+fn curve_cost(w: &Profile, rail: &Profile) -> (f64, Vec<f64>) {
+    let Ok(t) = ContactTable::build(w, rail, &WheelsetParams::default()) else { return (f64::INFINITY, vec![]) };
+    let dr = t.delta_r();
+    let c: Vec<f64> = (1..=14).map(|i| equivalent_conicity(&dr, i as f64 * 5e-4).unwrap_or(f64::NAN)).collect();
+    let dev = c[1..8].iter().map(|v| (v - 0.7).abs()).fold(0.0, f64::max);
+    let jump = c[1..].windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+    let cost = dev + 0.5 * jump;
+    (if cost.is_nan() { f64::INFINITY } else { cost }, c)
+}
+
+fn curve_summary(w: &Profile, rail: &Profile) -> String {
+    let Ok(t) = ContactTable::build(w, rail, &WheelsetParams::default()) else { return "table failed".into() };
+    let dr = t.delta_r();
+    let c: Vec<f64> = (1..=14).map(|i| equivalent_conicity(&dr, i as f64 * 5e-4).unwrap_or(f64::NAN)).collect();
+    let jump = c.windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+    use vehicle_proc::wheelrail::ContactGeometry;
+    let row0 = &t.rows()[t.rows().len() / 2];
+    format!(
+        "λe(1..5 mm) {:.3} {:.3} {:.3} {:.3} {:.3} | 0.5..7 {:?} | max 0.5-mm jump {jump:.3} | contact at 0: {:.1} mm | Δr(8) {:.2}",
+        c[1], c[3], c[5], c[7], c[9],
+        c.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>(),
+        row0.wheel_contact_y_m[0] * 1e3,
+        t.eval(0.008).delta_r_m() * 1e3
+    )
+}
+
 fn conicity(w: &Profile, rail: &Profile) -> f64 {
     match ContactTable::build(w, rail, &WheelsetParams::default()) {
         Ok(t) => match equivalent_conicity(&t.delta_r(), 0.003) {
@@ -144,6 +239,38 @@ fn main() {
             println!("cone t {t}: {:.4}", conicity(&shape(&s1002, t, 0.0), &rail));
         }
         let args: Vec<f64> = std::env::args().skip(2).filter_map(|a| a.parse().ok()).collect();
+        if std::env::args().any(|a| a == "band") {
+            // band: grid over (y1, yp, y2, depth), best 15 by max |λe − 0.7| over 1–4 mm + jump/2
+            let mut res = Vec::new();
+            let a: Vec<f64> = std::env::args().skip(3).filter_map(|a| a.parse().ok()).collect();
+            let lists: Vec<Vec<f64>> = std::env::args().skip(3).map(|g| g.split(',').filter_map(|v| v.parse().ok()).collect()).collect();
+            let _ = a;
+            for &y1 in &lists[0] {
+                for &yp in &lists[1] {
+                    for &y2 in &lists[2] {
+                        for &d in &lists[3] {
+                            if yp <= y1 || yp >= y2 { continue; }
+                            let w = band_worn(&s1002, d * 1e-3, y1 * 1e-3, yp * 1e-3, y2 * 1e-3);
+                            let (cost, c) = curve_cost(&w, &rail);
+                            res.push((cost, y1, yp, y2, d, c));
+                        }
+                    }
+                }
+            }
+            res.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for r in res.iter().take(15) {
+                println!("cost {:.3} y1 {} yp {} y2 {} d {}: {:?}", r.0, r.1, r.2, r.3, r.4, r.5.iter().map(|v| (v * 100.0).round() / 100.0).collect::<Vec<_>>());
+            }
+            return;
+        }
+        if std::env::args().any(|a| a == "hollow") {
+            // hollow <centre_mm> <width_mm> <depth_mm…>
+            for &d in &args[2..] {
+                let w = tread_hollow(&s1002, d * 1e-3, args[1] * 1e-3, args[0] * 1e-3);
+                println!("hollow c {} w {} d {d}: {}", args[0], args[1], curve_summary(&w, &rail));
+            }
+            return;
+        }
         if std::env::args().any(|a| a == "thick") {
             for &d in &args {
                 let w = thick_flange(&s1002, d * 1e-3);
@@ -181,13 +308,18 @@ fn main() {
         write_curves(&out, &rail);
         return;
     }
+    if std::env::args().any(|a| a == "table") {
+        table_and_figure(&out, &s1002, &rail);
+        return;
+    }
     let (t_low, c_low) = bisect(0.02, 0.06, 0.04, |t| conicity(&shape(&s1002, t, 0.0), &rail));
     let (t_nor, c_nor) = bisect(0.06, 0.14, 0.10, |t| conicity(&shape(&s1002, t, 0.0), &rail));
-    let (d_high, c_high) = bisect(5.5e-3, 6.5e-3, 0.70, |d| conicity(&thick_flange(&s1002, d), &rail));
+    let high = band_worn(&s1002, HIGH_DEPTH_M, HIGH_BAND_START_M, HIGH_DEEPEST_M, HIGH_BAND_END_M);
+    let c_high = conicity(&high, &rail);
     for (name, p, c) in [
         ("wheel_low_0p04.prw", shape(&s1002, t_low, 0.0), c_low),
         ("wheel_normal_0p10.prw", shape(&s1002, t_nor, 0.0), c_nor),
-        ("wheel_high_0p70.prw", thick_flange(&s1002, d_high), c_high),
+        ("wheel_high_0p70.prw", high, c_high),
     ] {
         println!("{name}: {} → conicity(3 mm) = {c:.4}", p.name);
         write_prw(&out.join(name), &p, &format!("{}; EN 15302 conicity at 3 mm on MBench UIC60 1:40, gauge 1435, flange back 1353, r0 625 mm: {c:.4}", p.name));
@@ -211,4 +343,42 @@ fn write_curves(out: &std::path::Path, rail: &Profile) {
         std::fs::copy(tmp.join("conicity.csv"), out.join(format!("{stem}_conicity.csv"))).unwrap();
         println!("{name}: plots in {}", tmp.display());
     }
+}
+
+/// Prints EN 15302 λe of the three shipped wheels at 1–5 mm (and every 0.5 mm to 7.5 mm) and
+/// draws `docs/wheel_rail_states_conicity.png`: conicity vs amplitude, Δr(y), and the high
+/// wheel's profile against the S1002 it was worn from.
+fn table_and_figure(out: &std::path::Path, s1002: &Profile, rail: &Profile) {
+    use plot::{Figure, Series, draw_grid};
+    let mut con = Vec::new();
+    let mut drs = Vec::new();
+    println!("| state | file | 1 mm | 2 mm | 3 mm | 4 mm | 5 mm |\n| --- | --- | --- | --- | --- | --- | --- |");
+    for (label, name) in [("low", "wheel_low_0p04.prw"), ("normal", "wheel_normal_0p10.prw"), ("high", "wheel_high_0p70.prw")] {
+        let w = Profile::read_simpack(out.join(name)).unwrap();
+        let t = ContactTable::build(&w, rail, &WheelsetParams::default()).unwrap();
+        let dr = t.delta_r();
+        let at = |a_mm: f64| equivalent_conicity(&dr, a_mm * 1e-3).unwrap();
+        println!("| {label} | `{name}` | {:.4} | {:.4} | {:.4} | {:.4} | {:.4} |", at(1.0), at(2.0), at(3.0), at(4.0), at(5.0));
+        let half: Vec<String> = (1..=15).map(|i| format!("{:.3}", at(i as f64 * 0.5))).collect();
+        eprintln!("{label}: λe at 0.5, 1.0 … 7.5 mm: {}", half.join(" "));
+        let pts: Vec<(f64, f64)> = (5..=75).map(|i| (i as f64 * 0.1, at(i as f64 * 0.1))).collect();
+        con.push(Series::line(format!("{label} ({name})"), pts));
+        drs.push(Series::line(label.to_string(), dr.y_m.iter().zip(&dr.delta_r_m).map(|(y, v)| (y * 1e3, v * 1e3)).collect()));
+    }
+    let high = Profile::read_simpack(out.join("wheel_high_0p70.prw")).unwrap();
+    let prof = |p: &Profile| -> Vec<(f64, f64)> { p.y_m.iter().zip(&p.z_m).filter(|(y, _)| **y > -0.06 && **y < 0.06).map(|(y, z)| (y * 1e3, z * 1e3)).collect() };
+    // the shipped file has z(0) = 0; shift it back by its offset on the unworn flange (y < −48 mm)
+    let off = high.z_at(-0.055) - s1002.z_at(-0.055);
+    let high_on_s1002: Vec<(f64, f64)> = prof(&high).into_iter().map(|(y, z)| (y, z - off * 1e3)).collect();
+    let panels = vec![
+        (Figure::new("EN 15302 equivalent conicity (UIC60 1:40, gauge 1435, flange back 1353 mm)", "wheelset amplitude ŷ (mm)", "tan γe (–)"), con),
+        (Figure::new("Rolling-radius difference", "wheelset lateral displacement y (mm)", "Δr = r_L − r_R (mm)"), drs),
+        (
+            Figure::new("High state: S1002 with a 4 mm tread hollow and flange-root wear (ASSUMED)", "y on the wheel profile, toward the field side (mm)", "radius increase z (mm)"),
+            vec![Series::line("S1002 (Manchester benchmark)", prof(s1002)), Series::line("wheel_high_0p70.prw (shifted to coincide on the unworn flange)", high_on_s1002)],
+        ),
+    ];
+    let png = out.join("../../docs/wheel_rail_states_conicity.png");
+    draw_grid(&png, 1800, 600, 3, &panels).unwrap();
+    eprintln!("wrote {}", png.display());
 }

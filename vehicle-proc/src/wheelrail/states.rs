@@ -3,16 +3,22 @@
 //!
 //! All derive from the Manchester-benchmark S1002 (`examples/design_wheel_states.rs`):
 //! low and normal keep the S1002 flange and flange root and replace the tread, beyond the point
-//! where the S1002 slope equals the taper t (a C¹ joint), by a cone (t = 0.03813 and 0.09125);
-//! high is the S1002 with its flange moved 6.04 mm toward the tread (a 38.5 mm thick flange,
-//! i.e. a flangeway clearance of about 2.5 mm: the contact geometry of tight gauge or a thick
-//! flange, not a wearable real wheel — realistic hollow tread wear reached only about 0.41).
+//! where the S1002 slope equals the taper t (a C¹ joint), by a cone (t = 0.03813 and 0.09125).
+//! High is a hollow-worn S1002 (ASSUMED construction, issue 13): a wear band is removed from
+//! the radius, 0 outside −48 mm < y < +58 mm (wheel-profile y, toward the field side), rising
+//! as a half cosine from the flange flank to 4 mm at y = +12.5 mm (the running band at this
+//! flange back) and falling as a half cosine to the outer tread — a tread hollow with
+//! flange-root wear, its four numbers chosen so that the conicity stays in 0.60–0.80 over
+//! 1–4 mm (not a measured profile). It replaces an S1002 with its flange moved 6 mm toward the
+//! tread, whose conicity had a flange step (0.64 at 2 mm, 1.63 at 4 mm).
 //! On the (already canted) 1:40 UIC60 rail with gauge 1435 mm, flange back 1353 mm and
-//! r0 = 0.625 m ([`WheelsetParams::default`]) their EN 15302 conicities at 3 mm are 0.0400,
-//! 0.0998 and 0.7002 (test `shipped_states_have_their_conicity`). The high state's conicity is
-//! on a plateau in amplitude (0.69–0.71 for 2.3–3.3 mm) but very sensitive to the flange
-//! position (0.38 / 0.69 / 2.4 for a 5 / 6 / 7 mm move), so it holds only for these wheelset
-//! parameters (gauge, flange back).
+//! r0 = 0.625 m ([`WheelsetParams::default`]) their EN 15302 conicities at 1/2/3/4/5 mm are
+//! low 0.0400/0.0400/0.0400/0.0662/0.0779, normal 0.0998 at all five, high
+//! 0.767/0.690/0.718/0.645/0.569 (tests `shipped_states_have_their_conicity`,
+//! `high_state_rises_without_a_step`; table in `docs/validation.md`). The high state's Δr has
+//! a contact jump across the hollow at y = 2.6 mm (Δr 3.15 → 4.32 mm within one 0.05 mm table
+//! step, the other wheel's contact moving to the field-side shoulder) and the S1002 flange
+//! contact at y ≈ 8.4 mm; it holds only for these wheelset parameters (gauge, flange back).
 
 use super::contact::{ContactTable, WheelsetParams};
 use super::profile::Profile;
@@ -27,7 +33,7 @@ pub enum WheelRailState {
     Low,
     /// λe(3 mm) = 0.10 ("standard profiles").
     Normal,
-    /// λe(3 mm) = 0.70.
+    /// λe(3 mm) ≈ 0.70: a hollow-worn wheel, λe within 0.60–0.80 over 1–4 mm (0.718 at 3 mm).
     High,
 }
 
@@ -119,21 +125,53 @@ mod tests {
     use crate::wheelrail::conicity::equivalent_conicity;
 
     /// SPEC §3: the shipped wheel profiles on the 1:40 UIC60 rail (gauge 1435 mm, flange back
-    /// 1353 mm, r0 = 0.625 m) have EN 15302 conicity 0.04, 0.10 and 0.70 at 3 mm, each within
-    /// ±0.01; the shipped Δr CSV agrees with the recomputed table.
+    /// 1353 mm, r0 = 0.625 m) have EN 15302 conicity 0.04 and 0.10 at 3 mm (low, normal: within
+    /// ±0.01) and, for the high state (a hollow-worn wheel, issue 13), within 0.60–0.80 at
+    /// every amplitude 1, 2, 3 and 4 mm; the shipped Δr CSV agrees with the recomputed table.
     #[test]
     fn shipped_states_have_their_conicity() {
         for s in WheelRailState::ALL {
             let t = contact_table(s);
             let c = equivalent_conicity(&t.delta_r(), 0.003).unwrap();
             println!("{s:?}: EN 15302 conicity at 3 mm = {c:.4}");
-            assert!((c - s.target_conicity()).abs() <= 0.01, "{s:?}: {c}");
+            if s == WheelRailState::High {
+                for a_mm in [1.0, 2.0, 3.0, 4.0] {
+                    let c = equivalent_conicity(&t.delta_r(), a_mm * 1e-3).unwrap();
+                    println!("High: EN 15302 conicity at {a_mm} mm = {c:.4}");
+                    assert!((0.60..=0.80).contains(&c), "High at {a_mm} mm: {c}");
+                }
+            } else {
+                assert!((c - s.target_conicity()).abs() <= 0.01, "{s:?}: {c}");
+            }
             let csv = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(s.file_name().replace(".prw", "_contact.csv"));
             let text = std::fs::read_to_string(csv).unwrap();
             let d = crate::wheelrail::conicity::DeltaR::parse_csv("shipped", &text).unwrap();
             for (y, v) in d.y_m.iter().zip(&d.delta_r_m).step_by(7) {
                 use crate::wheelrail::ContactGeometry;
                 assert!((t.eval(*y).delta_r_m() - v).abs() < 2e-6);
+            }
+        }
+    }
+
+    /// The high state has no flange step (issue 13: the former state went 0.64 → 0.70 → 1.63
+    /// at 2, 3, 4 mm): over the EN 15302 amplitudes 0.5 … 8.0 mm in 0.5 mm steps (the orbits
+    /// stay inside the flangeway clearance of about 8.4 mm, where the S1002 flange takes the
+    /// contact) neighbouring conicities differ by at most 0.10, and Δr(y) never decreases for
+    /// 0 ≤ y ≤ 12 mm (a rise into flange contact, no reversal). The bound 0.10 is this test's
+    /// statement of "smooth", one seventh of the design conicity; the measured largest step is
+    /// printed.
+    #[test]
+    fn high_state_rises_without_a_step() {
+        let t = contact_table(WheelRailState::High);
+        let dr = t.delta_r();
+        let c: Vec<f64> = (1..=16).map(|i| equivalent_conicity(&dr, i as f64 * 5e-4).unwrap()).collect();
+        let steps: Vec<f64> = c.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        let worst = steps.iter().cloned().fold(0.0, f64::max);
+        println!("High: λe(0.5 … 8.0 mm) = {c:.3?}, largest 0.5-mm step {worst:.3}");
+        assert!(worst <= 0.10, "step {worst} in {c:?}");
+        for (w, y) in dr.delta_r_m.windows(2).zip(&dr.y_m) {
+            if *y >= 0.0 {
+                assert!(w[1] >= w[0] - 1e-9, "Δr decreases at y = {} mm", y * 1e3);
             }
         }
     }

@@ -165,7 +165,11 @@ fn curve_cost(w: &Profile, rail: &Profile) -> (f64, Vec<f64>) {
     let c: Vec<f64> = (1..=14).map(|i| equivalent_conicity(&dr, i as f64 * 5e-4).unwrap_or(f64::NAN)).collect();
     let dev = c[1..8].iter().map(|v| (v - 0.7).abs()).fold(0.0, f64::max);
     let jump = c[1..].windows(2).map(|w| (w[1] - w[0]).abs()).fold(0.0, f64::max);
+    // largest Δr step between table rows inside the flangeway (|y| < 8 mm), mm, reported last
+    let dr_jump = dr.y_m.iter().zip(dr.delta_r_m.windows(2)).filter(|(y, _)| y.abs() < 0.008).map(|(_, w)| (w[1] - w[0]).abs()).fold(0.0, f64::max);
     let cost = dev + 0.5 * jump;
+    let mut c = c;
+    c.push(dr_jump * 1e3);
     (if cost.is_nan() { f64::INFINITY } else { cost }, c)
 }
 
@@ -240,11 +244,11 @@ fn main() {
         }
         let args: Vec<f64> = std::env::args().skip(2).filter_map(|a| a.parse().ok()).collect();
         if std::env::args().any(|a| a == "band") {
-            // band: grid over (y1, yp, y2, depth), best 15 by max |λe − 0.7| over 1–4 mm + jump/2
+            // band: grid over (y1, yp, y2, depth), best 15 by max |λe − 0.7| over 1–4 mm plus half
+            // the largest 0.5-mm change; prints λe at 0.5 … 7.0 mm and, last, the largest Δr
+            // step between table rows within |y| < 8 mm (mm)
             let mut res = Vec::new();
-            let a: Vec<f64> = std::env::args().skip(3).filter_map(|a| a.parse().ok()).collect();
             let lists: Vec<Vec<f64>> = std::env::args().skip(3).map(|g| g.split(',').filter_map(|v| v.parse().ok()).collect()).collect();
-            let _ = a;
             for &y1 in &lists[0] {
                 for &yp in &lists[1] {
                     for &y2 in &lists[2] {
@@ -371,11 +375,11 @@ fn table_and_figure(out: &std::path::Path, s1002: &Profile, rail: &Profile) {
     let off = high.z_at(-0.055) - s1002.z_at(-0.055);
     let high_on_s1002: Vec<(f64, f64)> = prof(&high).into_iter().map(|(y, z)| (y, z - off * 1e3)).collect();
     let panels = vec![
-        (Figure::new("EN 15302 equivalent conicity (UIC60 1:40, gauge 1435, flange back 1353 mm)", "wheelset amplitude ŷ (mm)", "tan γe (–)"), con),
+        (Figure::new("EN 15302 conicity (UIC60 1:40, flange back 1353)", "wheelset amplitude ŷ (mm)", "tan γe (–)"), con),
         (Figure::new("Rolling-radius difference", "wheelset lateral displacement y (mm)", "Δr = r_L − r_R (mm)"), drs),
         (
-            Figure::new("High state: S1002 with a 4 mm tread hollow and flange-root wear (ASSUMED)", "y on the wheel profile, toward the field side (mm)", "radius increase z (mm)"),
-            vec![Series::line("S1002 (Manchester benchmark)", prof(s1002)), Series::line("wheel_high_0p70.prw (shifted to coincide on the unworn flange)", high_on_s1002)],
+            Figure::new("High state: worn S1002 (ASSUMED shape)", "y on the wheel profile, toward the field side (mm)", "radius increase z (mm)"),
+            vec![Series::line("S1002 (Manchester benchmark)", prof(s1002)), Series::line("wheel_high_0p70.prw (aligned on the flange)", high_on_s1002)],
         ),
     ];
     let png = out.join("../../docs/wheel_rail_states_conicity.png");

@@ -7,10 +7,17 @@
 //! `−sign(κ) asin(cant / rail_base)` in the contract's sign (positive: left rail higher).
 //! A transition (clothoid) varies curvature and cant linearly from the end of the previous
 //! segment to the start of the next one.
+//!
+//! **Irregularity placement.** The irregularity's own coordinate starts at the track coordinate
+//! [`TrackSpec::irregularity_start_m`] (zero before it), and is faded in over its first
+//! [`TrackSpec::irregularity_fade_in_m`] by the raised-cosine weight
+//! `w(u) = ½ (1 − cos(π u / L_fade))` (u: distance past the start): value `w·r` and slope
+//! `w·r' + w'·r`, both continuous, so a tangent run-in can precede the irregular section without
+//! a step in alignment or level where the irregularity begins.
 
 use super::geometry::{TrackGeometry, TrackPoint};
 use super::irregularity::{Irregularity, IrregularityError, IrregularityParams};
-use schemas::validate::{ConfigError, Validate, in_range, join, positive};
+use schemas::validate::{self, ConfigError, Validate, in_range, join, positive};
 use serde::{Deserialize, Serialize};
 
 /// One segment of the design line.
@@ -59,6 +66,12 @@ pub struct TrackSpec {
     /// Distance between the rail centres used for cant, m (1.5 m, standard gauge practice).
     pub rail_base_m: f64,
     pub irregularity: Option<IrregularitySource>,
+    /// Track coordinate at which the irregularity's distance 0 lies, m (default 0: from the track's
+    /// start). Before it the track has no irregularity (a run-in).
+    pub irregularity_start_m: f64,
+    /// Length over which the irregularity is faded in after `irregularity_start_m` by a
+    /// raised-cosine weight, m (default 0: no fade; see the module docs).
+    pub irregularity_fade_in_m: f64,
 }
 
 impl Default for TrackSpec {
@@ -71,7 +84,21 @@ impl Default for TrackSpec {
 impl TrackSpec {
     /// A tangent of `length_m`, optionally with irregularities.
     pub fn straight(length_m: f64, irregularity: Option<IrregularitySource>) -> Self {
-        Self { segments: vec![Segment::Tangent { length_m }], rail_base_m: 1.5, irregularity }
+        Self { segments: vec![Segment::Tangent { length_m }], rail_base_m: 1.5, irregularity, irregularity_start_m: 0.0, irregularity_fade_in_m: 0.0 }
+    }
+
+    /// A tangent run-in of `run_in_m` without irregularity followed by a tangent measured section
+    /// of `measured_m` whose irregularity (realisation length `measured_m + fade_in_m`) starts
+    /// `fade_in_m` before the section and is faded in over that length: the measured section
+    /// carries the irregularity at full amplitude.
+    pub fn run_in_and_measured(run_in_m: f64, measured_m: f64, fade_in_m: f64, irregularity: Option<IrregularitySource>) -> Self {
+        Self {
+            segments: vec![Segment::Tangent { length_m: run_in_m }, Segment::Tangent { length_m: measured_m }],
+            rail_base_m: 1.5,
+            irregularity,
+            irregularity_start_m: run_in_m - fade_in_m,
+            irregularity_fade_in_m: fade_in_m,
+        }
     }
 
     /// The S-curve (turnout) of SPEC §3: two reverse curves of R 190 m without transitions or
@@ -89,6 +116,8 @@ impl TrackSpec {
             ],
             rail_base_m: 1.5,
             irregularity: None,
+            irregularity_start_m: 0.0,
+            irregularity_fade_in_m: 0.0,
         }
     }
 }
@@ -109,6 +138,8 @@ impl Validate for TrackSpec {
                 in_range(&p, "cant_m", cant_m, 0.0, 0.5 * self.rail_base_m)?;
             }
         }
+        validate::non_negative(path, "irregularity_start_m", self.irregularity_start_m)?;
+        validate::non_negative(path, "irregularity_fade_in_m", self.irregularity_fade_in_m)?;
         if let Some(IrregularitySource::Synthesised(ip)) = &self.irregularity {
             ip.validate(&join(path, "irregularity"))?;
         }
@@ -133,6 +164,9 @@ pub struct Track {
     pieces: Vec<Piece>,
     length_m: f64,
     irregularity: Option<Irregularity>,
+    /// [`TrackSpec::irregularity_start_m`] and [`TrackSpec::irregularity_fade_in_m`], m.
+    irregularity_start_m: f64,
+    irregularity_fade_in_m: f64,
     /// Frame samples (x, y, heading) every `frame_step_m`.
     frame: Vec<(f64, f64, f64)>,
     frame_step_m: f64,
@@ -217,7 +251,15 @@ impl Track {
             x += step * hm.cos();
             y += step * hm.sin();
         }
-        Self { pieces, length_m, irregularity, frame, frame_step_m: step }
+        Self {
+            pieces,
+            length_m,
+            irregularity,
+            irregularity_start_m: spec.irregularity_start_m,
+            irregularity_fade_in_m: spec.irregularity_fade_in_m,
+            frame,
+            frame_step_m: step,
+        }
     }
 
     fn piece(&self, s: f64) -> &Piece {
@@ -245,6 +287,21 @@ impl Track {
     pub fn irregularity(&self) -> Option<&Irregularity> {
         self.irregularity.as_ref()
     }
+
+    /// Fade-in weight of the irregularity and its derivative d/ds at track coordinate `s_m`
+    /// (module docs): 0 before the start, raised cosine over the fade length, 1 after.
+    pub fn irregularity_weight(&self, s_m: f64) -> (f64, f64) {
+        let u = s_m - self.irregularity_start_m;
+        let l = self.irregularity_fade_in_m;
+        if u >= l {
+            (1.0, 0.0)
+        } else if u <= 0.0 {
+            (0.0, 0.0)
+        } else {
+            let a = std::f64::consts::PI / l;
+            (0.5 * (1.0 - (a * u).cos()), 0.5 * a * (a * u).sin())
+        }
+    }
 }
 
 impl TrackGeometry for Track {
@@ -258,10 +315,16 @@ impl TrackGeometry for Track {
             ..TrackPoint::default()
         };
         if let Some(irr) = &self.irregularity {
-            let (a, da) = irr.value_slope(0, s_m);
-            let (v, dv) = irr.value_slope(1, s_m);
-            let (c, dc) = irr.value_slope(2, s_m);
-            let (g, dg) = irr.value_slope(3, s_m);
+            let (w, dw) = self.irregularity_weight(s_m);
+            let u = s_m - self.irregularity_start_m;
+            let at = |c: usize| {
+                let (r, dr) = irr.value_slope(c, u);
+                (w * r, w * dr + dw * r)
+            };
+            let (a, da) = at(0);
+            let (v, dv) = at(1);
+            let (c, dc) = at(2);
+            let (g, dg) = at(3);
             tp.alignment_m = a;
             tp.alignment_slope = da;
             tp.vertical_m = v;
@@ -318,6 +381,8 @@ mod tests {
             ],
             rail_base_m: 1.5,
             irregularity: None,
+            irregularity_start_m: 0.0,
+            irregularity_fade_in_m: 0.0,
         };
         let t = Track::build(&spec, None).unwrap();
         let p = t.at(30.0);
@@ -347,5 +412,46 @@ mod tests {
         let bad = TrackSpec { segments: vec![Segment::Curve { length_m: 10.0, radius_m: 1.0, cant_m: 0.0 }], ..TrackSpec::default() };
         assert!(bad.validate("track").unwrap_err().to_string().contains("segments[0].radius_m"));
         assert!(toml::from_str::<TrackSpec>("rail_base = 1.5").is_err());
+    }
+
+    /// Run-in placement (module docs): no irregularity on the run-in, the raised-cosine weight
+    /// ½(1 − cos(π u/L)) over the fade (checked at its quarter, half and end points against the
+    /// closed form), the unweighted realisation (shifted by the start) on the measured section,
+    /// and value and slope continuous where the irregularity begins and where the fade ends
+    /// (the slope also against a central difference of the value inside the fade).
+    #[test]
+    fn run_in_then_faded_irregularity() {
+        let ip = IrregularityParams { length_m: 850.0, ..IrregularityParams::default() };
+        let spec = TrackSpec::run_in_and_measured(200.0, 800.0, 50.0, Some(IrregularitySource::Synthesised(ip)));
+        assert_eq!((spec.irregularity_start_m, spec.irregularity_fade_in_m), (150.0, 50.0));
+        let t = Track::build(&spec, None).unwrap();
+        assert_eq!(t.length_m(), 1000.0);
+        let irr = t.irregularity().unwrap().clone();
+        for s in [0.0, 75.0, 149.999] {
+            let p = t.at(s);
+            assert_eq!((p.alignment_m, p.alignment_slope, p.vertical_m, p.cross_level_m, p.gauge_m), (0.0, 0.0, 0.0, 0.0, 0.0), "s = {s}");
+        }
+        for (u, w) in [(12.5, 0.5 * (1.0 - (std::f64::consts::PI / 4.0).cos())), (25.0, 0.5), (50.0, 1.0)] {
+            let p = t.at(150.0 + u);
+            assert!((p.alignment_m - w * irr.value_slope(0, u).0).abs() < 1e-15, "u = {u}");
+            assert!((p.vertical_m - w * irr.value_slope(1, u).0).abs() < 1e-15, "u = {u}");
+        }
+        for s in [200.0, 431.3, 999.0] {
+            let p = t.at(s);
+            assert_eq!((p.alignment_m, p.alignment_slope), irr.value_slope(0, s - 150.0));
+            assert_eq!((p.cross_level_m, p.cross_level_slope), irr.value_slope(2, s - 150.0));
+        }
+        // Continuity at the start and at the fade's end.
+        for s in [150.0, 200.0] {
+            let (a, b) = (t.at(s - 1e-7), t.at(s + 1e-7));
+            assert!((a.alignment_m - b.alignment_m).abs() < 1e-9 && (a.alignment_slope - b.alignment_slope).abs() < 1e-7, "s = {s}");
+        }
+        let h = 1e-5;
+        for s in [151.0, 170.3, 199.0] {
+            let d = (t.at(s + h).vertical_m - t.at(s - h).vertical_m) / (2.0 * h);
+            assert!((d - t.at(s).vertical_slope).abs() < 1e-7 * (1.0 + d.abs()), "s = {s}: {d} vs {}", t.at(s).vertical_slope);
+        }
+        let bad = TrackSpec { irregularity_fade_in_m: -1.0, ..spec };
+        assert!(bad.validate("track").unwrap_err().to_string().contains("irregularity_fade_in_m"));
     }
 }

@@ -1,25 +1,42 @@
 //! Ride and safety metrics over the time series of a run (SPEC §3 outputs, issue 5).
 //!
 //! Every function takes uniformly sampled series (sample interval `dt_s`). The vehicle-side
-//! series are [`VehicleSignals`]; the yaw-damper forces come from the damper participants and are
-//! passed separately (`[f64; 4]` per sample, index = `schemas::Position`).
+//! series are [`VehicleSignals`]; the yaw-damper outputs come from the damper participants and are
+//! passed separately (per sample, index = `schemas::Position`): [`compute_with_dampers`] takes
+//! the dampers' whole [`DamperSignals`], [`compute`] only their forces (FSD metrics then 0).
+//!
+//! **Measured record.** Every metric uses the record after its first
+//! [`MetricsOptions::skip_initial_s`] (default 2 s): the start transient of the vehicle (wheel
+//! loads of 169–238 kN for t < 0.5 s, a Y/Q spike at t ≈ 0.02 s) and, in the straight scenarios,
+//! the tangent run-in before the measured 800 m section are left out.
 //!
 //! Definitions:
-//! * **Sperling ride index** (GB 5599 form, SPEC §5): the record is cut into consecutive,
-//!   non-overlapping windows of [`MetricsOptions::sperling_window_s`] (default 5 s, so a
-//!   frequency resolution of 0.2 Hz; a remainder shorter than a window is not used). In each
-//!   window the single-sided amplitude spectrum `A_i = 2 |X_i| / N` (rectangular window, mean
-//!   kept) gives `W = 3.57 (Σ A_i³ F(f_i) / f_i)^0.1` over the lines 0.5 ≤ f_i ≤ 40 Hz, which
-//!   equals `(Σ W_i¹⁰)^0.1` with `W_i = 3.57 (A_i³ F(f_i)/f_i)^0.1`. The index reported is the
-//!   largest window value. Weightings `F(f)` exactly as SPEC §5 ([`sperling_weighting`]).
-//! * **Welch PSD**: Hann window, segments of [`MetricsOptions::welch_segment_s`] (default 4 s,
-//!   0.25 Hz resolution), 50 % overlap, the segment mean removed, one-sided density in
-//!   (m/s²)²/Hz normalised so that `Σ P Δf` is the variance.
+//! * **Sperling ride index** (GB 5599 form, SPEC §5): by default one window, the whole measured
+//!   record (its length is reported as [`Metrics::ride_index_window_s`]; frequency resolution
+//!   1/window, 0.069 Hz for the 14.4 s of the straight scenarios' 800 m section at 200 km/h).
+//!   With [`MetricsOptions::sperling_window_s`] > 0 the record is cut instead into consecutive,
+//!   non-overlapping windows of that length (a remainder shorter than a window is not used) and
+//!   the largest window value is reported. In a window of N samples the single-sided amplitude
+//!   spectrum `A_i = 2 |X_i| / N` (rectangular window, mean kept) gives
+//!   `W = 3.57 (Σ A_i³ F(f_i) / f_i)^0.1` over the lines 0.5 ≤ f_i ≤ 40 Hz, which equals
+//!   `(Σ W_i¹⁰)^0.1` with `W_i = 3.57 (A_i³ F(f_i)/f_i)^0.1`. Weightings `F(f)` exactly as
+//!   SPEC §5 ([`sperling_weighting`]).
+//! * **Welch PSD**: Hann window, segments of [`MetricsOptions::welch_segment_s`] (default 8 s,
+//!   0.125 Hz line spacing), 50 % overlap, the segment mean removed, one-sided density in
+//!   (m/s²)²/Hz normalised so that `Σ P Δf` is the variance. (Two sines are separated with a Hann
+//!   window only about 3 lines apart: 0.375 Hz with 8 s segments.)
 //! * **Band-limited maximum**: the series filtered by an ideal (FFT brick-wall, zero-phase)
 //!   band-pass of [`MetricsOptions::band_low_hz`]–[`MetricsOptions::band_high_hz`]
 //!   (default 0.5–10 Hz), then the largest absolute value.
+//! * **FSD valve activity** per damper position: the largest auxiliary-piston travel of its two
+//!   FSD valves (`DamperSignals::aux_travel_rebound_m`, `aux_travel_compression_m`), and the
+//!   fraction of the measured samples in which a bypass is open, i.e. the bypass flow of either
+//!   valve (`fsd_flow_rebound_m3_per_s`, `fsd_flow_compression_m3_per_s`) exceeds
+//!   [`MetricsOptions::fsd_bypass_open_flow_m3_per_s`] in magnitude (the hydraulic model's bypass
+//!   port has zero area, hence exactly zero flow, while the travel is below the boss height).
 
 use crate::VehicleSignals;
+use schemas::wire::DamperSignals;
 use rustfft::FftPlanner;
 use rustfft::num_complex::Complex;
 use schemas::validate::{self, ConfigError, Validate};
@@ -50,21 +67,36 @@ pub struct MetricsOptions {
     /// Which carbody floor point the ride index, rms and PSD use: 1 = above the bogie 1 (leading)
     /// centre, 2 = above the bogie 2 centre. Default 1.
     pub carbody_point_bogie: u32,
-    /// Sperling window length, s. Default 5 s.
+    /// Sperling window length, s. Default 0: one window over the whole measured record (after
+    /// `skip_initial_s`); > 0: consecutive windows of this length, the largest value reported
+    /// (see the module docs).
     pub sperling_window_s: f64,
-    /// Welch segment length, s. Default 4 s.
+    /// Welch segment length, s. Default 8 s (0.125 Hz line spacing).
     pub welch_segment_s: f64,
     /// Band-pass of the frame acceleration maximum, Hz. Default 0.5–10 Hz.
     pub band_low_hz: f64,
     pub band_high_hz: f64,
-    /// Initial part of the record left out of every metric (transient of the start), s.
-    /// Default 0.
+    /// Initial part of the record left out of every metric (transient of the start, run-in), s.
+    /// Default 2 s: the start transient of the locomotive (wheel loads off their static value)
+    /// has died out well within it (issue 13 measurement: ≤ 0.5 s).
     pub skip_initial_s: f64,
+    /// Bypass flow above which an FSD bypass counts as open, m³/s. Default 1e-9 m³/s (1 mm³/s,
+    /// ASSUMED: a round-off guard only; the model's bypass flow is exactly 0 while the port is
+    /// closed, and 1e-9 m³/s corresponds to a piston speed of 0.3 µm/s on a 3.1e-3 m² annulus).
+    pub fsd_bypass_open_flow_m3_per_s: f64,
 }
 
 impl Default for MetricsOptions {
     fn default() -> Self {
-        Self { carbody_point_bogie: 1, sperling_window_s: 5.0, welch_segment_s: 4.0, band_low_hz: 0.5, band_high_hz: 10.0, skip_initial_s: 0.0 }
+        Self {
+            carbody_point_bogie: 1,
+            sperling_window_s: 0.0,
+            welch_segment_s: 8.0,
+            band_low_hz: 0.5,
+            band_high_hz: 10.0,
+            skip_initial_s: 2.0,
+            fsd_bypass_open_flow_m3_per_s: 1e-9,
+        }
     }
 }
 
@@ -73,33 +105,45 @@ impl Validate for MetricsOptions {
         if !(1..=2).contains(&self.carbody_point_bogie) {
             return Err(ConfigError::new(validate::join(path, "carbody_point_bogie"), self.carbody_point_bogie, "must be 1 or 2"));
         }
-        validate::in_range(path, "sperling_window_s", self.sperling_window_s, 0.5, 600.0)?;
+        if self.sperling_window_s != 0.0 {
+            validate::in_range(path, "sperling_window_s", self.sperling_window_s, 0.5, 600.0)?;
+        }
         validate::in_range(path, "welch_segment_s", self.welch_segment_s, 0.1, 600.0)?;
         validate::positive(path, "band_low_hz", self.band_low_hz)?;
         validate::positive(path, "band_high_hz", self.band_high_hz)?;
         if self.band_high_hz <= self.band_low_hz {
             return Err(ConfigError::new(validate::join(path, "band_high_hz"), self.band_high_hz, "must exceed band_low_hz"));
         }
-        validate::non_negative(path, "skip_initial_s", self.skip_initial_s)
+        validate::non_negative(path, "skip_initial_s", self.skip_initial_s)?;
+        validate::positive(path, "fsd_bypass_open_flow_m3_per_s", self.fsd_bypass_open_flow_m3_per_s)
     }
 }
 
-/// Metrics of a run (issue 5). Wheelsets are numbered 1–4 from the front (index 0–3), frames
-/// 1–2, dampers by `schemas::Position` index.
+/// Metrics of a run (issues 5, 13). Wheelsets are numbered 1–4 from the front (index 0–3), frames
+/// 1–2, dampers by `schemas::Position` index. Every metric is over the measured record: the run
+/// after its first `skip_initial_s` (the `[metrics]` options of the scenario; default 2 s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Metrics {
     /// Sperling lateral ride index (GB 5599 weighting) of the carbody floor lateral acceleration
     /// at the point chosen by [`MetricsOptions::carbody_point_bogie`] (floor height and signal as
     /// defined by the vehicle model: for the locomotive the accelerometer signal, gravity
-    /// component of roll included); largest value over the 5 s windows (see module docs).
+    /// component of roll included). By default computed over one window, the whole measured
+    /// record ([`Self::ride_index_window_s`]); with fixed windows the largest window value (see
+    /// the module docs).
     pub ride_index_lateral: f64,
-    /// Root mean square of the same carbody lateral acceleration over the record (mean not
-    /// removed), m/s².
+    /// Length of the window the ride index is computed over, s: the measured record, or the
+    /// fixed window length `sperling_window_s` when set.
+    pub ride_index_window_s: f64,
+    /// Root mean square of the same carbody lateral acceleration over the measured record (mean
+    /// not removed), m/s².
     pub carbody_lateral_accel_rms_mps2: f64,
-    /// Largest value of the Welch PSD of that acceleration (f > 0), (m/s²)²/Hz.
+    /// Largest value of the Welch PSD of that acceleration (f > 0), (m/s²)²/Hz; segments of
+    /// `welch_segment_s` (default 8 s), see the module docs.
     pub carbody_lateral_accel_psd_peak: f64,
-    /// Frequency of that PSD peak, Hz.
+    /// Frequency of that PSD peak, Hz (on the PSD's line grid, spacing [`Self::psd_resolution_hz`]).
     pub carbody_lateral_accel_psd_peak_hz: f64,
+    /// Line spacing of that PSD, Hz: 1 / `welch_segment_s` (0.125 Hz by default).
+    pub psd_resolution_hz: f64,
     /// Largest absolute frame lateral acceleration (frame centre) after the 0.5–10 Hz band-pass,
     /// m/s², frames 1 and 2.
     pub frame_lateral_accel_max_mps2: [f64; 2],
@@ -114,6 +158,14 @@ pub struct Metrics {
     /// Largest absolute yaw-damper force, N, per position (front-left, front-right, rear-left,
     /// rear-right), from the damper participants' force series.
     pub yaw_damper_force_max_n: [f64; 4],
+    /// Largest FSD auxiliary-piston travel of the two valves (rebound, compression) of the damper,
+    /// m, per position (0 for dampers without FSD valves). Compare with the damper's boss height:
+    /// the bypass opens only past it.
+    pub fsd_aux_travel_max_m: [f64; 4],
+    /// Fraction (0–1) of the measured samples in which the damper's FSD bypass is open: the
+    /// bypass flow of either valve exceeds `fsd_bypass_open_flow_m3_per_s` (default 1e-9 m³/s)
+    /// in magnitude; per position (0 without FSD valves).
+    pub fsd_bypass_open_fraction: [f64; 4],
 }
 
 /// The Sperling weighting F(f) of SPEC §5 (f in Hz; 0 below 0.5 Hz).
@@ -171,9 +223,10 @@ pub fn sperling_window(accel_m_per_s2: &[f64], dt_s: f64, direction: Direction) 
     3.57 * sum.powf(0.1)
 }
 
-/// Sperling ride index: the largest window value over consecutive windows of `window_s`.
+/// Sperling ride index: the largest window value over consecutive windows of `window_s`; with
+/// `window_s = 0` one window over the whole slice.
 pub fn sperling(accel_m_per_s2: &[f64], dt_s: f64, window_s: f64, direction: Direction) -> Result<f64, MetricsError> {
-    let nw = (window_s / dt_s).round() as usize;
+    let nw = if window_s == 0.0 { accel_m_per_s2.len() } else { (window_s / dt_s).round() as usize };
     if nw < 2 || accel_m_per_s2.len() < nw {
         return Err(MetricsError::TooShort { what: "Sperling window", samples: accel_m_per_s2.len(), needed: nw.max(2) });
     }
@@ -264,16 +317,42 @@ pub fn yq_of(s: &VehicleSignals, k: usize) -> f64 {
     best
 }
 
-/// All metrics of a run. `signals[i]` and `damper_forces_n[i]` are the samples at `t = i·dt_s`.
+/// Number of leading samples the metrics leave out (`skip_initial_s` over `dt_s`, rounded, at
+/// most `len`).
+pub fn skipped_samples(opts: &MetricsOptions, dt_s: f64, len: usize) -> usize {
+    ((opts.skip_initial_s / dt_s).round() as usize).min(len)
+}
+
+/// Largest FSD auxiliary-piston travel (both valves) and bypass-open fraction of one damper's
+/// series (definitions in [`Metrics::fsd_aux_travel_max_m`], [`Metrics::fsd_bypass_open_fraction`]).
+pub fn fsd_activity(series: impl ExactSizeIterator<Item = DamperSignals>, open_flow_m3_per_s: f64) -> (f64, f64) {
+    let n = series.len();
+    let (mut travel, mut open) = (0.0f64, 0usize);
+    for d in series {
+        travel = travel.max(d.aux_travel_rebound_m.abs()).max(d.aux_travel_compression_m.abs());
+        open += (d.fsd_flow_rebound_m3_per_s.abs() > open_flow_m3_per_s || d.fsd_flow_compression_m3_per_s.abs() > open_flow_m3_per_s) as usize;
+    }
+    (travel, if n == 0 { 0.0 } else { open as f64 / n as f64 })
+}
+
+/// All metrics of a run from the vehicle signals and the damper forces only (FSD activity
+/// metrics 0). `signals[i]` and `damper_forces_n[i]` are the samples at `t = i·dt_s`.
 pub fn compute(signals: &[VehicleSignals], damper_forces_n: &[[f64; 4]], dt_s: f64, opts: &MetricsOptions) -> Result<Metrics, MetricsError> {
+    let dampers: Vec<[DamperSignals; 4]> = damper_forces_n.iter().map(|f| std::array::from_fn(|i| DamperSignals { force_n: f[i], ..DamperSignals::default() })).collect();
+    compute_with_dampers(signals, &dampers, dt_s, opts)
+}
+
+/// All metrics of a run. `signals[i]` and `dampers[i]` (per position; all zero where no damper
+/// is) are the samples at `t = i·dt_s`.
+pub fn compute_with_dampers(signals: &[VehicleSignals], dampers: &[[DamperSignals; 4]], dt_s: f64, opts: &MetricsOptions) -> Result<Metrics, MetricsError> {
     opts.validate("metrics")?;
     validate::positive("metrics", "dt_s", dt_s)?;
-    if damper_forces_n.len() != signals.len() {
-        return Err(MetricsError::LengthMismatch { vehicle: signals.len(), damper: damper_forces_n.len() });
+    if dampers.len() != signals.len() {
+        return Err(MetricsError::LengthMismatch { vehicle: signals.len(), damper: dampers.len() });
     }
-    let skip = ((opts.skip_initial_s / dt_s).round() as usize).min(signals.len());
+    let skip = skipped_samples(opts, dt_s, signals.len());
     let sig = &signals[skip..];
-    let fd = &damper_forces_n[skip..];
+    let fd = &dampers[skip..];
     let p = (opts.carbody_point_bogie - 1) as usize;
     let acc: Vec<f64> = sig.iter().map(|s| s.carbody_lateral_accel_m_per_s2[p]).collect();
     let ride = sperling(&acc, dt_s, opts.sperling_window_s, Direction::Lateral)?;
@@ -294,16 +373,21 @@ pub fn compute(signals: &[VehicleSignals], damper_forces_n: &[[f64; 4]], dt_s: f
         let v = sig.iter().map(|s| yq_of(s, k)).fold(f64::NEG_INFINITY, f64::max);
         if v.is_finite() { v } else { 0.0 }
     });
-    let fmax: [f64; 4] = std::array::from_fn(|i| fd.iter().fold(0.0f64, |m, f| m.max(f[i].abs())));
+    let fmax: [f64; 4] = std::array::from_fn(|i| fd.iter().fold(0.0f64, |m, f| m.max(f[i].force_n.abs())));
+    let fsd: [(f64, f64); 4] = std::array::from_fn(|i| fsd_activity(fd.iter().map(|d| d[i]), opts.fsd_bypass_open_flow_m3_per_s));
     Ok(Metrics {
         ride_index_lateral: ride,
+        ride_index_window_s: if opts.sperling_window_s == 0.0 { acc.len() as f64 * dt_s } else { opts.sperling_window_s },
         carbody_lateral_accel_rms_mps2: rms(&acc),
         carbody_lateral_accel_psd_peak: peak,
         carbody_lateral_accel_psd_peak_hz: peak_hz,
+        psd_resolution_hz: f.get(1).copied().unwrap_or(0.0),
         frame_lateral_accel_max_mps2: frame,
         wheelset_lateral_force_max_n: h,
         yq_max: yq,
         yaw_damper_force_max_n: fmax,
+        fsd_aux_travel_max_m: fsd.map(|a| a.0),
+        fsd_bypass_open_fraction: fsd.map(|a| a.1),
     })
 }
 
@@ -417,5 +501,135 @@ mod tests {
         assert!(compute(&sig, &forces[1..], dt, &MetricsOptions::default()).is_err());
         let bad = MetricsOptions { carbody_point_bogie: 3, ..Default::default() };
         assert!(compute(&sig, &forces, dt, &bad).unwrap_err().to_string().contains("carbody_point_bogie"));
+    }
+
+    /// Default Sperling window = the whole measured record: a sine of 0.5 m/s² at 2.5 Hz has
+    /// 36 whole cycles in 14.4 s (the straight scenarios' 800 m at 200 km/h), so it is one line
+    /// and W = 3.57 (A³ · 0.8 f² / f)^0.1 = 3.57 · 0.25^0.1 (SPEC §5 closed form); the window
+    /// reported is 14.4 s. With the fixed-window option the largest window value is reported:
+    /// a record whose second 5 s window carries the double amplitude gives the W of that
+    /// amplitude, 3.57 (1³ · 2)^0.1, over 5 s windows.
+    #[test]
+    fn sperling_over_the_whole_measured_record_and_fixed_windows() {
+        let dt = 1e-3;
+        let n = 14_400;
+        let skip = 2000;
+        let mut sig = vec![VehicleSignals::default(); skip + n];
+        for (i, s) in sig.iter_mut().enumerate() {
+            s.carbody_lateral_accel_m_per_s2[0] = if i < skip { 0.0 } else { 0.5 * (2.0 * PI * 2.5 * (i - skip) as f64 * dt).sin() };
+        }
+        let forces = vec![[0.0; 4]; sig.len()];
+        let opts = MetricsOptions::default();
+        assert_eq!((opts.sperling_window_s, opts.skip_initial_s), (0.0, 2.0));
+        let m = compute(&sig, &forces, dt, &opts).unwrap();
+        assert_relative_eq!(m.ride_index_lateral, 3.57 * 0.25f64.powf(0.1), max_relative = 1e-9);
+        assert_relative_eq!(m.ride_index_window_s, 14.4, max_relative = 1e-12);
+        let x: Vec<f64> = (0..15_000).map(|i| if (5000..10_000).contains(&i) { 2.0 } else { 1.0 } * (2.0 * PI * 2.0 * i as f64 * dt).sin() * 0.5).collect();
+        let w5 = sperling(&x, dt, 5.0, Direction::Lateral).unwrap();
+        assert_relative_eq!(w5, 3.57 * (1.0f64 * 3.2 / 2.0).powf(0.1), max_relative = 1e-9);
+        // The whole record mixes the amplitudes: less than the largest 5 s window.
+        assert!(sperling(&x, dt, 0.0, Direction::Lateral).unwrap() < w5);
+        let fixed = MetricsOptions { sperling_window_s: 5.0, ..opts };
+        assert_eq!(compute(&sig, &forces, dt, &fixed).unwrap().ride_index_window_s, 5.0);
+        assert!(MetricsOptions { sperling_window_s: 0.1, ..opts }.validate("m").unwrap_err().to_string().contains("sperling_window_s"));
+    }
+
+    /// Welch line spacing and resolution with the default 8 s segments (Hann): the spacing is
+    /// 1/8 s = 0.125 Hz; a single sine off the grid (1.30 Hz) peaks on the nearest line, within
+    /// half a spacing; two equal sines 0.375 Hz apart (3 lines: 1.000 and 1.375 Hz) show as two
+    /// peaks with a dip of more than a factor 2 between them, while with 4 s segments (0.25 Hz,
+    /// 1.5 lines apart) they merge into one. Sines 0.1 Hz apart (less than one line) cannot be
+    /// separated by any 8 s segment: the test checks that the two-sine PSD then has one peak.
+    #[test]
+    fn welch_resolution_with_8_s_segments() {
+        let dt = 1e-3;
+        let n = 14_400;
+        let two = |f1: f64, f2: f64| -> Vec<f64> { (0..n).map(|i| (2.0 * PI * f1 * i as f64 * dt).sin() + (2.0 * PI * f2 * i as f64 * dt + 1.0).sin()).collect() };
+        let seg = MetricsOptions::default().welch_segment_s;
+        let (f, p) = welch_psd(&sine(1.0, 1.30, dt, n), dt, seg).unwrap();
+        assert_relative_eq!(f[1], 0.125, max_relative = 1e-12);
+        let argmax = |p: &[f64]| p.iter().enumerate().skip(1).fold((0, 0.0), |b, (i, v)| if *v > b.1 { (i, *v) } else { b }).0;
+        assert!((f[argmax(&p)] - 1.30).abs() <= 0.0625 + 1e-12, "{}", f[argmax(&p)]);
+        // Local maxima above 10 % of the largest, between 0.5 and 3 Hz.
+        let peaks = |f: &[f64], p: &[f64]| -> Vec<f64> {
+            let top = p.iter().cloned().fold(0.0, f64::max);
+            (1..p.len() - 1).filter(|&i| f[i] > 0.5 && f[i] < 3.0 && p[i] > p[i - 1] && p[i] >= p[i + 1] && p[i] > 0.1 * top).map(|i| f[i]).collect()
+        };
+        let x = two(1.0, 1.375);
+        let (f8, p8) = welch_psd(&x, dt, seg).unwrap();
+        assert_eq!(peaks(&f8, &p8), vec![1.0, 1.375]);
+        let dip = p8[(1.1875 / 0.125) as usize];
+        assert!(dip < 0.5 * p8[8].min(p8[11]), "dip {dip} vs {} {}", p8[8], p8[11]);
+        let (f4, p4) = welch_psd(&x, dt, 4.0).unwrap();
+        assert_eq!(peaks(&f4, &p4).len(), 1, "{:?}", peaks(&f4, &p4));
+        let (fc, pc) = welch_psd(&two(1.0, 1.1), dt, seg).unwrap();
+        assert_eq!(peaks(&fc, &pc).len(), 1);
+    }
+
+    /// FSD activity on a constructed series (independent count): 1000 samples, the rebound bypass
+    /// flow 2e-6 m³/s on samples 100–299 and the compression one −3e-6 m³/s on 250–399 (overlap
+    /// counted once: 300 open samples, fraction 0.3); a flow of 5e-10 m³/s, below the 1e-9 m³/s
+    /// threshold, does not count; the travel maximum is the larger of both valves' largest
+    /// travel (2.1 mm compression). With `compute_with_dampers` and a 2 s skip of a 10 ms
+    /// series, only the samples after the skip count; `compute` (forces only) gives 0.
+    #[test]
+    fn fsd_activity_on_a_constructed_series() {
+        let d: Vec<DamperSignals> = (0..1000)
+            .map(|i| DamperSignals {
+                aux_travel_rebound_m: if i == 500 { 1.8e-3 } else { 1e-4 },
+                aux_travel_compression_m: if i == 700 { 2.1e-3 } else { 0.0 },
+                fsd_flow_rebound_m3_per_s: if (100..300).contains(&i) { 2e-6 } else if i > 900 { 5e-10 } else { 0.0 },
+                fsd_flow_compression_m3_per_s: if (250..400).contains(&i) { -3e-6 } else { 0.0 },
+                ..DamperSignals::default()
+            })
+            .collect();
+        let (travel, frac) = fsd_activity(d.iter().copied(), 1e-9);
+        assert_eq!(travel, 2.1e-3);
+        assert_relative_eq!(frac, 0.3, max_relative = 1e-12);
+        let dt = 1e-2;
+        let sig = vec![VehicleSignals { carbody_lateral_accel_m_per_s2: [0.1, 0.0], ..VehicleSignals::default() }; 1000];
+        let dampers: Vec<[DamperSignals; 4]> = d.iter().map(|x| [*x, DamperSignals::default(), *x, DamperSignals::default()]).collect();
+        let m = compute_with_dampers(&sig, &dampers, dt, &MetricsOptions::default()).unwrap();
+        // After the 200-sample skip: open on 200–399 (200 of 800 samples).
+        assert_relative_eq!(m.fsd_bypass_open_fraction[0], 0.25, max_relative = 1e-12);
+        assert_eq!(m.fsd_bypass_open_fraction[1], 0.0);
+        assert_eq!(m.fsd_aux_travel_max_m, [2.1e-3, 0.0, 2.1e-3, 0.0]);
+        let forces: Vec<[f64; 4]> = vec![[0.0; 4]; 1000];
+        let m0 = compute(&sig, &forces, dt, &MetricsOptions::default()).unwrap();
+        assert_eq!((m0.fsd_aux_travel_max_m, m0.fsd_bypass_open_fraction), ([0.0; 4], [0.0; 4]));
+    }
+
+    /// `skip_initial_s` removes a start spike: a wheel-load and Y/Q spike (Q 230 kN with
+    /// Y 30 kN outward on wheelset 1, and a 5 m/s² carbody and frame acceleration pulse) in the
+    /// first 0.1 s enters every maximum with `skip_initial_s = 0` and none with the default 2 s,
+    /// where the metrics equal those of the record cut by hand after 2 s.
+    #[test]
+    fn skip_initial_removes_a_start_spike() {
+        let dt = 1e-3;
+        let n = 12_000;
+        let mut sig = vec![VehicleSignals::default(); n];
+        for (i, s) in sig.iter_mut().enumerate() {
+            let t = i as f64 * dt;
+            s.wheel_vertical_force_n = [70e3; 8];
+            s.carbody_lateral_accel_m_per_s2 = [0.2 * (2.0 * PI * 1.5 * t).sin(), 0.0];
+            s.wheel_lateral_force_n[1] = 7e3;
+            if i < 100 {
+                s.wheel_vertical_force_n[1] = 230e3;
+                s.wheel_lateral_force_n[1] = 30e3;
+                s.carbody_lateral_accel_m_per_s2[0] += 5.0;
+                s.frame_lateral_accel_m_per_s2[0] = 5.0 * (2.0 * PI * 5.0 * t).sin();
+                s.wheelset_lateral_force_n[0] = 50e3;
+            }
+        }
+        let forces = vec![[0.0; 4]; n];
+        let with = compute(&sig, &forces, dt, &MetricsOptions { skip_initial_s: 0.0, ..Default::default() }).unwrap();
+        let m = compute(&sig, &forces, dt, &MetricsOptions::default()).unwrap();
+        assert_relative_eq!(m.yq_max[0], 0.1, max_relative = 1e-12);
+        assert!(with.yq_max[0] > 0.13 - 1e-9 && with.wheelset_lateral_force_max_n[0] == 50e3 && with.frame_lateral_accel_max_mps2[0] > 0.1);
+        assert_eq!((m.wheelset_lateral_force_max_n[0], m.frame_lateral_accel_max_mps2[0]), (0.0, 0.0));
+        assert!(with.ride_index_lateral > m.ride_index_lateral);
+        let cut = compute(&sig[2000..], &forces[2000..], dt, &MetricsOptions { skip_initial_s: 0.0, ..Default::default() }).unwrap();
+        assert_eq!(m, cut);
+        assert_relative_eq!(m.ride_index_window_s, 10.0, max_relative = 1e-12);
     }
 }

@@ -1,11 +1,11 @@
-//! The metrics observer: keeps the vehicle signals and damper forces of every step and, at the
+//! The metrics observer: keeps the vehicle signals and damper outputs of every step and, at the
 //! end, computes the ride and safety metrics (`vehicle_proc::metrics`). The same computation
 //! runs on a run's MCAP in `orchestrator report`, so the log alone reproduces them.
 
 use crate::observer::{Observer, Outcome, RunInfo, StepRecord};
-use schemas::wire::VehicleSignals;
+use schemas::wire::{DamperSignals, VehicleSignals};
 use std::sync::{Arc, Mutex};
-use vehicle_proc::metrics::{Metrics, MetricsOptions, compute};
+use vehicle_proc::metrics::{Metrics, MetricsOptions, compute_with_dampers};
 
 /// Where the metrics go once computed (the MCAP logger reads it when it finishes).
 pub type MetricsSlot = Arc<Mutex<Option<Metrics>>>;
@@ -16,14 +16,14 @@ pub struct MetricsObserver {
     opts: MetricsOptions,
     dt_s: f64,
     signals: Vec<VehicleSignals>,
-    forces: Vec<[f64; 4]>,
+    dampers: Vec<[DamperSignals; 4]>,
     pub result: Option<Result<Metrics, String>>,
     slot: Option<MetricsSlot>,
 }
 
 impl MetricsObserver {
     pub fn new(opts: MetricsOptions, slot: Option<MetricsSlot>) -> Self {
-        Self { opts, dt_s: 0.0, signals: Vec::new(), forces: Vec::new(), result: None, slot }
+        Self { opts, dt_s: 0.0, signals: Vec::new(), dampers: Vec::new(), result: None, slot }
     }
 }
 
@@ -32,21 +32,26 @@ pub fn forces_of(r: &StepRecord) -> [f64; 4] {
     std::array::from_fn(|i| r.dampers[i].map_or(0.0, |d| d.signals.force_n))
 }
 
+/// Damper outputs of a step record (all zero where no damper is).
+pub fn damper_signals_of(r: &StepRecord) -> [DamperSignals; 4] {
+    std::array::from_fn(|i| r.dampers[i].map_or_else(DamperSignals::default, |d| d.signals))
+}
+
 impl Observer for MetricsObserver {
     fn start(&mut self, info: &RunInfo) {
         self.dt_s = info.dt_ns as f64 * 1e-9;
         self.signals.reserve(info.steps as usize);
-        self.forces.reserve(info.steps as usize);
+        self.dampers.reserve(info.steps as usize);
     }
     fn step(&mut self, r: &StepRecord) {
         self.signals.push(r.vehicle);
-        self.forces.push(forces_of(r));
+        self.dampers.push(damper_signals_of(r));
     }
     fn finish(&mut self, outcome: &Outcome) {
         if !matches!(outcome, Outcome::Completed { .. }) {
             return;
         }
-        let r = compute(&self.signals, &self.forces, self.dt_s, &self.opts).map_err(|e| e.to_string());
+        let r = compute_with_dampers(&self.signals, &self.dampers, self.dt_s, &self.opts).map_err(|e| e.to_string());
         if let (Ok(m), Some(slot)) = (&r, &self.slot)
             && let Ok(mut s) = slot.lock()
         {

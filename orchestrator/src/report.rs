@@ -7,10 +7,10 @@ use crate::mcap_log::{DamperRecord, METRICS_TOPIC, STATUS_TOPIC, StatusRecord, V
 use crate::scenario::Scenario;
 use plot::{Figure, Series};
 use schemas::Position;
-use schemas::wire::VehicleSignals;
+use schemas::wire::{DamperSignals, VehicleSignals};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use vehicle_proc::metrics::{Metrics, compute, welch_psd, yq_of};
+use vehicle_proc::metrics::{Metrics, compute_with_dampers, skipped_samples, welch_psd, yq_of};
 
 /// Errors of reading a run log or writing its report; each names the file.
 #[derive(Debug, thiserror::Error)]
@@ -37,7 +37,10 @@ pub struct RunLog {
     pub signals: Vec<VehicleSignals>,
     /// Damper force at the end of every step per position, N (0 where no damper is).
     pub damper_force_n: Vec<[f64; 4]>,
-    /// Largest FSD auxiliary-piston travel of any damper and valve over the run, m (0 without FSD).
+    /// Damper outputs at the end of every step per position (all zero where no damper is).
+    pub damper_signals: Vec<[DamperSignals; 4]>,
+    /// Largest FSD auxiliary-piston travel of any damper and valve over the whole run (start
+    /// included), m (0 without FSD).
     pub aux_travel_max_m: f64,
     /// The metrics the run itself logged on `/metrics`, if any.
     pub logged_metrics: Option<Metrics>,
@@ -74,7 +77,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
 
     let topic_pos: BTreeMap<String, Position> = Position::ALL.into_iter().map(|p| (crate::mcap_log::damper_topic(p), p)).collect();
     let mut vehicle: Vec<VehicleRecord> = Vec::new();
-    let mut dampers: BTreeMap<u64, [f64; 4]> = BTreeMap::new();
+    let mut dampers: BTreeMap<u64, [DamperSignals; 4]> = BTreeMap::new();
     let mut logged_metrics = None;
     let mut aux_travel_max_m = 0.0f64;
     let mut status = None;
@@ -87,7 +90,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
             vehicle.push(serde_json::from_slice(&m.data).map_err(bad)?);
         } else if let Some(p) = topic_pos.get(topic) {
             let d: DamperRecord = serde_json::from_slice(&m.data).map_err(bad)?;
-            dampers.entry(d.step).or_insert([0.0; 4])[p.index()] = d.signals.force_n;
+            dampers.entry(d.step).or_insert([DamperSignals::default(); 4])[p.index()] = d.signals;
             aux_travel_max_m = aux_travel_max_m.max(d.signals.aux_travel_rebound_m.abs()).max(d.signals.aux_travel_compression_m.abs());
         } else if topic == METRICS_TOPIC {
             logged_metrics = Some(serde_json::from_slice(&m.data).map_err(bad)?);
@@ -102,14 +105,15 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
         }
     }
     let positions = scenario.positions();
-    let mut damper_force_n = Vec::with_capacity(vehicle.len());
+    let mut damper_signals = Vec::with_capacity(vehicle.len());
     for v in &vehicle {
         let f = dampers.get(&v.step).copied();
         if f.is_none() && !positions.is_empty() {
             return Err(log_err(path, format!("no /damper/* record of step {}", v.step)));
         }
-        damper_force_n.push(f.unwrap_or([0.0; 4]));
+        damper_signals.push(f.unwrap_or([DamperSignals::default(); 4]));
     }
+    let damper_force_n = damper_signals.iter().map(|d| d.map(|s| s.force_n)).collect();
     Ok(RunLog {
         path: path.to_path_buf(),
         scenario,
@@ -117,6 +121,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
         t_s: vehicle.iter().map(|v| v.t_s).collect(),
         signals: vehicle.iter().map(|v| v.signals).collect(),
         damper_force_n,
+        damper_signals,
         aux_travel_max_m,
         logged_metrics,
         status,
@@ -124,9 +129,10 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
 }
 
 impl RunLog {
-    /// The metrics computed from the logged series (as `MetricsObserver` does at the run's end).
+    /// The metrics computed from the logged series (as `MetricsObserver` does at the run's end:
+    /// the vehicle signals and the damper outputs, `damper_signals`).
     pub fn metrics(&self) -> Result<Metrics, String> {
-        compute(&self.signals, &self.damper_force_n, self.dt_s, &self.scenario.metrics).map_err(|e| format!("{}: metrics: {e}", self.path.display()))
+        compute_with_dampers(&self.signals, &self.damper_signals, self.dt_s, &self.scenario.metrics).map_err(|e| format!("{}: metrics: {e}", self.path.display()))
     }
 
     /// A signal against time.
@@ -142,7 +148,7 @@ impl RunLog {
     /// The Welch PSD (f > 0) of a signal after the metrics' initial skip, with the metrics'
     /// segment length: the spectrum the PSD peak of the metrics is taken from.
     pub fn psd(&self, f: impl Fn(&VehicleSignals) -> f64) -> Result<Vec<(f64, f64)>, String> {
-        let skip = ((self.scenario.metrics.skip_initial_s / self.dt_s).round() as usize).min(self.signals.len());
+        let skip = skipped_samples(&self.scenario.metrics, self.dt_s, self.signals.len());
         let x: Vec<f64> = self.signals[skip..].iter().map(f).collect();
         let (fr, p) = welch_psd(&x, self.dt_s, self.scenario.metrics.welch_segment_s).map_err(|e| format!("{}: PSD: {e}", self.path.display()))?;
         Ok(fr.into_iter().zip(p).skip(1).collect())

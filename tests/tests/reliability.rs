@@ -38,7 +38,10 @@ model = "c800"
 const LOCO: &str = include_str!("../../scenarios/straight_low_conicity.toml");
 
 fn loco(duration_s: f64) -> String {
-    LOCO.replace("duration_s = 14.0", &format!("duration_s = {duration_s}")).replace("step_timeout_s = 10.0", "step_timeout_s = 2.0")
+    let text: Vec<String> = LOCO.lines().map(|l| if l.starts_with("duration_s = ") { format!("duration_s = {duration_s}") } else { l.to_string() }).collect();
+    let text = text.join("\n") + "\n";
+    assert!(text.contains(&format!("\nduration_s = {duration_s}\n")), "the scenario's [run] duration_s line changed");
+    text.replace("step_timeout_s = 10.0", "step_timeout_s = 2.0")
 }
 
 

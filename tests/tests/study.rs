@@ -8,11 +8,20 @@ use std::time::Duration;
 use tests::{TestRun, output_within, read_mcap};
 use vehicle_proc::metrics::Metrics;
 
-/// The low-conicity scenario with metric windows short enough for a 1.5 s record.
+/// The low-conicity scenario with a metrics skip and Welch segment short enough for a 1.5 s
+/// record (the Sperling window is the whole measured record already), and the irregularity
+/// starting (faded in) at the track's start instead of after the run-in, so that the 1.5 s
+/// (83 m) run sees it.
 fn short_scenario() -> String {
     let text = std::fs::read_to_string(format!("{}/../scenarios/straight_low_conicity.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
-    let text = text.replace("sperling_window_s = 5.0", "sperling_window_s = 1.0").replace("welch_segment_s = 4.0", "welch_segment_s = 1.0");
-    assert!(text.contains("sperling_window_s = 1.0") && text.contains("welch_segment_s = 1.0"), "the scenario's [metrics] changed");
+    let text = text
+        .replace("welch_segment_s = 8.0", "welch_segment_s = 1.0")
+        .replace("skip_initial_s = 3.386", "skip_initial_s = 0.2")
+        .replace("irregularity_start_m = 150.0", "irregularity_start_m = 0.0");
+    assert!(
+        text.contains("sperling_window_s = 0.0") && text.contains("welch_segment_s = 1.0") && text.contains("skip_initial_s = 0.2") && text.contains("irregularity_start_m = 0.0"),
+        "the scenario's [metrics] changed"
+    );
     text
 }
 
@@ -29,6 +38,9 @@ fn assert_same(a: &Metrics, b: &Metrics, what: &str) {
     assert!(a.wheelset_lateral_force_max_n == b.wheelset_lateral_force_max_n, "{what}: wheelset_lateral_force_max_n");
     assert!(a.yq_max == b.yq_max, "{what}: yq_max {:?} != {:?}", a.yq_max, b.yq_max);
     assert!(a.yaw_damper_force_max_n == b.yaw_damper_force_max_n, "{what}: yaw_damper_force_max_n");
+    assert!(a.fsd_aux_travel_max_m == b.fsd_aux_travel_max_m, "{what}: fsd_aux_travel_max_m {:?} != {:?}", a.fsd_aux_travel_max_m, b.fsd_aux_travel_max_m);
+    assert!(a.fsd_bypass_open_fraction == b.fsd_bypass_open_fraction, "{what}: fsd_bypass_open_fraction {:?} != {:?}", a.fsd_bypass_open_fraction, b.fsd_bypass_open_fraction);
+    assert!(a.ride_index_window_s == b.ride_index_window_s && a.psd_resolution_hz == b.psd_resolution_hz, "{what}: ride_index_window_s / psd_resolution_hz");
     assert!(a == b, "{what}");
 }
 
@@ -45,6 +57,8 @@ fn report_reproduces_a_runs_metrics_exactly_from_its_mcap() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let written = metrics_file(&metrics);
     assert!(written.yaw_damper_force_max_n.iter().all(|f| *f > 0.0), "{written:?}");
+    // The FSD metrics come from the dampers' series (the auxiliary pistons move).
+    assert!(written.fsd_aux_travel_max_m.iter().all(|t| *t > 0.0), "{written:?}");
 
     // Through the CLI: metrics.json of the report.
     let rdir = run.path("report");
@@ -64,6 +78,7 @@ fn report_reproduces_a_runs_metrics_exactly_from_its_mcap() {
     let mut cut = log.clone();
     cut.signals.pop();
     cut.damper_force_n.pop();
+    cut.damper_signals.pop();
     assert_ne!(cut.metrics().unwrap(), written);
     run.assert_clean();
 }
@@ -109,13 +124,18 @@ fn a_small_study_runs_skips_unchanged_runs_and_reports_a_failed_one() {
 
     let straight = std::fs::read_to_string(out.join("straight.csv")).unwrap();
     let lines: Vec<&str> = straight.lines().collect();
-    assert_eq!(lines[0], "damper,conicity,ride_index_lateral,carbody_lateral_accel_rms_mps2,carbody_lateral_accel_psd_peak,frame_lateral_accel_max_mps2");
+    assert_eq!(lines[0], "damper,conicity,ride_index_lateral,carbody_lateral_accel_rms_mps2,carbody_lateral_accel_psd_peak,frame_lateral_accel_max_mps2,fsd_aux_travel_max_mm,fsd_bypass_open_fraction");
     assert_eq!(lines.len(), 2, "{straight}");
     assert!(lines[1].starts_with("c200,0.04,"), "{straight}");
     let boss = std::fs::read_to_string(out.join("boss_height.csv")).unwrap();
     let lines: Vec<&str> = boss.lines().collect();
-    assert_eq!(lines[0], "boss_height_mm,conicity,ride_index_lateral,frame_lateral_accel_max_mps2");
+    assert_eq!(lines[0], "boss_height_mm,conicity,ride_index_lateral,frame_lateral_accel_max_mps2,fsd_aux_travel_max_mm,fsd_bypass_open_fraction");
     assert!(lines[1].starts_with("2.2,0.7,"), "{boss}");
+    // Its FSD columns are the run's metrics (largest over the four dampers, travel in mm).
+    let mh = metrics_file(&out.join("runs/high_fsd.metrics.json"));
+    let cols: Vec<f64> = lines[1].split(',').skip(4).map(|v| v.parse().unwrap()).collect();
+    assert!((cols[0] - mh.fsd_aux_travel_max_m.iter().fold(0.0f64, |a, b| a.max(*b)) * 1e3).abs() <= 5e-5, "{boss}");
+    assert!((cols[1] - mh.fsd_bypass_open_fraction.iter().fold(0.0f64, |a, b| a.max(*b))).abs() <= 5e-5, "{boss}");
     // The table holds the run's metrics (6 decimals).
     let m = metrics_file(&out.join("runs/low_c200.metrics.json"));
     let ride: f64 = straight.lines().nth(1).unwrap().split(',').nth(2).unwrap().parse().unwrap();

@@ -174,9 +174,22 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)]) -> anyhow::Result<Tables> 
     };
     let of = |t: Table| done.iter().filter(move |(j, _)| j.run.table == t);
     let cone = |j: &Job| j.conicity().map_or("-".to_string(), |c| format!("{c}"));
+    // FSD activity over the four dampers: the largest auxiliary-piston travel (mm) and the
+    // largest bypass-open fraction.
+    let travel_mm = |m: &Metrics| format!("{:.4}", m.fsd_aux_travel_max_m.iter().fold(0.0f64, |a, b| a.max(*b)) * 1e3);
+    let open = |m: &Metrics| format!("{:.4}", m.fsd_bypass_open_fraction.iter().fold(0.0f64, |a, b| a.max(*b)));
     write(
         "straight.csv",
-        &["damper", "conicity", "ride_index_lateral", "carbody_lateral_accel_rms_mps2", "carbody_lateral_accel_psd_peak", "frame_lateral_accel_max_mps2"],
+        &[
+            "damper",
+            "conicity",
+            "ride_index_lateral",
+            "carbody_lateral_accel_rms_mps2",
+            "carbody_lateral_accel_psd_peak",
+            "frame_lateral_accel_max_mps2",
+            "fsd_aux_travel_max_mm",
+            "fsd_bypass_open_fraction",
+        ],
         of(Table::Straight)
             .map(|(j, m)| {
                 vec![
@@ -186,13 +199,15 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)]) -> anyhow::Result<Tables> 
                     g(m.carbody_lateral_accel_rms_mps2),
                     format!("{:.6e}", m.carbody_lateral_accel_psd_peak),
                     g(m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])),
+                    travel_mm(m),
+                    open(m),
                 ]
             })
             .collect(),
     )?;
     write(
         "boss_height.csv",
-        &["boss_height_mm", "conicity", "ride_index_lateral", "frame_lateral_accel_max_mps2"],
+        &["boss_height_mm", "conicity", "ride_index_lateral", "frame_lateral_accel_max_mps2", "fsd_aux_travel_max_mm", "fsd_bypass_open_fraction"],
         of(Table::BossHeight)
             .map(|(j, m)| {
                 vec![
@@ -200,6 +215,8 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)]) -> anyhow::Result<Tables> 
                     cone(j),
                     g(m.ride_index_lateral),
                     g(m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])),
+                    travel_mm(m),
+                    open(m),
                 ]
             })
             .collect(),
@@ -314,15 +331,16 @@ fn figures(out: &Path, done: &[(&Job, Metrics)], notes: &mut Vec<String>) -> Res
         figs.push(Fig { file: f.into(), caption: "S-curve: lateral force and Y/Q of wheelsets 1 and 3 in time per damper.".into() });
     }
 
-    let boss_logs = load(done, |j| j.run.table == Table::BossHeight)?;
-    if !boss_logs.is_empty() {
-        let max = boss_logs.iter().map(|(_, l)| l.aux_travel_max_m).fold(0.0f64, f64::max);
+    let boss: Vec<&(&Job, Metrics)> = done.iter().filter(|(j, _)| j.run.table == Table::BossHeight).collect();
+    if !boss.is_empty() {
+        let max = boss.iter().flat_map(|(_, m)| m.fsd_aux_travel_max_m).fold(0.0f64, f64::max);
+        let open = boss.iter().flat_map(|(_, m)| m.fsd_bypass_open_fraction).fold(0.0f64, f64::max);
         notes.push(format!(
-            "Boss-height runs: the largest FSD auxiliary-piston travel of any damper and valve is {:.4} mm; the bypass opens only past the boss height h_c.",
-            max * 1e3
+            "Boss-height runs: over the measured records the largest FSD auxiliary-piston travel of any damper and valve is {:.4} mm and the largest bypass-open fraction of any damper {:.4}; the bypass opens only past the boss height h_c.",
+            max * 1e3,
+            open
         ));
     }
-    let boss: Vec<&(&Job, Metrics)> = done.iter().filter(|(j, _)| j.run.table == Table::BossHeight).collect();
     if !boss.is_empty() {
         let mut cones: Vec<f64> = boss.iter().filter_map(|(j, _)| j.conicity()).collect();
         cones.sort_by(f64::total_cmp);
@@ -383,7 +401,10 @@ fn write_report_md(out: &Path, a: &StudyArgs, file: &StudyFile, tables: &Tables,
     for (name, md) in &tables.markdown {
         writeln!(s, "### `{name}`\n\n{md}")?;
     }
-    writeln!(s, "Maxima of the frame acceleration are over both frames after the 0.5–10 Hz band-pass; the front/rear yaw damper force is the larger of the two dampers of a bogie. Every run's MCAP, metrics JSON and input key are in `runs/`.\n")?;
+    writeln!(
+        s,
+        "Every metric is over the measured record of a run, after its `[metrics] skip_initial_s` (the start transient and, on the straight track, the run-in before the 800 m section); the ride index is the Sperling index over that whole record, the PSD uses the scenario's `welch_segment_s` Hann segments. Maxima of the frame acceleration are over both frames after the 0.5–10 Hz band-pass; the front/rear yaw damper force is the larger of the two dampers of a bogie; `fsd_aux_travel_max_mm` is the largest FSD auxiliary-piston travel of the four dampers (both valves) and `fsd_bypass_open_fraction` the largest fraction of the measured samples with an open bypass of the four dampers (0 for dampers without FSD valves). Every run's MCAP, metrics JSON and input key are in `runs/`.\n"
+    )?;
     for n in notes {
         writeln!(s, "{n}\n")?;
     }

@@ -50,6 +50,7 @@ class CheckError(Exception):
 METRIC_FIELDS = [
     "ride_index_lateral", "carbody_lateral_accel_rms_mps2", "carbody_lateral_accel_psd_peak",
     "frame_lateral_accel_max_mps2", "wheelset_lateral_force_max_n", "yq_max", "yaw_damper_force_max_n",
+    "ride_index_window_s", "psd_resolution_hz", "fsd_aux_travel_max_m", "fsd_bypass_open_fraction",
 ]
 
 

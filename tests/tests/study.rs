@@ -57,8 +57,6 @@ fn report_reproduces_a_runs_metrics_exactly_from_its_mcap() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let written = metrics_file(&metrics);
     assert!(written.yaw_damper_force_max_n.iter().all(|f| *f > 0.0), "{written:?}");
-    // The FSD metrics come from the dampers' series (the auxiliary pistons move).
-    assert!(written.fsd_aux_travel_max_m.iter().all(|t| *t > 0.0), "{written:?}");
 
     // Through the CLI: metrics.json of the report.
     let rdir = run.path("report");

@@ -20,7 +20,8 @@ use tests::{python, repo, TestRun, kill, output_within, read_mcap, wait_output};
 /// The scenario the comparison runs on: the straight-track scenario (SPEC §3) with the locomotive;
 /// the linear test bogie (below) is the alternative fixture:
 /// `const BASE_SCENARIO: &str = TEST_BOGIE_SCENARIO;`
-/// (the tests replace its dampers and its duration, nothing else).
+/// (the tests replace its dampers and its duration, and start its irregularity at the track's
+/// start instead of after the 150 m smooth run-in, so that the short runs are excited).
 const BASE_SCENARIO: &str = include_str!("../../scenarios/straight_low_conicity.toml");
 
 #[allow(dead_code)] // the alternative fixture named above
@@ -55,6 +56,9 @@ fn python_damper(py: &Path, extra: &[&str], attach_timeout_s: f64) -> DamperConf
 fn scenario(duration_s: f64, special: Option<(Position, DamperConfig)>) -> Scenario {
     let mut sc = Scenario::parse(BASE_SCENARIO, "BASE_SCENARIO").expect("base scenario");
     sc.run.duration_s = duration_s;
+    if let vehicle_proc::VehicleConfig::Locomotive(l) = &mut sc.vehicle {
+        l.track.irregularity_start_m = 0.0;
+    }
     sc.dampers.clear();
     sc.dampers.insert("all".into(), DamperConfig::C800(Preset {}));
     if let Some((p, d)) = special {

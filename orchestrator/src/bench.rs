@@ -30,6 +30,8 @@ pub fn point_scenario(p: &BenchPoint, coupling_step_s: f64) -> Scenario {
             max_damper_force_n: crate::scenario::default_max_damper_force(),
             max_wheel_lift_s: crate::scenario::default_max_wheel_lift(),
             wheel_lift_q_n: crate::scenario::default_wheel_lift_q(),
+            on_unconverged_coupling: Default::default(),
+            coupling: Default::default(),
         },
         vehicle: VehicleConfig::BenchRig(BenchRigParams { amplitude_m: p.amplitude_m, frequency_hz: p.frequency_hz }),
         dampers,

@@ -3,6 +3,7 @@
 //! in-memory recorder). The `orchestrator` binary is its CLI.
 
 pub mod bench;
+pub mod coupling;
 pub mod execution;
 pub mod jobs;
 pub mod mcap_log;

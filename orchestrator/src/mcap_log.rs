@@ -7,7 +7,9 @@
 //! writer returns the emptied vector for reuse: no allocation per step).
 //!
 //! Topics: `/vehicle` ([`VehicleRecord`]), `/damper/<position>` ([`DamperRecord`], position in
-//! snake case), `/run/status` (one [`StatusRecord`] at the end).
+//! snake case), `/coupling` (the coupling monitor's [`crate::coupling::CouplingSample`] per step),
+//! `/run/status` (one [`StatusRecord`] at the end), `/coupling/summary` (the monitor's verdict,
+//! [`crate::coupling::CouplingSummary`], at the end).
 
 use crate::observer::{Observer, Outcome, RunInfo, StepRecord};
 use schemars::JsonSchema;
@@ -27,8 +29,11 @@ pub struct VehicleRecord {
     pub step: u64,
     /// Simulation time at the end of the step, s.
     pub t_s: f64,
-    /// Damper forces the vehicle was given over the step, N (index = position).
+    /// Damper forces the vehicle applied at the start of the step, N (index = position).
     pub damper_force_applied_n: [f64; 4],
+    /// Damper forces the vehicle applied at the end of the step, N (interface Jacobian: with the
+    /// linear correction; otherwise the same as at the start).
+    pub damper_force_applied_end_n: [f64; 4],
     #[serde(flatten)]
     pub signals: VehicleSignals,
 }
@@ -58,6 +63,8 @@ pub const VEHICLE_TOPIC: &str = "/vehicle";
 /// One message at the end of a completed locomotive run: the metrics the run computed.
 pub const METRICS_TOPIC: &str = "/metrics";
 pub const STATUS_TOPIC: &str = "/run/status";
+pub const COUPLING_TOPIC: &str = "/coupling";
+pub const COUPLING_SUMMARY_TOPIC: &str = "/coupling/summary";
 
 pub fn damper_topic(p: Position) -> String {
     format!("/damper/{}", p.snake())
@@ -192,6 +199,7 @@ struct Channels {
     vehicle: u16,
     dampers: [u16; 4],
     status: u16,
+    coupling: u16,
 }
 
 fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), String> {
@@ -206,6 +214,7 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
     let mut buf: Vec<u8> = Vec::with_capacity(4096);
     let mut outcome = None;
     let mut last_t: u64 = 0;
+    let mut monitor: Option<crate::coupling::CouplingMonitor> = None;
     let _ = path;
     for m in rx.iter() {
         match m {
@@ -213,6 +222,8 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
                 let vs = w.add_schema("yawdamp.VehicleRecord", "jsonschema", &schema_json::<VehicleRecord>()).map_err(e)?;
                 let ds = w.add_schema("yawdamp.DamperRecord", "jsonschema", &schema_json::<DamperRecord>()).map_err(e)?;
                 let ss = w.add_schema("yawdamp.StatusRecord", "jsonschema", &schema_json::<StatusRecord>()).map_err(e)?;
+                let cs = w.add_schema("yawdamp.CouplingSample", "jsonschema", &schema_json::<crate::coupling::CouplingSample>()).map_err(e)?;
+                monitor = Some(crate::coupling::CouplingMonitor::new(info.coupling, &info));
                 let mut md = BTreeMap::new();
                 let vehicle_id = info.participants.iter().find(|p| p.role == "vehicle");
                 if let Some(v) = vehicle_id {
@@ -229,7 +240,8 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
                     dampers[p.index()] = w.add_channel(ds, &damper_topic(p), "json", &md).map_err(e)?;
                 }
                 let status = w.add_channel(ss, STATUS_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
-                ch = Some(Channels { vehicle, dampers, status });
+                let coupling = w.add_channel(cs, COUPLING_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
+                ch = Some(Channels { vehicle, dampers, status, coupling });
                 let mut run = BTreeMap::new();
                 run.insert("run_id".to_string(), info.run_id.clone());
                 run.insert("name".to_string(), info.name.clone());
@@ -265,7 +277,7 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
                     last_t = t;
                     let t_s = r.t_ns as f64 * 1e-9;
                     buf.clear();
-                    serde_json::to_writer(&mut buf, &VehicleRecord { step: r.step, t_s, damper_force_applied_n: r.damper_force_applied_n, signals: r.vehicle }).map_err(|x| x.to_string())?;
+                    serde_json::to_writer(&mut buf, &VehicleRecord { step: r.step, t_s, damper_force_applied_n: r.damper_force_applied_n, damper_force_applied_end_n: r.damper_force_applied_end_n, signals: r.vehicle }).map_err(|x| x.to_string())?;
                     w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c.vehicle, sequence: seq, log_time: t, publish_time: t }, &buf).map_err(e)?;
                     for p in Position::ALL {
                         if let Some(d) = r.dampers[p.index()] {
@@ -273,6 +285,11 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
                             serde_json::to_writer(&mut buf, &DamperRecord { step: r.step, t_s, stroke_m: d.stroke_m, velocity_m_per_s: d.velocity_m_per_s, signals: d.signals }).map_err(|x| x.to_string())?;
                             w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c.dampers[p.index()], sequence: seq, log_time: t, publish_time: t }, &buf).map_err(e)?;
                         }
+                    }
+                    if let Some(m) = monitor.as_mut() {
+                        buf.clear();
+                        serde_json::to_writer(&mut buf, &m.update(&r)).map_err(|x| x.to_string())?;
+                        w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c.coupling, sequence: seq, log_time: t, publish_time: t }, &buf).map_err(e)?;
                     }
                     seq = seq.wrapping_add(1);
                 }
@@ -299,6 +316,12 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
         m.insert("completed_steps".to_string(), o.steps().to_string());
         m.insert("message".to_string(), msg);
         w.write_metadata(&mcap::records::Metadata { name: "outcome".into(), metadata: m }).map_err(e)?;
+        if let Some(m) = &monitor {
+            let sid = w.add_schema("yawdamp.CouplingSummary", "jsonschema", &schema_json::<crate::coupling::CouplingSummary>()).map_err(e)?;
+            let cid = w.add_channel(sid, COUPLING_SUMMARY_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
+            let body = serde_json::to_vec(&m.summary()).map_err(|x| x.to_string())?;
+            w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: 0, log_time: last_t, publish_time: last_t }, &body).map_err(e)?;
+        }
         let computed = metrics.lock().ok().and_then(|g| *g);
         if let Some(mt) = computed {
             let sid = w.add_schema("yawdamp.Metrics", "jsonschema", &schema_json::<vehicle_proc::metrics::Metrics>()).map_err(e)?;

@@ -60,3 +60,12 @@ impl Observer for MetricsObserver {
         self.result = Some(r);
     }
 }
+
+/// The metrics JSON a run writes (`run --metrics`, the study's `<name>.metrics.json`): the
+/// vehicle metrics, and the coupling monitor's verdict as `coupling`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MetricsFile {
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    pub coupling: Option<crate::coupling::CouplingSummary>,
+}

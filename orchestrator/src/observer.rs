@@ -33,6 +33,8 @@ pub struct RunInfo {
     pub participants: Vec<Identity>,
     /// The outputs at t = 0 after initialisation (`step` = 0, `t_ns` = 0).
     pub initial: Option<StepRecord>,
+    /// Thresholds of the coupling-error monitor.
+    pub coupling: crate::coupling::CouplingLimits,
 }
 
 /// One damper's input and output in a step.

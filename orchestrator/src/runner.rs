@@ -97,6 +97,7 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
         mode: if opts.in_process { "in-process".into() } else { "multi-process".into() },
         participants: vec![],
         initial: None,
+        coupling: sc.run.coupling,
     };
     let exec = ExecOptions {
         algorithm: sc.run.algorithm,

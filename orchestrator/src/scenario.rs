@@ -67,6 +67,12 @@ pub struct RunSpec {
     /// Below this wheel–rail vertical force a wheel counts as lifted, N.
     #[serde(default = "default_wheel_lift_q")]
     pub wheel_lift_q_n: f64,
+    /// What an unconverged coupling does: `warn` (default) or `fail` (exit 1, valid MCAP).
+    #[serde(default)]
+    pub on_unconverged_coupling: crate::coupling::OnUnconverged,
+    /// Thresholds of the coupling-error monitor (`[run.coupling]`).
+    #[serde(default)]
+    pub coupling: crate::coupling::CouplingLimits,
 }
 
 fn default_name() -> String {
@@ -174,6 +180,7 @@ impl Validate for Scenario {
         validate::in_range("run", "max_damper_force_n", r.max_damper_force_n, 1.0, 1e8)?;
         validate::in_range("run", "max_wheel_lift_s", r.max_wheel_lift_s, 0.0, 1e6)?;
         validate::in_range("run", "wheel_lift_q_n", r.wheel_lift_q_n, 0.0, 1e9)?;
+        r.coupling.validate("run.coupling")?;
         if r.name.is_empty() || r.name.len() > 64 {
             return Err(ConfigError::new("run.name", &r.name, "must have 1 to 64 characters"));
         }

@@ -3,8 +3,9 @@
 use std::time::Duration;
 use tests::{TestRun, output_within};
 
-fn shared(p: &str) -> String {
-    format!("{}/../../shared/data/{p}", env!("CARGO_MANIFEST_DIR"))
+/// A file of `vehicle-proc/data/` (the vendored profiles).
+fn data(p: &str) -> String {
+    format!("{}/../vehicle-proc/data/{p}", env!("CARGO_MANIFEST_DIR"))
 }
 
 #[test]
@@ -12,7 +13,7 @@ fn conicity_of_the_real_profiles_writes_contact_and_conicity_tables() {
     let run = TestRun::new("con");
     let out = run.path("con");
     let o = output_within(
-        run.tool(&["conicity", "--wheel", &shared("profiles/MBench_S1002_v3.prw"), "--rail", &shared("profiles/MBench_UIC60_v3.prr"), "--out", out.to_str().unwrap()]),
+        run.tool(&["conicity", "--wheel", &data("MBench_S1002_v3.prw"), "--rail", &data("MBench_UIC60_v3.prr"), "--out", out.to_str().unwrap()]),
         Duration::from_secs(60),
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

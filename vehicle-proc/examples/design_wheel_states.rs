@@ -136,9 +136,9 @@ fn write_prw(path: &std::path::Path, p: &Profile, comment: &str) {
 
 fn main() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let shared = dir.join("../../shared/data/profiles");
-    let s1002 = Profile::read_simpack(shared.join("MBench_S1002_v3.prw")).unwrap();
-    let rail = Profile::read_simpack(shared.join("MBench_UIC60_v3.prr")).unwrap();
+    let data = dir.join("data");
+    let s1002 = Profile::read_simpack(data.join("MBench_S1002_v3.prw")).unwrap();
+    let rail = Profile::read_simpack(data.join("MBench_UIC60_v3.prr")).unwrap();
     if std::env::args().any(|a| a == "scan") {
         for t in [0.02, 0.03, 0.04, 0.05, 0.08, 0.1, 0.12] {
             println!("cone t {t}: {:.4}", conicity(&shape(&s1002, t, 0.0), &rail));
@@ -195,7 +195,8 @@ fn main() {
     write_curves(&out, &rail);
 }
 
-/// Writes `<stem>_contact.csv` and `<stem>_conicity.csv` for the shipped files (re-read).
+/// Writes `<stem>_contact.csv`, `<stem>_conicity.csv` and their `.meta.json` sidecars for the
+/// shipped files (re-read).
 fn write_curves(out: &std::path::Path, rail: &Profile) {
     use vehicle_proc::wheelrail::{conicity::standard_amplitudes_m, report::*};
     for name in ["wheel_low_0p04.prw", "wheel_normal_0p10.prw", "wheel_high_0p70.prw"] {

@@ -167,7 +167,7 @@ mod tests {
     use std::path::PathBuf;
 
     fn en15302_dir() -> PathBuf {
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/en15302")
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/reference/en15302")
     }
 
     /// Grid start (mm) of each case, from the data README.
@@ -211,7 +211,7 @@ mod tests {
         assert!(matches!(equivalent_conicity(&dr, 0.0101), Err(ConicityError::OutsideTable { .. })));
     }
 
-    /// EN 15302 Annex E reference cases E1–E9 (data in `shared/data/en15302`): every amplitude
+    /// EN 15302 Annex E reference cases E1–E9 (vendored in `vehicle-proc/data/reference/en15302`): every amplitude
     /// whose orbit stays inside the tabulated Δr range is within the Annex F tolerance
     /// ±min(0.05, 0.5·tan γe) of the reference. Prints which amplitudes were checkable.
     #[test]
@@ -255,5 +255,20 @@ mod tests {
         assert!((d.at(0.0005) - 0.0001).abs() < 1e-12);
         assert!(DeltaR::parse_csv("t", "y_mm,delta_r_mm\n0,0\n0,1\n").is_err());
         assert!(DeltaR::parse_csv("t", "y,dr\n0,0\n1,1\n").is_err());
+    }
+
+    /// Both layouts of a `contact.csv` read the same: the old one (`#` comment lines before the
+    /// header, as written before the metadata moved to `contact.meta.json`; this excerpt is the
+    /// first rows of the shipped `wheel_high_0p70_contact.csv` of that time, verbatim) and the
+    /// plain one (header first). Files of either layout may be in the tree.
+    #[test]
+    fn delta_r_csv_reads_the_commented_and_the_plain_layout() {
+        const OLD: &str = "# contact geometry: wheel wheel_high_0p70.prw / rail MBench_UIC60_v3.prr; gauge 1435 mm, flange back 1353 mm, nominal radius 625 mm\n# y: wheelset lateral displacement (left positive); contact_y_*: contact point on the wheel profile in the profile file's coordinates; contact_track_y_*: in the track frame; angles in rad\n# hertz_*: semi-axes for 1 N (scale with N^(1/3)); second_gap_*: gap at the secondary contact candidate (0 = two-point contact, -1 = no candidate)\ny_mm,delta_r_mm,contact_angle_left_rad,contact_angle_right_rad,rolling_radius_left_mm,rolling_radius_right_mm,contact_y_left_mm,contact_y_right_mm,contact_track_y_left_mm,contact_track_y_right_mm,roll_rad,centre_rise_mm,hertz_a_left_mm_per_n13,hertz_b_left_mm_per_n13,hertz_a_right_mm_per_n13,hertz_b_right_mm_per_n13,second_gap_left_mm,second_gap_right_mm\n-12.0000,-27.493508,0.028781,0.445031,624.44550,651.93901,-27.5647,44.0988,751.9093,-724.8078,-0.0161030,11.970163,2.217087e-1,4.274885e-2,2.596129e-1,2.150689e-2,-1,-1\n-11.9500,-27.432396,0.028593,0.439199,624.44598,651.87838,-27.5539,43.9652,751.9623,-724.8766,-0.0160813,11.955412,2.255611e-1,3.863724e-2,2.593661e-1,2.148645e-2,-1,-1\n-11.9000,-27.411485,0.028422,0.440787,624.44637,651.85786,-27.5451,43.9197,752.0172,-724.8580,-0.0160598,11.940764,2.280733e-1,3.611175e-2,2.594280e-1,2.149158e-2,-1,-1\n";
+        const NEW: &str = "y_mm,delta_r_mm,contact_angle_left_rad,contact_angle_right_rad,rolling_radius_left_mm,rolling_radius_right_mm,contact_y_left_mm,contact_y_right_mm,contact_track_y_left_mm,contact_track_y_right_mm,roll_rad,centre_rise_mm,hertz_a_left_mm_per_n13,hertz_b_left_mm_per_n13,hertz_a_right_mm_per_n13,hertz_b_right_mm_per_n13,second_gap_left_mm,second_gap_right_mm\n-12.0000,-27.493508,0.028781,0.445031,624.44550,651.93901,-27.5647,44.0988,751.9093,-724.8078,-0.0161030,11.970163,2.217087e-1,4.274885e-2,2.596129e-1,2.150689e-2,-1,-1\n-11.9500,-27.432396,0.028593,0.439199,624.44598,651.87838,-27.5539,43.9652,751.9623,-724.8766,-0.0160813,11.955412,2.255611e-1,3.863724e-2,2.593661e-1,2.148645e-2,-1,-1\n-11.9000,-27.411485,0.028422,0.440787,624.44637,651.85786,-27.5451,43.9197,752.0172,-724.8580,-0.0160598,11.940764,2.280733e-1,3.611175e-2,2.594280e-1,2.149158e-2,-1,-1\n";
+        let a = DeltaR::parse_csv("old", OLD).unwrap();
+        let b = DeltaR::parse_csv("new", NEW).unwrap();
+        assert_eq!(a.y_m.len(), 3);
+        assert_eq!((&a.y_m, &a.delta_r_m), (&b.y_m, &b.delta_r_m));
+        assert!((a.y_m[0] + 0.012).abs() < 1e-12 && (a.delta_r_m[0] + 0.027493508).abs() < 1e-12);
     }
 }

@@ -632,7 +632,7 @@ mod tests {
     /// Symmetric profiles give an antisymmetric Δr(y) and mirrored contact angles.
     #[test]
     fn symmetric_profiles_give_antisymmetric_delta_r() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/profiles");
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
         let w = Profile::read_simpack(dir.join("MBench_S1002_v3.prw")).unwrap();
         let r = Profile::read_simpack(dir.join("MBench_UIC60_v3.prr")).unwrap();
         let t = ContactTable::build(&w, &r, &WheelsetParams { y_step_m: 1e-4, ..WheelsetParams::default() }).unwrap();

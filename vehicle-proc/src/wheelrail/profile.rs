@@ -333,7 +333,7 @@ mod tests {
     use super::*;
 
     fn data(p: &str) -> std::path::PathBuf {
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data").join(p)
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(p)
     }
 
     /// The Manchester-benchmark S1002 file after its header keys (`mirror.y = 1`, `inversion = 1`,
@@ -342,7 +342,7 @@ mod tests {
     /// `mbench_contact_positions` note: "prw-file has flange-back at −70mm").
     #[test]
     fn reads_s1002_honouring_mirror_and_units() {
-        let p = Profile::read_simpack(data("profiles/MBench_S1002_v3.prw")).unwrap();
+        let p = Profile::read_simpack(data("MBench_S1002_v3.prw")).unwrap();
         assert_eq!(p.kind, ProfileKind::Wheel);
         assert!((p.y_min_m() + 0.0696).abs() < 2e-4, "{}", p.y_min_m());
         assert!((p.y_max_m() - 0.060).abs() < 1e-6);
@@ -359,10 +359,10 @@ mod tests {
     /// the field side of the head centre).
     #[test]
     fn reads_uic60_rail() {
-        let p = Profile::read_simpack(data("profiles/MBench_UIC60_v3.prr")).unwrap();
+        let p = Profile::read_simpack(data("MBench_UIC60_v3.prr")).unwrap();
         assert_eq!(p.kind, ProfileKind::Rail);
-        assert!(Profile::read_any(data("profiles/MBench_UIC60_v3.prr"), ProfileKind::Wheel).is_err());
-        assert!(Profile::read_any(data("profiles/missing.prr"), ProfileKind::Rail).is_err());
+        assert!(Profile::read_any(data("MBench_UIC60_v3.prr"), ProfileKind::Wheel).is_err());
+        assert!(Profile::read_any(data("missing.prr"), ProfileKind::Rail).is_err());
         let zmin = p.z_m.iter().cloned().fold(f64::MAX, f64::min);
         assert!(zmin.abs() < 1e-6);
         assert!(p.y_min_m() < -0.043 && p.y_max_m() > 0.030);

@@ -210,6 +210,8 @@ fn write_curves(out: &std::path::Path, rail: &Profile) {
         let stem = name.trim_end_matches(".prw");
         std::fs::copy(tmp.join("contact.csv"), out.join(format!("{stem}_contact.csv"))).unwrap();
         std::fs::copy(tmp.join("conicity.csv"), out.join(format!("{stem}_conicity.csv"))).unwrap();
+        std::fs::copy(tmp.join("contact.meta.json"), out.join(format!("{stem}_contact.meta.json"))).unwrap();
+        std::fs::copy(tmp.join("conicity.meta.json"), out.join(format!("{stem}_conicity.meta.json"))).unwrap();
         println!("{name}: plots in {}", tmp.display());
     }
 }

@@ -267,9 +267,11 @@ impl Irregularity {
         Ok(Self { step_m: step, values_m: values })
     }
 
-    /// Writes `s_m, alignment_mm, vertical_mm, cross_level_mm, gauge_mm`.
-    pub fn to_csv(&self, header_comment: &str) -> String {
-        let mut out = format!("# {header_comment}\n# s in m along the track; irregularities in mm (cross level: left minus right rail height)\ns_m,alignment_mm,vertical_mm,cross_level_mm,gauge_mm\n");
+    /// Writes `s_m, alignment_mm, vertical_mm, cross_level_mm, gauge_mm`: one plain header line
+    /// (units in the column names), no comment lines (the description is the report's
+    /// `irregularity.meta.json`, see `report::write_irregularity_of`).
+    pub fn to_csv(&self) -> String {
+        let mut out = String::from("s_m,alignment_mm,vertical_mm,cross_level_mm,gauge_mm\n");
         for i in 0..self.len() {
             out.push_str(&format!(
                 "{:.3},{:.5},{:.5},{:.5},{:.5}\n",
@@ -423,7 +425,7 @@ mod tests {
     #[test]
     fn csv_and_interpolation() {
         let irr = Irregularity::synthesize(&params(Spectrum::GermanLow, 100.0, 1)).unwrap();
-        let back = Irregularity::parse_csv("t", &irr.to_csv("test")).unwrap();
+        let back = Irregularity::parse_csv("t", &irr.to_csv()).unwrap();
         assert!((back.step_m - irr.step_m).abs() < 1e-9);
         for i in 0..irr.len() {
             assert!((back.values_m[1][i] - irr.values_m[1][i]).abs() < 1e-8);

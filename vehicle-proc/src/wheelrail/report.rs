@@ -22,6 +22,23 @@ fn write(path: &Path, text: &str) -> Result<(), ReportError> {
     std::fs::write(path, text).map_err(|source| ReportError::Io { path: path.display().to_string(), source })
 }
 
+/// The sidecar of a CSV file: `<stem>.meta.json` beside `csv` (`conicity.csv` →
+/// `conicity.meta.json`). The CSV files keep one plain header line with the units in the column
+/// names, so that every CSV reader (Python's `csv`, `pandas.read_csv` defaults) gets typed
+/// columns; what the file is, its parameters and its columns' meaning go in the sidecar.
+pub fn meta_path(csv: &Path) -> std::path::PathBuf {
+    let stem = csv.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    csv.with_file_name(format!("{stem}.meta.json"))
+}
+
+/// Writes `text` to `csv` and `meta` (a JSON object) to its sidecar [`meta_path`].
+fn write_csv(csv: &Path, text: &str, meta: &serde_json::Value) -> Result<(), ReportError> {
+    debug_assert!(!text.starts_with('#'), "CSV files carry no comment lines");
+    write(csv, text)?;
+    let json = serde_json::to_string_pretty(meta).unwrap_or_default();
+    write(&meta_path(csv), &(json + "\n"))
+}
+
 fn mkdir(dir: &Path) -> Result<(), ReportError> {
     std::fs::create_dir_all(dir).map_err(|source| ReportError::Io { path: dir.display().to_string(), source })
 }
@@ -45,18 +62,9 @@ pub fn write_conicity(dir: &Path, source: ConicitySource<'_>, amplitudes_m: &[f6
         ConicitySource::DeltaR(d) => d.clone(),
     };
     let mut csv = String::new();
-    match source {
+    let contact_meta = match source {
         ConicitySource::Table(t) => {
             let p = t.params;
-            let _ = writeln!(
-                csv,
-                "# contact geometry: wheel {} / rail {}; gauge {} mm, flange back {} mm, nominal radius {} mm\n# y: wheelset lateral displacement (left positive); contact_y_*: contact point on the wheel profile in the profile file's coordinates; contact_track_y_*: in the track frame; angles in rad\n# hertz_*: semi-axes for 1 N (scale with N^(1/3)); second_gap_*: gap at the secondary contact candidate (0 = two-point contact, -1 = no candidate)",
-                t.profiles[0].name,
-                t.profiles[2].name,
-                p.track_gauge_m * 1e3,
-                p.flange_back_m * 1e3,
-                p.nominal_radius_m * 1e3
-            );
             csv.push_str("y_mm,delta_r_mm,contact_angle_left_rad,contact_angle_right_rad,rolling_radius_left_mm,rolling_radius_right_mm,contact_y_left_mm,contact_y_right_mm,contact_track_y_left_mm,contact_track_y_right_mm,roll_rad,centre_rise_mm,hertz_a_left_mm_per_n13,hertz_b_left_mm_per_n13,hertz_a_right_mm_per_n13,hertz_b_right_mm_per_n13,second_gap_left_mm,second_gap_right_mm\n");
             for r in t.rows() {
                 let g = &r.geometry;
@@ -84,28 +92,57 @@ pub fn write_conicity(dir: &Path, source: ConicitySource<'_>, amplitudes_m: &[f6
                     sg(r.second_gap_m[1]),
                 );
             }
+            serde_json::json!({
+                "description": "wheel–rail contact geometry of a wheelset (both wheels) against its lateral displacement",
+                "wheel_profile": t.profiles[0].name,
+                "rail_profile": t.profiles[2].name,
+                "track_gauge_mm": p.track_gauge_m * 1e3,
+                "flange_back_mm": p.flange_back_m * 1e3,
+                "nominal_radius_mm": p.nominal_radius_m * 1e3,
+                "columns": {
+                    "y_mm": "wheelset lateral displacement (left positive)",
+                    "delta_r_mm": "rolling-radius difference r_L − r_R",
+                    "contact_angle_*_rad": "contact angle of the left/right wheel",
+                    "rolling_radius_*_mm": "rolling radius of the left/right wheel",
+                    "contact_y_*_mm": "contact point on the wheel profile, in the profile file's coordinates",
+                    "contact_track_y_*_mm": "contact point in the track frame",
+                    "roll_rad": "wheelset roll angle",
+                    "centre_rise_mm": "rise of the wheelset centre",
+                    "hertz_*_mm_per_n13": "Hertz contact-ellipse semi-axes a, b for a normal force of 1 N (scale with N^(1/3))",
+                    "second_gap_*_mm": "gap at the secondary contact candidate (0 = two-point contact, -1 = no candidate)"
+                }
+            })
         }
         ConicitySource::DeltaR(d) => {
-            csv.push_str("# rolling-radius difference as given\ny_mm,delta_r_mm\n");
+            csv.push_str("y_mm,delta_r_mm\n");
             for (y, v) in d.y_m.iter().zip(&d.delta_r_m) {
                 let _ = writeln!(csv, "{:.4},{:.6}", y * 1e3, v * 1e3);
             }
+            serde_json::json!({
+                "description": "rolling-radius difference as given (the --delta-r input)",
+                "columns": { "y_mm": "wheelset lateral displacement (left positive)", "delta_r_mm": "rolling-radius difference r_L − r_R" }
+            })
         }
-    }
-    write(&dir.join("contact.csv"), &csv)?;
+    };
+    write_csv(&dir.join("contact.csv"), &csv, &contact_meta)?;
     let curve = conicity_curve(&dr, amplitudes_m);
-    let mut c = String::from("# EN 15302 equivalent conicity (Annex B, nonlinear kinematic equation); amplitude = half peak-to-peak wheelset displacement\n");
-    let skipped: Vec<String> = curve.iter().filter(|(_, v)| v.is_none()).map(|(a, _)| format!("{:.1}", a * 1e3)).collect();
-    if !skipped.is_empty() {
-        let _ = writeln!(c, "# omitted (orbit leaves the tabulated Δr range): {} mm", skipped.join(", "));
-    }
-    c.push_str("amplitude_mm,conicity\n");
+    let skipped: Vec<f64> = curve.iter().filter(|(_, v)| v.is_none()).map(|(a, _)| (a * 1e4).round() / 10.0).collect();
+    let conicity_meta = serde_json::json!({
+        "description": "EN 15302 equivalent conicity (Annex B, nonlinear kinematic equation)",
+        "omitted_amplitudes_mm": skipped,
+        "omitted_reason": "the wheelset orbit leaves the tabulated Δr range",
+        "columns": {
+            "amplitude_mm": "wheelset amplitude, half the peak-to-peak lateral displacement",
+            "conicity": "equivalent conicity tan γe (dimensionless)"
+        }
+    });
+    let mut c = String::from("amplitude_mm,conicity\n");
     for (a, v) in &curve {
         if let Some(v) = v {
             let _ = writeln!(c, "{:.3},{:.5}", a * 1e3, v);
         }
     }
-    write(&dir.join("conicity.csv"), &c)?;
+    write_csv(&dir.join("conicity.csv"), &c, &conicity_meta)?;
     let dr_pts: Vec<(f64, f64)> = dr.y_m.iter().zip(&dr.delta_r_m).map(|(y, v)| (y * 1e3, v * 1e3)).collect();
     let con_pts: Vec<(f64, f64)> = curve.iter().filter_map(|(a, v)| v.map(|v| (a * 1e3, v))).collect();
     let mut panels = vec![(
@@ -158,15 +195,42 @@ pub fn write_irregularity_of(dir: &Path, irr: &Irregularity, p: &IrregularityPar
     let rms = irr.rms_m();
     let (f0, f1) = (1.0 / p.max_wavelength_m, 1.0 / p.min_wavelength_m);
     let target_rms: Vec<f64> = Component::ALL.iter().map(|&c| p.spectrum.band_variance_m2(c, f0, f1, p.half_base_m).sqrt()).collect();
-    let comment = format!(
-        "{:?} spectrum, seed {}, wavelengths {}–{} m, step {} m; rms (mm) alignment {:.3}, vertical {:.3}, cross level {:.3}, gauge {:.3}; target √∫G df {:.3}, {:.3}, {:.3}, {:.3}",
-        p.spectrum, p.seed, p.min_wavelength_m, p.max_wavelength_m, p.step_m, rms[0] * 1e3, rms[1] * 1e3, rms[2] * 1e3, rms[3] * 1e3, target_rms[0] * 1e3, target_rms[1] * 1e3, target_rms[2] * 1e3, target_rms[3] * 1e3
-    );
-    write(&dir.join("irregularity.csv"), &irr.to_csv(&comment))?;
+    let realisation = serde_json::json!({
+        "spectrum": format!("{:?}", p.spectrum),
+        "seed": p.seed,
+        "min_wavelength_m": p.min_wavelength_m,
+        "max_wavelength_m": p.max_wavelength_m,
+        "step_m": p.step_m,
+        "rms_mm": { "alignment": rms[0] * 1e3, "vertical": rms[1] * 1e3, "cross_level": rms[2] * 1e3, "gauge": rms[3] * 1e3 },
+        "target_rms_mm": { "alignment": target_rms[0] * 1e3, "vertical": target_rms[1] * 1e3, "cross_level": target_rms[2] * 1e3, "gauge": target_rms[3] * 1e3 },
+        "target_rms_definition": "√∫G df over the wavelength band"
+    });
+    let irr_meta = serde_json::json!({
+        "description": "synthesised track irregularities by distance along the track",
+        "realisation": realisation,
+        "columns": {
+            "s_m": "distance along the track",
+            "alignment_mm": "lateral alignment",
+            "vertical_mm": "vertical profile",
+            "cross_level_mm": "cross level, left minus right rail height",
+            "gauge_mm": "gauge deviation"
+        }
+    });
+    write_csv(&dir.join("irregularity.csv"), &irr.to_csv(), &irr_meta)?;
     let seg = (irr.len() / 4).max(64);
     let est: Vec<Vec<(f64, f64)>> = (0..4).map(|c| welch_psd(&irr.values_m[c], irr.step_m, seg)).collect();
-    let mut csv = format!(
-        "# {comment}\n# one-sided PSD G(f), m²/(1/m) (cross level as left-minus-right height); Welch estimate (Hann, {seg}-sample segments, 50 % overlap) and target\nf_1_per_m,alignment_est,alignment_target,vertical_est,vertical_target,cross_level_est,cross_level_target,gauge_est,gauge_target\n"
+    let psd_meta = serde_json::json!({
+        "description": "one-sided PSD G(f) of the realisation (Welch estimate) beside the target spectrum; cross level as left-minus-right height",
+        "welch": { "window": "Hann", "segment_samples": seg, "overlap": 0.5 },
+        "realisation": realisation,
+        "columns": {
+            "f_1_per_m": "spatial frequency",
+            "*_est_m2_per_1_per_m": "Welch estimate of the realisation, m²/(1/m)",
+            "*_target_m2_per_1_per_m": "target spectrum, m²/(1/m)"
+        }
+    });
+    let mut csv = String::from(
+        "f_1_per_m,alignment_est_m2_per_1_per_m,alignment_target_m2_per_1_per_m,vertical_est_m2_per_1_per_m,vertical_target_m2_per_1_per_m,cross_level_est_m2_per_1_per_m,cross_level_target_m2_per_1_per_m,gauge_est_m2_per_1_per_m,gauge_target_m2_per_1_per_m\n",
     );
     for (k, &(f, _)) in est[0].iter().enumerate() {
         let _ = write!(csv, "{f:.6}");
@@ -175,7 +239,7 @@ pub fn write_irregularity_of(dir: &Path, irr: &Irregularity, p: &IrregularityPar
         }
         csv.push('\n');
     }
-    write(&dir.join("psd.csv"), &csv)?;
+    write_csv(&dir.join("psd.csv"), &csv, &psd_meta)?;
     let panels: Vec<(Figure, Vec<Series>)> = Component::ALL
         .iter()
         .enumerate()
@@ -198,7 +262,15 @@ mod tests {
     use super::*;
     use crate::wheelrail::conicity::standard_amplitudes_m;
 
-    /// The writers produce the documented files with the documented columns.
+    fn meta(csv: &Path) -> serde_json::Value {
+        let p = meta_path(csv);
+        serde_json::from_str(&std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))).unwrap()
+    }
+
+    /// The writers produce the documented files with the documented columns: plain CSV (one
+    /// header line, units in the names, numbers only) and the metadata in `<stem>.meta.json`.
+    /// Validated against the writers' documented layout; the Δr input is a cone of conicity 0.1
+    /// (closed form: tan γe = 0.1 at every amplitude inside the table).
     #[test]
     fn writes_conicity_and_irregularity_reports() {
         let dir = std::env::temp_dir().join(format!("wheelrail-report-{}", std::process::id()));
@@ -208,19 +280,39 @@ mod tests {
         assert!((curve[20].1.unwrap() - 0.1).abs() < 1e-6);
         assert!(curve.last().unwrap().1.is_none());
         let c = std::fs::read_to_string(dir.join("c/conicity.csv")).unwrap();
-        assert!(c.contains("amplitude_mm,conicity\n1.000,0.10000\n") && c.contains("\n3.000,0.10000\n"), "{c}");
+        assert!(c.starts_with("amplitude_mm,conicity\n1.000,0.10000\n") && c.contains("\n3.000,0.10000\n"), "{c}");
+        // The amplitudes whose orbit leaves the ±7 mm table are named in the sidecar, not the CSV.
+        let m = meta(&dir.join("c/conicity.csv"));
+        let omitted: Vec<f64> = m["omitted_amplitudes_mm"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        assert_eq!(omitted.len(), curve.iter().filter(|(_, v)| v.is_none()).count());
+        assert!(omitted.contains(&7.5), "{omitted:?}");
         let t = crate::wheelrail::states::contact_table(crate::wheelrail::states::WheelRailState::Normal);
         write_conicity(&dir.join("t"), ConicitySource::Table(&t), &standard_amplitudes_m()).unwrap();
         let contact = std::fs::read_to_string(dir.join("t/contact.csv")).unwrap();
-        assert!(contact.contains("y_mm,delta_r_mm,contact_angle_left_rad,contact_angle_right_rad,rolling_radius_left_mm,rolling_radius_right_mm,contact_y_left_mm,contact_y_right_mm"));
+        assert_eq!(meta(&dir.join("t/contact.csv"))["wheel_profile"], "wheel_normal_0p10.prw");
+        assert!(contact.starts_with("y_mm,delta_r_mm,contact_angle_left_rad,contact_angle_right_rad,rolling_radius_left_mm,rolling_radius_right_mm,contact_y_left_mm,contact_y_right_mm"));
         for f in ["profiles.png", "delta_r_conicity.png"] {
             assert!(std::fs::metadata(dir.join("t").join(f)).unwrap().len() > 1000);
         }
         let irr = write_irregularity(&dir.join("i"), Spectrum::Tbt3352, 400.0, 5, (2.0, 200.0)).unwrap();
         assert_eq!(irr.len(), 1600);
         let csv = std::fs::read_to_string(dir.join("i/irregularity.csv")).unwrap();
-        assert!(csv.contains("s_m,alignment_mm,vertical_mm,cross_level_mm,gauge_mm"));
-        assert!(std::fs::read_to_string(dir.join("i/psd.csv")).unwrap().contains("f_1_per_m,alignment_est,alignment_target"));
+        assert!(csv.starts_with("s_m,alignment_mm,vertical_mm,cross_level_mm,gauge_mm\n"));
+        assert_eq!(meta(&dir.join("i/irregularity.csv"))["realisation"]["seed"], 5);
+        let psd = std::fs::read_to_string(dir.join("i/psd.csv")).unwrap();
+        assert!(psd.starts_with("f_1_per_m,alignment_est_m2_per_1_per_m,alignment_target_m2_per_1_per_m,"), "{}", psd.lines().next().unwrap());
+        assert_eq!(meta(&dir.join("i/psd.csv"))["welch"]["segment_samples"], 400);
+        // Every CSV is one header line and numeric rows: no comment line anywhere.
+        for f in ["c/contact.csv", "c/conicity.csv", "t/contact.csv", "t/conicity.csv", "i/irregularity.csv", "i/psd.csv"] {
+            let text = std::fs::read_to_string(dir.join(f)).unwrap();
+            assert!(!text.lines().any(|l| l.trim_start().starts_with('#')), "{f} has a comment line");
+            let n = text.lines().next().unwrap().split(',').count();
+            for (k, l) in text.lines().enumerate().skip(1) {
+                let cells: Vec<&str> = l.split(',').collect();
+                assert_eq!(cells.len(), n, "{f} line {}", k + 1);
+                assert!(cells.iter().all(|c| c.parse::<f64>().is_ok()), "{f} line {}: {l}", k + 1);
+            }
+        }
         assert!(std::fs::metadata(dir.join("i/psd.png")).unwrap().len() > 1000);
         std::fs::remove_dir_all(&dir).unwrap();
     }

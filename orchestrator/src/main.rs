@@ -1,6 +1,8 @@
 //! `orchestrator`: the yawdamp command line. Exit status: 0 done, 1 the run failed, 2 bad
 //! input (nothing was started), 130 interrupted.
 
+#[macro_use]
+mod output;
 mod cli;
 mod commands;
 
@@ -9,11 +11,12 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = cli::Cli::parse();
-    match commands::dispatch(cli) {
+    let code = match commands::dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
-    }
+    };
+    if output::failed() { ExitCode::FAILURE } else { code }
 }

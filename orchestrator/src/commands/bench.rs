@@ -32,9 +32,9 @@ pub fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
     let t0 = std::time::Instant::now();
     match orchestrator::bench::run_bench(&file, &opts, jobs, &a.out) {
         Ok(rows) => {
-            println!("{:<28} {:>9} {:>8} {:>6} {:>6} {:>10} {:>10}", "point", "ampl_mm", "freq_hz", "dvr", "dvr_lp", "F_reb_kN", "F_com_kN");
+            out!("{:<28} {:>9} {:>8} {:>6} {:>6} {:>10} {:>10}", "point", "ampl_mm", "freq_hz", "dvr", "dvr_lp", "F_reb_kN", "F_com_kN");
             for (p, r, _) in &rows {
-                println!(
+                out!(
                     "{:<28} {:>9.2} {:>8.3} {:>6.3} {:>6.3} {:>10.2} {:>10.2}",
                     p.label,
                     p.amplitude_m * 1e3,

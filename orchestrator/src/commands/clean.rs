@@ -6,6 +6,6 @@ use std::process::ExitCode;
 pub fn run(a: CleanArgs) -> anyhow::Result<ExitCode> {
     let ipc = transport::Ipc::new("clean", &a.iox_prefix)?;
     let n = ipc.cleanup_dead_nodes();
-    println!("removed the resources of {n} dead iceoryx2 node(s) under prefix {}", a.iox_prefix);
+    out!("removed the resources of {n} dead iceoryx2 node(s) under prefix {}", a.iox_prefix);
     Ok(ExitCode::SUCCESS)
 }

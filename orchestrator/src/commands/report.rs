@@ -22,7 +22,7 @@ pub fn run(a: ReportArgs) -> anyhow::Result<ExitCode> {
             return Ok(ExitCode::FAILURE);
         }
     };
-    println!("{}", serde_json::to_string_pretty(&m)?);
+    out!("{}", serde_json::to_string_pretty(&m)?);
     for f in &files {
         eprintln!("wrote {}", f.display());
     }

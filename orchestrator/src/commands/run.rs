@@ -38,7 +38,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         return Ok(bad_input(e));
     }
     if a.print_scenario {
-        print!("{}", sc.to_toml());
+        out_raw!("{}", sc.to_toml());
         return Ok(ExitCode::SUCCESS);
     }
     let (inject_nan, inject_nan_vehicle) = match a.inject_nan.as_deref() {
@@ -88,6 +88,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         observers.push(&mut progress);
         run_scenario(&sc, &opts, &mut observers)
     };
+    // A requested metrics file that is not written fails the run (exit 1), with the reason.
+    let mut metrics_failed = false;
     if let (Some(m), Some(path)) = (&metrics, &a.metrics) {
         match &m.result {
             Some(Ok(mt)) => {
@@ -98,8 +100,14 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
                 std::fs::write(path, json + "\n").map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
                 eprintln!("metrics: {}", path.display());
             }
-            Some(Err(e)) => eprintln!("error: metrics: {e}"),
-            None => {}
+            Some(Err(e)) => {
+                eprintln!("error: metrics: {e}; {} not written", path.display());
+                metrics_failed = true;
+            }
+            None => {
+                eprintln!("error: metrics: not computed (the run did not complete); {} not written", path.display());
+                metrics_failed = true;
+            }
         }
     }
     if let Some(Err(e)) = logger.result() {
@@ -122,7 +130,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
                 let q = |f: f64| v[((v.len() - 1) as f64 * f) as usize] as f64 / 1e3;
                 eprintln!("step wall time: p50 {:.1} us, p99 {:.1} us, max {:.1} us", q(0.5), q(0.99), q(1.0));
             }
-            Ok(if matches!(logger.result(), Some(Err(_))) { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+            Ok(if metrics_failed || matches!(logger.result(), Some(Err(_))) { ExitCode::FAILURE } else { ExitCode::SUCCESS })
         }
         Err(RunnerError::Run(e @ RunError::Interrupted { .. })) => {
             eprintln!("{e}; log {}", a.out.display());

@@ -55,11 +55,11 @@ pub fn conicity(a: ConicityArgs) -> anyhow::Result<ExitCode> {
         };
         write_conicity(&a.out, ConicitySource::Table(&table), &amps)?
     };
-    println!("amplitude_mm  conicity");
+    out!("amplitude_mm  conicity");
     for (y, c) in &curve {
         match c {
-            Some(c) => println!("{:>12.2}  {c:.4}", y * 1e3),
-            None => println!("{:>12.2}  (orbit leaves the tabulated range)", y * 1e3),
+            Some(c) => out!("{:>12.2}  {c:.4}", y * 1e3),
+            None => out!("{:>12.2}  (orbit leaves the tabulated range)", y * 1e3),
         }
     }
     eprintln!("wrote {}/contact.csv, conicity.csv and plots", a.out.display());
@@ -77,7 +77,7 @@ pub fn irregularity(a: IrregularityArgs) -> anyhow::Result<ExitCode> {
     match write_irregularity(&a.out, spectrum, a.length_m, a.seed, (a.min_wavelength_m, a.max_wavelength_m)) {
         Ok(irr) => {
             let r = irr.rms_m();
-            println!("rms (mm): alignment {:.3}, vertical {:.3}, cross level {:.3}, gauge {:.3}", r[0] * 1e3, r[1] * 1e3, r[2] * 1e3, r[3] * 1e3);
+            out!("rms (mm): alignment {:.3}, vertical {:.3}, cross level {:.3}, gauge {:.3}", r[0] * 1e3, r[1] * 1e3, r[2] * 1e3, r[3] * 1e3);
             eprintln!("wrote {}/irregularity.csv, psd.csv, psd.png", a.out.display());
             Ok(ExitCode::SUCCESS)
         }

@@ -1,0 +1,68 @@
+//! Exit statuses of the CLI in the cases of issue 18: a run whose requested metrics cannot be
+//! computed fails (1, "the run failed"), and a closed standard output (`| head`) is a clean end.
+
+use std::process::{Command, Stdio};
+use std::time::Duration;
+use tests::{TestRun, output_within, wait_output};
+
+/// README "Exit status": 1 means the run failed. `--metrics FILE` on a 2 s run of the default
+/// locomotive scenario cannot be computed (the Sperling window is 5 s, the Welch segment 4 s), so
+/// the command must exit 1, say why, and not leave the file (before: error printed, exit 0).
+#[test]
+fn run_whose_metrics_cannot_be_computed_exits_1_with_the_reason() {
+    let run = TestRun::new("metrics-short");
+    let out = run.path("run.mcap");
+    let metrics = run.path("m.json");
+    let o = output_within(run.orchestrator(&["run", "--duration", "2", "--out", out.to_str().unwrap(), "--metrics", metrics.to_str().unwrap()]), Duration::from_secs(120));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("error: metrics:") && err.contains("m.json not written"), "{err}");
+    assert!(err.to_lowercase().contains("window") || err.to_lowercase().contains("segment"), "the reason (too short a record) is named: {err}");
+    assert!(!metrics.exists(), "no metrics file may be left");
+    run.assert_clean();
+}
+
+/// Runs `c` with its standard output a pipe whose reading end is closed at once (what `| head`
+/// does after its lines, at the worst moment), and returns (status code, stderr).
+fn with_closed_stdout(mut c: Command) -> (Option<i32>, String) {
+    let mut child = c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("spawn");
+    drop(child.stdout.take());
+    let o = wait_output(child, Duration::from_secs(120));
+    (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+/// `orchestrator bench | head` panicked with exit 101 (broken pipe). With standard output gone,
+/// every command that prints results (bench, conicity, irregularity, run --print-scenario)
+/// exits 0 and does its work (the bench still writes results.csv). Validated against the
+/// documented exit statuses (0 done).
+#[test]
+fn closed_standard_output_is_a_clean_exit() {
+    let run = TestRun::new("epipe");
+    let bench = run.scenario(
+        "bench.toml",
+        "coupling_step_s = 0.001\n[[points]]\nlabel = \"c800-2mm-5Hz\"\ngroup = \"dynamic\"\nmodel = { model = \"c800\" }\namplitude_m = 0.002\nfrequency_hz = 5.0\n",
+    );
+    let bench_out = run.path("bench");
+    let (code, err) = with_closed_stdout(run.orchestrator(&["bench", bench.to_str().unwrap(), "--out", bench_out.to_str().unwrap(), "--jobs", "1"]));
+    assert_eq!(code, Some(0), "bench: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(bench_out.join("results.csv").is_file());
+    let mut cone = String::from("y_mm,delta_r_mm\n");
+    for i in -80..=80 {
+        cone.push_str(&format!("{},{}\n", i as f64 * 0.1, 0.02 * i as f64));
+    }
+    let cone = run.scenario("cone.csv", &cone);
+    let con_out = run.path("con");
+    let irr_out = run.path("irr");
+    for (what, c) in [
+        ("conicity", run.tool(&["conicity", "--delta-r", cone.to_str().unwrap(), "--out", con_out.to_str().unwrap()])),
+        ("irregularity", run.tool(&["irregularity", "--length-m", "200", "--out", irr_out.to_str().unwrap()])),
+        ("run --print-scenario", run.tool(&["run", "--print-scenario"])),
+    ] {
+        let (code, err) = with_closed_stdout(c);
+        assert_eq!(code, Some(0), "{what}: {err}");
+        assert!(!err.contains("panicked"), "{what}: {err}");
+    }
+    assert!(con_out.join("conicity.csv").is_file() && irr_out.join("psd.csv").is_file());
+    run.assert_clean();
+}

@@ -58,7 +58,8 @@ fn vendored_reference_data_is_complete_with_notices() {
     for case in 1..=9 {
         for f in [format!("dr_ce_E{case}.dat"), format!("ben_E{case}.dat")] {
             let text = std::fs::read_to_string(data.join("reference/en15302").join(&f)).unwrap_or_else(|e| panic!("{f}: {e}"));
-            let n = text.split_whitespace().map(|v| v.parse::<f64>().unwrap_or_else(|_| panic!("{f}: not a number: {v}"))).count();
+            let values: Vec<f64> = text.split_whitespace().map(|v| v.parse::<f64>().unwrap_or_else(|_| panic!("{f}: not a number: {v}"))).collect();
+            let n = values.len();
             assert!(n > 100, "{f}: only {n} numbers");
         }
     }

@@ -324,9 +324,11 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
         }
         let computed = metrics.lock().ok().and_then(|g| *g);
         if let Some(mt) = computed {
-            let sid = w.add_schema("yawdamp.Metrics", "jsonschema", &schema_json::<vehicle_proc::metrics::Metrics>()).map_err(e)?;
+            let sid = w.add_schema("yawdamp.Metrics", "jsonschema", &schema_json::<crate::metrics_obs::MetricsFile>()).map_err(e)?;
             let cid = w.add_channel(sid, METRICS_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
-            let body = serde_json::to_vec(&mt).map_err(|x| x.to_string())?;
+            // The same record as the run's metrics JSON: the metrics and the coupling verdict.
+            let file = crate::metrics_obs::MetricsFile { metrics: mt, coupling: monitor.as_ref().map(|m| m.summary()) };
+            let body = serde_json::to_vec(&file).map_err(|x| x.to_string())?;
             w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: 0, log_time: last_t, publish_time: last_t }, &body).map_err(e)?;
         }
     }

@@ -63,7 +63,7 @@ impl Observer for MetricsObserver {
 
 /// The metrics JSON a run writes (`run --metrics`, the study's `<name>.metrics.json`): the
 /// vehicle metrics, and the coupling monitor's verdict as `coupling`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 pub struct MetricsFile {
     #[serde(flatten)]
     pub metrics: Metrics,

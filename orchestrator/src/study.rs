@@ -18,7 +18,8 @@
 //! ```
 
 use crate::mcap_log::McapLogger;
-use crate::metrics_obs::MetricsObserver;
+use crate::coupling::CouplingObserver;
+use crate::metrics_obs::{MetricsFile, MetricsObserver};
 use crate::observer::Observer;
 use crate::runner::{RunOptions, run_scenario};
 use crate::scenario::Scenario;
@@ -225,6 +226,8 @@ impl RunPaths {
 #[derive(Debug, Clone)]
 pub struct RunResult {
     pub metrics: Metrics,
+    /// The coupling monitor's verdict (`None` for a skipped run whose file predates it).
+    pub coupling: Option<crate::coupling::CouplingSummary>,
     /// The run was skipped: its key matched and its outputs were present.
     pub skipped: bool,
 }
@@ -235,9 +238,9 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
         && std::fs::read_to_string(&paths.key).ok().as_deref() == Some(key)
         && paths.mcap.is_file()
         && let Ok(text) = std::fs::read_to_string(&paths.metrics)
-        && let Ok(m) = serde_json::from_str::<Metrics>(&text)
+        && let Ok(m) = serde_json::from_str::<MetricsFile>(&text)
     {
-        return Ok(RunResult { metrics: m, skipped: true });
+        return Ok(RunResult { metrics: m.metrics, coupling: m.coupling, skipped: true });
     }
     let _ = std::fs::remove_file(&paths.key);
     let mut logger = McapLogger::create(&paths.mcap).map_err(|e| format!("{}: {e}", paths.mcap.display()))?;
@@ -249,8 +252,9 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
         Some(base) => format!("{base}-{name}"),
         None => format!("{}-{name}", crate::runner::new_run_id()),
     });
+    let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
-        let mut obs: Vec<&mut dyn Observer> = vec![&mut metrics, &mut logger];
+        let mut obs: Vec<&mut dyn Observer> = vec![&mut coupling, &mut metrics, &mut logger];
         run_scenario(sc, &opts, &mut obs)
     };
     result.map_err(|e| format!("{e}; log of the completed steps: {}", paths.mcap.display()))?;
@@ -262,10 +266,11 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
         Some(Err(e)) => return Err(format!("metrics: {e}")),
         None => return Err("metrics: not computed".into()),
     };
-    let json = serde_json::to_string_pretty(&m).map_err(|e| e.to_string())?;
+    let file = MetricsFile { metrics: m, coupling: coupling.summary };
+    let json = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
     std::fs::write(&paths.metrics, json + "\n").map_err(|e| format!("{}: {e}", paths.metrics.display()))?;
     std::fs::write(&paths.key, key).map_err(|e| format!("{}: {e}", paths.key.display()))?;
-    Ok(RunResult { metrics: m, skipped: false })
+    Ok(RunResult { metrics: m, coupling: file.coupling, skipped: false })
 }
 
 #[cfg(test)]

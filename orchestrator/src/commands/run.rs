@@ -3,9 +3,10 @@
 use crate::cli::RunArgs;
 use crate::commands::{EXIT_INTERRUPTED, bad_input, stop_flag};
 use orchestrator::RunError;
+use orchestrator::coupling::{CouplingObserver, OnUnconverged};
 use orchestrator::mcap_log::McapLogger;
 use orchestrator::observer::Observer;
-use orchestrator::metrics_obs::MetricsObserver;
+use orchestrator::metrics_obs::{MetricsFile, MetricsObserver};
 use orchestrator::progress::Progress;
 use orchestrator::runner::{RunOptions, RunnerError, run_scenario};
 use orchestrator::scenario::Scenario;
@@ -78,9 +79,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         sc.run.algorithm.name(),
         a.out.display()
     );
+    let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
         let mut progress = Progress::new();
-        let mut observers: Vec<&mut dyn Observer> = Vec::new();
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut coupling];
         if let Some(m) = metrics.as_mut() {
             observers.push(m);
         }
@@ -93,7 +95,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     if let (Some(m), Some(path)) = (&metrics, &a.metrics) {
         match &m.result {
             Some(Ok(mt)) => {
-                let json = serde_json::to_string_pretty(mt)?;
+                let json = serde_json::to_string_pretty(&MetricsFile { metrics: *mt, coupling: coupling.summary.clone() })?;
                 if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
                     std::fs::create_dir_all(dir)?;
                 }
@@ -113,6 +115,29 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     if let Some(Err(e)) = logger.result() {
         eprintln!("error: MCAP log: {e}");
     }
+    // The coupling verdict of a completed run: printed, a warning or (on_unconverged_coupling =
+    // "fail") exit 1 when not converged.
+    let mut coupling_failed = false;
+    if let (Ok(_), Some(c)) = (&result, &coupling.summary) {
+        let worst = c.interfaces.iter().map(|(_, i)| i.energy_residual).fold(0.0, f64::max);
+        let worst_hf = c.interfaces.iter().map(|(_, i)| i.hf_fraction).fold(0.0, f64::max);
+        eprintln!(
+            "coupling: {} (largest energy residual {worst:.2e}, limit {}; largest force variance above {} Hz {worst_hf:.3}, limit {})",
+            if c.converged { "converged" } else { "NOT converged" },
+            c.limits.max_energy_residual,
+            c.limits.hf_cutoff_hz,
+            c.limits.max_hf_fraction
+        );
+        if let Some(w) = c.warning() {
+            match sc.run.on_unconverged_coupling {
+                OnUnconverged::Warn => eprintln!("warning: {w}"),
+                OnUnconverged::Fail => {
+                    eprintln!("error: {w} (run.on_unconverged_coupling = \"fail\")");
+                    coupling_failed = true;
+                }
+            }
+        }
+    }
     match result {
         Ok(summary) => {
             let sim = sc.steps() as f64 * sc.run.step_s;
@@ -130,7 +155,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
                 let q = |f: f64| v[((v.len() - 1) as f64 * f) as usize] as f64 / 1e3;
                 eprintln!("step wall time: p50 {:.1} us, p99 {:.1} us, max {:.1} us", q(0.5), q(0.99), q(1.0));
             }
-            Ok(if metrics_failed || matches!(logger.result(), Some(Err(_))) { ExitCode::FAILURE } else { ExitCode::SUCCESS })
+            Ok(if metrics_failed || coupling_failed || matches!(logger.result(), Some(Err(_))) { ExitCode::FAILURE } else { ExitCode::SUCCESS })
         }
         Err(RunnerError::Run(e @ RunError::Interrupted { .. })) => {
             eprintln!("{e}; log {}", a.out.display());

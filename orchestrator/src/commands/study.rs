@@ -98,11 +98,17 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
     let runs_wall = t0.elapsed().as_secs_f64();
     let mut failures: Vec<String> = Vec::new();
     let mut done: Vec<(&Job, Metrics)> = Vec::new();
+    // The coupling monitor's verdict per run name (marked in the tables and the report).
+    let mut unconverged: Vec<String> = Vec::new();
     let mut skipped = 0;
     for (i, r) in results.into_iter().enumerate() {
         match (&resolved[i], r) {
             (Ok(j), Ok(rr)) => {
                 skipped += rr.skipped as usize;
+                if let Some(w) = rr.coupling.as_ref().and_then(|c| c.warning()) {
+                    eprintln!("warning: {}: {w}", j.run.name);
+                    unconverged.push(format!("{}: {w}", j.run.name));
+                }
                 done.push((j, rr.metrics));
             }
             // A run that did not resolve returned its resolution error as its result.
@@ -124,8 +130,13 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
         }
     }
 
-    let tables = write_tables(&out, &done)?;
+    let tables = write_tables(&out, &done, &unconverged)?;
     let mut notes = Vec::new();
+    if unconverged.is_empty() {
+        notes.push("Coupling: the monitor (energy residual and spectral check, `orchestrator/src/coupling.rs`) judged every run converged (`coupling_converged` = yes in the tables).".to_string());
+    } else {
+        notes.push(format!("Coupling NOT converged in {} run(s) (`coupling_converged` = NO; their figures are coupling artefacts until re-run with a smaller step): {}", unconverged.len(), unconverged.join("; ")));
+    }
     let figures = match figures(&out, &done, &mut notes) {
         Ok(f) => f,
         Err(e) => {
@@ -162,8 +173,10 @@ fn csv_and_md(header: &[&str], rows: &[Vec<String>]) -> (String, String) {
     (csv, md)
 }
 
-fn write_tables(out: &Path, done: &[(&Job, Metrics)]) -> anyhow::Result<Tables> {
+fn write_tables(out: &Path, done: &[(&Job, Metrics)], unconverged: &[String]) -> anyhow::Result<Tables> {
     let g = |x: f64| format!("{x:.6}");
+    // "yes" when the coupling monitor judged the run converged, "NO" otherwise.
+    let conv = |j: &Job| if unconverged.iter().any(|u| u.starts_with(&format!("{}: ", j.run.name))) { "NO".to_string() } else { "yes".to_string() };
     let mut markdown = Vec::new();
     let mut write = |name: &str, header: &[&str], rows: Vec<Vec<String>>| -> anyhow::Result<()> {
         let (csv, md) = csv_and_md(header, &rows);
@@ -189,6 +202,7 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)]) -> anyhow::Result<Tables> 
             "frame_lateral_accel_max_mps2",
             "fsd_aux_travel_max_mm",
             "fsd_bypass_open_fraction",
+            "coupling_converged",
         ],
         of(Table::Straight)
             .map(|(j, m)| {
@@ -201,13 +215,14 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)]) -> anyhow::Result<Tables> 
                     g(m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])),
                     travel_mm(m),
                     open(m),
+                    conv(j),
                 ]
             })
             .collect(),
     )?;
     write(
         "boss_height.csv",
-        &["boss_height_mm", "conicity", "ride_index_lateral", "frame_lateral_accel_max_mps2", "fsd_aux_travel_max_mm", "fsd_bypass_open_fraction"],
+        &["boss_height_mm", "conicity", "ride_index_lateral", "frame_lateral_accel_max_mps2", "fsd_aux_travel_max_mm", "fsd_bypass_open_fraction", "coupling_converged"],
         of(Table::BossHeight)
             .map(|(j, m)| {
                 vec![
@@ -217,6 +232,7 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)]) -> anyhow::Result<Tables> 
                     g(m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])),
                     travel_mm(m),
                     open(m),
+                    conv(j),
                 ]
             })
             .collect(),
@@ -225,7 +241,7 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)]) -> anyhow::Result<Tables> 
     let rear = |m: &Metrics| m.yaw_damper_force_max_n[2].max(m.yaw_damper_force_max_n[3]);
     write(
         "s_curve.csv",
-        &["damper", "front_yaw_damper_force_max_n", "rear_yaw_damper_force_max_n", "wheelset1_lateral_force_max_n", "wheelset3_lateral_force_max_n", "wheelset1_yq_max", "wheelset3_yq_max"],
+        &["damper", "front_yaw_damper_force_max_n", "rear_yaw_damper_force_max_n", "wheelset1_lateral_force_max_n", "wheelset3_lateral_force_max_n", "wheelset1_yq_max", "wheelset3_yq_max", "coupling_converged"],
         of(Table::SCurve)
             .map(|(j, m)| {
                 vec![
@@ -236,6 +252,7 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)]) -> anyhow::Result<Tables> 
                     format!("{:.1}", m.wheelset_lateral_force_max_n[2]),
                     format!("{:.4}", m.yq_max[0]),
                     format!("{:.4}", m.yq_max[2]),
+                    conv(j),
                 ]
             })
             .collect(),

@@ -1,10 +1,10 @@
 //! Eigenfrequencies and hunting table of the linearised locomotive (`vehicle_proc::loco::linear`).
 //!
-//! Prints (1) every oscillatory mode below 40 Hz at 200 km/h on a cone of conicity 0.10 with C800
+//! Prints (1) every oscillatory mode below 130 Hz at 200 km/h on a cone of conicity 0.10 with C800
 //! yaw dampers (linear Maxwell, 10 MN/m series stiffness), and (2) for conicity 0.04 / 0.10 / 0.30
-//! / 0.70 and C200 / C800: the lowest-damped bogie-lateral and carbody-lateral modes at 200 km/h
-//! and the linear critical speed (lowest speed at which an eigenvalue with a frequency above
-//! 0.2 Hz has a positive real part; scan 20–540 km/h in 20 km/h steps, then bisection to 0.5 km/h).
+//! / 0.70 and C200 / C800: the lowest-damped bogie-lateral and carbody-lateral modes between 0.2
+//! and 15 Hz at 200 km/h (– if there is none of that kind) and the linear critical speed (lowest speed at which an eigenvalue with a frequency above
+//! 0.2 Hz has a positive real part; scan 20–540 km/h in 40 km/h steps, then bisection to 0.5 km/h).
 //! Cones (`ConeContact`, r0 0.625 m, b0 0.7465 m) and the fixed-coefficient creep stand-in
 //! (`LinearCreep::from_params`), tangent track, as in `loco::tests`.
 //!
@@ -32,7 +32,7 @@ fn critical_speed_km_per_h(conicity: f64, damper: LinearMaxwell) -> Option<f64> 
     if max_growth(conicity, prev, damper) > 0.0 {
         return Some(prev);
     }
-    let mut v = 40.0;
+    let mut v = 60.0;
     while v <= 540.0 {
         if max_growth(conicity, v, damper) > 0.0 {
             let (mut lo, mut hi) = (prev, v);
@@ -47,7 +47,7 @@ fn critical_speed_km_per_h(conicity: f64, damper: LinearMaxwell) -> Option<f64> 
             return Some(0.5 * (lo + hi));
         }
         prev = v;
-        v += 20.0;
+        v += 40.0;
     }
     None
 }
@@ -57,6 +57,7 @@ fn kind(k: ModeKind) -> &'static str {
         ModeKind::BogieLateral => "bogie-lateral",
         ModeKind::CarbodyLateral => "carbody-lateral",
         ModeKind::VerticalLongitudinal => "vertical/longitudinal",
+        ModeKind::Drive => "drive (motor mounts / hollow-shaft bearings)",
     }
 }
 
@@ -64,14 +65,14 @@ fn main() {
     let v = 200.0 / 3.6;
     let l = loco(0.10, v);
     println!("DOF: {}, total mass {:.0} kg", vehicle_proc::loco::NDOF, l.params().total_mass_kg());
-    println!("## Modes below 40 Hz, cone 0.10, 200 km/h, C800 (sorted by frequency)");
-    println!("| f (Hz) | ζ | kind | lateral share | bogie share |");
-    println!("| --- | --- | --- | --- | --- |");
+    println!("## Modes below 130 Hz, cone 0.10, 200 km/h, C800 (sorted by frequency)");
+    println!("| f (Hz) | ζ | kind | lateral share | bogie share | drive deflection ratio |");
+    println!("| --- | --- | --- | --- | --- | --- |");
     let m = modal_analysis(&l, Some(LinearMaxwell::preset(800e3))).unwrap();
     let mut modes = m.modes.clone();
     modes.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
-    for x in modes.iter().filter(|x| x.frequency_hz < 40.0) {
-        println!("| {:.3} | {:.4} | {} | {:.2} | {:.2} |", x.frequency_hz, x.damping_ratio, kind(x.kind), x.lateral_share, x.bogie_share);
+    for x in modes.iter().filter(|x| x.frequency_hz < 130.0) {
+        println!("| {:.3} | {:.4} | {} | {:.2} | {:.2} | {:.2} |", x.frequency_hz, x.damping_ratio, kind(x.kind), x.lateral_share, x.bogie_share, x.drive_deflection_ratio);
     }
     println!();
     println!("## Hunting table, 200 km/h");
@@ -81,17 +82,11 @@ fn main() {
         for c in [200e3, 800e3] {
             let d = LinearMaxwell::preset(c);
             let m = modal_analysis(&loco(conicity, v), Some(d)).unwrap();
-            let b = m.lowest_damped(ModeKind::BogieLateral, 0.2).unwrap();
-            let cb = m.lowest_damped(ModeKind::CarbodyLateral, 0.2).unwrap();
+            let show = |x: Option<vehicle_proc::loco::linear::Mode>| x.map_or("–".to_string(), |x| format!("{:.3} Hz, ζ {:.4}", x.frequency_hz, x.damping_ratio));
+            let b = m.lowest_damped_between(ModeKind::BogieLateral, 0.2, 15.0);
+            let cb = m.lowest_damped_between(ModeKind::CarbodyLateral, 0.2, 15.0);
             let vc = critical_speed_km_per_h(conicity, d).map_or("> 540".to_string(), |x| format!("{x:.0}"));
-            println!(
-                "| {conicity:.2} | C{:.0} | {:.3} Hz, ζ {:.4} | {:.3} Hz, ζ {:.4} | {vc} |",
-                c / 1e3,
-                b.frequency_hz,
-                b.damping_ratio,
-                cb.frequency_hz,
-                cb.damping_ratio
-            );
+            println!("| {conicity:.2} | C{:.0} | {} | {} | {vc} |", c / 1e3, show(b), show(cb));
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Linearisation of the locomotive about its static state and modal analysis of the coupled
 //! vehicle–damper system (hunting stability).
 //!
-//! The state is `X = (q − q_static, q̇, F)`: the 34 coordinates, their rates and, when yaw
+//! The state is `X = (q − q_static, q̇, F)`: the 78 coordinates, their rates and, when yaw
 //! dampers are included, the four damper forces of linear Maxwell elements
 //! `Ḟ = k_s (ẋ_stroke − F / c)` (the C-presets of SPEC §1.5 below blow-off). The Jacobian
 //! `A = ∂Ẋ/∂X` is taken by central differences of the full nonlinear equations of motion (so it
@@ -17,7 +17,7 @@
 //!
 //! [`ConeContact`]: crate::wheelrail::ConeContact
 
-use super::{Locomotive, NDOF};
+use super::{dof_map, Locomotive, NDOF};
 use crate::ModelError;
 use nalgebra::{Complex, DMatrix, DVector};
 
@@ -46,6 +46,11 @@ pub enum ModeKind {
     CarbodyLateral,
     /// Vertical, pitch or longitudinal motion.
     VerticalLongitudinal,
+    /// Motion of the motors on their mounts or of the hollow shafts in their bearings: the
+    /// lateral and vertical deflection across the motor mounts and hollow-shaft bearings exceeds
+    /// half of the drive bodies' own lateral and vertical displacement (the drive-internal modes,
+    /// ≈ 15–120 Hz with the default mounts; in hunting the drives move with the frames).
+    Drive,
 }
 
 /// One oscillatory mode (eigenvalue with positive imaginary part).
@@ -59,10 +64,13 @@ pub struct Mode {
     pub damping_ratio: f64,
     pub kind: ModeKind,
     /// Share of the lateral coordinates (y, roll × 1 m, yaw × half-length) in the mode's
-    /// position vector, 0..1.
+    /// position vector of carbody, frames and wheelsets, 0..1.
     pub lateral_share: f64,
-    /// Share of the bogies (frames + wheelsets) in the lateral part, 0..1.
+    /// Share of the bogies (frames and wheelsets) in the lateral part, 0..1.
     pub bogie_share: f64,
+    /// Deflection across the motor mounts and hollow-shaft bearings (lateral and vertical)
+    /// relative to the drive bodies' own displacement (see [`ModeKind::Drive`]).
+    pub drive_deflection_ratio: f64,
 }
 
 /// Result of a modal analysis.
@@ -83,6 +91,13 @@ impl ModalAnalysis {
     /// The lowest-damped mode of a kind (with frequency ≥ `min_hz`).
     pub fn lowest_damped(&self, kind: ModeKind, min_hz: f64) -> Option<Mode> {
         self.modes.iter().copied().find(|m| m.kind == kind && m.frequency_hz >= min_hz)
+    }
+
+    /// The lowest-damped mode of a kind with a frequency in `[min_hz, max_hz]` (for hunting: the
+    /// band up to a little above the free wheelset's kinematic frequency, which excludes the
+    /// lightly damped wheelset and drive modes of 20–120 Hz).
+    pub fn lowest_damped_between(&self, kind: ModeKind, min_hz: f64, max_hz: f64) -> Option<Mode> {
+        self.modes.iter().copied().find(|m| m.kind == kind && m.frequency_hz >= min_hz && m.frequency_hz <= max_hz)
     }
 }
 
@@ -130,29 +145,46 @@ pub fn jacobian(loco: &Locomotive, damper: Option<LinearMaxwell>) -> DMatrix<f64
 }
 
 /// Scale of each coordinate for the mode shares: lengths as they are, rotations times a
-/// representative lever (roll 1 m, yaw the body half-length).
+/// representative lever (roll 1 m, yaw the body half-length; for the wheelsets b0, for motors and
+/// hollow shafts their lateral mount / bearing half-spacing). Lateral: y, roll and yaw of the
+/// carbody, frames and motors; y and yaw of wheelsets and hollow shafts (whose roll follows the
+/// vertical motion of the axle). Only the carbody, frames and wheelsets are counted (the same
+/// definition as the 34-DOF model's, so mode kinds compare before/after): the motors and hollow
+/// shafts follow their frames and wheelsets in the vehicle modes, and counting their 8 extra
+/// bodies' displacements would push carbody modes with some bogie motion into the bogie kind;
+/// their own modes are found by [`drive_deflection_ratio`].
 fn classify(loco: &Locomotive, vec: &DVector<Complex<f64>>) -> (f64, f64) {
     let p = loco.params();
     let mut lat_cb = 0.0;
     let mut lat_bogie = 0.0;
     let mut other = 0.0;
     let m2 = |i: usize, s: f64| (vec[i] * s).norm_sqr();
-    // Carbody and frames.
-    for b in 0..3 {
-        let o = 6 * b;
-        let half = if b == 0 { 0.5 * p.bogie_centre_distance_m } else { 0.5 * p.wheelbase_m };
-        let lat = m2(o + 1, 1.0) + m2(o + 3, 1.0) + m2(o + 5, half);
-        if b == 0 {
+    for body in 0..7 {
+        let (start, map) = dof_map(body);
+        let (yaw_lever, roll_lateral, roll_lever) = match body {
+            0 => (0.5 * p.bogie_centre_distance_m, true, 1.0),
+            1 | 2 => (0.5 * p.wheelbase_m, true, 1.0),
+            3..=6 => (p.half_contact_distance_m, false, p.half_contact_distance_m),
+            7..=10 => (p.motor_mount_lateral_half_spacing_m, true, 1.0),
+            _ => (p.hollow_shaft_bearing_half_spacing_m, false, p.hollow_shaft_bearing_half_spacing_m),
+        };
+        let mut lat = 0.0;
+        for (k, &m) in map.iter().enumerate() {
+            let i = start + k;
+            match m {
+                1 => lat += m2(i, 1.0),
+                5 => lat += m2(i, yaw_lever),
+                3 if roll_lateral => lat += m2(i, roll_lever),
+                3 => other += m2(i, roll_lever),
+                4 => other += m2(i, yaw_lever),
+                _ => other += m2(i, 1.0),
+            }
+        }
+        if body == 0 {
             lat_cb += lat;
         } else {
             lat_bogie += lat;
         }
-        other += m2(o, 1.0) + m2(o + 2, 1.0) + m2(o + 4, half);
-    }
-    for k in 0..4 {
-        let o = 18 + 4 * k;
-        lat_bogie += m2(o, 1.0) + m2(o + 3, p.half_contact_distance_m);
-        other += m2(o + 1, 1.0) + m2(o + 2, p.half_contact_distance_m);
     }
     let lat = lat_cb + lat_bogie;
     let total = lat + other;
@@ -160,6 +192,38 @@ fn classify(loco: &Locomotive, vec: &DVector<Complex<f64>>) -> (f64, f64) {
         return (0.0, 0.0);
     }
     (lat / total, if lat > 0.0 { lat_bogie / lat } else { 0.0 })
+}
+
+/// Ratio of the deflection across the motor mounts (motor centre vs the frame point at it) and
+/// the hollow-shaft bearings (hollow shaft vs the motor point at the axle), lateral and vertical,
+/// to the drive bodies' own lateral and vertical displacement (root of the sums of squares).
+fn drive_deflection_ratio(loco: &Locomotive, vec: &DVector<Complex<f64>>) -> f64 {
+    // (y, z) of body `i` at a point `d` from its centre: y + ψ dx − φ dz, z + φ dy − θ dx.
+    let point = |i: usize, d: [f64; 3]| -> (Complex<f64>, Complex<f64>) {
+        let (start, map) = dof_map(i);
+        let mut c = [Complex::new(0.0, 0.0); 6];
+        for (k, &m) in map.iter().enumerate() {
+            c[m] = vec[start + k];
+        }
+        (c[1] + c[5] * d[0] - c[3] * d[2], c[2] + c[3] * d[1] - c[4] * d[0])
+    };
+    let (mut rel, mut abs) = (0.0, 0.0);
+    for k in 0..4 {
+        let (fr, mo, hs) = (1 + k / 2, 7 + k, 11 + k);
+        let b = &loco.bodies;
+        let at = |from: usize, to: usize| [b[to].x0 - b[from].x0, 0.0, b[to].z0 - b[from].z0];
+        let (ym, zm) = point(mo, [0.0; 3]);
+        let (yh, zh) = point(hs, [0.0; 3]);
+        let (yf, zf) = point(fr, at(fr, mo));
+        let (ya, za) = point(mo, at(mo, hs));
+        rel += (ym - yf).norm_sqr() + (zm - zf).norm_sqr() + (yh - ya).norm_sqr() + (zh - za).norm_sqr();
+        abs += ym.norm_sqr() + zm.norm_sqr() + yh.norm_sqr() + zh.norm_sqr();
+    }
+    if abs > 0.0 {
+        (rel / abs).sqrt()
+    } else {
+        0.0
+    }
 }
 
 /// Eigenvector of `a` for eigenvalue `lambda` by inverse iteration.
@@ -200,7 +264,10 @@ pub fn modal_analysis(loco: &Locomotive, damper: Option<LinearMaxwell>) -> Resul
         }
         let vec = eigenvector(&a, *c);
         let (lateral_share, bogie_share) = classify(loco, &vec);
-        let kind = if lateral_share < 0.5 {
+        let drive_deflection_ratio = drive_deflection_ratio(loco, &vec);
+        let kind = if drive_deflection_ratio > 0.5 {
+            ModeKind::Drive
+        } else if lateral_share < 0.5 {
             ModeKind::VerticalLongitudinal
         } else if bogie_share >= 0.5 {
             ModeKind::BogieLateral
@@ -215,6 +282,7 @@ pub fn modal_analysis(loco: &Locomotive, damper: Option<LinearMaxwell>) -> Resul
             kind,
             lateral_share,
             bogie_share,
+            drive_deflection_ratio,
         });
     }
     modes.sort_by(|a, b| a.damping_ratio.total_cmp(&b.damping_ratio));

@@ -1,15 +1,29 @@
-//! The Bo'-Bo' locomotive (SPEC §2): carbody, two bogie frames and four wheelsets as rigid
-//! bodies in a track-following frame, with nonlinear wheel–rail contact taken through the
+//! The Bo'-Bo' locomotive (SPEC §2): carbody, two bogie frames, four wheelsets, four traction
+//! motors and four hollow shafts as rigid bodies in a track-following frame, with nonlinear wheel–rail contact taken through the
 //! `wheelrail` contract ([`ContactGeometry`], [`CreepModel`], [`TrackGeometry`]) and the four
 //! yaw dampers as external force elements whose forces come from the damper participants.
 //!
-//! # Degrees of freedom (34)
+//! # Degrees of freedom (78)
 //! * **carbody** and **both bogie frames**: 6 each, x, y, z, roll φ, pitch θ, yaw ψ, each relative
 //!   to the track frame at the body's own nominal position along the track (small rotations);
 //! * **four wheelsets**: 4 each, lateral y, vertical z, roll φ and yaw ψ relative to the track
 //!   frame at the wheelset. The wheelset is held on the rails by an elastic normal contact
 //!   (see below), so z and φ follow the rigid contact geometry `ContactGeometry::eval(y)` with the
-//!   small compliance of the track.
+//!   small compliance of the track;
+//! * **four traction motors** (frame-mounted, one per wheelset, beside its axle on the side of
+//!   the bogie centre): 6 each, x, y, z, φ, θ, ψ. Each hangs in four elastic mounts on its frame
+//!   (stiffness and damping in x, y, z per mount);
+//! * **four hollow shafts** (around each axle, carrying the large gear): 5 each, x, y, z, roll φ and
+//!   yaw ψ (the tilts of the shaft axis); the spin about the axle is not a DOF (the drive
+//!   transmits torque only, and traction is not studied). Each is carried in the motor's
+//!   gear-unit housing by two stiff bearings and drives its wheelset through an elastic coupling
+//!   at both ends (the six-link hollow-shaft drive of the SS8/SS9 family, see
+//!   [`LocomotiveParams::motor_mass_kg`]).
+//!
+//! With the default (ASSUMED) drive masses, 2 300 kg per motor and 500 kg per hollow shaft, the
+//! total mass is 69 718 kg (58 518 kg of SPEC §2 bodies plus 11 200 kg of drives), the static
+//! axle load 17.43 t (170.9 kN): every motor and hollow shaft is sprung on the primary
+//! suspension, the wheelset (2 434 kg) is the only unsprung mass.
 //!
 //! Lumped or omitted, and why:
 //! * wheelset longitudinal translation and spin perturbation: the wheel angular speed is held at
@@ -17,8 +31,11 @@
 //!   place. Longitudinal creep damping `2 f11 / V` (≈ 0.35 MN·s/m at 200 km/h) ties both to the
 //!   rails with time constants of a few ms, far below the lateral dynamics of interest; their
 //!   dynamics matter for traction/braking, which is not studied;
-//! * the 4 traction motors and 4 hollow shafts (SPEC §2 reference model): not separate bodies,
-//!   their masses are not given; the hollow shaft transmits torque only (spin is not a DOF);
+//! * motor rotor spin, hollow-shaft spin and the drive torque path (gear mesh, torsional
+//!   stiffness of the coupling): not modelled, the drive transmits no torque at constant speed;
+//!   the rotor's gyroscopic moments are neglected like the wheelsets';
+//! * the gear-unit's offset to one side of the motor: motors and hollow shafts sit on the
+//!   centre line (left/right symmetric);
 //! * the 8 axle-box swing arms: replaced by the per-axle-box primary stiffnesses of SPEC §2;
 //! * the 2 traction rods: massless longitudinal springs between frame and carbody;
 //! * gyroscopic wheelset terms `I_y Ω φ̇` (< 0.2 kN·m on the TB/T 3352 track) and the
@@ -73,7 +90,8 @@
 //!   gravity component of roll are included); vertical: the dynamic part only (no 1 g);
 //! * `wheel_vertical_force_n` / `wheel_lateral_force_n`: force of the rail on the wheel, vertical
 //!   and lateral (+y, left) in the track frame, index 2k left and 2k+1 right of wheelset k;
-//! * `wheelset_lateral_force_n`: lateral force of the two axle boxes on the wheelset (+y);
+//! * `wheelset_lateral_force_n`: lateral force of the suspension on the wheelset (+y): the two
+//!   axle boxes plus the two ends of the hollow-shaft coupling (everything but the rails);
 //! * displacements and yaw angles relative to the local track frame of each body.
 //!
 //! # Stand-ins
@@ -102,9 +120,22 @@ use std::sync::Arc;
 /// Standard gravity, m/s².
 pub const GRAVITY_M_PER_S2: f64 = 9.80665;
 /// Number of degrees of freedom.
-pub const NDOF: usize = 34;
-/// Bodies: 0 carbody, 1–2 frames, 3–6 wheelsets.
-const NBODY: usize = 7;
+pub const NDOF: usize = 78;
+/// Bodies: 0 carbody, 1–2 frames, 3–6 wheelsets, 7–10 traction motors (motor k drives wheelset
+/// k), 11–14 hollow shafts (hollow shaft k around wheelset k).
+pub(crate) const NBODY: usize = 15;
+
+/// The body whose track frame the element kinematics of body `i` are taken relative to (its
+/// suspension's upper body): carbody for the frames, frame for wheelsets and motors, motor for
+/// the hollow shafts.
+fn parent(i: usize) -> usize {
+    match i {
+        0..=2 => 0,
+        3..=6 => 1 + (i - 3) / 2,
+        7..=10 => 1 + (i - 7) / 2,
+        _ => 7 + (i - 11),
+    }
+}
 
 /// Parameters of the elastic normal contact (track and contact compliance along the normal).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -235,7 +266,7 @@ struct Eval {
     /// Rail-on-wheel force, vertical and lateral (+y), per wheel (2k left, 2k+1 right).
     wheel_q: [f64; 8],
     wheel_y: [f64; 8],
-    /// Lateral force of the axle boxes on each wheelset (+y).
+    /// Lateral force of the axle boxes and the drive coupling on each wheelset (+y).
     h_force: [f64; 4],
 }
 
@@ -436,12 +467,14 @@ pub struct Locomotive {
 }
 
 /// Index of the first DOF of body `i` and its DOF map onto (x, y, z, φ, θ, ψ).
-fn dof_map(i: usize) -> (usize, &'static [usize]) {
+pub(crate) fn dof_map(i: usize) -> (usize, &'static [usize]) {
     match i {
         0 => (0, &[0, 1, 2, 3, 4, 5]),
         1 => (6, &[0, 1, 2, 3, 4, 5]),
         2 => (12, &[0, 1, 2, 3, 4, 5]),
-        w => (18 + 4 * (w - 3), &[1, 2, 3, 5]),
+        3..=6 => (18 + 4 * (i - 3), &[1, 2, 3, 5]),
+        7..=10 => (34 + 6 * (i - 7), &[0, 1, 2, 3, 4, 5]),
+        h => (58 + 5 * (h - 11), &[0, 1, 2, 3, 5]),
     }
 }
 
@@ -479,13 +512,23 @@ impl Locomotive {
         let cb = Body { mass: p.carbody_mass_kg, inertia: p.carbody_inertia_kg_m2, x0: 0.0, z0: p.carbody_cm_height_m };
         let fr = |x0| Body { mass: p.frame_mass_kg, inertia: p.frame_inertia_kg_m2, x0, z0: p.frame_cm_height_m };
         let ws = |x0| Body { mass: p.wheelset_mass_kg, inertia: p.wheelset_inertia_kg_m2, x0, z0: r0 };
-        let bodies = [cb, fr(xb), fr(-xb), ws(xb + a), ws(xb - a), ws(-xb + a), ws(-xb - a)];
+        let x_ws = [xb + a, xb - a, -xb + a, -xb - a];
+        // Motor k beside axle k on the side toward its bogie centre; hollow shaft k on axle k.
+        let toward_centre = |k: usize| if k % 2 == 0 { -1.0 } else { 1.0 };
+        let mo = |k: usize| Body {
+            mass: p.motor_mass_kg,
+            inertia: p.motor_inertia_kg_m2,
+            x0: x_ws[k] + toward_centre(k) * p.motor_axle_distance_m,
+            z0: p.motor_cm_height_m,
+        };
+        let hs = |k: usize| Body { mass: p.hollow_shaft_mass_kg, inertia: p.hollow_shaft_inertia_kg_m2, x0: x_ws[k], z0: r0 };
+        let bodies = [cb, fr(xb), fr(-xb), ws(x_ws[0]), ws(x_ws[1]), ws(x_ws[2]), ws(x_ws[3]), mo(0), mo(1), mo(2), mo(3), hs(0), hs(1), hs(2), hs(3)];
         let arm = |i: usize, pt: [f64; 3]| [pt[0] - bodies[i].x0, pt[1], pt[2] - bodies[i].z0];
         let g = GRAVITY_M_PER_S2;
         let mut elements = Vec::new();
         let n_sec = p.secondary_springs_per_side as usize;
         let sec_preload = p.carbody_mass_kg * g / (4.0 * n_sec as f64);
-        let prim_preload = (p.carbody_mass_kg + 2.0 * p.frame_mass_kg) * g / 8.0;
+        let prim_preload = p.sprung_mass_kg() * g / 8.0;
         for j in 0..2 {
             let fb = 1 + j;
             let xbj = bodies[fb].x0;
@@ -543,6 +586,61 @@ impl Locomotive {
                         bump: None,
                     });
                 }
+            }
+        }
+        // Drives: motor mounts (frame → motor), hollow-shaft bearings (motor → hollow shaft) and
+        // the elastic coupling (hollow shaft → wheelset). The mount preloads carry motor and
+        // hollow shaft with zero moment about the motor's centre of mass (the hollow shaft hangs
+        // at the axle, `motor_axle_distance_m` from it), the bearings carry the hollow shaft, the
+        // coupling carries nothing statically.
+        let (m_m, m_h) = (p.motor_mass_kg, p.hollow_shaft_mass_kg);
+        let (lx, ly) = (p.motor_mount_longitudinal_half_spacing_m, p.motor_mount_lateral_half_spacing_m);
+        let near_pair = 0.5 * ((m_m + m_h) * g + m_h * g * p.motor_axle_distance_m / lx);
+        let far_pair = (m_m + m_h) * g - near_pair;
+        for k in 0..4 {
+            let (fb, w, mo, hs) = (1 + k / 2, 3 + k, 7 + k, 11 + k);
+            let xm = bodies[mo].x0;
+            let to_axle = -toward_centre(k);
+            for off in [1.0, -1.0] {
+                // Negative: the frame carries the motor, the static force on the frame is downward.
+                let preload = -0.5 * if off == to_axle { near_pair } else { far_pair };
+                for side in [1.0, -1.0] {
+                    let pt = [xm + off * lx, side * ly, p.motor_cm_height_m];
+                    elements.push(Element {
+                        a: fb,
+                        b: mo,
+                        da: arm(fb, pt),
+                        db: arm(mo, pt),
+                        k: p.motor_mount_stiffness_n_per_m,
+                        c: p.motor_mount_damping_ns_per_m,
+                        preload_z: preload,
+                        bump: None,
+                    });
+                }
+            }
+            for side in [1.0, -1.0] {
+                let pt = [x_ws[k], side * p.hollow_shaft_bearing_half_spacing_m, r0];
+                elements.push(Element {
+                    a: mo,
+                    b: hs,
+                    da: arm(mo, pt),
+                    db: arm(hs, pt),
+                    k: p.hollow_shaft_bearing_stiffness_n_per_m,
+                    c: [p.hollow_shaft_bearing_damping_ns_per_m; 3],
+                    preload_z: -0.5 * m_h * g,
+                    bump: None,
+                });
+                let pt = [x_ws[k], side * p.coupling_half_spacing_m, r0];
+                elements.push(Element {
+                    a: hs,
+                    b: w,
+                    da: arm(hs, pt),
+                    db: arm(w, pt),
+                    k: p.coupling_stiffness_n_per_m,
+                    c: [p.coupling_damping_ns_per_m; 3],
+                    preload_z: 0.0,
+                    bump: None,
+                });
             }
         }
         let yaw_dampers: [YawDamper; 4] = std::array::from_fn(|pos| {
@@ -630,7 +728,8 @@ impl Locomotive {
     }
 
     /// Generalised coordinates and velocities (layout: carbody x y z φ θ ψ, frame 1, frame 2,
-    /// then per wheelset y z φ ψ).
+    /// then per wheelset y z φ ψ (18..34), per motor x y z φ θ ψ (34..58), per hollow shaft
+    /// x y z φ ψ (58..78)).
     pub fn state(&self) -> ([f64; NDOF], [f64; NDOF]) {
         (self.q, self.v)
     }
@@ -673,14 +772,15 @@ impl Locomotive {
         let bq: [[f64; 6]; NBODY] = std::array::from_fn(|i| Self::body_vec(q, i));
         let bv: [[f64; 6]; NBODY] = std::array::from_fn(|i| Self::body_vec(v, i));
         let mut gf = [[0.0f64; 6]; NBODY];
-        // Pair offsets: carbody–frame j (1, 2), frame–wheelset (3..6).
+        // Pair offsets of each body relative to its parent: carbody–frame j (1, 2),
+        // frame–wheelset (3..6), frame–motor (7..10), motor–hollow shaft (11..14).
         let mut pair = [(0.0, 0.0, 0.0, 0.0); NBODY];
         for (i, slot) in pair.iter_mut().enumerate().skip(1) {
-            let upper = if i < 3 { 0 } else { 1 + (i - 3) / 2 };
-            *slot = self.pair_offsets(s + self.bodies[upper].x0, s + self.bodies[i].x0);
+            *slot = self.pair_offsets(s + self.bodies[parent(i)].x0, s + self.bodies[i].x0);
         }
         for e in &self.elements {
-            let (psi_ab, y_ab, dpsi_ab, dy_ab) = pair[e.b];
+            let (psi_ab, y_ab, dpsi_ab, dy_ab) =
+                if parent(e.b) == e.a { pair[e.b] } else { self.pair_offsets(s + self.bodies[e.a].x0, s + self.bodies[e.b].x0) };
             let mut qb = bq[e.b];
             qb[1] += y_ab;
             qb[5] += psi_ab;

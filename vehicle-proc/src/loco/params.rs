@@ -20,8 +20,8 @@ pub struct LocomotiveParams {
     pub carbody_mass_kg: f64,
     /// Carbody inertia about its centre of mass, x / y / z, kg·m² (SPEC §2: 60 / 1 322 / 1 100 t·m²).
     pub carbody_inertia_kg_m2: [f64; 3],
-    /// Bogie frame mass, kg (SPEC §2). Traction motors are not separate bodies (their mass is not
-    /// given in SPEC §2) and are not added here.
+    /// Bogie frame mass, kg (SPEC §2). The traction motors and hollow shafts are separate bodies
+    /// (`motor_*`, `hollow_shaft_*` below), not included in it.
     pub frame_mass_kg: f64,
     /// Bogie frame inertia x / y / z, kg·m² (SPEC §2).
     pub frame_inertia_kg_m2: [f64; 3],
@@ -105,6 +105,76 @@ pub struct LocomotiveParams {
     /// Carbody floor height above rail at which the floor accelerations are taken (above the
     /// bogie centres, on the centre line), m. Assumed 1.2 m.
     pub floor_height_m: f64,
+    // ---- traction motors and hollow-shaft drives (not in SPEC §2: ASSUMED, see each field) ----
+    // Drive type: frame-mounted (fully suspended) traction motor with the gear unit on its
+    // housing, the large gear on a hollow shaft around the axle carried in the gear-unit
+    // bearings, and an elastic link coupling (rubber-bushed links at both ends) from the hollow
+    // shaft to the wheelset: the six-link hollow-shaft drive of the SS8 / SS9 family of Chinese
+    // passenger locomotives (SS8: Bo'Bo', 170 km/h service, 240 km/h record). One motor and one
+    // hollow shaft per wheelset, each motor on the inboard side of its axle, all on the vehicle
+    // centre line (the gear-unit offset to one side is not modelled: left/right symmetric).
+    /// Traction motor mass (stator, rotor, gear-unit housing and pinion), kg. ASSUMED 2 300 kg:
+    /// the middle of the 2.0–2.6 t range of 1.2–1.6 MW frame-mounted asynchronous motors of
+    /// 200 km/h Bo'-Bo' locomotives (no data sheet of the reference motor at hand).
+    pub motor_mass_kg: f64,
+    /// Traction motor inertia about its centre of mass, x / y / z, kg·m². ASSUMED from a uniform
+    /// cylinder along y (the rotor axis) of the motor mass, radius 0.35 m, length 1.1 m:
+    /// `I_x = I_z = m (3 r² + L²) / 12 ≈ 300`, `I_y = m r² / 2 ≈ 140`.
+    pub motor_inertia_kg_m2: [f64; 3],
+    /// Longitudinal distance from the axle to the motor's centre of mass, toward the bogie centre,
+    /// m. ASSUMED 0.55 m (the gear centre distance of a 1:4-class single-stage gear, motor beside
+    /// the axle on the inboard side).
+    pub motor_axle_distance_m: f64,
+    /// Motor centre-of-mass height above rail, m. ASSUMED 0.6 m (rotor axis about level with the
+    /// axle, 0.625 m).
+    pub motor_cm_height_m: f64,
+    /// Longitudinal half-spacing of the motor mounts, m. Four mounts per motor, at
+    /// `(±motor_mount_longitudinal_half_spacing_m, ±motor_mount_lateral_half_spacing_m)` about the
+    /// motor's centre of mass, at its height; the two nearer the axle carry more (the hollow
+    /// shaft's weight acts at the axle). ASSUMED 0.3 m.
+    pub motor_mount_longitudinal_half_spacing_m: f64,
+    /// Lateral half-spacing of the motor mounts, m. ASSUMED 0.5 m.
+    pub motor_mount_lateral_half_spacing_m: f64,
+    /// Stiffness of one motor mount (rubber element between motor and frame), longitudinal /
+    /// lateral / vertical, N/m. ASSUMED 10 / 10 / 10 MN/m: stiff elastic mounts, putting the
+    /// motor (with its hollow shaft) on the frame at ≈ 19 Hz laterally and vertically, above the
+    /// bogie hunting frequencies (≤ 12 Hz), so the motor moves with the frame in hunting. A
+    /// softer lateral mount (a "motor as dynamic absorber" design) would change the hunting
+    /// results: set it explicitly if the real vehicle has one.
+    pub motor_mount_stiffness_n_per_m: [f64; 3],
+    /// Damping of one motor mount, longitudinal / lateral / vertical, N·s/m. ASSUMED 10 kN·s/m
+    /// each: rubber loss factor ≈ 0.1 at the ≈ 19 Hz mount mode (`c = η k / ω`), ζ ≈ 0.06.
+    pub motor_mount_damping_ns_per_m: [f64; 3],
+    /// Hollow-shaft mass (tube, large gear wheel, coupling spiders), kg. ASSUMED 500 kg (the
+    /// 0.3–0.6 t range of hollow shafts with their gear wheel).
+    pub hollow_shaft_mass_kg: f64,
+    /// Hollow-shaft inertia x / y / z, kg·m² (y is the spin axis; spin is not a DOF). ASSUMED from a
+    /// slender tube of the hollow-shaft mass, 1.2 m long, plus the gear wheel:
+    /// `I_x = I_z ≈ m L² / 12 + 10 ≈ 70`, `I_y ≈ 30`.
+    pub hollow_shaft_inertia_kg_m2: [f64; 3],
+    /// Lateral half-spacing of the two gear-unit bearings that carry the hollow shaft in the motor
+    /// housing, on the axle line, m. ASSUMED 0.4 m.
+    pub hollow_shaft_bearing_half_spacing_m: f64,
+    /// Stiffness of one hollow-shaft bearing with its housing (motor to hollow shaft),
+    /// longitudinal / lateral / vertical, N/m. ASSUMED 100 MN/m each (rolling bearings ≈ 1 GN/m
+    /// in series with the gear-unit housing); it puts the hollow shaft on the motor at
+    /// ≈ 100 Hz, far above the vehicle modes, so its exact value does not matter there.
+    pub hollow_shaft_bearing_stiffness_n_per_m: [f64; 3],
+    /// Damping of one hollow-shaft bearing, N·s/m, all three directions. ASSUMED 5 kN·s/m
+    /// (ζ ≈ 0.02 of the ≈ 100 Hz hollow-shaft mode; keeps that mode from ringing).
+    pub hollow_shaft_bearing_damping_ns_per_m: f64,
+    /// Lateral half-spacing of the two ends of the elastic hollow-shaft coupling (the link
+    /// couplings at the wheel discs), on the axle line, m. ASSUMED 0.55 m.
+    pub coupling_half_spacing_m: f64,
+    /// Stiffness of one end of the elastic coupling between hollow shaft and wheelset,
+    /// longitudinal / lateral (axial) / vertical, N/m. ASSUMED 1.5 / 1.0 / 1.5 MN/m: rubber-bushed
+    /// link couplings are soft radially and axially so that the wheelset can move on its primary
+    /// suspension (±20–30 mm) under the frame-mounted drive; the torsional stiffness (the drive
+    /// torque) is not modelled, spin not being a DOF.
+    pub coupling_stiffness_n_per_m: [f64; 3],
+    /// Damping of one coupling end, N·s/m, all three directions. ASSUMED 2 kN·s/m (rubber bushes).
+    pub coupling_damping_ns_per_m: f64,
+
     /// Largest internal RK4 step, s. Default 0.5 ms (2 sub-steps per 1 ms coupling step). The
     /// stiffest eigenvalue of the linearised model at 43 km/h is ≈ −730 1/s (wheelset creep
     /// damping), h·|λ| = 0.36, far inside RK4's stability bound 2.78
@@ -151,15 +221,36 @@ impl Default for LocomotiveParams {
             yaw_damper_frame_end_x_m: 0.0,
             yaw_damper_carbody_end_x_m: -0.6,
             floor_height_m: 1.2,
+            motor_mass_kg: 2_300.0,
+            motor_inertia_kg_m2: [300.0, 140.0, 300.0],
+            motor_axle_distance_m: 0.55,
+            motor_cm_height_m: 0.6,
+            motor_mount_longitudinal_half_spacing_m: 0.3,
+            motor_mount_lateral_half_spacing_m: 0.5,
+            motor_mount_stiffness_n_per_m: [10e6, 10e6, 10e6],
+            motor_mount_damping_ns_per_m: [10e3, 10e3, 10e3],
+            hollow_shaft_mass_kg: 500.0,
+            hollow_shaft_inertia_kg_m2: [70.0, 30.0, 70.0],
+            hollow_shaft_bearing_half_spacing_m: 0.4,
+            hollow_shaft_bearing_stiffness_n_per_m: [100e6, 100e6, 100e6],
+            hollow_shaft_bearing_damping_ns_per_m: 5e3,
+            coupling_half_spacing_m: 0.55,
+            coupling_stiffness_n_per_m: [1.5e6, 1.0e6, 1.5e6],
+            coupling_damping_ns_per_m: 2e3,
             max_substep_s: 5e-4,
         }
     }
 }
 
 impl LocomotiveParams {
-    /// Total vehicle mass, kg.
+    /// Total vehicle mass (carbody, frames, wheelsets, motors, hollow shafts), kg.
     pub fn total_mass_kg(&self) -> f64 {
-        self.carbody_mass_kg + 2.0 * self.frame_mass_kg + 4.0 * self.wheelset_mass_kg
+        self.carbody_mass_kg + 2.0 * self.frame_mass_kg + 4.0 * (self.wheelset_mass_kg + self.motor_mass_kg + self.hollow_shaft_mass_kg)
+    }
+
+    /// Mass carried by the primary suspension (everything above the wheelsets), kg.
+    pub fn sprung_mass_kg(&self) -> f64 {
+        self.total_mass_kg() - 4.0 * self.wheelset_mass_kg
     }
 }
 
@@ -224,6 +315,38 @@ impl Validate for LocomotiveParams {
             ));
         }
         in_range(path, "floor_height_m", self.floor_height_m, 0.3, 4.0)?;
+        in_range(path, "motor_mass_kg", self.motor_mass_kg, 10.0, 1e4)?;
+        in_range(path, "hollow_shaft_mass_kg", self.hollow_shaft_mass_kg, 1.0, 5e3)?;
+        for i in 0..3 {
+            positive(path, &format!("motor_inertia_kg_m2[{i}]"), self.motor_inertia_kg_m2[i])?;
+            positive(path, &format!("hollow_shaft_inertia_kg_m2[{i}]"), self.hollow_shaft_inertia_kg_m2[i])?;
+            positive(path, &format!("motor_mount_stiffness_n_per_m[{i}]"), self.motor_mount_stiffness_n_per_m[i])?;
+            non_negative(path, &format!("motor_mount_damping_ns_per_m[{i}]"), self.motor_mount_damping_ns_per_m[i])?;
+            positive(path, &format!("hollow_shaft_bearing_stiffness_n_per_m[{i}]"), self.hollow_shaft_bearing_stiffness_n_per_m[i])?;
+            positive(path, &format!("coupling_stiffness_n_per_m[{i}]"), self.coupling_stiffness_n_per_m[i])?;
+        }
+        in_range(path, "motor_axle_distance_m", self.motor_axle_distance_m, 0.0, 1.5)?;
+        if self.motor_axle_distance_m >= 0.5 * self.wheelbase_m {
+            return Err(ConfigError::new(
+                validate::join(path, "motor_axle_distance_m"),
+                self.motor_axle_distance_m,
+                "must be less than half the wheelbase (the motor would pass the bogie centre)",
+            ));
+        }
+        in_range(path, "motor_cm_height_m", self.motor_cm_height_m, 0.2, 2.0)?;
+        in_range(path, "motor_mount_longitudinal_half_spacing_m", self.motor_mount_longitudinal_half_spacing_m, 0.05, 1.0)?;
+        if self.hollow_shaft_mass_kg * self.motor_axle_distance_m >= (self.motor_mass_kg + self.hollow_shaft_mass_kg) * self.motor_mount_longitudinal_half_spacing_m {
+            return Err(ConfigError::new(
+                validate::join(path, "motor_mount_longitudinal_half_spacing_m"),
+                self.motor_mount_longitudinal_half_spacing_m,
+                "too small: the outer motor mounts would have to pull down to carry the hollow shaft's weight",
+            ));
+        }
+        in_range(path, "motor_mount_lateral_half_spacing_m", self.motor_mount_lateral_half_spacing_m, 0.05, 1.5)?;
+        in_range(path, "hollow_shaft_bearing_half_spacing_m", self.hollow_shaft_bearing_half_spacing_m, 0.05, 1.0)?;
+        non_negative(path, "hollow_shaft_bearing_damping_ns_per_m", self.hollow_shaft_bearing_damping_ns_per_m)?;
+        in_range(path, "coupling_half_spacing_m", self.coupling_half_spacing_m, 0.05, 1.0)?;
+        non_negative(path, "coupling_damping_ns_per_m", self.coupling_damping_ns_per_m)?;
         in_range(path, "max_substep_s", self.max_substep_s, 1e-6, 1e-3)
     }
 }

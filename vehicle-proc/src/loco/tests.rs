@@ -20,14 +20,18 @@ fn tangent() -> Arc<dyn TrackGeometry> {
     Arc::new(PerfectTangent { length_m: 1000.0 })
 }
 
-/// Static equilibrium (SPEC §2 masses): the eight wheel loads sum to the vehicle weight
-/// (41.9 t + 2 × 3.441 t + 4 × 2.434 t) and are equal, at t = 0 and after 1 s of running on
-/// perfect track, and the static state is an equilibrium (all accelerations zero).
+/// Static equilibrium (SPEC §2 masses plus the ASSUMED drives): the eight wheel loads sum to the
+/// vehicle weight, hand-summed as 41.9 t + 2 × 3.441 t + 4 × (2.434 t wheelset + 2.3 t motor +
+/// 0.5 t hollow shaft) = 69.718 t, and are equal, at t = 0 and after 1 s of running on perfect
+/// track, and the static state is an equilibrium (all 78 accelerations zero: this also checks
+/// that the unequal preloads of the motor mounts balance the hollow shaft's moment about the
+/// motor's centre of mass).
 #[test]
 fn static_wheel_loads_sum_to_the_vehicle_weight_and_are_balanced() {
     let mut loco = loco_on(0.10, tangent(), 200.0 / 3.6);
     let w = loco.params().total_mass_kg() * GRAVITY_M_PER_S2;
-    assert_relative_eq!(w, 58_518.0 * 9.80665, max_relative = 1e-12);
+    assert_relative_eq!(w, (41_900.0 + 2.0 * 3_441.0 + 4.0 * (2_434.0 + 2_300.0 + 500.0)) * 9.80665, max_relative = 1e-12);
+    assert_relative_eq!(w, 69_718.0 * 9.80665, max_relative = 1e-12);
     let s0 = loco.initialize();
     let e = loco.rhs(0.0, &loco.q, &loco.v, &[0.0; 4]);
     for (i, a) in e.acc.iter().enumerate() {
@@ -134,9 +138,12 @@ fn hunting_modes_for_c200_and_c800() {
         for c in [200e3, 800e3] {
             let loco = loco_on(conicity, tangent(), v);
             let m = modal_analysis(&loco, Some(LinearMaxwell::preset(c))).unwrap();
-            let bogie = m.lowest_damped(ModeKind::BogieLateral, 0.2).unwrap();
-            let body = m.lowest_damped(ModeKind::CarbodyLateral, 0.2).unwrap();
-            let lowest = m.modes.iter().copied().find(|x| x.kind != ModeKind::VerticalLongitudinal && x.frequency_hz > 0.2).unwrap();
+            // Hunting band 0.2–15 Hz: up to above the free wheelset's kinematic frequency at
+            // λe 0.70 (10.8 Hz at 200 km/h); above it lie the lightly damped wheelset-on-coupling
+            // and drive modes (≈ 20–120 Hz), which are not hunting.
+            let bogie = m.lowest_damped_between(ModeKind::BogieLateral, 0.2, 15.0).unwrap();
+            let body = m.lowest_damped_between(ModeKind::CarbodyLateral, 0.2, 15.0).unwrap();
+            let lowest = m.modes.iter().copied().find(|x| matches!(x.kind, ModeKind::BogieLateral | ModeKind::CarbodyLateral) && x.frequency_hz > 0.2 && x.frequency_hz <= 15.0).unwrap();
             eprintln!(
                 "λe {conicity:.2} C{:.0}: bogie-lateral {:.3} Hz ζ {:.4} | carbody-lateral {:.3} Hz ζ {:.4} | lowest lateral {:.3} Hz ζ {:.4}",
                 c / 1e3,
@@ -319,23 +326,34 @@ fn params_parse_with_defaults_and_name_bad_fields() {
 }
 
 /// Cross-check of the modal analysis against the nonlinear time-domain model: at 200 km/h,
-/// cone λ 0.70, C800 (damper-proc's Maxwell element in the loop, 0.25 ms Gauss-Seidel
-/// coupling with the force held over the step, far below blow-off), a 1 µm disturbance of
-/// wheelset 1 grows in the unstable bogie hunting mode. The growth rate and frequency of the
+/// cone λ 0.70, C200 (damper-proc's Maxwell element in the loop, 0.25 ms Gauss-Seidel
+/// coupling with the force held over the step, far below blow-off), a 10 nm disturbance of
+/// wheelsets 1 and 3 in anti-phase (+, −) grows in the unstable bogie hunting mode. The 78-DOF
+/// model has two unstable bogie modes close together (σ 2.105 1/s at 5.729 Hz and 1.903 1/s at
+/// 5.702 Hz); a disturbance of wheelset 1 alone excites both and the fitted growth rate lies
+/// between them (1.985 1/s, measured), the anti-phase disturbance excites mostly the faster
+/// one. The growth rate and frequency of the
 /// wheelset-1 lateral peaks between 2 s and 4 s must match the eigenvalue of the linearised
-/// model (σ within 5 %, f within 2 %). Measured: eigenvalue σ 1.267 1/s, 7.936 Hz; run-down
-/// σ 1.248 / 1.292 / 1.382 1/s at 0.25 / 0.5 / 1 ms coupling steps (the held damper force lags
-/// and destabilises: +9 % growth rate at 1 ms), f 7.95–7.98 Hz.
+/// model (σ within 5 %, f within 2 %). C200, not C800 as in the 34-DOF model: with the traction
+/// motors and hollow shafts C800 is (just) stable at 200 km/h on this cone (critical speed
+/// ≈ 207 km/h, see docs/validation.md), C200 is not (≈ 157 km/h).
+/// Measured (34-DOF model, C800): eigenvalue σ 1.267 1/s, 7.936 Hz; run-down σ 1.248 1/s.
+/// Measured (78-DOF model, C200): eigenvalue σ 2.105 1/s, 5.729 Hz; run-down σ 2.090 1/s,
+/// 5.750 Hz.
 #[test]
 fn run_down_matches_the_linearised_hunting_eigenvalue() {
     let v = 200.0 / 3.6;
     let mut loco = loco_on(0.70, tangent(), v);
-    let m = modal_analysis(&loco, Some(LinearMaxwell::preset(800e3))).unwrap();
-    let mode = m.lowest_damped(ModeKind::BogieLateral, 0.2).unwrap();
+    let m = modal_analysis(&loco, Some(LinearMaxwell::preset(200e3))).unwrap();
+    let mode = m.lowest_damped_between(ModeKind::BogieLateral, 0.2, 15.0).unwrap();
     assert!(mode.eigenvalue_re > 0.0, "expected the unstable hunting mode of the cone at 0.70");
-    loco.disturb_wheelset(0, 1e-6, 0.0);
+    for x in m.modes.iter().filter(|x| x.eigenvalue_re > 0.0) {
+        eprintln!("unstable mode: σ {:.3} 1/s, {:.3} Hz, {:?}", x.eigenvalue_re, x.frequency_hz, x.kind);
+    }
+    loco.disturb_wheelset(0, 1e-8, 0.0);
+    loco.disturb_wheelset(2, -1e-8, 0.0);
     let dt: f64 = 2.5e-4;
-    let (sig, _) = run_with_maxwell(&mut loco, 800e3, dt, (4.0 / dt) as usize);
+    let (sig, _) = run_with_maxwell(&mut loco, 200e3, dt, (4.0 / dt) as usize);
     let y: Vec<f64> = sig.iter().map(|s| s.wheelset_lateral_m[0]).collect();
     // Positive peaks (parabolic interpolation) between 2 s and 4 s.
     let mut peaks = Vec::new();
@@ -403,4 +421,124 @@ fn quasi_static_curving_on_r190_with_the_real_contact_table_and_creep_law() {
     let table = crate::wheelrail::states::contact_table(crate::wheelrail::states::WheelRailState::Normal);
     let creep = crate::wheelrail::creep::KalkerShe { params: crate::wheelrail::creep::CreepParams::default() };
     check_quasi_static_curving(Arc::new(table), Arc::new(creep));
+}
+
+/// Left/right mirror symmetry of the whole model (elements, motors, hollow shafts, contact): a
+/// lateral displacement and yaw of wheelset 1 of +δ and of −δ give mirrored runs on perfect
+/// track at 200 km/h (cone 0.10, no yaw-damper force): every lateral displacement, yaw and
+/// lateral force changes sign, every vertical wheel load swaps left ↔ right, and the motors' and
+/// hollow shafts' lateral, roll and yaw coordinates change sign while their x, z and pitch do not.
+#[test]
+fn left_right_mirror_symmetry_with_the_drives() {
+    let run = |sign: f64| {
+        let mut loco = loco_on(0.10, tangent(), 200.0 / 3.6);
+        loco.disturb_wheelset(0, sign * 2e-3, sign * 1e-3);
+        loco.initialize();
+        let mut s = VehicleSignals::default();
+        for _ in 0..300 {
+            s = loco.step(&ForceInput::default(), 1e-3);
+        }
+        (s, loco.state().0, loco.static_state())
+    };
+    let (a, qa, q0) = run(1.0);
+    let (b, qb, _) = run(-1.0);
+    let close = |x: f64, y: f64, scale: f64, what: &str| assert!((x - y).abs() <= 1e-9 * scale, "{what}: {x} vs {y}");
+    assert!(a.wheelset_lateral_m[0].abs() > 1e-5, "the disturbance must still be visible: {}", a.wheelset_lateral_m[0]);
+    for k in 0..4 {
+        close(a.wheelset_lateral_m[k], -b.wheelset_lateral_m[k], 1e-3, "wheelset y");
+        close(a.wheelset_yaw_rad[k], -b.wheelset_yaw_rad[k], 1e-3, "wheelset yaw");
+        close(a.wheelset_lateral_force_n[k], -b.wheelset_lateral_force_n[k], 1e5, "wheelset H");
+        close(a.wheel_vertical_force_n[2 * k], b.wheel_vertical_force_n[2 * k + 1], 1e5, "Q left/right");
+        close(a.wheel_lateral_force_n[2 * k], -b.wheel_lateral_force_n[2 * k + 1], 1e5, "Y left/right");
+    }
+    for j in 0..2 {
+        close(a.frame_lateral_m[j], -b.frame_lateral_m[j], 1e-3, "frame y");
+        close(a.frame_yaw_rad[j], -b.frame_yaw_rad[j], 1e-3, "frame yaw");
+    }
+    // Motors (x y z φ θ ψ) and hollow shafts (x y z φ ψ).
+    let mut lateral_seen = 0.0f64;
+    for k in 0..4 {
+        let (m, h) = (34 + 6 * k, 58 + 5 * k);
+        for (i, odd) in [(m, false), (m + 1, true), (m + 2, false), (m + 3, true), (m + 4, false), (m + 5, true), (h, false), (h + 1, true), (h + 2, false), (h + 3, true), (h + 4, true)] {
+            let (da, db) = (qa[i] - q0[i], qb[i] - q0[i]);
+            if odd {
+                close(da, -db, 1e-3, &format!("DOF {i} (antisymmetric)"));
+                lateral_seen = lateral_seen.max(da.abs());
+            } else {
+                close(da, db, 1e-3, &format!("DOF {i} (symmetric)"));
+            }
+        }
+    }
+    assert!(lateral_seen > 1e-6, "the drives must have moved laterally: {lateral_seen}");
+}
+
+/// The Jacobian rows/columns of the given DOFs: `∂acc_i/∂q_j` (the other bodies held at their
+/// static positions, i.e. clamped).
+fn clamped_block(loco: &Locomotive, dofs: &[usize]) -> Vec<Vec<f64>> {
+    let a = super::linear::jacobian(loco, None);
+    dofs.iter().map(|&i| dofs.iter().map(|&j| a[(NDOF + i, j)]).collect()).collect()
+}
+
+/// ω² of the undamped 2-DOF chain `m1` (spring `k1` to ground, `k12` to `m2`), `m2` (`k2` to
+/// ground), closed form: roots of `m1 m2 ω⁴ − (k11 m2 + k22 m1) ω² + k11 k22 − k12² = 0`.
+fn chain_omega2(m1: f64, m2: f64, k1: f64, k12: f64, k2: f64) -> [f64; 2] {
+    let (k11, k22) = (k1 + k12, k12 + k2);
+    let (a, b, c) = (m1 * m2, k11 * m2 + k22 * m1, k11 * k22 - k12 * k12);
+    let d = (b * b - 4.0 * a * c).sqrt();
+    [(b - d) / (2.0 * a), (b + d) / (2.0 * a)]
+}
+
+/// ω² of a 2×2 block `A = −M⁻¹K` (eigenvalues −ω²), ascending.
+fn block_omega2(a: &[Vec<f64>]) -> [f64; 2] {
+    let (tr, det) = (a[0][0] + a[1][1], a[0][0] * a[1][1] - a[0][1] * a[1][0]);
+    let d = (0.25 * tr * tr - det).sqrt();
+    [-(0.5 * tr + d), -(0.5 * tr - d)]
+}
+
+/// Each drive element against a closed form, with the frame and wheelset clamped (the Jacobian
+/// block of one motor and its hollow shaft, all other DOFs held):
+/// * lateral and vertical: the motor on its 4 mounts (4 k_mount) coupled to the hollow shaft by
+///   the 2 bearings (2 k_bearing), the hollow shaft tied to the wheelset by the 2 coupling ends
+///   (2 k_coupling): a 2-DOF chain whose two ω² have a closed form (`chain_omega2`), 1e-6;
+///   the lower one is the "motor on its mounts" mode, printed in Hz;
+/// * motor yaw on its mounts (the hollow shaft held): `I_z ω² = 4 (k_x l_y² + k_y l_x²)
+///   + 2 k_bx b² + 2 k_by d²` with `d` the axle–motor distance and `b` the bearing half-spacing;
+/// * hollow-shaft yaw (motor held): `I_z ω² = 2 k_bx b² + 2 k_cx c²` with `c` the coupling
+///   half-spacing;
+/// * hollow-shaft vertical on the coupling alone (bearing stiffness set to the smallest value
+///   the validation accepts, 1e-3 N/m, motor held): `m ω² = 2 k_cz`.
+///
+/// Same for all four drives (the assembly's indices and fore–aft mirroring).
+#[test]
+fn drive_elements_match_closed_form_frequencies() {
+    let p = LocomotiveParams::default();
+    let loco = loco_on(0.10, tangent(), 200.0 / 3.6);
+    let (mm, mh) = (p.motor_mass_kg, p.hollow_shaft_mass_kg);
+    let (km, kb, kc) = (p.motor_mount_stiffness_n_per_m, p.hollow_shaft_bearing_stiffness_n_per_m, p.coupling_stiffness_n_per_m);
+    for k in 0..4 {
+        let (m, h) = (34 + 6 * k, 58 + 5 * k);
+        for (dir, mi, hi) in [(1, m + 1, h + 1), (2, m + 2, h + 2)] {
+            let got = block_omega2(&clamped_block(&loco, &[mi, hi]));
+            let want = chain_omega2(mm, mh, 4.0 * km[dir], 2.0 * kb[dir], 2.0 * kc[dir]);
+            if k == 0 {
+                let hz = |w2: f64| w2.sqrt() / (2.0 * std::f64::consts::PI);
+                eprintln!("drive {k} {}: {:.3} / {:.3} Hz (closed form {:.3} / {:.3} Hz)", ["x", "y", "z"][dir], hz(got[0]), hz(got[1]), hz(want[0]), hz(want[1]));
+            }
+            for i in 0..2 {
+                assert_relative_eq!(got[i], want[i], max_relative = 1e-6);
+            }
+        }
+        let yaw_m = -clamped_block(&loco, &[m + 5])[0][0];
+        let (lx, ly) = (p.motor_mount_longitudinal_half_spacing_m, p.motor_mount_lateral_half_spacing_m);
+        let (b, d, c) = (p.hollow_shaft_bearing_half_spacing_m, p.motor_axle_distance_m, p.coupling_half_spacing_m);
+        let want = (4.0 * (km[0] * ly * ly + km[1] * lx * lx) + 2.0 * kb[0] * b * b + 2.0 * kb[1] * d * d) / p.motor_inertia_kg_m2[2];
+        assert_relative_eq!(yaw_m, want, max_relative = 1e-6);
+        let yaw_h = -clamped_block(&loco, &[h + 4])[0][0];
+        let want = (2.0 * kb[0] * b * b + 2.0 * kc[0] * c * c) / p.hollow_shaft_inertia_kg_m2[2];
+        assert_relative_eq!(yaw_h, want, max_relative = 1e-6);
+    }
+    let soft = LocomotiveParams { hollow_shaft_bearing_stiffness_n_per_m: [1e-3; 3], ..p };
+    let loco = Locomotive::new(soft, cone(0.10), Arc::new(LinearCreep::from_params(&soft)), tangent(), 200.0 / 3.6).unwrap();
+    let z = -clamped_block(&loco, &[58 + 2])[0][0];
+    assert_relative_eq!(z, 2.0 * kc[2] / mh, max_relative = 1e-6);
 }

@@ -4,7 +4,9 @@
 //! yaw dampers (linear Maxwell, 10 MN/m series stiffness), and (2) for conicity 0.04 / 0.10 / 0.30
 //! / 0.70 and C200 / C800: the lowest-damped bogie-lateral and carbody-lateral modes between 0.2
 //! and 15 Hz at 200 km/h (– if there is none of that kind) and the linear critical speed (lowest speed at which an eigenvalue with a frequency above
-//! 0.2 Hz has a positive real part; scan 20–540 km/h in 40 km/h steps, then bisection to 0.5 km/h).
+//! 0.2 Hz has a positive real part; scan 20–540 km/h in 40 km/h steps, then bisection to 0.5 km/h)
+//! with the grid speeds at which the model is unstable (carbody hunting at low conicity is
+//! unstable in a speed window only).
 //! Cones (`ConeContact`, r0 0.625 m, b0 0.7465 m) and the fixed-coefficient creep stand-in
 //! (`LinearCreep::from_params`), tangent track, as in `loco::tests`.
 //!
@@ -76,8 +78,8 @@ fn main() {
     }
     println!();
     println!("## Hunting table, 200 km/h");
-    println!("| conicity | damper | bogie-lateral (lowest ζ) | carbody-lateral (lowest ζ) | critical speed (km/h) |");
-    println!("| --- | --- | --- | --- | --- |");
+    println!("| conicity | damper | bogie-lateral (lowest ζ) | carbody-lateral (lowest ζ) | critical speed (km/h) | unstable at (km/h, 60–540 grid) |");
+    println!("| --- | --- | --- | --- | --- | --- |");
     for conicity in [0.04, 0.10, 0.30, 0.70] {
         for c in [200e3, 800e3] {
             let d = LinearMaxwell::preset(c);
@@ -86,7 +88,8 @@ fn main() {
             let b = m.lowest_damped_between(ModeKind::BogieLateral, 0.2, 15.0);
             let cb = m.lowest_damped_between(ModeKind::CarbodyLateral, 0.2, 15.0);
             let vc = critical_speed_km_per_h(conicity, d).map_or("> 540".to_string(), |x| format!("{x:.0}"));
-            println!("| {conicity:.2} | C{:.0} | {} | {} | {vc} |", c / 1e3, show(b), show(cb));
+            let grid: Vec<String> = (1..=13).map(|i| 20.0 + 40.0 * i as f64).filter(|&v| max_growth(conicity, v, d) > 0.0).map(|v| format!("{v:.0}")).collect();
+            println!("| {conicity:.2} | C{:.0} | {} | {} | {vc} | {} |", c / 1e3, show(b), show(cb), grid.join(" "));
         }
     }
 }

@@ -542,3 +542,28 @@ fn drive_elements_match_closed_form_frequencies() {
     let z = -clamped_block(&loco, &[58 + 2])[0][0];
     assert_relative_eq!(z, 2.0 * kc[2] / mh, max_relative = 1e-6);
 }
+
+/// Every locomotive scenario (scenarios/*.toml with a `[vehicle.params]` table) writes out every
+/// field of [`LocomotiveParams`] (the drive parameters included), and their values are the
+/// documented defaults.
+#[test]
+fn scenario_files_write_out_every_locomotive_parameter() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+    let all: toml::Table = toml::from_str(&toml::to_string(&LocomotiveParams::default()).unwrap()).unwrap();
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+        let path = entry.path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let doc: toml::Table = toml::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let Some(params) = doc.get("vehicle").and_then(|v| v.get("params")).and_then(|v| v.as_table()) else { continue };
+        for key in all.keys() {
+            assert!(params.contains_key(key), "{}: [vehicle.params] lacks {key}", path.display());
+        }
+        let p: LocomotiveParams = params.clone().try_into().unwrap();
+        assert_eq!(p, LocomotiveParams::default(), "{}", path.display());
+        n += 1;
+    }
+    assert!(n >= 4, "expected the four locomotive scenarios, found {n}");
+}

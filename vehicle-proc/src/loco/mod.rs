@@ -66,8 +66,10 @@
 //! coupling step at every stage. RK4 is explicit (cheap per step, no Jacobian) and its
 //! stability region reaches |hλ| = 2.78 on the negative real axis and ≈ 2.8 on the imaginary
 //! axis. The stiffest eigenvalues of the linearised model are the wheelset creep modes
-//! (real, |λ| ≈ 730 1/s at 43 km/h, scaling with 1/V) and the wheelset-on-track vertical/roll
-//! modes (|λ| ≈ 300 1/s): h|λ| ≤ 0.36 at 0.5 ms, so the step is set by accuracy, not
+//! (real, |λ| ≈ 730 1/s at 43 km/h, scaling with 1/V), the wheelset-on-track vertical/roll
+//! modes (|λ| ≈ 300 1/s) and the hollow shafts in their bearings (≈ 110–120 Hz, |λ| ≈ 760 1/s);
+//! the spectral radius at 43 km/h, λ 0.70, is 968 1/s: h|λ| ≤ 0.48 at 0.5 ms, so the step is set
+//! by accuracy, not
 //! stability; `tests::rk4_step_is_inside_the_stability_region` checks it on the linearised
 //! model, and the parameter's docs give the measured accuracy. An implicit method would only
 //! pay off for much stiffer contact.

@@ -176,9 +176,10 @@ pub struct LocomotiveParams {
     pub coupling_damping_ns_per_m: f64,
 
     /// Largest internal RK4 step, s. Default 0.5 ms (2 sub-steps per 1 ms coupling step). The
-    /// stiffest eigenvalue of the linearised model at 43 km/h is ≈ −730 1/s (wheelset creep
-    /// damping), h·|λ| = 0.36, far inside RK4's stability bound 2.78
-    /// (`loco::tests::rk4_step_is_inside_the_stability_region`). Accuracy, measured against
+    /// largest |λ| of the linearised model at 43 km/h is 968 1/s (34-DOF model without the drives:
+    /// 730 1/s, wheelset creep damping), h·|λ| = 0.48, far inside RK4's stability bound 2.78
+    /// (`loco::tests::rk4_step_is_inside_the_stability_region`). Accuracy (measured on the 34-DOF
+    /// model, before the motors and hollow shafts were added; not re-measured), against
     /// h = 31 µs: straight track at 200 km/h ≤ 2e-6 relative (wheel forces, damper strokes); the
     /// S-curve with flange contact ≈ 1.4 % on the flanging wheel's lateral force (0.25 ms: 1.0 %,
     /// 1 ms: 9 %). Lower it for the S-curve if that matters.

@@ -516,7 +516,7 @@ impl Locomotive {
         let ws = |x0| Body { mass: p.wheelset_mass_kg, inertia: p.wheelset_inertia_kg_m2, x0, z0: r0 };
         let x_ws = [xb + a, xb - a, -xb + a, -xb - a];
         // Motor k beside axle k on the side toward its bogie centre; hollow shaft k on axle k.
-        let toward_centre = |k: usize| if k % 2 == 0 { -1.0 } else { 1.0 };
+        let toward_centre = |k: usize| if k.is_multiple_of(2) { -1.0 } else { 1.0 };
         let mo = |k: usize| Body {
             mass: p.motor_mass_kg,
             inertia: p.motor_inertia_kg_m2,
@@ -599,7 +599,7 @@ impl Locomotive {
         let (lx, ly) = (p.motor_mount_longitudinal_half_spacing_m, p.motor_mount_lateral_half_spacing_m);
         let near_pair = 0.5 * ((m_m + m_h) * g + m_h * g * p.motor_axle_distance_m / lx);
         let far_pair = (m_m + m_h) * g - near_pair;
-        for k in 0..4 {
+        for (k, &x_axle) in x_ws.iter().enumerate() {
             let (fb, w, mo, hs) = (1 + k / 2, 3 + k, 7 + k, 11 + k);
             let xm = bodies[mo].x0;
             let to_axle = -toward_centre(k);
@@ -621,7 +621,7 @@ impl Locomotive {
                 }
             }
             for side in [1.0, -1.0] {
-                let pt = [x_ws[k], side * p.hollow_shaft_bearing_half_spacing_m, r0];
+                let pt = [x_axle, side * p.hollow_shaft_bearing_half_spacing_m, r0];
                 elements.push(Element {
                     a: mo,
                     b: hs,
@@ -632,7 +632,7 @@ impl Locomotive {
                     preload_z: -0.5 * m_h * g,
                     bump: None,
                 });
-                let pt = [x_ws[k], side * p.coupling_half_spacing_m, r0];
+                let pt = [x_axle, side * p.coupling_half_spacing_m, r0];
                 elements.push(Element {
                     a: hs,
                     b: w,

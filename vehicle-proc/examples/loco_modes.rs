@@ -3,8 +3,9 @@
 //! Prints (1) every oscillatory mode below 130 Hz at 200 km/h on a cone of conicity 0.10 with C800
 //! yaw dampers (linear Maxwell, 10 MN/m series stiffness), and (2) for conicity 0.04 / 0.10 / 0.30
 //! / 0.70 and C200 / C800: the lowest-damped bogie-lateral and carbody-lateral modes between 0.2
-//! and 15 Hz at 200 km/h (– if there is none of that kind) and the linear critical speed (lowest speed at which an eigenvalue with a frequency above
-//! 0.2 Hz has a positive real part; scan 20–540 km/h in 40 km/h steps, then bisection to 0.5 km/h)
+//! and 15 Hz at 200 km/h (– if there is none of that kind) and the linear critical speed
+//! (lowest speed at which an eigenvalue with a frequency above 0.2 Hz has a positive real part;
+//! scan 20–540 km/h in 40 km/h steps, then bisection to 0.5 km/h)
 //! with the grid speeds at which the model is unstable (carbody hunting at low conicity is
 //! unstable in a speed window only).
 //! Cones (`ConeContact`, r0 0.625 m, b0 0.7465 m) and the fixed-coefficient creep stand-in

@@ -49,8 +49,10 @@ pub enum OnUnconverged {
 #[serde(default, deny_unknown_fields)]
 pub struct CouplingLimits {
     /// Largest accepted energy residual Σ|δE| / |Σ W_d| at any position, dimensionless.
-    /// Default 0.02: measured, converged runs (1 % rule) stay below 0.01, the known bad case
-    /// (Jacobi 1 ms, C800) is above 0.05 (`docs/validation.md`).
+    /// Default 0.03, from the convergence matrix (`docs/validation.md`): runs within 1 % of the
+    /// reference on every metric have 0.003–0.026, the oscillating ones (e.g. Jacobi or
+    /// Gauss-Seidel at 1 ms with C800 or FSD, 14–270 % off) 0.09–1.1; between 1 and 2 % metric
+    /// error both sides of the limit occur.
     pub max_energy_residual: f64,
     /// Largest accepted fraction of a damper force's variance above `hf_cutoff_hz`.
     /// Default 0.05: converged runs are at 0.005–0.01, coupling oscillations at 0.2–0.99.
@@ -62,7 +64,7 @@ pub struct CouplingLimits {
 
 impl Default for CouplingLimits {
     fn default() -> Self {
-        Self { max_energy_residual: 0.02, max_hf_fraction: 0.05, hf_cutoff_hz: 20.0 }
+        Self { max_energy_residual: 0.03, max_hf_fraction: 0.05, hf_cutoff_hz: 20.0 }
     }
 }
 

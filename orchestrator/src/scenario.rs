@@ -188,7 +188,7 @@ impl Validate for Scenario {
         // A measured irregularity file must exist before any process starts (the vehicle
         // process resolves it from the working directory).
         if let VehicleConfig::Locomotive(l) = &self.vehicle
-            && let Some(vehicle_proc::wheelrail::track::IrregularitySource::File { path }) = &l.track.irregularity
+            && let Some(vehicle_proc::wheelrail::track::IrregularitySource::File { path, .. }) = &l.track.irregularity
             && !Path::new(path).is_file()
         {
             return Err(ConfigError::new("vehicle.track.irregularity.path", path, "no such file (a relative path is resolved from the working directory)"));

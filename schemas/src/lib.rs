@@ -78,7 +78,6 @@ impl std::fmt::Display for Position {
 pub enum Algorithm {
     /// All participants step in parallel on the outputs of t_n; the dampers see the stroke
     /// extrapolated linearly over the step from (x_n, v_n), the vehicle holds F_n.
-    #[default]
     Jacobi,
     /// The vehicle steps first with F_n; the dampers then step on the stroke interpolated
     /// between the vehicle's t_n and t_{n+1} outputs.
@@ -87,7 +86,9 @@ pub enum Algorithm {
     /// each damper also returns ∂F/∂s and ∂F/∂v at the end of its step, and the vehicle applies
     /// `F_n + ∂F/∂s·(s − s_ref) + ∂F/∂v·(v − v_ref)` inside its own sub-steps: the stiff part of
     /// the damper is integrated implicitly by the vehicle, so the one-step delay no longer feeds
-    /// energy into the damper–frame–carbody modes. No extra round trip.
+    /// energy into the damper–frame–carbody modes. No extra round trip. The default: the one
+    /// algorithm converged at 1 ms for the stiff dampers (docs/validation.md).
+    #[default]
     InterfaceJacobian,
 }
 

@@ -199,7 +199,7 @@ pub struct VehicleSignals {
     /// Wheelset lateral displacement and yaw relative to the track, m and rad (1..4 from front).
     pub wheelset_lateral_m: [f64; 4],
     pub wheelset_yaw_rad: [f64; 4],
-    /// Wheelset lateral (track-plane) force from the axle boxes, N ("H force").
+    /// Wheelset lateral (track-plane) force from the axle boxes and the drive coupling, N ("H force").
     pub wheelset_lateral_force_n: [f64; 4],
     /// Wheel–rail vertical force Q and lateral force Y per wheel, N: index 2k = left, 2k+1 =
     /// right of wheelset k.

@@ -79,6 +79,16 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         sc.run.algorithm.name(),
         a.out.display()
     );
+    if let vehicle_proc::VehicleConfig::Locomotive(l) = &sc.vehicle
+        && let Some(vehicle_proc::wheelrail::track::IrregularitySource::Synthesised(p)) = &l.track.irregularity
+        && let Ok(irr) = vehicle_proc::wheelrail::irregularity::Irregularity::synthesize(p)
+    {
+        let r = irr.scaled(p.scale).rms_m();
+        eprintln!(
+            "irregularity: {:?} x {} (seed {}, {}-{} m): rms alignment {:.3} mm, vertical {:.3} mm, cross level {:.3} mm, gauge {:.3} mm",
+            p.spectrum, p.scale, p.seed, p.min_wavelength_m, p.max_wavelength_m, r[0] * 1e3, r[1] * 1e3, r[2] * 1e3, r[3] * 1e3
+        );
+    }
     let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
         let mut progress = Progress::new();

@@ -157,11 +157,15 @@ pub struct IrregularityParams {
     pub step_m: f64,
     /// Half the lateral contact base b, m (SPEC §5: b = 0.75 m, for the German cross-level).
     pub half_base_m: f64,
+    /// Excitation-level factor multiplying every component of the realisation, dimensionless
+    /// (1: the spectrum's own level). The level of the reference study's measured section is the
+    /// one unknown input of the vehicle study; the scenarios record its calibration.
+    pub scale: f64,
 }
 
 impl Default for IrregularityParams {
     fn default() -> Self {
-        Self { spectrum: Spectrum::Tbt3352, length_m: 800.0, seed: 1, min_wavelength_m: 2.0, max_wavelength_m: 200.0, step_m: 0.25, half_base_m: 0.75 }
+        Self { spectrum: Spectrum::Tbt3352, length_m: 800.0, seed: 1, min_wavelength_m: 2.0, max_wavelength_m: 200.0, step_m: 0.25, half_base_m: 0.75, scale: 1.0 }
     }
 }
 
@@ -172,6 +176,7 @@ impl Validate for IrregularityParams {
         in_range(path, "min_wavelength_m", self.min_wavelength_m, 2.0 * self.step_m, 1e5)?;
         in_range(path, "max_wavelength_m", self.max_wavelength_m, self.min_wavelength_m * 1.0001, 1e5)?;
         positive(path, "half_base_m", self.half_base_m)?;
+        in_range(path, "scale", self.scale, 0.0, 100.0)?;
         Ok(())
     }
 }
@@ -314,6 +319,14 @@ impl Irregularity {
         let val = (2.0 * t3 - 3.0 * t2 + 1.0) * p0 + (t3 - 2.0 * t2 + t) * m0 + (-2.0 * t3 + 3.0 * t2) * p1 + (t3 - t2) * m1;
         let d = (6.0 * t2 - 6.0 * t) * p0 + (3.0 * t2 - 4.0 * t + 1.0) * m0 + (-6.0 * t2 + 6.0 * t) * p1 + (3.0 * t2 - 2.0 * t) * m1;
         (val, d / self.step_m)
+    }
+
+    /// The realisation with every component multiplied by `factor`.
+    pub fn scaled(mut self, factor: f64) -> Self {
+        for c in &mut self.values_m {
+            c.iter_mut().for_each(|x| *x *= factor);
+        }
+        self
     }
 
     /// Root mean square of each component, m.

@@ -54,8 +54,17 @@ impl Segment {
 pub enum IrregularitySource {
     /// Synthesised from a spectrum.
     Synthesised(IrregularityParams),
-    /// A measured file (CSV by distance, see [`Irregularity::parse_csv`]).
-    File { path: String },
+    /// A measured file (CSV by distance, see [`Irregularity::parse_csv`]), its values multiplied
+    /// by `scale` (default 1).
+    File {
+        path: String,
+        #[serde(default = "unit_scale")]
+        scale: f64,
+    },
+}
+
+fn unit_scale() -> f64 {
+    1.0
 }
 
 /// The track of a scenario.
@@ -188,14 +197,14 @@ impl Track {
         spec.validate("track")?;
         let irregularity = match &spec.irregularity {
             None => None,
-            Some(IrregularitySource::Synthesised(p)) => Some(Irregularity::synthesize(p)?),
-            Some(IrregularitySource::File { path }) => {
+            Some(IrregularitySource::Synthesised(p)) => Some(Irregularity::synthesize(p)?.scaled(p.scale)),
+            Some(IrregularitySource::File { path, scale }) => {
                 let full = match base_dir {
                     Some(d) => d.join(path),
                     None => std::path::PathBuf::from(path),
                 };
                 let text = std::fs::read_to_string(&full).map_err(|e| IrregularityError::Invalid(format!("cannot read {}: {e}", full.display())))?;
-                Some(Irregularity::parse_csv(&full.display().to_string(), &text)?)
+                Some(Irregularity::parse_csv(&full.display().to_string(), &text)?.scaled(*scale))
             }
         };
         Ok(Self::from_design(spec, irregularity))

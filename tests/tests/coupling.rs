@@ -65,7 +65,7 @@ fn payloads(run: &TestRun, in_process: bool, alg: &str) -> std::collections::BTr
 #[test]
 fn multi_process_and_in_process_runs_are_bit_identical() {
     let run = TestRun::new("bits");
-    for alg in ["jacobi", "gauss-seidel"] {
+    for alg in ["jacobi", "gauss-seidel", "interface-jacobian"] {
         let a = payloads(&run, false, alg);
         let b = payloads(&run, true, alg);
         assert_eq!(a.len(), 5);
@@ -151,6 +151,43 @@ fn two_runs_at_the_same_time_do_not_cross_talk() {
         let (m1, m2) = (read_mcap(out), read_mcap(&alone));
         assert_eq!(m1.json("/damper/front_left"), m2.json("/damper/front_left"));
         assert_eq!(m1.json("/vehicle"), m2.json("/vehicle"));
+    }
+    run.assert_clean();
+}
+
+/// Interface-Jacobian coupling of linear dashpots: each damper returns ∂F/∂v = c, so the vehicle
+/// applies exactly `c v` inside its own RK4 sub-steps and the coupled run is the monolithic
+/// integration of the closed-form system whatever the coupling step: the error against the
+/// closed-form free decay is the vehicle integrator's alone (≪ the 1.8–15 % of the held-force
+/// algorithms at 0.5–4 ms) and does not grow with the step.
+#[test]
+fn interface_jacobian_couples_linear_dashpots_exactly_at_any_step() {
+    let run = TestRun::new("ij-exact");
+    let c = 100e3;
+    let text = format!(
+        "[run]\nduration_s = 0.6\nstep_s = 0.001\nalgorithm = \"interface-jacobian\"\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"linear\"\ndamping_ns_per_m = {c}\n"
+    );
+    let base = Scenario::parse(&text, "ij.toml").unwrap();
+    let vehicle_proc::VehicleConfig::TestBogie(p) = base.vehicle.clone() else { panic!() };
+    let mut errors = Vec::new();
+    for dt in [4e-3, 1e-3] {
+        let mut sc = base.clone();
+        sc.run.step_s = dt;
+        let mut rec = Recorder::default();
+        let opts = RunOptions { bin_dir: Some(bin_dir()), run_id: Some(format!("{}-{}", run.run_id, (dt * 1e6) as u64)), iox_prefix: run.prefix.clone(), ..Default::default() };
+        let mut obs: [&mut dyn Observer; 1] = [&mut rec];
+        run_scenario(&sc, &opts, &mut obs).expect("run");
+        let b = p.damper_half_spacing_m;
+        let err = rec
+            .steps
+            .iter()
+            .map(|r| (r.vehicle.damper_stroke_m[0] / b - vehicle_proc::test_bogie::free_decay(&p, c, p.initial_yaw_rad[0], r.t_ns as f64 * 1e-9)).abs())
+            .fold(0.0, f64::max);
+        errors.push(err / p.initial_yaw_rad[0]);
+    }
+    println!("interface-jacobian, linear dashpots: relative max errors {errors:?} at 4 and 1 ms");
+    for e in &errors {
+        assert!(*e < 1e-3, "interface-jacobian error {e} (the held-force algorithms: > 1.8 %)");
     }
     run.assert_clean();
 }

@@ -143,4 +143,38 @@ mod tests {
             assert_relative_eq!(vi, v(s * dt), epsilon = 1e-13);
         }
     }
+
+    /// `step_with_jacobian` never changes the step: for every model its force (and every other
+    /// output but the two derivatives) is bit-identical to `step`'s on the same inputs, and the
+    /// derivatives are the documented ones (Maxwell: k/(1 + k h/(2c)) below blow-off; dashpot: c;
+    /// hydraulic: a finite, non-negative stiffness).
+    #[test]
+    fn step_with_jacobian_steps_exactly_like_step() {
+        let h = 1e-3;
+        for name in ["c200", "c800", "fsd", "hydraulic"] {
+            let cfg = DamperConfig::from_name(name).unwrap();
+            let (mut a, mut b) = (cfg.build().unwrap(), cfg.build().unwrap());
+            a.initialize(0.0, 0.0);
+            b.initialize(0.0, 0.0);
+            for n in 0..200 {
+                let t0 = n as f64 * h;
+                let x = |t: f64| 2e-3 * (2.0 * std::f64::consts::PI * 2.0 * t).sin();
+                let v = |t: f64| 2e-3 * 4.0 * std::f64::consts::PI * (2.0 * std::f64::consts::PI * 2.0 * t).cos();
+                let inp = StrokeInput { stroke_start_m: x(t0), stroke_end_m: x(t0 + h), velocity_start_m_per_s: v(t0), velocity_end_m_per_s: v(t0 + h) };
+                let sa = a.step(&inp, h);
+                let sb = b.step_with_jacobian(&inp, h);
+                let strip = |s: DamperSignals| DamperSignals { dforce_dstroke_n_per_m: 0.0, dforce_dvelocity_ns_per_m: 0.0, ..s };
+                assert_eq!(strip(sa), strip(sb), "{name} step {n}");
+                assert!(sb.dforce_dstroke_n_per_m.is_finite() && sb.dforce_dstroke_n_per_m >= 0.0, "{name}: {sb:?}");
+            }
+        }
+        // The analytic values.
+        let mut m = maxwell::Maxwell::new(maxwell::MaxwellParams::preset(800e3), "c800");
+        m.initialize(0.0, 0.0);
+        let s = m.step_with_jacobian(&StrokeInput::extrapolated(0.0, 1e-3, h), h);
+        assert_relative_eq!(s.dforce_dstroke_n_per_m, 10e6 / (1.0 + 10e6 * h / (2.0 * 800e3)), max_relative = 1e-12);
+        let mut d = maxwell::LinearDashpot::new(maxwell::LinearParams { damping_ns_per_m: 5e4 });
+        assert_eq!(d.step_with_jacobian(&StrokeInput::extrapolated(0.0, 1e-3, h), h).dforce_dvelocity_ns_per_m, 5e4);
+    }
 }
+

@@ -5,7 +5,7 @@
 //! name = "test-bogie"
 //! duration_s = 1.0       # simulated time, s
 //! step_s = 0.001         # coupling (macro) step, s
-//! algorithm = "jacobi"   # or "gauss-seidel"
+//! algorithm = "interface-jacobian"   # the default; or "jacobi", "gauss-seidel"
 //!
 //! [vehicle]
 //! model = "test-bogie"

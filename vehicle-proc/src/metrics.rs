@@ -84,6 +84,11 @@ pub struct MetricsOptions {
     /// ASSUMED: a round-off guard only; the model's bypass flow is exactly 0 while the port is
     /// closed, and 1e-9 m³/s corresponds to a piston speed of 0.3 µm/s on a 3.1e-3 m² annulus).
     pub fsd_bypass_open_flow_m3_per_s: f64,
+    /// Track length of the sliding mean applied to Y/Q before its maximum is taken, m. Default
+    /// 2 m, the EN 14363 assessment window: a one-sample flange-impact spike (resolved by no
+    /// coupling step) does not set the derailment coefficient, a flange climb lasting 2 m does.
+    /// 0: the per-sample maximum.
+    pub yq_window_m: f64,
 }
 
 impl Default for MetricsOptions {
@@ -96,6 +101,7 @@ impl Default for MetricsOptions {
             band_high_hz: 10.0,
             skip_initial_s: 2.0,
             fsd_bypass_open_flow_m3_per_s: 1e-9,
+            yq_window_m: 2.0,
         }
     }
 }
@@ -115,6 +121,7 @@ impl Validate for MetricsOptions {
             return Err(ConfigError::new(validate::join(path, "band_high_hz"), self.band_high_hz, "must exceed band_low_hz"));
         }
         validate::non_negative(path, "skip_initial_s", self.skip_initial_s)?;
+        validate::in_range(path, "yq_window_m", self.yq_window_m, 0.0, 100.0)?;
         validate::positive(path, "fsd_bypass_open_flow_m3_per_s", self.fsd_bypass_open_flow_m3_per_s)
     }
 }
@@ -153,7 +160,9 @@ pub struct Metrics {
     /// Largest derailment coefficient Y/Q per wheelset over both wheels: Y is the lateral force
     /// of the wheel on its rail counted positive outward (away from the track centre, the
     /// flange-climbing direction), Q the vertical wheel force; samples with Q < 1 kN (wheel
-    /// unloaded) are skipped. Wheelsets 1–4.
+    /// unloaded) count as 0. Per wheel, Y/Q is averaged over a sliding window of
+    /// [`MetricsOptions::yq_window_m`] of track (default 2 m, EN 14363) before the maximum is
+    /// taken. Wheelsets 1–4.
     pub yq_max: [f64; 4],
     /// Largest absolute yaw-damper force, N, per position (front-left, front-right, rear-left,
     /// rear-right), from the damper participants' force series.
@@ -301,7 +310,39 @@ pub fn band_pass_max(x: &[f64], dt_s: f64, low_hz: f64, high_hz: f64) -> f64 {
     band_pass(x, dt_s, low_hz, high_hz).iter().fold(0.0, |m, v| m.max(v.abs()))
 }
 
-/// Largest Y/Q over both wheels of wheelset `k` (definition in [`Metrics::yq_max`]).
+/// Largest over both wheels of wheelset `k` of Y/Q averaged over a sliding window of `window_m`
+/// of track (definition in [`Metrics::yq_max`]); per sample where the speed is 0 or the window
+/// shorter than one sample.
+pub fn yq_max_of(sig: &[VehicleSignals], k: usize, dt_s: f64, window_m: f64) -> f64 {
+    let speed = sig.first().map_or(0.0, |s| s.speed_m_per_s);
+    let w = if speed > 0.0 && window_m > 0.0 { ((window_m / (speed * dt_s)).round() as usize).clamp(1, sig.len().max(1)) } else { 1 };
+    let mut best = f64::NEG_INFINITY;
+    for side in 0..2 {
+        let r: Vec<f64> = sig.iter().map(|s| yq_wheel(s, k, side)).collect();
+        let mut sum: f64 = r.iter().take(w).sum();
+        if r.len() >= w {
+            best = best.max(sum / w as f64);
+        }
+        for i in w..r.len() {
+            sum += r[i] - r[i - w];
+            best = best.max(sum / w as f64);
+        }
+    }
+    best
+}
+
+/// Y/Q of one wheel (`side` 0 left, 1 right) of wheelset `k`, outward positive; 0 when Q < 1 kN.
+fn yq_wheel(s: &VehicleSignals, k: usize, side: usize) -> f64 {
+    let q = s.wheel_vertical_force_n[2 * k + side];
+    if q < 1e3 {
+        return 0.0;
+    }
+    let y_on_wheel = s.wheel_lateral_force_n[2 * k + side];
+    let y_out = if side == 0 { -y_on_wheel } else { y_on_wheel };
+    y_out / q
+}
+
+/// Largest per-sample Y/Q over both wheels of wheelset `k` (samples with Q < 1 kN skipped).
 pub fn yq_of(s: &VehicleSignals, k: usize) -> f64 {
     let mut best = f64::NEG_INFINITY;
     for side in 0..2 {
@@ -370,7 +411,7 @@ pub fn compute_with_dampers(signals: &[VehicleSignals], dampers: &[[DamperSignal
     });
     let h: [f64; 4] = std::array::from_fn(|k| sig.iter().fold(0.0f64, |m, s| m.max(s.wheelset_lateral_force_n[k].abs())));
     let yq: [f64; 4] = std::array::from_fn(|k| {
-        let v = sig.iter().map(|s| yq_of(s, k)).fold(f64::NEG_INFINITY, f64::max);
+        let v = yq_max_of(sig, k, dt_s, opts.yq_window_m);
         if v.is_finite() { v } else { 0.0 }
     });
     let fmax: [f64; 4] = std::array::from_fn(|i| fd.iter().fold(0.0f64, |m, f| m.max(f[i].force_n.abs())));
@@ -632,4 +673,26 @@ mod tests {
         assert_eq!(m, cut);
         assert_relative_eq!(m.ride_index_window_s, 10.0, max_relative = 1e-12);
     }
+
+    /// Y/Q over a 2 m sliding mean (EN 14363): a one-sample spike of 0.9 between samples of 0.2
+    /// moves the maximum only by (0.9 − 0.2)/w, a plateau of 0.6 lasting 2 m is reported as 0.6;
+    /// with the window 0 the spike is the maximum.
+    #[test]
+    fn yq_is_the_maximum_of_a_two_metre_sliding_mean() {
+        let (dt, v) = (1e-3, 12.0); // 2 m = 166.7 → 167 samples
+        let n = 3000;
+        let mut sig = vec![VehicleSignals::default(); n];
+        for (i, s) in sig.iter_mut().enumerate() {
+            s.speed_m_per_s = v;
+            s.wheel_vertical_force_n = [100e3; 8];
+            // left wheel of wheelset 1: outward is −y on the wheel
+            let yq = if i == 500 { 0.9 } else if (2000..2167).contains(&i) { 0.6 } else { 0.2 };
+            s.wheel_lateral_force_n[0] = -yq * 100e3;
+        }
+        let w = (2.0 / (v * dt)).round();
+        assert_relative_eq!(yq_max_of(&sig, 0, dt, 2.0), 0.6, max_relative = 1e-9);
+        assert_relative_eq!(yq_max_of(&sig[..1500], 0, dt, 2.0), 0.2 + 0.7 / w, max_relative = 1e-9);
+        assert_relative_eq!(yq_max_of(&sig[..1500], 0, dt, 0.0), 0.9, max_relative = 1e-12);
+    }
 }
+

@@ -13,7 +13,9 @@ run (Gauss-Seidel at --ref-step, 0.05 ms by default), and writes
 
 Relative error of a metric: |m - m_ref| / max(|m_ref|, floor) with the floor 1e-3 of the
 largest |m_ref| of the same metric family (so a near-zero force of one wheelset does not blow
-up), over every number of the metrics JSON except frequencies, windows and resolutions.
+up), over every number of the metrics JSON except frequencies, windows and resolutions. A
+fraction of time (`fsd_bypass_open_fraction`, itself 0.001-0.03 on the track) is compared by its
+absolute difference: 0.01 is 1 % of the time.
 
 Usage (from the repository root, after `cargo build --release`):
   python3 tools/convergence.py --out out/convergence [--jobs 2] [--scenarios straight_low_conicity,...]
@@ -58,7 +60,10 @@ def rel_errors(m, ref):
         floor = 1e-3 * fam[k.split("[")[0]]
         if fam[k.split("[")[0]] == 0.0:
             continue  # e.g. FSD travel of a C-damper: 0 in both
-        errs[k] = abs(a.get(k, float("nan")) - v) / max(abs(v), floor)
+        if "fraction" in k:
+            errs[k] = abs(a.get(k, float("nan")) - v)
+        else:
+            errs[k] = abs(a.get(k, float("nan")) - v) / max(abs(v), floor)
     return errs
 
 

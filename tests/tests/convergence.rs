@@ -27,7 +27,8 @@ fn numbers(v: &serde_json::Value) -> Vec<(String, f64)> {
 }
 
 /// Largest relative difference over every metric: |a − b| / max(|b|, 1e-3 · the largest |b| of
-/// the same metric family), families that are 0 throughout skipped.
+/// the same metric family), families that are 0 throughout skipped; fractions of time
+/// (`fsd_bypass_open_fraction`) by their absolute difference (0.01 = 1 % of the time).
 fn max_rel_diff(a: &serde_json::Value, b: &serde_json::Value) -> (f64, String) {
     let (na, nb) = (numbers(a), numbers(b));
     let family = |k: &str| k.split('[').next().unwrap().to_string();
@@ -38,7 +39,7 @@ fn max_rel_diff(a: &serde_json::Value, b: &serde_json::Value) -> (f64, String) {
         if scale == 0.0 {
             continue;
         }
-        let d = (va - vb).abs() / vb.abs().max(1e-3 * scale);
+        let d = if ka.contains("fraction") { (va - vb).abs() } else { (va - vb).abs() / vb.abs().max(1e-3 * scale) };
         if d > worst.0 {
             worst = (d, ka.clone());
         }
@@ -80,8 +81,8 @@ fn straight_low_conicity_c800_default_is_converged() {
 }
 
 #[test]
-fn straight_low_conicity_fsd_default_is_converged() {
-    halving_the_default_step_moves_no_metric("straight_low_conicity.toml", "fsd");
+fn straight_high_conicity_fsd_default_is_converged() {
+    halving_the_default_step_moves_no_metric("straight_high_conicity.toml", "fsd");
 }
 
 #[test]

@@ -13,7 +13,13 @@
 //!   `F_n + ∂F/∂s (s − s_ref) + ∂F/∂v (v − v_ref)` inside its own sub-steps, `s_ref, v_ref` the
 //!   stroke and velocity the damper computed F_n at (the Jacobi extrapolation), so the
 //!   extrapolation error is corrected at once and the damper's stiffness is integrated
-//!   implicitly by the vehicle.
+//!   implicitly by the vehicle. The part of the force change that is not the stroke's — the
+//!   relaxation of a Maxwell element through its dashpot, the valves' flow in a hydraulic damper
+//!   — is carried over the step as the damper's own last rate,
+//!   `Ḟ_free = (F_n − F_{n−1} − ∂F/∂s (s_ref,n − s_ref,n−1)) / h`: the vehicle's force runs from
+//!   F_n to F_n + Ḟ_free h (the two force fields of the command) plus the stroke correction.
+//!   Without it the relaxation lags one step, a first-order error of k h / (2 c) (2.5 % for C200
+//!   at 1 ms).
 
 use schemas::Algorithm;
 use schemas::wire::{DamperCommand, DamperSignals, VehicleCommand, VehicleSignals, flags, kind};
@@ -40,6 +46,23 @@ pub(crate) struct DamperState {
     pub signals: DamperSignals,
     pub stroke_m: f64,
     pub velocity_m_per_s: f64,
+    /// The part of the last step's force change not explained by ∂F/∂s times the stroke change,
+    /// per second (interface Jacobian only; 0 after initialisation), N/s.
+    pub free_rate_n_per_s: f64,
+}
+
+impl DamperState {
+    /// The state after a step of `dt_s` that drove the damper from `prev`'s stroke to
+    /// `stroke_m` and returned `signals`.
+    pub fn after(prev: &DamperState, signals: DamperSignals, stroke_m: f64, velocity_m_per_s: f64, dt_s: f64) -> Self {
+        let k = signals.dforce_dstroke_n_per_m;
+        let free_rate_n_per_s = if k != 0.0 || signals.dforce_dvelocity_ns_per_m != 0.0 {
+            (signals.force_n - prev.signals.force_n - k * (stroke_m - prev.stroke_m) - signals.dforce_dvelocity_ns_per_m * (velocity_m_per_s - prev.velocity_m_per_s)) / dt_s
+        } else {
+            0.0
+        };
+        Self { signals, stroke_m, velocity_m_per_s, free_rate_n_per_s }
+    }
 }
 
 /// What the coupling knows at t_n: the vehicle's outputs and each damper's (by position).
@@ -62,7 +85,9 @@ pub(crate) fn vehicle_command(a: Algorithm, at: &Interface, n: u64, t_ns: i64, d
     c.damper_force_start_n = at.forces();
     c.damper_force_end_n = c.damper_force_start_n;
     if a == Algorithm::InterfaceJacobian {
+        let h = dt_ns as f64 * 1e-9;
         for (i, d) in at.dampers.iter().enumerate() {
+            c.damper_force_end_n[i] = d.signals.force_n + d.free_rate_n_per_s * h;
             c.damper_stiffness_n_per_m[i] = d.signals.dforce_dstroke_n_per_m;
             c.damper_damping_ns_per_m[i] = d.signals.dforce_dvelocity_ns_per_m;
             c.damper_stroke_ref_m[i] = d.stroke_m;

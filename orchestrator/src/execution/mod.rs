@@ -238,7 +238,7 @@ fn initialize(c: &mut Coupled, opts: &ExecOptions, clock: &Clock) -> Result<Inte
     let r = collect(c, Want::Dampers, 0, 0.0, opts.step_timeout, &opts.backoff)?;
     for (((p, d, _), reply), cmd) in c.dampers.iter().zip(&r.dampers).zip(&cmds) {
         checks::damper(clock, d.name(), reply, kind::INITIALIZE, 0, opts.max_damper_force_n)?;
-        at.dampers[p.index()] = DamperState { signals: reply.signals, stroke_m: cmd.stroke_end_m, velocity_m_per_s: cmd.velocity_end_m_per_s };
+        at.dampers[p.index()] = DamperState { signals: reply.signals, stroke_m: cmd.stroke_end_m, velocity_m_per_s: cmd.velocity_end_m_per_s, free_rate_n_per_s: 0.0 };
     }
     Ok(at)
 }
@@ -306,7 +306,8 @@ fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: 
         at.vehicle = v.signals;
         for (((p, d, _), reply), cmd) in c.dampers.iter().zip(&replies).zip(&dcmds) {
             checks::damper(&clock, d.name(), reply, kind::STEP, n, opts.max_damper_force_n)?;
-            at.dampers[p.index()] = DamperState { signals: reply.signals, stroke_m: cmd.stroke_end_m, velocity_m_per_s: cmd.velocity_end_m_per_s };
+            let prev = at.dampers[p.index()];
+            at.dampers[p.index()] = DamperState::after(&prev, reply.signals, cmd.stroke_end_m, cmd.velocity_end_m_per_s, dt_ns as f64 * 1e-9);
         }
         summary.completed_steps = n + 1;
         let rec = record(n, t_ns + dt_ns, &at, &present, [applied_start, applied_end]);

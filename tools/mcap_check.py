@@ -10,6 +10,8 @@ finds every channel with its JSON Schema, and checks the run against itself:
 * `/vehicle` holds N messages, and so does `/damper/<pos>` for every position that had a damper
   (a `participant/<pos>` metadata record), the others none; every message's `step` runs
   0 .. N-1 in order and its log time is the step's end, (step + 1) * step_ns;
+* `/coupling` (the coupling monitor, per step) holds N messages, numbered like `/vehicle`, and
+  `/coupling/summary` exactly one message with a boolean `converged`;
 * `/metrics`, when present (completed locomotive runs), holds exactly one message, only in a
   completed run, with every metric field;
 * the summary's statistics agree with the counted messages;
@@ -178,8 +180,10 @@ def check_run(path: str, expect_outcome=None, expect_steps=None, sample_every=10
             if st.get("outcome") != "completed":
                 raise CheckError(f"/metrics present in a run that did not complete ({st.get('outcome')!r})")
             expected = 1
-        elif topic == "/vehicle":
+        elif topic in ("/vehicle", "/coupling"):
             expected = n
+        elif topic == "/coupling/summary":
+            expected = 1
         elif topic.startswith("/damper/"):
             pos = topic[len("/damper/"):].replace("_", "-")
             expected = n if f"participant/{pos}" in metadata else 0
@@ -202,6 +206,9 @@ def check_run(path: str, expect_outcome=None, expect_steps=None, sample_every=10
                 for k in METRIC_FIELDS:
                     if k not in body:
                         raise CheckError(f"/metrics lacks {k}")
+            elif topic == "/coupling/summary":
+                if not isinstance(body.get("converged"), bool):
+                    raise CheckError("/coupling/summary lacks a boolean converged")
             elif topic != "/run/status":
                 if body.get("step") != i:
                     raise CheckError(f"{topic}: message {i} has step {body.get('step')!r}, expected {i}")

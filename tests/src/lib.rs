@@ -241,3 +241,22 @@ pub fn python() -> Option<PathBuf> {
         None
     }
 }
+
+/// A scenario text with its `[run] step_s` line replaced by `step_s` (the tests of mechanics —
+/// faults, logs, studies — run at 1 ms; the shipped scenarios' steps are chosen for accuracy).
+pub fn with_step(text: &str, step_s: f64) -> String {
+    let mut done = false;
+    let out: Vec<String> = text
+        .lines()
+        .map(|l| {
+            if !done && l.starts_with("step_s = ") {
+                done = true;
+                format!("step_s = {step_s} # set by the test")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect();
+    assert!(done, "the scenario has no step_s line");
+    out.join("\n") + "\n"
+}

@@ -103,7 +103,7 @@ fn the_monitor_flags_jacobi_at_1_ms_with_c800() {
     let failing = r.scenario("fail.toml", &text);
     let out = r.path("fail.mcap");
     let o = output_within(
-        r.orchestrator(&["run", failing.to_str().unwrap(), "--in-process", "--damper", "all=c800", "--algorithm", "jacobi", "--out", out.to_str().unwrap()]),
+        r.orchestrator(&["run", failing.to_str().unwrap(), "--in-process", "--damper", "all=c800", "--algorithm", "jacobi", "--step", "0.001", "--out", out.to_str().unwrap()]),
         Duration::from_secs(120),
     );
     let err = String::from_utf8_lossy(&o.stderr);

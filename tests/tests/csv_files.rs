@@ -98,8 +98,12 @@ fn every_csv_reads_with_typed_columns_in_pandas() {
     ok(&run, run.orchestrator(&["bench", bench.to_str().unwrap(), "--out", &o("bench"), "--jobs", "1"]), "bench");
     // A study of one short run (metric windows shortened to fit 1.5 s, as in tests/study.rs).
     let sc = std::fs::read_to_string(repo().join("scenarios/straight_low_conicity.toml")).unwrap();
-    let sc = sc.replace("sperling_window_s = 5.0", "sperling_window_s = 1.0").replace("welch_segment_s = 4.0", "welch_segment_s = 1.0");
-    assert!(sc.contains("sperling_window_s = 1.0") && sc.contains("welch_segment_s = 1.0"), "the scenario's [metrics] changed");
+    let sc = sc
+        .replace("welch_segment_s = 8.0", "welch_segment_s = 1.0")
+        .replace("skip_initial_s = 3.386", "skip_initial_s = 0.2")
+        .replace("irregularity_start_m = 150.0", "irregularity_start_m = 0.0");
+    let sc = tests::with_step(&sc, 0.001);
+    assert!(sc.contains("welch_segment_s = 1.0") && sc.contains("skip_initial_s = 0.2"), "the scenario's [metrics] changed");
     run.scenario("short.toml", &sc);
     let study = run.scenario("study.toml", "[study]\nbench = false\n\n[[runs]]\nname = \"low_c200\"\ntable = \"straight\"\nscenario = \"short.toml\"\ndamper = \"c200\"\nduration_s = 1.5\n");
     ok(&run, run.orchestrator(&["study", study.to_str().unwrap(), "--out", &o("study"), "--jobs", "1"]), "study");

@@ -56,6 +56,7 @@ fn python_damper(py: &Path, extra: &[&str], attach_timeout_s: f64) -> DamperConf
 fn scenario(duration_s: f64, special: Option<(Position, DamperConfig)>) -> Scenario {
     let mut sc = Scenario::parse(BASE_SCENARIO, "BASE_SCENARIO").expect("base scenario");
     sc.run.duration_s = duration_s;
+    sc.run.step_s = 0.001;
     if let vehicle_proc::VehicleConfig::Locomotive(l) = &mut sc.vehicle {
         l.track.irregularity_start_m = 0.0;
     }

@@ -39,7 +39,7 @@ const LOCO: &str = include_str!("../../scenarios/straight_low_conicity.toml");
 
 fn loco(duration_s: f64) -> String {
     let text: Vec<String> = LOCO.lines().map(|l| if l.starts_with("duration_s = ") { format!("duration_s = {duration_s}") } else { l.to_string() }).collect();
-    let text = text.join("\n") + "\n";
+    let text = tests::with_step(&(text.join("\n") + "\n"), 0.001).replace("step_s = 0.001 # set by the test", "step_s = 0.001 ");
     assert!(text.contains(&format!("\nduration_s = {duration_s}\n")), "the scenario's [run] duration_s line changed");
     text.replace("step_timeout_s = 10.0", "step_timeout_s = 2.0")
 }

@@ -18,6 +18,7 @@ fn short_scenario() -> String {
         .replace("welch_segment_s = 8.0", "welch_segment_s = 1.0")
         .replace("skip_initial_s = 3.386", "skip_initial_s = 0.2")
         .replace("irregularity_start_m = 150.0", "irregularity_start_m = 0.0");
+    let text = tests::with_step(&text, 0.001);
     assert!(
         text.contains("sperling_window_s = 0.0") && text.contains("welch_segment_s = 1.0") && text.contains("skip_initial_s = 0.2") && text.contains("irregularity_start_m = 0.0"),
         "the scenario's [metrics] changed"
@@ -122,16 +123,17 @@ fn a_small_study_runs_skips_unchanged_runs_and_reports_a_failed_one() {
 
     let straight = std::fs::read_to_string(out.join("straight.csv")).unwrap();
     let lines: Vec<&str> = straight.lines().collect();
-    assert_eq!(lines[0], "damper,conicity,ride_index_lateral,carbody_lateral_accel_rms_mps2,carbody_lateral_accel_psd_peak,frame_lateral_accel_max_mps2,fsd_aux_travel_max_mm,fsd_bypass_open_fraction");
+    assert_eq!(lines[0], "damper,conicity,ride_index_lateral,carbody_lateral_accel_rms_mps2,carbody_lateral_accel_psd_peak,frame_lateral_accel_max_mps2,fsd_aux_travel_max_mm,fsd_bypass_open_fraction,coupling_converged");
     assert_eq!(lines.len(), 2, "{straight}");
     assert!(lines[1].starts_with("c200,0.04,"), "{straight}");
     let boss = std::fs::read_to_string(out.join("boss_height.csv")).unwrap();
     let lines: Vec<&str> = boss.lines().collect();
-    assert_eq!(lines[0], "boss_height_mm,conicity,ride_index_lateral,frame_lateral_accel_max_mps2,fsd_aux_travel_max_mm,fsd_bypass_open_fraction");
+    assert_eq!(lines[0], "boss_height_mm,conicity,ride_index_lateral,frame_lateral_accel_max_mps2,fsd_aux_travel_max_mm,fsd_bypass_open_fraction,coupling_converged");
     assert!(lines[1].starts_with("2.2,0.7,"), "{boss}");
     // Its FSD columns are the run's metrics (largest over the four dampers, travel in mm).
     let mh = metrics_file(&out.join("runs/high_fsd.metrics.json"));
-    let cols: Vec<f64> = lines[1].split(',').skip(4).map(|v| v.parse().unwrap()).collect();
+    let cols: Vec<f64> = lines[1].split(',').skip(4).take(2).map(|v| v.parse().unwrap()).collect();
+    assert!(lines[1].ends_with(",yes") || lines[1].ends_with(",NO"), "{boss}: the coupling verdict column");
     assert!((cols[0] - mh.fsd_aux_travel_max_m.iter().fold(0.0f64, |a, b| a.max(*b)) * 1e3).abs() <= 5e-5, "{boss}");
     assert!((cols[1] - mh.fsd_bypass_open_fraction.iter().fold(0.0f64, |a, b| a.max(*b))).abs() <= 5e-5, "{boss}");
     // The table holds the run's metrics (6 decimals).

@@ -294,8 +294,7 @@ mod tests {
     use schemas::wire::{DamperSignals, VehicleSignals};
 
     fn rec(step: u64, x: f64, f_applied: [f64; 2], f_damper: f64, s_end: f64) -> StepRecord {
-        let mut v = VehicleSignals::default();
-        v.damper_stroke_m = [x; 4];
+        let v = VehicleSignals { damper_stroke_m: [x; 4], ..Default::default() };
         let d = DamperSample { stroke_m: s_end, velocity_m_per_s: 0.0, signals: DamperSignals { force_n: f_damper, ..Default::default() } };
         StepRecord { step, t_ns: (step as i64 + 1) * 1_000_000, vehicle: v, damper_force_applied_n: [f_applied[0]; 4], damper_force_applied_end_n: [f_applied[1]; 4], dampers: [Some(d); 4] }
     }

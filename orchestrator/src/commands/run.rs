@@ -129,8 +129,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // "fail") exit 1 when not converged.
     let mut coupling_failed = false;
     if let (Ok(_), Some(c)) = (&result, &coupling.summary) {
-        let worst = c.interfaces.iter().map(|(_, i)| i.energy_residual).fold(0.0, f64::max);
-        let worst_hf = c.interfaces.iter().map(|(_, i)| i.hf_fraction).fold(0.0, f64::max);
+        let worst = c.interfaces.values().map(|i| i.energy_residual).fold(0.0, f64::max);
+        let worst_hf = c.interfaces.values().map(|i| i.hf_fraction).fold(0.0, f64::max);
         eprintln!(
             "coupling: {} (largest energy residual {worst:.2e}, limit {}; largest force variance above {} Hz {worst_hf:.3}, limit {})",
             if c.converged { "converged" } else { "NOT converged" },

@@ -6,10 +6,19 @@ use crate::observer::Identity;
 use schemas::Position;
 use schemas::wire::{DamperReply, MESSAGE_LEN, NAME_LEN, VehicleReply, VehicleSignals, get_str, kind, status};
 
-fn check_header(clock: &Clock, name: &str, kind_: u32, st: u32, rstep: u64, msg: &[u8; MESSAGE_LEN], want_kind: u32, step: u64) -> Result<(), RunError> {
+/// The header fields of a reply that every check looks at.
+struct Header<'a> {
+    kind: u32,
+    status: u32,
+    step: u64,
+    message: &'a [u8; MESSAGE_LEN],
+}
+
+fn check_header(clock: &Clock, name: &str, h: Header<'_>, want_kind: u32, step: u64) -> Result<(), RunError> {
     let proto = |m: String| RunError::Protocol { participant: name.to_string(), t_s: clock.t_s(step), step, message: m };
-    if st != status::OK {
-        return Err(proto(format!("reported an error: {}", get_str(msg))));
+    let (kind_, rstep) = (h.kind, h.step);
+    if h.status != status::OK {
+        return Err(proto(format!("reported an error: {}", get_str(h.message))));
     }
     if kind_ != want_kind {
         return Err(proto(format!("answered with message kind {kind_}, expected {want_kind}")));
@@ -22,7 +31,7 @@ fn check_header(clock: &Clock, name: &str, kind_: u32, st: u32, rstep: u64, msg:
 
 /// A vehicle reply: header, finite strokes, velocities and wheel loads.
 pub(crate) fn vehicle(clock: &Clock, name: &str, r: &VehicleReply, want_kind: u32, step: u64) -> Result<(), RunError> {
-    check_header(clock, name, r.kind, r.status, r.step, &r.message, want_kind, step)?;
+    check_header(clock, name, Header { kind: r.kind, status: r.status, step: r.step, message: &r.message }, want_kind, step)?;
     let s = &r.signals;
     let non_finite = |field: String| RunError::NonFinite { participant: name.into(), t_s: clock.t_s(step + 1), step, field };
     for i in 0..4 {
@@ -40,7 +49,7 @@ pub(crate) fn vehicle(clock: &Clock, name: &str, r: &VehicleReply, want_kind: u3
 
 /// A damper reply: header, a finite force within the structural limit, finite derivatives.
 pub(crate) fn damper(clock: &Clock, name: &str, r: &DamperReply, want_kind: u32, step: u64, max_force_n: f64) -> Result<(), RunError> {
-    check_header(clock, name, r.kind, r.status, r.step, &r.message, want_kind, step)?;
+    check_header(clock, name, Header { kind: r.kind, status: r.status, step: r.step, message: &r.message }, want_kind, step)?;
     let s = &r.signals;
     for (field, v) in [("force_n", s.force_n), ("dforce_dstroke_n_per_m", s.dforce_dstroke_n_per_m), ("dforce_dvelocity_ns_per_m", s.dforce_dvelocity_ns_per_m)] {
         if !v.is_finite() {

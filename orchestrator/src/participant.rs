@@ -138,6 +138,7 @@ where
         let link = Link::<C, R>::open(node, ipc, name, Direction::Command).map_err(|e| Fault::Transport(e.to_string()))?;
         let child = Command::new(program)
             .args(args)
+            .env(transport::ORCHESTRATOR_PID_ENV, std::process::id().to_string())
             .stdin(Stdio::null())
             .process_group(0)
             .spawn()

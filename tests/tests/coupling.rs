@@ -76,42 +76,47 @@ fn multi_process_and_in_process_runs_are_bit_identical() {
     run.assert_clean();
 }
 
-/// The coupled linear test vehicle with linear dashpots against the closed-form free decay
-/// of `J ψ'' + 2 c b² ψ' + k ψ = 0`: the error must shrink with the coupling step for both
-/// algorithms; the observed order is printed (run with `--nocapture`) and must be ≈ 1 (the
-/// forces are held over the step).
+/// Damping of the linear dashpots of the closed-form test-bogie runs, N·s/m.
+const DASHPOT_C: f64 = 100e3;
+
+/// The test bogie with linear dashpots, 0.6 s.
+fn dashpot_bogie() -> Scenario {
+    let text = format!(
+        "[run]\nduration_s = 0.6\nstep_s = 0.001\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"linear\"\ndamping_ns_per_m = {DASHPOT_C}\n"
+    );
+    Scenario::parse(&text, "dashpot.toml").unwrap()
+}
+
+/// Largest deviation of the coupled test bogie's front-left stroke (as yaw) from the closed-form
+/// free decay of `J ψ'' + 2 c b² ψ' + k ψ = 0`, relative to the initial yaw.
+fn decay_error(run: &TestRun, base: &Scenario, alg: Algorithm, dt: f64) -> f64 {
+    let vehicle_proc::VehicleConfig::TestBogie(p) = base.vehicle.clone() else { panic!() };
+    let mut sc = base.clone();
+    sc.run.step_s = dt;
+    sc.run.algorithm = alg;
+    let mut rec = Recorder::default();
+    let opts = RunOptions { bin_dir: Some(bin_dir()), run_id: Some(format!("{}-{}-{}", run.run_id, alg.name(), (dt * 1e6) as u64)), iox_prefix: run.prefix.clone(), ..Default::default() };
+    let mut obs: [&mut dyn Observer; 1] = [&mut rec];
+    run_scenario(&sc, &opts, &mut obs).expect("run");
+    let b = p.damper_half_spacing_m;
+    let err = rec
+        .steps
+        .iter()
+        .map(|r| (r.vehicle.damper_stroke_m[0] / b - vehicle_proc::test_bogie::free_decay(&p, DASHPOT_C, p.initial_yaw_rad[0], r.t_ns as f64 * 1e-9)).abs())
+        .fold(0.0, f64::max);
+    err / p.initial_yaw_rad[0]
+}
+
+/// The coupled linear test vehicle with linear dashpots against the closed-form free decay: the
+/// error must shrink with the coupling step for both held-force algorithms; the observed order
+/// is printed (run with `--nocapture`) and must be ≈ 1 (the forces are held over the step).
 #[test]
 fn coupled_test_vehicle_converges_to_its_closed_form_solution() {
     let run = TestRun::new("order");
-    let c = 100e3;
-    let text = format!(
-        "[run]\nduration_s = 0.6\nstep_s = 0.001\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"linear\"\ndamping_ns_per_m = {c}\n"
-    );
-    let base = Scenario::parse(&text, "order.toml").unwrap();
-    let vehicle_proc::VehicleConfig::TestBogie(p) = base.vehicle.clone() else { panic!() };
+    let base = dashpot_bogie();
     for alg in [Algorithm::Jacobi, Algorithm::GaussSeidel] {
-        let mut errors = Vec::new();
         let steps = [4e-3, 2e-3, 1e-3, 5e-4];
-        for &dt in &steps {
-            let mut sc = base.clone();
-            sc.run.step_s = dt;
-            sc.run.algorithm = alg;
-            let mut rec = Recorder::default();
-            let opts = RunOptions { bin_dir: Some(bin_dir()), run_id: Some(format!("{}-{}", run.run_id, (dt * 1e6) as u64)), iox_prefix: run.prefix.clone(), ..Default::default() };
-            let mut obs: [&mut dyn Observer; 1] = [&mut rec];
-            run_scenario(&sc, &opts, &mut obs).expect("run");
-            let b = p.damper_half_spacing_m;
-            let err = rec
-                .steps
-                .iter()
-                .map(|r| {
-                    let t = r.t_ns as f64 * 1e-9;
-                    let exact = vehicle_proc::test_bogie::free_decay(&p, c, p.initial_yaw_rad[0], t);
-                    (r.vehicle.damper_stroke_m[0] / b - exact).abs()
-                })
-                .fold(0.0, f64::max);
-            errors.push(err / p.initial_yaw_rad[0]);
-        }
+        let errors: Vec<f64> = steps.iter().map(|&dt| decay_error(&run, &base, alg, dt)).collect();
         let orders: Vec<f64> = errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
         println!("{alg:?}: relative max errors {errors:?} for steps {steps:?}; observed orders {orders:?}");
         for w in errors.windows(2) {
@@ -163,30 +168,9 @@ fn two_runs_at_the_same_time_do_not_cross_talk() {
 #[test]
 fn interface_jacobian_couples_linear_dashpots_far_better_than_held_forces() {
     let run = TestRun::new("ij-dashpot");
-    let c = 100e3;
-    let text = format!(
-        "[run]\nduration_s = 0.6\nstep_s = 0.001\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"linear\"\ndamping_ns_per_m = {c}\n"
-    );
-    let base = Scenario::parse(&text, "ij.toml").unwrap();
-    let vehicle_proc::VehicleConfig::TestBogie(p) = base.vehicle.clone() else { panic!() };
-    let error = |alg: Algorithm, dt: f64| -> f64 {
-        let mut sc = base.clone();
-        sc.run.step_s = dt;
-        sc.run.algorithm = alg;
-        let mut rec = Recorder::default();
-        let opts = RunOptions { bin_dir: Some(bin_dir()), run_id: Some(format!("{}-{}-{}", run.run_id, alg.name(), (dt * 1e6) as u64)), iox_prefix: run.prefix.clone(), ..Default::default() };
-        let mut obs: [&mut dyn Observer; 1] = [&mut rec];
-        run_scenario(&sc, &opts, &mut obs).expect("run");
-        let b = p.damper_half_spacing_m;
-        let err = rec
-            .steps
-            .iter()
-            .map(|r| (r.vehicle.damper_stroke_m[0] / b - vehicle_proc::test_bogie::free_decay(&p, c, p.initial_yaw_rad[0], r.t_ns as f64 * 1e-9)).abs())
-            .fold(0.0, f64::max);
-        err / p.initial_yaw_rad[0]
-    };
+    let base = dashpot_bogie();
     for dt in [4e-3, 1e-3] {
-        let (ij, gs) = (error(Algorithm::InterfaceJacobian, dt), error(Algorithm::GaussSeidel, dt));
+        let (ij, gs) = (decay_error(&run, &base, Algorithm::InterfaceJacobian, dt), decay_error(&run, &base, Algorithm::GaussSeidel, dt));
         println!("{dt} s: interface-jacobian {ij:.3e}, gauss-seidel {gs:.3e}");
         assert!(ij < 0.25 * gs, "{dt} s: interface-jacobian {ij} is not 4x below gauss-seidel {gs}");
     }

@@ -408,14 +408,20 @@ pub struct ServeOptions {
     pub parent_pid: u32,
 }
 
+/// Environment variable in which the orchestrator hands every process it spawns its own pid.
+pub const ORCHESTRATOR_PID_ENV: &str = "YAWDAMP_ORCHESTRATOR_PID";
+
+/// The orchestrator's pid as a participant should watch it: the one the orchestrator put in
+/// [`ORCHESTRATOR_PID_ENV`], else the parent's. Reading the parent alone is not enough: an
+/// orchestrator killed between `fork` and the participant's `main` has already reparented it, and
+/// the participant would watch its new parent forever (a flaky leftover process, issue 20).
+pub fn orchestrator_pid() -> u32 {
+    std::env::var(ORCHESTRATOR_PID_ENV).ok().and_then(|v| v.parse().ok()).unwrap_or_else(std::os::unix::process::parent_id)
+}
+
 impl Default for ServeOptions {
     fn default() -> Self {
-        Self {
-            idle_timeout: Duration::from_secs(600),
-            backoff: Backoff::participant(),
-            terminate: Default::default(),
-            parent_pid: std::os::unix::process::parent_id(),
-        }
+        Self { idle_timeout: Duration::from_secs(600), backoff: Backoff::participant(), terminate: Default::default(), parent_pid: orchestrator_pid() }
     }
 }
 

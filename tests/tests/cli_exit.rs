@@ -66,3 +66,22 @@ fn closed_standard_output_is_a_clean_exit() {
     assert!(con_out.join("conicity.csv").is_file() && irr_out.join("psd.csv").is_file());
     run.assert_clean();
 }
+
+/// Issue 18 item 6: a locomotive run longer than its track says so (the leading wheelset of the
+/// straight scenario reaches the 1000 m track's end at (1000 − 11.9 m) / (200/3.6 m/s) = 17.786 s);
+/// a run that ends before does not.
+#[test]
+fn a_run_longer_than_its_track_is_warned() {
+    let run = TestRun::new("pasttrack");
+    let out = run.path("run.mcap");
+    for (duration, warned) in [("18", true), ("17.7", false)] {
+        let o = output_within(
+            run.orchestrator(&["run", "--in-process", "--damper", "all=c800", "--step", "0.001", "--duration", duration, "--out", out.to_str().unwrap()]),
+            Duration::from_secs(60),
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        assert_eq!(err.contains("reaches the end of the track at t = 17.786 s"), warned, "--duration {duration}: {err}");
+    }
+    run.assert_clean();
+}

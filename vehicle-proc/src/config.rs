@@ -51,6 +51,16 @@ impl LocomotiveConfig {
         self.speed_km_per_h / 3.6
     }
 
+    /// Simulated time at which the leading wheelset reaches the end of the track, s: the model
+    /// starts with the rear wheelset at the track's start (carbody centre at half the wheelset
+    /// span, [`crate::loco::Locomotive::start_distance_m`]) and runs at constant speed. Past it the
+    /// wheelsets run on the last track point's geometry.
+    pub fn track_end_time_s(&self) -> f64 {
+        let span_m = self.params.bogie_centre_distance_m + self.params.wheelbase_m;
+        let length_m: f64 = self.track.segments.iter().map(|s| s.length_m()).sum();
+        (length_m - span_m) / self.speed_m_per_s()
+    }
+
     /// Builds the model: the contact table of the state, the creep law, the track (a measured
     /// irregularity file path is taken relative to the working directory).
     pub fn build(&self) -> Result<Locomotive, ModelError> {

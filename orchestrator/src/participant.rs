@@ -100,13 +100,9 @@ where
 /// How often an external (child-less) participant's node is checked for death.
 const PEER_CHECK_INTERVAL: Duration = Duration::from_millis(50);
 
-/// Sends SIGTERM.
+/// Sends SIGTERM (a child that is already gone is no error here).
 fn terminate(pid: u32) {
-    // SAFETY: kill(2) has no memory-safety preconditions; pid is our own child's.
-    #[allow(unsafe_code)]
-    unsafe {
-        libc::kill(pid as i32, libc::SIGTERM);
-    }
+    let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), nix::sys::signal::Signal::SIGTERM);
 }
 
 fn describe_exit(status: std::process::ExitStatus) -> String {

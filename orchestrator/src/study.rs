@@ -178,15 +178,8 @@ impl StudyRun {
     }
 }
 
-/// 64-bit FNV-1a (stable across builds and platforms).
-pub fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
+/// 64-bit FNV-1a (stable across builds and platforms): the one of `schemas`.
+pub use schemas::fnv1a64 as fnv1a;
 
 /// Size and modification time of the orchestrator, damper-proc and vehicle-proc executables.
 pub fn binaries_signature(bin_dir: Option<&Path>) -> Result<String, String> {

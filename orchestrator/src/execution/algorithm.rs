@@ -120,11 +120,12 @@ pub(crate) fn damper_command(a: Algorithm, at: &Interface, k: usize, n: u64, t_n
     c
 }
 
-/// The force the vehicle applied at position `k` at fraction `frac` of the step given by `cmd`,
-/// where its own damper stroke and velocity were those of `at` (the same rule the vehicle
+/// The forces the vehicle applied at fraction `frac` of the step given by `cmd` (by position),
+/// where its own damper strokes and velocities were those of `at` (the same rule the vehicle
 /// uses, [`vehicle_proc::ForceInput::applied`]).
-pub(crate) fn applied_force(cmd: &VehicleCommand, k: usize, frac: f64, at: &VehicleSignals) -> f64 {
-    vehicle_proc::ForceInput::from_command(cmd).applied(k, frac, at.damper_stroke_m[k], at.damper_velocity_m_per_s[k])
+pub(crate) fn applied_forces(cmd: &VehicleCommand, frac: f64, at: &VehicleSignals) -> [f64; 4] {
+    let f = vehicle_proc::ForceInput::from_command(cmd);
+    std::array::from_fn(|k| f.applied(k, frac, at.damper_stroke_m[k], at.damper_velocity_m_per_s[k]))
 }
 
 #[cfg(test)]
@@ -157,7 +158,7 @@ mod tests {
         assert!((d.stroke_end_m - (2e-3 - 0.02e-3)).abs() < 1e-18);
         assert_eq!(d.flags, 0);
         // The vehicle applies exactly F_n whatever its stroke.
-        assert_eq!(applied_force(&v, 2, 0.7, &at.vehicle), 300.0);
+        assert_eq!(applied_forces(&v, 0.7, &at.vehicle)[2], 300.0);
     }
 
     #[test]
@@ -177,9 +178,9 @@ mod tests {
         let d = damper_command(Algorithm::InterfaceJacobian, &at, 0, 0, 0, 1_000_000, None);
         assert_eq!(d.flags & flags::JACOBIAN, flags::JACOBIAN);
         // F + K (s − s_ref) + C (v − v_ref) with s − s_ref = 1e-5 m, v = v_ref: 100 + 1e7·1e-5.
-        assert!((applied_force(&v, 0, 0.0, &at.vehicle) - 200.0).abs() < 1e-9);
+        assert!((applied_forces(&v, 0.0, &at.vehicle)[0] - 200.0).abs() < 1e-9);
         let mut moved = at.vehicle;
         moved.damper_velocity_m_per_s[0] += 0.01;
-        assert!((applied_force(&v, 0, 1.0, &moved) - (200.0 + 5e3 * 0.01)).abs() < 1e-9);
+        assert!((applied_forces(&v, 1.0, &moved)[0] - (200.0 + 5e3 * 0.01)).abs() < 1e-9);
     }
 }

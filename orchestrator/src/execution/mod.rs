@@ -286,7 +286,9 @@ fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: 
                 post_vehicle(c, &vcmd, &clock)?;
                 post_dampers(c, &dcmds, &clock)?;
                 let mut r = collect(c, Want::All, n, clock.t_s(n), opts.step_timeout, &opts.backoff)?;
-                (r.vehicle(), r.dampers)
+                let v = r.vehicle();
+                checks::vehicle(&clock, c.vehicle.name(), &v, kind::STEP, n)?;
+                (v, r.dampers)
             }
             Schedule::VehicleFirst => {
                 post_vehicle(c, &vcmd, &clock)?;
@@ -299,10 +301,10 @@ fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: 
                 (v, collect(c, Want::Dampers, n, clock.t_s(n), opts.step_timeout, &opts.backoff)?.dampers)
             }
         };
-        checks::vehicle(&clock, c.vehicle.name(), &v, kind::STEP, n)?;
+        // (The vehicle's reply is checked in each schedule, before anything uses it.)
         lift.check(opts.wheel_lift, &clock, c.vehicle.name(), &v.signals, n)?;
-        let applied_start: [f64; 4] = std::array::from_fn(|k| algorithm::applied_force(&vcmd, k, 0.0, &at.vehicle));
-        let applied_end: [f64; 4] = std::array::from_fn(|k| algorithm::applied_force(&vcmd, k, 1.0, &v.signals));
+        let applied_start = algorithm::applied_forces(&vcmd, 0.0, &at.vehicle);
+        let applied_end = algorithm::applied_forces(&vcmd, 1.0, &v.signals);
         at.vehicle = v.signals;
         for (((p, d, _), reply), cmd) in c.dampers.iter().zip(&replies).zip(&dcmds) {
             checks::damper(&clock, d.name(), reply, kind::STEP, n, opts.max_damper_force_n)?;

@@ -10,7 +10,7 @@ use schemas::Position;
 use schemas::wire::{DamperSignals, VehicleSignals};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use vehicle_proc::metrics::{Metrics, compute_with_dampers, skipped_samples, welch_psd, yq_of};
+use vehicle_proc::metrics::{Metrics, MetricsStream, skipped_samples, welch_psd, yq_of};
 
 /// Errors of reading a run log or writing its report; each names the file.
 #[derive(Debug, thiserror::Error)]
@@ -129,10 +129,15 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
 }
 
 impl RunLog {
-    /// The metrics computed from the logged series (as `MetricsObserver` does at the run's end:
-    /// the vehicle signals and the damper outputs, `damper_signals`).
+    /// The metrics computed from the logged series (the `MetricsObserver`'s stream fed with the
+    /// vehicle signals and the damper outputs, `damper_signals`, in step order).
     pub fn metrics(&self) -> Result<Metrics, String> {
-        compute_with_dampers(&self.signals, &self.damper_signals, self.dt_s, &self.scenario.metrics).map_err(|e| format!("{}: metrics: {e}", self.path.display()))
+        let err = |e: vehicle_proc::metrics::MetricsError| format!("{}: metrics: {e}", self.path.display());
+        let mut s = MetricsStream::with_length(&self.scenario.metrics, self.dt_s, Some(self.signals.len())).map_err(err)?;
+        for (v, d) in self.signals.iter().zip(&self.damper_signals) {
+            s.push(v, d);
+        }
+        s.finish().map_err(err)
     }
 
     /// A signal against time.

@@ -265,7 +265,7 @@ fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: 
     }
     *begun = true;
     if opts.time_steps {
-        summary.step_wall_ns = Vec::with_capacity(opts.steps as usize);
+        summary.step_wall_ns = Vec::with_capacity(opts.steps.min(1 << 20) as usize);
     }
 
     let alg = opts.algorithm;

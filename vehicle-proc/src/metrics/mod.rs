@@ -42,6 +42,9 @@ use rustfft::num_complex::Complex;
 use schemas::validate::{self, ConfigError, Validate};
 use serde::{Deserialize, Serialize};
 
+mod stream;
+pub use stream::MetricsStream;
+
 /// Errors of a metrics computation.
 #[derive(Debug, thiserror::Error)]
 pub enum MetricsError {
@@ -371,9 +374,14 @@ pub fn fsd_activity(series: impl ExactSizeIterator<Item = DamperSignals>, open_f
     let (mut travel, mut open) = (0.0f64, 0usize);
     for d in series {
         travel = travel.max(d.aux_travel_rebound_m.abs()).max(d.aux_travel_compression_m.abs());
-        open += (d.fsd_flow_rebound_m3_per_s.abs() > open_flow_m3_per_s || d.fsd_flow_compression_m3_per_s.abs() > open_flow_m3_per_s) as usize;
+        open += fsd_open(&d, open_flow_m3_per_s) as usize;
     }
     (travel, if n == 0 { 0.0 } else { open as f64 / n as f64 })
+}
+
+/// Whether a damper's FSD bypass is open in a sample ([`Metrics::fsd_bypass_open_fraction`]).
+fn fsd_open(d: &DamperSignals, open_flow_m3_per_s: f64) -> bool {
+    d.fsd_flow_rebound_m3_per_s.abs() > open_flow_m3_per_s || d.fsd_flow_compression_m3_per_s.abs() > open_flow_m3_per_s
 }
 
 /// All metrics of a run from the vehicle signals and the damper forces only (FSD activity

@@ -1,0 +1,680 @@
+//! The run metrics computed one sample at a time, in memory bounded by the metric definitions'
+//! windows instead of the run's length (issue 20: a 100 000 s run reserved 40 GB for its series).
+//!
+//! [`MetricsStream`] gives the [`Metrics`] of [`super::compute_with_dampers`] (the batch
+//! definition, which stays the reference of every closed-form test):
+//! * **exactly** (the same floating-point operations in the same order): the rms, the Welch PSD
+//!   and its peak (a ring of one segment), the maxima, the Y/Q sliding mean (a ring of one
+//!   window per wheel), the FSD activity, and the Sperling index over fixed windows (one window);
+//! * **from a decimated record**: the Sperling index over the whole measured record (the
+//!   default) and the band-limited frame acceleration maxima need the whole record. They are
+//!   computed from the measured record decimated by `q` to `fs' = fs / q ≥ 6.25 fp`, where
+//!   `fp = max(40 Hz, band_high_hz)` is the highest frequency either metric uses (Sperling sums
+//!   lines up to 40 Hz). The anti-alias filter is a linear-phase Kaiser-window FIR (cut-off
+//!   fs'/2, stop band ≥ 90 dB from `fs' − fp`, so nothing aliases below fp; pass-band ripple
+//!   ≈ 3e-5), applied to the measured record alone (zero outside it). The band-passed frame
+//!   signal is band limited, so its maximum between the decimated samples is found by
+//!   evaluating its trigonometric interpolant at the full-rate instants around the largest
+//!   decimated peaks. The factor `q` is the largest from `q_max / 2` to `q_max = ⌊fs / 6.25 fp⌋`
+//!   that divides the measured record's length when the stream knows it
+//!   ([`MetricsStream::with_length`]; the run and `report` both do), so that the decimated
+//!   record spans exactly the record's period and its FFT lines are the batch ones. When
+//!   `fs < 12.5 fp` (steps of 8 ms and longer with the defaults) nothing is decimated and these
+//!   metrics are exact too.
+//!
+//! Memory: one Welch segment, one Sperling window when fixed windows are set, eight Y/Q
+//! windows, and the decimated record of three signals, `3 × 8 B × fs'` per simulated second
+//! (6 KB per simulated second at the 250 Hz of the shipped 0.1–1 ms steps, against 824 B per
+//! step of the full series before). The agreement with the batch definition is tested on a
+//! broadband record (`stream_matches_the_batch_definition`).
+
+use super::{Direction, Metrics, MetricsError, MetricsOptions, band_pass, fsd_open, sperling_window, yq_wheel};
+use crate::VehicleSignals;
+use rustfft::FftPlanner;
+use rustfft::num_complex::Complex;
+use schemas::validate::{self, Validate};
+use schemas::wire::DamperSignals;
+use std::f64::consts::PI;
+
+/// Anti-alias stop-band attenuation of the decimation filter, dB.
+const STOP_BAND_DB: f64 = 90.0;
+/// Lowest ratio of the decimated sample rate to the highest frequency a metric uses.
+const MIN_RATE_RATIO: f64 = 6.25;
+/// Highest frequency of the Sperling sum, Hz (SPEC §5).
+const SPERLING_MAX_HZ: f64 = 40.0;
+/// Decimated peaks whose full-rate neighbourhood is searched for the band-limited maximum.
+const PEAK_CANDIDATES: usize = 32;
+
+/// A linear-phase FIR low-pass evaluated at every `q`-th input of a record that is treated as
+/// periodic (as the batch metrics' FFTs treat it): the outputs whose taps reach past either end
+/// of the record wrap around and are computed when it ends, from its first and last taps' worth
+/// of samples.
+#[derive(Debug, Clone)]
+struct Decimator<const C: usize> {
+    q: usize,
+    taps: Vec<f64>,
+    /// The first `taps.len()` inputs.
+    head: Vec<[f64; C]>,
+    /// The last `taps.len()` inputs (input i at i mod len).
+    ring: Vec<[f64; C]>,
+    pushed: usize,
+    /// Outputs centred on inputs h, …, n − 1 − h (those not wrapping), in order.
+    mid: Vec<[f64; C]>,
+}
+
+/// Modified Bessel function of the first kind, order 0 (power series; converges for any x).
+fn bessel_i0(x: f64) -> f64 {
+    let (mut sum, mut term, q) = (1.0, 1.0, x * x / 4.0);
+    for k in 1..200 {
+        term *= q / (k * k) as f64;
+        sum += term;
+        if term < 1e-17 * sum {
+            break;
+        }
+    }
+    sum
+}
+
+/// Kaiser-window low-pass taps (odd length, unity DC gain) for cut-off `fc` and transition
+/// width `df`, both as fractions of the sample rate.
+fn kaiser_low_pass(fc: f64, df: f64) -> Vec<f64> {
+    let a = STOP_BAND_DB;
+    let beta = 0.1102 * (a - 8.7);
+    let mut len = ((a - 8.0) / (2.285 * 2.0 * PI * df)).ceil() as usize + 1;
+    if len.is_multiple_of(2) {
+        len += 1;
+    }
+    let h = (len - 1) / 2;
+    let i0b = bessel_i0(beta);
+    let mut taps: Vec<f64> = (0..len)
+        .map(|j| {
+            let x = j as f64 - h as f64;
+            let sinc = if x == 0.0 { 2.0 * fc } else { (2.0 * PI * fc * x).sin() / (PI * x) };
+            let r = x / h.max(1) as f64;
+            sinc * bessel_i0(beta * (1.0 - r * r).max(0.0).sqrt()) / i0b
+        })
+        .collect();
+    let s: f64 = taps.iter().sum();
+    taps.iter_mut().for_each(|t| *t /= s);
+    taps
+}
+
+impl<const C: usize> Decimator<C> {
+    /// `q` = 1: every input is an output (no filter).
+    fn new(q: usize, dt_s: f64, pass_hz: f64) -> Self {
+        let taps = if q > 1 {
+            let fs = 1.0 / dt_s;
+            let fs_out = fs / q as f64;
+            kaiser_low_pass(0.5 * fs_out / fs, (fs_out - 2.0 * pass_hz) / fs)
+        } else {
+            vec![1.0]
+        };
+        Self { q, ring: vec![[0.0; C]; taps.len()], head: Vec::with_capacity(taps.len()), taps, pushed: 0, mid: Vec::new() }
+    }
+
+    fn half(&self) -> usize {
+        (self.taps.len() - 1) / 2
+    }
+
+    /// The output centred on input `c` from the inputs `at(c − h)`, …, `at(c + h)`.
+    fn output(&self, c: usize, at: impl Fn(i64) -> [f64; C]) -> [f64; C] {
+        let h = self.half() as i64;
+        let mut y = [0.0; C];
+        for (j, t) in self.taps.iter().enumerate() {
+            let v = at(c as i64 - h + j as i64);
+            for k in 0..C {
+                y[k] += t * v[k];
+            }
+        }
+        y
+    }
+
+    fn push(&mut self, x: [f64; C]) {
+        let l = self.taps.len();
+        let i = self.pushed;
+        self.ring[i % l] = x;
+        if self.head.len() < l {
+            self.head.push(x);
+        }
+        self.pushed += 1;
+        let h = self.half();
+        if i >= 2 * h && (i - h).is_multiple_of(self.q) {
+            let y = self.output(i - h, |j| self.ring[j as usize % l]);
+            self.mid.push(y);
+        }
+    }
+
+    /// The decimated record (every `q`-th input from the first), the record ending here.
+    fn finish(self) -> Vec<[f64; C]> {
+        let (n, l, h, q) = (self.pushed, self.taps.len(), self.half(), self.q);
+        if n == 0 {
+            return Vec::new();
+        }
+        let at = |j: i64| -> [f64; C] {
+            let j = j.rem_euclid(n as i64) as usize;
+            if j < self.head.len() { self.head[j] } else { self.ring[j % l] }
+        };
+        let centres = (0..n).step_by(q);
+        let mut out = Vec::with_capacity(n.div_ceil(q));
+        let mut mid = self.mid.iter();
+        for c in centres {
+            if c >= h && c + h < n {
+                out.push(*mid.next().expect("an output per centre within the record"));
+            } else {
+                out.push(self.output(c, at));
+            }
+        }
+        out
+    }
+}
+
+/// Welch PSD over a stream: a ring of one segment, a segment processed every half segment.
+struct WelchStream {
+    ns: usize,
+    hop: usize,
+    window: Vec<f64>,
+    w2: f64,
+    ring: Vec<f64>,
+    n: usize,
+    psd: Vec<f64>,
+    count: usize,
+    plan: std::sync::Arc<dyn rustfft::Fft<f64>>,
+}
+
+impl std::fmt::Debug for WelchStream {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WelchStream").field("ns", &self.ns).field("n", &self.n).field("count", &self.count).finish_non_exhaustive()
+    }
+}
+
+impl WelchStream {
+    fn new(dt_s: f64, segment_s: f64) -> Self {
+        let ns = (segment_s / dt_s).round() as usize;
+        let window: Vec<f64> = (0..ns).map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / ns as f64).cos()).collect();
+        let w2 = window.iter().map(|v| v * v).sum();
+        let plan = FftPlanner::new().plan_fft_forward(ns.max(1));
+        Self { ns, hop: (ns / 2).max(1), window, w2, ring: vec![0.0; ns.max(1)], n: 0, psd: vec![0.0; ns / 2 + 1], count: 0, plan }
+    }
+
+    fn push(&mut self, x: f64, fs: f64) {
+        let ns = self.ns;
+        if ns < 8 {
+            self.n += 1;
+            return;
+        }
+        self.ring[self.n % ns] = x;
+        self.n += 1;
+        if self.n < ns || !(self.n - ns).is_multiple_of(self.hop) {
+            return;
+        }
+        let start = self.n - ns;
+        let seg = (0..ns).map(|j| self.ring[(start + j) % ns]);
+        let mean = seg.clone().sum::<f64>() / ns as f64;
+        let mut buf: Vec<Complex<f64>> = seg.zip(&self.window).map(|(v, wi)| Complex::new((v - mean) * wi, 0.0)).collect();
+        self.plan.process(&mut buf);
+        for (k, p) in self.psd.iter_mut().enumerate() {
+            let scale = if k == 0 || 2 * k == ns { 1.0 } else { 2.0 };
+            *p += scale * buf[k].norm_sqr() / (fs * self.w2);
+        }
+        self.count += 1;
+    }
+
+    /// (peak density, its frequency, line spacing), f > 0, as the batch metrics take them.
+    fn peak(self, fs: f64) -> Result<(f64, f64, f64), MetricsError> {
+        if self.ns < 8 || self.n < self.ns {
+            return Err(MetricsError::TooShort { what: "Welch segment", samples: self.n, needed: self.ns.max(8) });
+        }
+        let (mut peak, mut peak_hz) = (0.0, 0.0);
+        for (k, p) in self.psd.iter().enumerate().skip(1) {
+            let p = p / self.count as f64;
+            if p > peak {
+                peak = p;
+                peak_hz = k as f64 * fs / self.ns as f64;
+            }
+        }
+        let df = if self.psd.len() > 1 { fs / self.ns as f64 } else { 0.0 };
+        Ok((peak, peak_hz, df))
+    }
+}
+
+/// One wheel's Y/Q sliding mean over a stream (the ring grows up to the window length).
+#[derive(Debug, Clone, Default)]
+struct YqStream {
+    ring: Vec<f64>,
+    sum: f64,
+    n: usize,
+    best: f64,
+}
+
+impl YqStream {
+    fn push(&mut self, r: f64, w: usize) {
+        if self.n < w {
+            self.ring.push(r);
+            self.sum += r;
+            self.n += 1;
+            if self.n == w {
+                self.best = self.sum / w as f64;
+            }
+            return;
+        }
+        let slot = self.n % w;
+        self.sum += r - self.ring[slot];
+        self.ring[slot] = r;
+        self.n += 1;
+        self.best = self.best.max(self.sum / w as f64);
+    }
+
+    /// The largest window mean; a record shorter than the window is one window.
+    fn max(&self, w: usize) -> f64 {
+        if self.n == 0 {
+            f64::NEG_INFINITY
+        } else if self.n < w {
+            self.sum / self.n as f64
+        } else {
+            self.best
+        }
+    }
+}
+
+/// The run metrics, one sample at a time (module docs).
+#[derive(Debug)]
+pub struct MetricsStream {
+    opts: MetricsOptions,
+    dt_s: f64,
+    skip: usize,
+    /// Samples pushed, skipped ones included.
+    seen: usize,
+    /// Measured samples (after the skip).
+    n: usize,
+    sumsq: f64,
+    h_max: [f64; 4],
+    f_max: [f64; 4],
+    travel: [f64; 4],
+    open: [usize; 4],
+    yq_w: usize,
+    yq: [YqStream; 8],
+    welch: WelchStream,
+    /// Fixed-window Sperling: (window samples, current window, largest value).
+    fixed: Option<(usize, Vec<f64>, f64)>,
+    /// Carbody lateral acceleration and the two frame lateral accelerations, decimated.
+    record: Decimator<3>,
+}
+
+/// Decimation factor of the whole-record metrics for a step and a highest used frequency.
+fn decimation(dt_s: f64, pass_hz: f64) -> usize {
+    let q = (1.0 / (dt_s * MIN_RATE_RATIO * pass_hz)).floor();
+    if q >= 2.0 { q as usize } else { 1 }
+}
+
+/// The decimation factor for a measured record of `measured` samples: the largest factor from
+/// `q_max / 2` to `q_max` that divides it, so that the decimated record spans exactly the
+/// record's period (the line grid of its FFT is then the batch one); `q_max` itself when none
+/// does or the length is not known.
+fn aligned_decimation(q_max: usize, measured: Option<usize>) -> usize {
+    match measured {
+        Some(n) if n > 0 && q_max > 1 => (q_max.div_ceil(2).max(2)..=q_max).rev().find(|q| n.is_multiple_of(*q)).unwrap_or(q_max),
+        _ => q_max,
+    }
+}
+
+impl MetricsStream {
+    /// A stream for samples `dt_s` apart; the options are validated here. Without the record's
+    /// length the decimated record may be up to `q − 1` samples longer than the record, which
+    /// shifts the whole-record metrics by up to ~2e-3 relative (module docs); prefer
+    /// [`Self::with_length`] when the length is known.
+    pub fn new(opts: &MetricsOptions, dt_s: f64) -> Result<Self, MetricsError> {
+        Self::with_length(opts, dt_s, None)
+    }
+
+    /// A stream for `total_samples` samples (the skipped ones included) `dt_s` apart: the
+    /// decimation factor is chosen to divide the measured record (see [`Self::decimation`]).
+    /// Pushing another number of samples is allowed; the factor is then only not aligned.
+    pub fn with_length(opts: &MetricsOptions, dt_s: f64, total_samples: Option<usize>) -> Result<Self, MetricsError> {
+        opts.validate("metrics")?;
+        validate::positive("metrics", "dt_s", dt_s)?;
+        let pass_hz = SPERLING_MAX_HZ.max(opts.band_high_hz);
+        let skip = (opts.skip_initial_s / dt_s).round() as usize;
+        let q = aligned_decimation(decimation(dt_s, pass_hz), total_samples.map(|t| t.saturating_sub(skip)));
+        let fixed = (opts.sperling_window_s != 0.0).then(|| ((opts.sperling_window_s / dt_s).round() as usize, Vec::new(), 0.0));
+        Ok(Self {
+            opts: *opts,
+            dt_s,
+            skip,
+            seen: 0,
+            n: 0,
+            sumsq: 0.0,
+            h_max: [0.0; 4],
+            f_max: [0.0; 4],
+            travel: [0.0; 4],
+            open: [0; 4],
+            yq_w: 1,
+            yq: Default::default(),
+            welch: WelchStream::new(dt_s, opts.welch_segment_s),
+            fixed,
+            record: Decimator::new(q, dt_s, pass_hz),
+        })
+    }
+
+    /// The decimation factor of the whole-record metrics (1: none).
+    pub fn decimation(&self) -> usize {
+        self.record.q
+    }
+
+    /// One sample: the vehicle signals and the damper outputs per position (all zero where no
+    /// damper is) at the same instant.
+    pub fn push(&mut self, s: &VehicleSignals, d: &[DamperSignals; 4]) {
+        self.seen += 1;
+        if self.seen <= self.skip {
+            return;
+        }
+        if self.n == 0 {
+            let speed = s.speed_m_per_s;
+            let w = self.opts.yq_window_m;
+            self.yq_w = if speed > 0.0 && w > 0.0 { ((w / (speed * self.dt_s)).round() as usize).max(1) } else { 1 };
+        }
+        self.n += 1;
+        let p = (self.opts.carbody_point_bogie - 1) as usize;
+        let acc = s.carbody_lateral_accel_m_per_s2[p];
+        self.sumsq += acc * acc;
+        self.welch.push(acc, 1.0 / self.dt_s);
+        if let Some((nw, win, best)) = &mut self.fixed {
+            win.push(acc);
+            if win.len() == *nw && *nw >= 2 {
+                *best = best.max(sperling_window(win, self.dt_s, Direction::Lateral));
+                win.clear();
+            }
+        }
+        self.record.push([acc, s.frame_lateral_accel_m_per_s2[0], s.frame_lateral_accel_m_per_s2[1]]);
+        for (k, dk) in d.iter().enumerate() {
+            self.h_max[k] = self.h_max[k].max(s.wheelset_lateral_force_n[k].abs());
+            self.f_max[k] = self.f_max[k].max(dk.force_n.abs());
+            self.travel[k] = self.travel[k].max(dk.aux_travel_rebound_m.abs()).max(dk.aux_travel_compression_m.abs());
+            self.open[k] += fsd_open(dk, self.opts.fsd_bypass_open_flow_m3_per_s) as usize;
+            for side in 0..2 {
+                self.yq[2 * k + side].push(yq_wheel(s, k, side), self.yq_w);
+            }
+        }
+    }
+
+    /// The metrics of the measured record (errors as the batch definition's: a record too short
+    /// for the Sperling window or a Welch segment).
+    pub fn finish(self) -> Result<Metrics, MetricsError> {
+        let (n, dt) = (self.n, self.dt_s);
+        let ride = match &self.fixed {
+            Some((nw, _, best)) => {
+                if *nw < 2 || n < *nw {
+                    return Err(MetricsError::TooShort { what: "Sperling window", samples: n, needed: (*nw).max(2) });
+                }
+                *best
+            }
+            None if n < 2 => return Err(MetricsError::TooShort { what: "Sperling window", samples: n, needed: 2 }),
+            None => f64::NAN,
+        };
+        let (peak, peak_hz, df) = self.welch.peak(1.0 / dt)?;
+        let q = self.record.q;
+        let dec = self.record.finish();
+        let ride = if self.fixed.is_some() {
+            ride
+        } else {
+            let acc: Vec<f64> = dec.iter().map(|r| r[0]).collect();
+            sperling_window(&acc, dt * q as f64, Direction::Lateral)
+        };
+        let frame: [f64; 2] = std::array::from_fn(|j| {
+            let x: Vec<f64> = dec.iter().map(|r| r[1 + j]).collect();
+            band_limited_max(&x, dt * q as f64, q, n, self.opts.band_low_hz, self.opts.band_high_hz)
+        });
+        let w = self.yq_w;
+        let yq: [f64; 4] = std::array::from_fn(|k| {
+            let v = self.yq[2 * k].max(w).max(self.yq[2 * k + 1].max(w));
+            if v.is_finite() { v } else { 0.0 }
+        });
+        Ok(Metrics {
+            ride_index_lateral: ride,
+            ride_index_window_s: if self.opts.sperling_window_s == 0.0 { n as f64 * dt } else { self.opts.sperling_window_s },
+            carbody_lateral_accel_rms_mps2: if n == 0 { 0.0 } else { (self.sumsq / n as f64).sqrt() },
+            carbody_lateral_accel_psd_peak: peak,
+            carbody_lateral_accel_psd_peak_hz: peak_hz,
+            psd_resolution_hz: df,
+            frame_lateral_accel_max_mps2: frame,
+            wheelset_lateral_force_max_n: self.h_max,
+            yq_max: yq,
+            yaw_damper_force_max_n: self.f_max,
+            fsd_aux_travel_max_m: self.travel,
+            fsd_bypass_open_fraction: self.open.map(|o| if n == 0 { 0.0 } else { o as f64 / n as f64 }),
+        })
+    }
+}
+
+/// Largest absolute value of the brick-wall band-pass of a record of `n` full-rate samples
+/// given decimated by `q` (`x`, interval `dt_s`): the decimated band-passed samples, refined at
+/// the full-rate instants around the largest decimated peaks by the trigonometric interpolant of
+/// the kept lines. `q` = 1: the batch [`super::band_pass_max`].
+fn band_limited_max(x: &[f64], dt_s: f64, q: usize, n: usize, low_hz: f64, high_hz: f64) -> f64 {
+    let y = band_pass(x, dt_s, low_hz, high_hz);
+    let sampled = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let m = x.len();
+    if q == 1 || m < 3 || sampled == 0.0 {
+        return sampled;
+    }
+    let mut spec: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    FftPlanner::new().plan_fft_forward(m).process(&mut spec);
+    let df = 1.0 / (m as f64 * dt_s);
+    let lines: Vec<(f64, Complex<f64>)> = (1..m.div_ceil(2)).filter(|&k| (low_hz..=high_hz).contains(&(k as f64 * df))).map(|k| (k as f64, spec[k])).collect();
+    // Candidates: local maxima of |y| within the bound of what sampling can miss.
+    let bound = sampled * (PI * high_hz * dt_s).cos().powi(2);
+    let mut cand: Vec<usize> = (0..m).filter(|&i| y[i].abs() >= bound && (i == 0 || y[i].abs() >= y[i - 1].abs()) && (i + 1 == m || y[i].abs() >= y[i + 1].abs())).collect();
+    cand.sort_by(|a, b| y[*b].abs().total_cmp(&y[*a].abs()));
+    cand.truncate(PEAK_CANDIDATES);
+    let eval = |tau: f64| -> f64 { 2.0 * lines.iter().map(|(k, c)| (c * Complex::from_polar(1.0, 2.0 * PI * k * tau / m as f64)).re).sum::<f64>() / m as f64 };
+    let mut best = sampled;
+    for c in cand {
+        for j in 1..q {
+            for full in [(c * q + j) as i64, (c * q) as i64 - j as i64] {
+                if full >= 0 && (full as usize) < n {
+                    best = best.max(eval(full as f64 / q as f64).abs());
+                }
+            }
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::compute_with_dampers;
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn run_stream(sig: &[VehicleSignals], d: &[[DamperSignals; 4]], dt: f64, opts: &MetricsOptions) -> Metrics {
+        let mut s = MetricsStream::new(opts, dt).unwrap();
+        for (v, x) in sig.iter().zip(d) {
+            s.push(v, x);
+        }
+        s.finish().unwrap()
+    }
+
+    /// A broadband record like a locomotive run's: carbody acceleration with a 1.8 Hz hunting
+    /// line, a 12 Hz and a 33 Hz line and white noise (all of 0–fs/2); frame accelerations with
+    /// 4 Hz, 9 Hz and 60 Hz lines and noise; wheel forces, speed and damper outputs varying.
+    fn broadband(dt: f64, n: usize, seed: u64) -> (Vec<VehicleSignals>, Vec<[DamperSignals; 4]>) {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut sig = vec![VehicleSignals::default(); n];
+        let mut d = vec![[DamperSignals::default(); 4]; n];
+        for i in 0..n {
+            let t = i as f64 * dt;
+            let s = &mut sig[i];
+            s.speed_m_per_s = 55.6;
+            s.carbody_lateral_accel_m_per_s2 = [
+                0.3 * (2.0 * PI * 1.8 * t).sin() + 0.05 * (2.0 * PI * 12.0 * t).sin() + 0.02 * (2.0 * PI * 33.0 * t + 0.3).sin() + 0.05 * rng.random_range(-1.0..1.0),
+                0.1 * (2.0 * PI * 2.2 * t).sin(),
+            ];
+            s.frame_lateral_accel_m_per_s2 = [
+                0.8 * (2.0 * PI * 4.0 * t).sin() + 0.5 * (2.0 * PI * 9.0 * t + 1.0).sin() + 1.5 * (2.0 * PI * 60.0 * t).sin() + 0.3 * rng.random_range(-1.0..1.0),
+                0.6 * (2.0 * PI * 7.3 * t).sin() + 0.2 * rng.random_range(-1.0..1.0),
+            ];
+            s.wheel_vertical_force_n = [100e3 + 5e3 * rng.random_range(-1.0..1.0); 8];
+            for w in 0..8 {
+                s.wheel_lateral_force_n[w] = 20e3 * (2.0 * PI * 1.8 * t + w as f64).sin() + 2e3 * rng.random_range(-1.0..1.0);
+            }
+            s.wheelset_lateral_force_n = [15e3 * (2.0 * PI * 1.8 * t).cos(); 4];
+            for k in 0..4 {
+                d[i][k] = DamperSignals {
+                    force_n: 8e3 * (2.0 * PI * 1.8 * t + k as f64).sin(),
+                    aux_travel_rebound_m: 1e-3 * (2.0 * PI * 1.8 * t).sin().abs(),
+                    fsd_flow_rebound_m3_per_s: if (2.0 * PI * 1.8 * t).sin() > 0.9 { 1e-6 } else { 0.0 },
+                    ..DamperSignals::default()
+                };
+            }
+        }
+        (sig, d)
+    }
+
+    /// Against the batch definition (`compute_with_dampers`) on the same 14.4 s broadband record
+    /// at the shipped 0.1 ms step (decimation 40): every metric but the whole-record Sperling
+    /// index and the frame maxima bit for bit; those two within 1e-4 relative (the FIR's
+    /// pass-band ripple is ≈ 3e-5; the record's edges see zeros outside it in both).
+    #[test]
+    fn stream_matches_the_batch_definition() {
+        let dt = 1e-4;
+        let n = 164_000;
+        let (sig, d) = broadband(dt, n, 11);
+        let opts = MetricsOptions::default();
+        let batch = compute_with_dampers(&sig, &d, dt, &opts).unwrap();
+        let mut s = MetricsStream::new(&opts, dt).unwrap();
+        assert_eq!(s.decimation(), 40);
+        for (v, x) in sig.iter().zip(&d) {
+            s.push(v, x);
+        }
+        let m = s.finish().unwrap();
+        let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+        eprintln!(
+            "stream vs batch: Sperling {:.2e}, frame 1 {:.2e}, frame 2 {:.2e} (relative)",
+            rel(m.ride_index_lateral, batch.ride_index_lateral),
+            rel(m.frame_lateral_accel_max_mps2[0], batch.frame_lateral_accel_max_mps2[0]),
+            rel(m.frame_lateral_accel_max_mps2[1], batch.frame_lateral_accel_max_mps2[1])
+        );
+        assert_relative_eq!(m.ride_index_lateral, batch.ride_index_lateral, max_relative = 1e-4);
+        for j in 0..2 {
+            assert_relative_eq!(m.frame_lateral_accel_max_mps2[j], batch.frame_lateral_accel_max_mps2[j], max_relative = 1e-4);
+        }
+        let exact = |x: &Metrics| (x.ride_index_window_s, x.carbody_lateral_accel_rms_mps2, x.carbody_lateral_accel_psd_peak, x.carbody_lateral_accel_psd_peak_hz, x.psd_resolution_hz);
+        assert_eq!(exact(&m), exact(&batch));
+        assert_eq!((m.wheelset_lateral_force_max_n, m.yq_max, m.yaw_damper_force_max_n), (batch.wheelset_lateral_force_max_n, batch.yq_max, batch.yaw_damper_force_max_n));
+        assert_eq!((m.fsd_aux_travel_max_m, m.fsd_bypass_open_fraction), (batch.fsd_aux_travel_max_m, batch.fsd_bypass_open_fraction));
+        // Without the length (`new`), a measured record that is not a whole number of decimated
+        // samples (144 017 samples, no factor from 20 to 40 divides it): the decimated record's
+        // period is then 23 samples (2.3 ms) longer than the record's, which shifts its line
+        // grid; measured 2.6e-4 (Sperling), 2.2e-3 and 9.0e-4 (frame maxima) relative, the size
+        // of the batch definition's own change when the record ends 23 samples later (printed).
+        // Bound asserted: 5e-3.
+        let (sig2, d2) = broadband(dt, n + 17, 11);
+        let b2 = compute_with_dampers(&sig2, &d2, dt, &opts).unwrap();
+        let m2 = run_stream(&sig2, &d2, dt, &opts);
+        // Knowing the length (`with_length`), the stream picks a factor dividing the measured
+        // record (144 020 samples: 38) and agrees as the aligned record does.
+        let (sig3, d3) = broadband(dt, n + 20, 11);
+        let b3 = compute_with_dampers(&sig3, &d3, dt, &opts).unwrap();
+        let mut s3 = MetricsStream::with_length(&opts, dt, Some(sig3.len())).unwrap();
+        assert_eq!(s3.decimation(), 38);
+        for (v, x) in sig3.iter().zip(&d3) {
+            s3.push(v, x);
+        }
+        let m3 = s3.finish().unwrap();
+        assert_relative_eq!(m3.ride_index_lateral, b3.ride_index_lateral, max_relative = 1e-4);
+        for j in 0..2 {
+            assert_relative_eq!(m3.frame_lateral_accel_max_mps2[j], b3.frame_lateral_accel_max_mps2[j], max_relative = 1e-4);
+        }
+        eprintln!(
+            "not aligned: Sperling {:.2e}, frame 1 {:.2e}, frame 2 {:.2e} (relative)",
+            rel(m2.ride_index_lateral, b2.ride_index_lateral),
+            rel(m2.frame_lateral_accel_max_mps2[0], b2.frame_lateral_accel_max_mps2[0]),
+            rel(m2.frame_lateral_accel_max_mps2[1], b2.frame_lateral_accel_max_mps2[1])
+        );
+        let b2_longer = compute_with_dampers(&broadband(dt, n + 40, 11).0, &broadband(dt, n + 40, 11).1, dt, &opts).unwrap();
+        eprintln!(
+            "batch, record 23 samples longer: Sperling {:.2e}, frame 1 {:.2e}, frame 2 {:.2e} (relative)",
+            rel(b2_longer.ride_index_lateral, b2.ride_index_lateral),
+            rel(b2_longer.frame_lateral_accel_max_mps2[0], b2.frame_lateral_accel_max_mps2[0]),
+            rel(b2_longer.frame_lateral_accel_max_mps2[1], b2.frame_lateral_accel_max_mps2[1])
+        );
+        assert_relative_eq!(m2.ride_index_lateral, b2.ride_index_lateral, max_relative = 5e-3);
+        for j in 0..2 {
+            assert_relative_eq!(m2.frame_lateral_accel_max_mps2[j], b2.frame_lateral_accel_max_mps2[j], max_relative = 5e-3);
+        }
+        // Fixed 5 s windows: the Sperling index exact too.
+        let fixed = MetricsOptions { sperling_window_s: 5.0, ..opts };
+        let (mf, bf) = (run_stream(&sig, &d, dt, &fixed), compute_with_dampers(&sig, &d, dt, &fixed).unwrap());
+        assert_eq!((mf.ride_index_lateral, mf.ride_index_window_s), (bf.ride_index_lateral, bf.ride_index_window_s));
+    }
+
+    /// Without decimation (a 10 ms step: fs = 100 Hz < 12.5 · 40 Hz) the stream is the batch
+    /// definition bit for bit, whole-record Sperling and frame maxima included.
+    #[test]
+    fn without_decimation_the_stream_is_the_batch_bit_for_bit() {
+        let dt = 1e-2;
+        let (sig, d) = broadband(dt, 2400, 3);
+        let opts = MetricsOptions::default();
+        assert_eq!(MetricsStream::new(&opts, dt).unwrap().decimation(), 1);
+        assert_eq!(run_stream(&sig, &d, dt, &opts), compute_with_dampers(&sig, &d, dt, &opts).unwrap());
+    }
+
+    /// The anti-alias filter (closed-form properties of the Kaiser design): unity gain at DC,
+    /// pass band flat within 1e-4 up to 40 Hz, and a 300 Hz line (which would alias to 50 Hz at
+    /// 250 Hz) attenuated by more than 85 dB, at the 0.1 ms step.
+    #[test]
+    fn the_decimation_filter_passes_the_band_and_stops_the_aliases() {
+        let dt = 1e-4;
+        let d = Decimator::<1>::new(40, dt, 40.0);
+        let gain = |f: f64| -> f64 {
+            let h = d.half() as f64;
+            let c: Complex<f64> = d.taps.iter().enumerate().map(|(j, t)| t * Complex::from_polar(1.0, -2.0 * PI * f * (j as f64 - h) * dt)).sum();
+            c.norm()
+        };
+        assert_relative_eq!(gain(0.0), 1.0, max_relative = 1e-12);
+        for f in [0.5, 5.0, 20.0, 40.0] {
+            assert!((gain(f) - 1.0).abs() < 1e-4, "gain at {f} Hz = {}", gain(f));
+        }
+        for f in [210.0, 300.0, 1000.0, 4999.0] {
+            assert!(gain(f) < 10f64.powf(-85.0 / 20.0), "gain at {f} Hz = {}", gain(f));
+        }
+    }
+
+    /// The frame maximum between decimated samples: a 6.25 Hz sine of amplitude 1 (in band, a
+    /// period of exactly 40 decimated samples) whose crests fall midway between the 4 ms
+    /// decimated samples, so that those alone are 1 − cos(2π · 6.25 · 0.002) = 0.3 % low; the
+    /// stream agrees with the batch band-pass maximum of the full-rate record to 1e-4, and that
+    /// is 1 (60 whole periods: the brick wall leaves the sine as it is).
+    #[test]
+    fn the_band_limited_maximum_is_found_between_decimated_samples() {
+        let dt = 1e-4;
+        let n = 96_000; // 60 whole periods: no leakage at the record's wrap
+        let sig: Vec<VehicleSignals> = (0..n).map(|i| VehicleSignals { frame_lateral_accel_m_per_s2: [(2.0 * PI * 6.25 * i as f64 * dt + PI / 2.0 - 2.0 * PI * 6.25 * 0.002).sin(), 0.0], ..VehicleSignals::default() }).collect();
+        let d = vec![[DamperSignals::default(); 4]; n];
+        let opts = MetricsOptions { skip_initial_s: 0.0, ..MetricsOptions::default() };
+        let m = run_stream(&sig, &d, dt, &opts);
+        let x: Vec<f64> = sig.iter().map(|s| s.frame_lateral_accel_m_per_s2[0]).collect();
+        let batch = super::super::band_pass_max(&x, dt, opts.band_low_hz, opts.band_high_hz);
+        assert_relative_eq!(batch, 1.0, max_relative = 1e-9);
+        assert_relative_eq!(m.frame_lateral_accel_max_mps2[0], batch, max_relative = 1e-4);
+        let sampled: f64 = x.iter().step_by(40).fold(0.0, |a, v| a.max(v.abs()));
+        assert!(sampled < 1.0 - 1e-3, "the decimated samples miss the crest: {sampled}");
+    }
+
+    /// The skip leaves a record the stream treats as if cut by hand (zero history), and a record
+    /// too short for a Welch segment is the batch's error.
+    #[test]
+    fn skip_and_too_short_records_as_the_batch() {
+        let dt = 1e-3;
+        let (sig, d) = broadband(dt, 14_000, 5);
+        let opts = MetricsOptions::default();
+        let cut = MetricsOptions { skip_initial_s: 0.0, ..opts };
+        assert_eq!(run_stream(&sig, &d, dt, &opts), run_stream(&sig[2000..], &d[2000..], dt, &cut));
+        let mut s = MetricsStream::new(&opts, dt).unwrap();
+        for (v, x) in sig[..9000].iter().zip(&d) {
+            s.push(v, x);
+        }
+        let e = s.finish().unwrap_err().to_string();
+        assert!(e.contains("Welch segment") && e.contains("7000") && e.contains("8000"), "{e}");
+    }
+}

@@ -168,11 +168,22 @@ impl Scenario {
     }
 }
 
+/// Largest coupling step a scenario accepts, s: two samples per period of 40 Hz, the highest
+/// frequency the ride metrics (Sperling band, SPEC §5) and the coupling monitor (above 20 Hz) use.
+pub const MAX_STEP_S: f64 = 0.0125;
+
 impl Validate for Scenario {
     fn validate(&self, _path: &str) -> Result<(), ConfigError> {
         let r = &self.run;
         validate::in_range("run", "duration_s", r.duration_s, 1e-6, 1e6)?;
         validate::in_range("run", "step_s", r.step_s, 1e-6, 1.0)?;
+        if r.step_s > MAX_STEP_S {
+            return Err(ConfigError::new(
+                "run.step_s",
+                r.step_s,
+                format!("must not exceed {MAX_STEP_S} s: the logged series, the coupling monitor and the ride metrics resolve up to 40 Hz (the Sperling band), which needs at least two samples per 25 ms; the shipped scenarios' converged steps are 0.1–0.2 ms"),
+            ));
+        }
         if r.step_s > r.duration_s {
             return Err(ConfigError::new("run.step_s", r.step_s, format!("must not exceed run.duration_s = {}", r.duration_s)));
         }
@@ -246,6 +257,10 @@ mod tests {
     fn bad_values_are_named_with_file_field_and_value() {
         let e = Scenario::parse(&OK.replace("step_s = 0.001", "step_s = 0.0"), "bad.toml").unwrap_err();
         assert_eq!(e.to_string(), "bad.toml: run.step_s = 0: must lie in [0.000001, 1]");
+        // A step that cannot resolve the metrics' band is refused, naming the limit and why.
+        let e = Scenario::parse(&OK.replace("step_s = 0.001", "step_s = 0.5"), "coarse.toml").unwrap_err().to_string();
+        assert!(e.starts_with("coarse.toml: run.step_s = 0.5: must not exceed 0.0125 s") && e.contains("40 Hz"), "{e}");
+        assert!(Scenario::parse(&OK.replace("step_s = 0.001", "step_s = 0.0125"), "edge.toml").is_ok());
         let e = Scenario::parse(&OK.replace("model = \"c800\"", "model = \"linear\"\ndamping_ns_per_m = -1e5"), "neg.toml").unwrap_err();
         assert_eq!(e.to_string(), "neg.toml: dampers.all.damping_ns_per_m = -100000: must be a finite number > 0");
         let e = Scenario::parse(&OK.replace("step_s", "stepsize_s"), "unk.toml").unwrap_err();

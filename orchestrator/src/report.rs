@@ -39,6 +39,9 @@ pub struct RunLog {
     pub damper_force_n: Vec<[f64; 4]>,
     /// Damper outputs at the end of every step per position (all zero where no damper is).
     pub damper_signals: Vec<[DamperSignals; 4]>,
+    /// Stroke every damper was driven to at the end of every step per position, m (0 where no
+    /// damper is).
+    pub damper_stroke_m: Vec<[f64; 4]>,
     /// Largest FSD auxiliary-piston travel of any damper and valve over the whole run (start
     /// included), m (0 without FSD).
     pub aux_travel_max_m: f64,
@@ -73,11 +76,15 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
         .ok_or_else(|| log_err(path, "no `scenario.toml` attachment"))?;
     let att = mcap::read::attachment(&bytes, idx).map_err(|e| log_err(path, format!("attachment scenario.toml: {e}")))?;
     let text = std::str::from_utf8(&att.data).map_err(|_| log_err(path, "attachment scenario.toml is not UTF-8"))?;
-    let scenario = Scenario::parse(text, &format!("{} (attached scenario.toml)", path.display())).map_err(|e| log_err(path, e.to_string()))?;
+    let scenario = Scenario::parse_attached(text).map_err(|e| log_err(path, format!("attached scenario.toml: {e}")))?;
+    if !summary.channels.values().any(|c| c.topic == VEHICLE_TOPIC) {
+        return Err(log_err(path, format!("no {VEHICLE_TOPIC} channel: not the log of a coupled run")));
+    }
 
     let topic_pos: BTreeMap<String, Position> = Position::ALL.into_iter().map(|p| (crate::mcap_log::damper_topic(p), p)).collect();
     let mut vehicle: Vec<VehicleRecord> = Vec::new();
     let mut dampers: BTreeMap<u64, [DamperSignals; 4]> = BTreeMap::new();
+    let mut strokes: BTreeMap<u64, [f64; 4]> = BTreeMap::new();
     let mut logged_metrics = None;
     let mut aux_travel_max_m = 0.0f64;
     let mut status = None;
@@ -91,6 +98,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
         } else if let Some(p) = topic_pos.get(topic) {
             let d: DamperRecord = serde_json::from_slice(&m.data).map_err(bad)?;
             dampers.entry(d.step).or_insert([DamperSignals::default(); 4])[p.index()] = d.signals;
+            strokes.entry(d.step).or_insert([0.0; 4])[p.index()] = d.stroke_m;
             aux_travel_max_m = aux_travel_max_m.max(d.signals.aux_travel_rebound_m.abs()).max(d.signals.aux_travel_compression_m.abs());
         } else if topic == METRICS_TOPIC {
             logged_metrics = Some(serde_json::from_slice(&m.data).map_err(bad)?);
@@ -114,6 +122,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
         damper_signals.push(f.unwrap_or([DamperSignals::default(); 4]));
     }
     let damper_force_n = damper_signals.iter().map(|d| d.map(|s| s.force_n)).collect();
+    let damper_stroke_m = vehicle.iter().map(|v| strokes.get(&v.step).copied().unwrap_or([0.0; 4])).collect();
     Ok(RunLog {
         path: path.to_path_buf(),
         scenario,
@@ -122,6 +131,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
         signals: vehicle.iter().map(|v| v.signals).collect(),
         damper_force_n,
         damper_signals,
+        damper_stroke_m,
         aux_travel_max_m,
         logged_metrics,
         status,
@@ -199,74 +209,104 @@ fn draw_grid(path: &Path, w: u32, h: u32, cols: usize, panels: &[(Figure, Vec<Se
     plot::draw_grid(path, w, h, cols, panels).map_err(|e| ReportError::Write { file: path.display().to_string(), message: e.to_string() })
 }
 
-/// Writes `metrics.json` and the run's plots into `out`; returns the metrics and the files.
-pub fn write_report(log: &RunLog, out: &Path) -> Result<(Metrics, Vec<PathBuf>), ReportError> {
-    std::fs::create_dir_all(out).map_err(|e| ReportError::Write { file: out.display().to_string(), message: e.to_string() })?;
-    let m = log.metrics().map_err(|e| log_err(&log.path, e))?;
-    let mpath = out.join("metrics.json");
-    let json = serde_json::to_string_pretty(&m).map_err(|e| ReportError::Write { file: mpath.display().to_string(), message: e.to_string() })?;
-    std::fs::write(&mpath, json + "\n").map_err(|e| ReportError::Write { file: mpath.display().to_string(), message: e.to_string() })?;
-    let mut files = vec![mpath];
+/// What [`write_report`] wrote.
+#[derive(Debug)]
+pub struct Report {
+    /// The ride and safety metrics: `None` when the vehicle has none (bench rig, test bogie),
+    /// an error when the logged record cannot give them (too short, e.g. a run that failed
+    /// early); `metrics.json` is written only for `Some(Ok(_))`.
+    pub metrics: Option<Result<Metrics, String>>,
+    pub files: Vec<PathBuf>,
+}
+
+/// Writes `metrics.json` and the run's plots into `out`. The plots are written whatever the
+/// metrics' fate: the vehicle plots for a locomotive run, the damper forces and force–stroke
+/// loops for every run with dampers.
+pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
+    let werr = |f: &Path, e: &dyn std::fmt::Display| ReportError::Write { file: f.display().to_string(), message: e.to_string() };
+    std::fs::create_dir_all(out).map_err(|e| werr(out, &e))?;
+    let is_loco = matches!(log.scenario.vehicle, vehicle_proc::config::VehicleConfig::Locomotive(_));
+    let metrics = is_loco.then(|| log.metrics());
+    let mut files = Vec::new();
+    if let Some(Ok(m)) = &metrics {
+        let mpath = out.join("metrics.json");
+        let json = serde_json::to_string_pretty(m).map_err(|e| werr(&mpath, &e))?;
+        std::fs::write(&mpath, json + "\n").map_err(|e| werr(&mpath, &e))?;
+        files.push(mpath);
+    }
     let name = &log.scenario.run.name;
     const N: usize = 4000;
 
-    let p = out.join("carbody_lateral_accel.png");
-    let psd: Vec<Series> = (0..2)
-        .map(|b| Ok(Series::line(format!("above bogie {}", b + 1), up_to(log.psd(|s| s.carbody_lateral_accel_m_per_s2[b])?, 20.0))))
-        .collect::<Result<_, String>>()
-        .map_err(|e| log_err(&log.path, e))?;
-    draw_grid(
-        &p,
-        1400,
-        1000,
-        1,
-        &[
-            (
-                Figure::new(format!("{name}: carbody floor lateral acceleration"), "time (s)", "acceleration (m/s²)"),
-                (0..2).map(|b| Series::line(format!("above bogie {}", b + 1), thin(log.series(|s| s.carbody_lateral_accel_m_per_s2[b]), N))).collect(),
-            ),
-            (Figure::new(format!("{name}: its PSD (Welch)"), "frequency (Hz)", "PSD ((m/s²)²/Hz)").log_y(), psd),
-        ],
-    )?;
-    files.push(p);
+    if is_loco && !log.signals.is_empty() {
+        let p = out.join("carbody_lateral_accel.png");
+        let mut panels = vec![(
+            Figure::new(format!("{name}: carbody floor lateral acceleration"), "time (s)", "acceleration (m/s²)"),
+            (0..2).map(|b| Series::line(format!("above bogie {}", b + 1), thin(log.series(|s| s.carbody_lateral_accel_m_per_s2[b]), N))).collect(),
+        )];
+        // The PSD needs one Welch segment of measured record; a shorter log gets the time panel only.
+        if let Ok(psd) = (0..2).map(|b| Ok(Series::line(format!("above bogie {}", b + 1), up_to(log.psd(|s| s.carbody_lateral_accel_m_per_s2[b])?, 20.0)))).collect::<Result<Vec<_>, String>>() {
+            panels.push((Figure::new(format!("{name}: its PSD (Welch)"), "frequency (Hz)", "PSD ((m/s²)²/Hz)").log_y(), psd));
+        }
+        draw_grid(&p, 1400, 500 * panels.len() as u32, 1, &panels)?;
+        files.push(p);
 
-    let p = out.join("frame_lateral_accel.png");
-    draw(
-        &p,
-        Figure::new(format!("{name}: bogie frame lateral acceleration"), "time (s)", "acceleration (m/s²)").size(1400, 600),
-        &(0..2).map(|b| Series::line(format!("frame {}", b + 1), thin(log.series(|s| s.frame_lateral_accel_m_per_s2[b]), N))).collect::<Vec<_>>(),
-    )?;
-    files.push(p);
+        let p = out.join("frame_lateral_accel.png");
+        draw(
+            &p,
+            Figure::new(format!("{name}: bogie frame lateral acceleration (raw; the metric takes its 0.5–10 Hz band)"), "time (s)", "acceleration (m/s²)").size(1400, 600),
+            &(0..2).map(|b| Series::line(format!("frame {}", b + 1), thin(log.series(|s| s.frame_lateral_accel_m_per_s2[b]), N))).collect::<Vec<_>>(),
+        )?;
+        files.push(p);
 
-    let p = out.join("wheelset_forces.png");
-    draw_grid(
-        &p,
-        1400,
-        1000,
-        1,
-        &[
-            (
-                Figure::new(format!("{name}: wheelset lateral (axle-box H) force"), "time (s)", "force (kN)"),
-                (0..4).map(|k| Series::line(format!("wheelset {}", k + 1), thin(log.series(|s| s.wheelset_lateral_force_n[k] * 1e-3), N))).collect(),
-            ),
-            (
-                Figure::new(format!("{name}: derailment coefficient Y/Q (worse wheel)"), "time (s)", "Y/Q (-)"),
-                (0..4).map(|k| Series::line(format!("wheelset {}", k + 1), thin(log.yq_series(k), N))).collect(),
-            ),
-        ],
-    )?;
-    files.push(p);
+        let p = out.join("wheelset_forces.png");
+        draw_grid(
+            &p,
+            1400,
+            1000,
+            1,
+            &[
+                (
+                    Figure::new(format!("{name}: wheelset lateral (axle-box H) force"), "time (s)", "force (kN)"),
+                    (0..4).map(|k| Series::line(format!("wheelset {}", k + 1), thin(log.series(|s| s.wheelset_lateral_force_n[k] * 1e-3), N))).collect(),
+                ),
+                (
+                    Figure::new(format!("{name}: derailment coefficient Y/Q (worse wheel)"), "time (s)", "Y/Q (-)"),
+                    (0..4).map(|k| Series::line(format!("wheelset {}", k + 1), thin(log.yq_series(k), N))).collect(),
+                ),
+            ],
+        )?;
+        files.push(p);
+    }
 
-    let p = out.join("yaw_damper_forces.png");
-    let series: Vec<Series> = log
-        .scenario
-        .positions()
-        .into_iter()
-        .map(|pos| Series::line(pos.name(), thin(log.t_s.iter().zip(&log.damper_force_n).map(|(t, f)| (*t, f[pos.index()] * 1e-3)).collect(), N)))
-        .collect();
-    draw(&p, Figure::new(format!("{name}: yaw damper forces"), "time (s)", "force (kN), tension +").size(1400, 600), &series)?;
-    files.push(p);
-    Ok((m, files))
+    let positions = log.scenario.positions();
+    if !positions.is_empty() && !log.t_s.is_empty() {
+        let p = out.join("yaw_damper_forces.png");
+        let series: Vec<Series> = positions
+            .iter()
+            .map(|pos| Series::line(pos.name(), thin(log.t_s.iter().zip(&log.damper_force_n).map(|(t, f)| (*t, f[pos.index()] * 1e-3)).collect(), N)))
+            .collect();
+        draw(&p, Figure::new(format!("{name}: damper forces"), "time (s)", "force (kN), tension +").size(1400, 600), &series)?;
+        files.push(p);
+
+        // One force–stroke panel per position (the measured record, every sample up to 20 000
+        // points a panel, in time order so the loops are traced as the damper ran them).
+        let p = out.join("damper_force_stroke.png");
+        let skip = if is_loco { skipped_samples(&log.scenario.metrics, log.dt_s, log.t_s.len()) } else { 0 };
+        let skip = if skip + 2 > log.t_s.len() { 0 } else { skip }; // a log shorter than the skip: all of it
+        let every = (log.t_s.len() - skip).div_ceil(20_000).max(1);
+        let panels: Vec<(Figure, Vec<Series>)> = positions
+            .iter()
+            .enumerate()
+            .map(|(i, pos)| {
+                let pts = log.damper_stroke_m[skip..].iter().zip(&log.damper_force_n[skip..]).step_by(every).map(|(x, f)| (x[pos.index()] * 1e3, f[pos.index()] * 1e-3)).collect();
+                (Figure::new(format!("{name}: {pos}"), "stroke (mm), extension +", "force (kN), tension +"), vec![Series::line(pos.name(), pts).with_color(i)])
+            })
+            .collect();
+        let cols = if panels.len() > 1 { 2 } else { 1 };
+        draw_grid(&p, 700 * cols as u32, 550 * panels.len().div_ceil(cols) as u32, cols, &panels)?;
+        files.push(p);
+    }
+    Ok(Report { metrics, files })
 }
 
 #[cfg(test)]

@@ -110,6 +110,13 @@ impl Scenario {
         Ok(s)
     }
 
+    /// The scenario attached to a run's log, read as it was run: not validated again (a log
+    /// written by an earlier version may not satisfy today's rules; what is computed from it,
+    /// the metrics options say, is validated where it is used).
+    pub fn parse_attached(text: &str) -> Result<Self, String> {
+        toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())
+    }
+
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Read { file: file.clone(), source: e })?;

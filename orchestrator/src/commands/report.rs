@@ -15,17 +15,28 @@ pub fn run(a: ReportArgs) -> anyhow::Result<ExitCode> {
     {
         eprintln!("warning: {}: the run {} after {} steps ({}); metrics of the logged steps", a.mcap.display(), s.outcome, s.completed_steps, s.message);
     }
-    let (m, files) = match write_report(&log, &a.out) {
+    let report = match write_report(&log, &a.out) {
         Ok(x) => x,
         Err(e) => {
             eprintln!("error: {e}");
             return Ok(ExitCode::FAILURE);
         }
     };
-    out!("{}", serde_json::to_string_pretty(&m)?);
-    for f in &files {
+    for f in &report.files {
         eprintln!("wrote {}", f.display());
     }
+    let m = match report.metrics {
+        None => {
+            eprintln!("no ride metrics: the vehicle of this run is not the locomotive; the damper plots were written");
+            return Ok(ExitCode::SUCCESS);
+        }
+        Some(Err(e)) => {
+            eprintln!("error: metrics not computed: {e}; the plots of the {} logged steps were written", log.t_s.len());
+            return Ok(ExitCode::FAILURE);
+        }
+        Some(Ok(m)) => m,
+    };
+    out!("{}", serde_json::to_string_pretty(&m)?);
     match log.logged_metrics {
         Some(l) if l == m => {
             eprintln!("the metrics equal the run's own /metrics record exactly");

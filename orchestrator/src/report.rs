@@ -280,12 +280,17 @@ pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
 
     let positions = log.scenario.positions();
     if !positions.is_empty() && !log.t_s.is_empty() {
+        // One panel per position (four traces on one axis are a solid block).
         let p = out.join("yaw_damper_forces.png");
-        let series: Vec<Series> = positions
+        let panels: Vec<(Figure, Vec<Series>)> = positions
             .iter()
-            .map(|pos| Series::line(pos.name(), thin(log.t_s.iter().zip(&log.damper_force_n).map(|(t, f)| (*t, f[pos.index()] * 1e-3)).collect(), N)))
+            .enumerate()
+            .map(|(i, pos)| {
+                let pts = thin(log.t_s.iter().zip(&log.damper_force_n).map(|(t, f)| (*t, f[pos.index()] * 1e-3)).collect(), N);
+                (Figure::new(format!("{name}: {pos} damper force"), "time (s)", "force (kN), tension +"), vec![Series::line(pos.name(), pts).with_color(i)])
+            })
             .collect();
-        draw(&p, Figure::new(format!("{name}: damper forces"), "time (s)", "force (kN), tension +").size(1400, 600), &series)?;
+        draw_grid(&p, 1400, 330 * panels.len() as u32, 1, &panels)?;
         files.push(p);
 
         // One force–stroke panel per position (the measured record, every sample up to 20 000

@@ -137,6 +137,50 @@ pub fn tick(v: &f64) -> String {
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
+/// Tick label on an axis spanning `span`: a value within 1e-9 of the span from zero (the
+/// round-off of a tick computed as `lo + k·step`, e.g. `-2.22e-16`) is written `0`.
+pub fn tick_on(span: f64) -> impl Fn(&f64) -> String {
+    move |v: &f64| if v.abs() <= 1e-9 * span.abs() { "0".into() } else { tick(v) }
+}
+
+/// Extends a y range upward so that a legend of `entries` lines in the upper right corner of a
+/// plotting area `plot_px` pixels high sits above the data: the data keep the lower part of the
+/// panel, the legend the top `(12 + 21·entries)` pixels (at most half the panel).
+pub fn with_legend_headroom((lo, hi): (f64, f64), log: bool, entries: usize, plot_px: f64) -> (f64, f64) {
+    if entries == 0 || plot_px <= 0.0 || hi <= lo {
+        return (lo, hi);
+    }
+    let frac = ((12.0 + 21.0 * entries as f64) / plot_px).min(0.5);
+    if log {
+        if lo <= 0.0 {
+            return (lo, hi);
+        }
+        let (a, b) = (lo.ln(), hi.ln());
+        (lo, (b + frac * (b - a) / (1.0 - frac)).exp())
+    } else {
+        (lo, hi + frac * (hi - lo) / (1.0 - frac))
+    }
+}
+
+/// The points of a polyline that land on pixels other than the previous kept point's (the
+/// first and last kept): what a `w × h` pixel panel can show of `pts` in the ranges given.
+fn pixel_thin(pts: &[(f64, f64)], (x0, x1): (f64, f64), (y0, y1): (f64, f64), log: (bool, bool), (w, h): (f64, f64)) -> Vec<(f64, f64)> {
+    let map = |v: f64, lo: f64, hi: f64, log: bool, n: f64| -> i64 {
+        let f = if log { (v.ln() - lo.ln()) / (hi.ln() - lo.ln()) } else { (v - lo) / (hi - lo) };
+        (f * n).round() as i64
+    };
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(pts.len().min(4 * (w + h) as usize));
+    let mut last: Option<(i64, i64)> = None;
+    for (i, &(x, y)) in pts.iter().enumerate() {
+        let px = (map(x, x0, x1, log.0, w), map(y, y0, y1, log.1, h));
+        if last != Some(px) || i + 1 == pts.len() {
+            out.push((x, y));
+            last = Some(px);
+        }
+    }
+    out
+}
+
 const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -191,6 +235,11 @@ pub fn draw_grid(path: impl AsRef<Path>, width: u32, height: u32, columns: usize
     let areas = root.split_evenly((rows, columns));
     for ((fig, series), area) in panels.iter().zip(areas.iter()) {
         let ((x0, x1), (y0, y1)) = bounds(fig, series).ok_or_else(|| PlotError::Empty(fig.title.clone()))?;
+        let (aw, ah) = area.dim_in_pixel();
+        // Plotting area: the panel less caption (~32 px), x labels (45), margins (2 × 12).
+        let (plot_w, plot_h) = ((aw as f64 - 104.0).max(1.0), (ah as f64 - 101.0).max(1.0));
+        let (y0, y1) = if fig.y_range.is_some() { (y0, y1) } else { with_legend_headroom((y0, y1), fig.log_y, series.iter().filter(|s| !s.label.is_empty()).count(), plot_h) };
+        let (x_tick, y_tick) = (tick_on(x1 - x0), tick_on(y1 - y0));
         macro_rules! body {
             ($chart:expr) => {{
                 let mut chart = $chart;
@@ -198,8 +247,8 @@ pub fn draw_grid(path: impl AsRef<Path>, width: u32, height: u32, columns: usize
                     .configure_mesh()
                     .x_desc(fig.x_label.as_str())
                     .y_desc(fig.y_label.as_str())
-                    .x_label_formatter(&tick)
-                    .y_label_formatter(&tick)
+                    .x_label_formatter(&x_tick)
+                    .y_label_formatter(&y_tick)
                     .label_style((FONT_FAMILY, 15))
                     .axis_desc_style((FONT_FAMILY, 17))
                     .light_line_style(RGBColor(235, 235, 235))
@@ -208,13 +257,15 @@ pub fn draw_grid(path: impl AsRef<Path>, width: u32, height: u32, columns: usize
                 for (i, s) in series.iter().enumerate() {
                     let color = PALETTE[s.color.unwrap_or(i) % PALETTE.len()];
                     let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
-                    // Dense series are drawn 1 px wide: plotters joins thick polylines with miters,
-                    // which shoot far out of the panel at one-sample spikes.
-                    let width = if pts.len() > 1000 { 1 } else { 2 };
-                    let style = ShapeStyle::from(&color).stroke_width(width);
+                    let style = ShapeStyle::from(&color).stroke_width(2);
                     match s.style {
                         Style::Line | Style::LinePoints => {
-                            let anno = chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(|e| err(e.to_string()))?;
+                            // Only the points on distinct pixels, each segment drawn on its own
+                            // 2 px wide: a polyline of sub-pixel segments renders dotted, and
+                            // plotters joins thick polylines with miters that shoot far out of the
+                            // panel at one-sample spikes.
+                            let line = pixel_thin(&pts, (x0, x1), (y0, y1), (fig.log_x, fig.log_y), (plot_w, plot_h));
+                            let anno = chart.draw_series(line.windows(2).map(|w| PathElement::new(vec![w[0], w[1]], style))).map_err(|e| err(e.to_string()))?;
                             anno.label(s.label.as_str()).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
                             if s.style == Style::LinePoints {
                                 chart
@@ -265,6 +316,35 @@ mod tests {
         assert_eq!(tick(&15.0), "15");
         assert_eq!(tick(&-2.125), "-2.125");
         assert_eq!(tick(&0.0), "0");
+        // The round-off zero of a computed tick is written 0 (issue 18), a small real value not.
+        assert_eq!(tick_on(20.0)(&-2.220446049250313e-16), "0");
+        assert_eq!(tick_on(1e-5)(&2.5e-7), "2.5e-7");
+    }
+
+    /// The legend's share of the panel goes on top of the data: 2 entries (54 px) in a 540 px
+    /// plotting area take the top 10 %, so the data's range 0–9 becomes 0–10; log axes the same
+    /// in decades; no legend, no change.
+    #[test]
+    fn legend_headroom_keeps_the_data_below_the_legend() {
+        let (lo, hi) = with_legend_headroom((0.0, 9.0), false, 2, 540.0);
+        assert_eq!(lo, 0.0);
+        assert!((hi - 10.0).abs() < 1e-12, "{hi}");
+        let (_, hl) = with_legend_headroom((1.0, 1e9), true, 2, 540.0);
+        assert!((hl.log10() - 10.0).abs() < 1e-9, "{hl}");
+        assert_eq!(with_legend_headroom((0.0, 9.0), false, 0, 540.0), (0.0, 9.0));
+    }
+
+    /// Pixel thinning keeps a line's shape: 100 000 points of a sine (9.5 periods) on a
+    /// 500 × 300 px panel become at most one point per pixel step of the trace, 500 across plus
+    /// 9.5 · 4 · 273 up and down ≈ 10 900, the first and last kept, the extremes within a pixel.
+    #[test]
+    fn pixel_thinning_keeps_the_shape() {
+        let pts: Vec<(f64, f64)> = (0..100_000).map(|i| (i as f64 * 1e-4, (i as f64 * 1e-4 * 6.0).sin())).collect();
+        let t = pixel_thin(&pts, (0.0, 10.0), (-1.1, 1.1), (false, false), (500.0, 300.0));
+        assert!(t.len() < 11_000 && t.len() > 500, "{}", t.len());
+        assert_eq!((t[0], *t.last().unwrap()), (pts[0], *pts.last().unwrap()));
+        let ymax = t.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        assert!(ymax > 1.0 - 2.2 / 300.0, "{ymax}");
     }
 
     #[test]

@@ -77,6 +77,8 @@ pub struct Figure {
     pub y_range: Option<(f64, f64)>,
     pub width: u32,
     pub height: u32,
+    /// One unit is as long on the x axis as on the y axis (profiles, geometry).
+    pub equal_aspect: bool,
 }
 
 impl Figure {
@@ -91,6 +93,7 @@ impl Figure {
             y_range: None,
             width: 1000,
             height: 650,
+            equal_aspect: false,
         }
     }
     pub fn log_x(mut self) -> Self {
@@ -107,6 +110,11 @@ impl Figure {
     }
     pub fn y_range(mut self, lo: f64, hi: f64) -> Self {
         self.y_range = Some((lo, hi));
+        self
+    }
+    /// Equal scales on both (linear) axes: the shorter range is widened about its centre.
+    pub fn equal_aspect(mut self) -> Self {
+        self.equal_aspect = true;
         self
     }
     pub fn size(mut self, width: u32, height: u32) -> Self {
@@ -159,6 +167,19 @@ pub fn with_legend_headroom((lo, hi): (f64, f64), log: bool, entries: usize, plo
         (lo, (b + frac * (b - a) / (1.0 - frac)).exp())
     } else {
         (lo, hi + frac * (hi - lo) / (1.0 - frac))
+    }
+}
+
+/// Widens one of the ranges about its centre so that both axes have the same units per pixel
+/// on a `w × h` pixel plotting area.
+pub fn equal_scales((x0, x1): (f64, f64), (y0, y1): (f64, f64), (w, h): (f64, f64)) -> ((f64, f64), (f64, f64)) {
+    let (sx, sy) = ((x1 - x0) / w, (y1 - y0) / h);
+    if sx > sy {
+        let (c, half) = (0.5 * (y0 + y1), 0.5 * sx * h);
+        ((x0, x1), (c - half, c + half))
+    } else {
+        let (c, half) = (0.5 * (x0 + x1), 0.5 * sy * w);
+        ((c - half, c + half), (y0, y1))
     }
 }
 
@@ -239,6 +260,7 @@ pub fn draw_grid(path: impl AsRef<Path>, width: u32, height: u32, columns: usize
         // Plotting area: the panel less caption (~32 px), x labels (45), margins (2 × 12).
         let (plot_w, plot_h) = ((aw as f64 - 104.0).max(1.0), (ah as f64 - 101.0).max(1.0));
         let (y0, y1) = if fig.y_range.is_some() { (y0, y1) } else { with_legend_headroom((y0, y1), fig.log_y, series.iter().filter(|s| !s.label.is_empty()).count(), plot_h) };
+        let ((x0, x1), (y0, y1)) = if fig.equal_aspect && !fig.log_x && !fig.log_y { equal_scales((x0, x1), (y0, y1), (plot_w, plot_h)) } else { ((x0, x1), (y0, y1)) };
         let (x_tick, y_tick) = (tick_on(x1 - x0), tick_on(y1 - y0));
         macro_rules! body {
             ($chart:expr) => {{
@@ -332,6 +354,17 @@ mod tests {
         let (_, hl) = with_legend_headroom((1.0, 1e9), true, 2, 540.0);
         assert!((hl.log10() - 10.0).abs() < 1e-9, "{hl}");
         assert_eq!(with_legend_headroom((0.0, 9.0), false, 0, 540.0), (0.0, 9.0));
+    }
+
+    /// Equal scales: a 100 × 10 range on a 500 × 250 px area becomes 100 × 50 (0.2 units per
+    /// pixel on both axes), centred on the data.
+    #[test]
+    fn equal_scales_give_the_same_units_per_pixel() {
+        let ((x0, x1), (y0, y1)) = equal_scales((0.0, 100.0), (0.0, 10.0), (500.0, 250.0));
+        assert_eq!((x0, x1), (0.0, 100.0));
+        assert!((y0 + 20.0).abs() < 1e-12 && (y1 - 30.0).abs() < 1e-12, "{y0} {y1}");
+        let ((a, b), _) = equal_scales((0.0, 1.0), (0.0, 10.0), (500.0, 250.0));
+        assert!(((b - a) / 500.0 - 10.0 / 250.0).abs() < 1e-12);
     }
 
     /// Pixel thinning keeps a line's shape: 100 000 points of a sine (9.5 periods) on a

@@ -166,11 +166,11 @@ pub fn write_conicity(dir: &Path, source: ConicitySource<'_>, amplitudes_m: &[f6
         let rc: Vec<(f64, f64)> = pick.iter().map(|row| (row.rail_contact_y_m[0] * 1e3, -r.z_at(row.rail_contact_y_m[0]) * 1e3)).collect();
         let panels = vec![
             (
-                Figure::new("Wheel profile with left-wheel contact points (y = −12…12 mm, 1 mm steps)", "y on the wheel profile, toward the field side (mm)", "radius increase z (mm)"),
+                Figure::new("Wheel profile with left-wheel contact points (y = −12…12 mm, 1 mm steps)", "y on the wheel profile, toward the field side (mm)", "radius increase z (mm)").equal_aspect(),
                 vec![Series::line(w.name.clone(), wheel), Series::points("contact points", wc)],
             ),
             (
-                Figure::new("Rail profile with left-rail contact points", "y on the rail profile, toward the field side (mm)", "height (mm)"),
+                Figure::new("Rail profile with left-rail contact points", "y on the rail profile, toward the field side (mm)", "height (mm)").equal_aspect(),
                 vec![Series::line(r.name.clone(), rail), Series::points("contact points", rc)],
             ),
         ];

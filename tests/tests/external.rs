@@ -468,8 +468,19 @@ fn foxglove_layout_plots_fields_the_run_logs_have() {
                 assert!(p["label"].as_str().is_some(), "{id}: `{path}` has no legend label");
                 plotted.push(path.to_string());
             }
+            // An x-y panel (force against stroke): its x path is a number field of a logged topic.
+            if cfg["xAxisVal"] == "custom" {
+                let x = cfg["xAxisPath"]["value"].as_str().unwrap_or_else(|| panic!("{id}: custom x axis without xAxisPath"));
+                let (topic, field) = x.split_once('.').unwrap_or_else(|| panic!("{id}: `{x}` has no field"));
+                assert_eq!(schema(topic)["properties"][field]["type"], "number", "{id}: x `{x}` is not a number field");
+                plotted.push(format!("x:{x}"));
+            }
         } else if let Some(topic) = cfg["topicPath"].as_str() {
-            schema(topic);
+            // `/metrics` is logged by locomotive runs (and `--metrics`) only, not by this
+            // test-bogie run: it must be the logger's metrics topic.
+            if topic != orchestrator::mcap_log::METRICS_TOPIC {
+                schema(topic);
+            }
         }
     }
     for p in Position::ALL {
@@ -479,6 +490,11 @@ fn foxglove_layout_plots_fields_the_run_logs_have() {
         }
     }
     assert!(plotted.iter().filter(|p| p.starts_with("/vehicle.")).count() >= 4, "too few vehicle signals plotted");
+    // Force against stroke for every position (issue 18), and the metrics record shown.
+    for p in Position::ALL {
+        assert!(plotted.contains(&format!("x:/damper/{}.stroke_m", p.snake())), "no force-stroke panel for {p}");
+    }
+    assert!(configs.values().any(|c| c["topicPath"] == "/metrics"), "no panel shows /metrics");
     // Panel tree and configurations agree.
     fn leaves(v: &serde_json::Value, out: &mut Vec<String>) {
         match v {

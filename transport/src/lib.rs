@@ -10,6 +10,9 @@
 //! * [`serve`]: the participant loop (receive command, call the handler, reply), which also exits
 //!   when the orchestrator process is gone.
 
+pub mod participant_main;
+pub use participant_main::{ParticipantArgs, participant_main};
+
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;

@@ -9,6 +9,12 @@
 //!   blocking costs ~100 µs a step).
 //! * [`serve`]: the participant loop (receive command, call the handler, reply), which also exits
 //!   when the orchestrator process is gone.
+//! * [`Ipc::sweep`]: removal of every file of a prefix that belongs to no live process, including
+//!   the nodes iceoryx2's own cleanup cannot see (a process killed while creating its node), see
+//!   [`sweep`].
+
+pub mod sweep;
+pub use sweep::Sweep;
 
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -36,6 +42,8 @@ pub enum TransportError {
     Idle(Duration),
     #[error("terminated by a signal")]
     Terminated,
+    #[error("the iceoryx2 node counter {path} of this prefix belongs to uid {owner}, not to this process's uid {me}: another user could disturb the run through it; use another --iox-prefix (or remove the file as root)")]
+    ForeignSegment { path: String, owner: u32, me: u32 },
 }
 
 fn ipc_err(what: &'static str, name: &str, e: impl Debug) -> TransportError {
@@ -68,29 +76,67 @@ impl Ipc {
 
     /// A node of this run. Signal handling is left to the process (ctrlc in the orchestrator,
     /// default actions in participants).
+    ///
+    /// The prefix's node counter (`/dev/shm/<prefix>…_node.<version>.global_mgmt`, which
+    /// iceoryx2 creates world-writable, mode 0666, so that every user of a domain can number its
+    /// nodes) is checked before and restricted to mode 0600 after: a counter created by another
+    /// user is refused ([`TransportError::ForeignSegment`]), so no other user can truncate or
+    /// rewrite it under a run (see docs/reliability.md, "Shared memory and trust").
     pub fn node(&self, name: &str) -> Result<Node<ipc::Service>, TransportError> {
         let node_name: NodeName = name.try_into().map_err(|e| TransportError::Name(name.into(), format!("{e:?}")))?;
-        NodeBuilder::new()
+        self.check_global_mgmt(false)?;
+        let node = NodeBuilder::new()
             .name(&node_name)
             .config(&self.config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| ipc_err("node creation", name, e))
+            .map_err(|e| ipc_err("node creation", name, e))?;
+        self.check_global_mgmt(true)?;
+        Ok(node)
     }
 
-    /// Removes the resources of dead nodes under this prefix (a run killed with SIGKILL leaves
-    /// them). Returns how many dead nodes were cleaned.
-    pub fn cleanup_dead_nodes(&self) -> usize {
-        let mut n = 0;
-        let _ = Node::<ipc::Service>::list(&self.config, |state| {
-            if let NodeState::Dead(view) = state
-                && view.try_remove_stale_resources().is_ok()
-            {
-                n += 1;
+    /// The prefix's `*.global_mgmt` files in /dev/shm: refused when another uid owns one,
+    /// restricted to 0600 when `restrict`.
+    fn check_global_mgmt(&self, restrict: bool) -> Result<(), TransportError> {
+        use std::os::unix::fs::{MetadataExt, PermissionsExt};
+        let me = std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(u32::MAX);
+        for p in global_mgmt_files(&self.prefix) {
+            let Ok(m) = std::fs::symlink_metadata(&p) else { continue };
+            if m.uid() != me {
+                return Err(TransportError::ForeignSegment { path: p.display().to_string(), owner: m.uid(), me });
             }
-            CallbackProgression::Continue
+            if restrict && m.mode() & 0o077 != 0 {
+                std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o600))
+                    .map_err(|e| ipc_err("restricting the node counter to 0600", &p.display().to_string(), e))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Removes every iceoryx2 file of this prefix that belongs to no live process, and says what
+    /// it removed and kept ([`sweep`]): first iceoryx2's own cleanup of dead nodes, then the
+    /// nodes it cannot see (killed while being created), then, when no node of the prefix is
+    /// alive, the services, shared memory, event sockets and the node counter.
+    pub fn sweep(&self) -> Sweep {
+        let mut s = sweep::sweep(&self.prefix, || {
+            let mut n = 0;
+            let _ = Node::<ipc::Service>::list(&self.config, |state| {
+                if let NodeState::Dead(view) = state
+                    && view.try_remove_stale_resources().is_ok()
+                {
+                    n += 1;
+                }
+                CallbackProgression::Continue
+            });
+            n
         });
-        n
+        s.empty_node_dirs = sweep::remove_empty_dead_node_dirs();
+        s
+    }
+
+    /// [`Self::sweep`], for callers that need no report: how many files it removed.
+    pub fn cleanup_dead_nodes(&self) -> usize {
+        self.sweep().removed.len()
     }
 
     /// Number of live nodes under this prefix whose name contains `needle`.
@@ -106,6 +152,11 @@ impl Ipc {
         });
         n
     }
+}
+
+/// The prefix's node counters (`*.global_mgmt`) in /dev/shm.
+pub fn global_mgmt_files(prefix: &str) -> Vec<PathBuf> {
+    leftover_files(prefix).into_iter().filter(|p| p.starts_with("/dev/shm") && p.to_string_lossy().ends_with(".global_mgmt")).collect()
 }
 
 /// Files of iceoryx2 (shared memory in /dev/shm, service and node files under the iceoryx2

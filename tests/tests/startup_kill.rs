@@ -1,0 +1,150 @@
+//! Issue 20 item 2: a process SIGKILLed while it creates its iceoryx2 node (before step 0) left
+//! `node_monitor` / `_context` / `_owner_lock` / `service_tag` / `node.details` files (and
+//! half-written `*.service` files) that iceoryx2's own dead-node cleanup never sees, so
+//! `orchestrator clean` removed nothing and still said it succeeded. Validated against the file
+//! system itself: after `clean`, no file of the prefix exists (counted independently of the
+//! code under test with `transport::leftover_files`, a plain prefix walk), and `clean` names
+//! exactly the files that were there.
+
+use std::collections::BTreeSet;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use tests::{TestRun, bin_dir, kill, output_within};
+
+/// A damper participant started alone (no orchestrator): it builds its model, creates its node
+/// and services, then waits for commands.
+fn damper(run_id: &str, prefix: &str) -> Child {
+    Command::new(bin_dir().join("damper-proc"))
+        .args(["--run-id", run_id, "--position", "front-left", "--iox-prefix", prefix, "--config-json", r#"{"model":"c800"}"#])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn damper-proc")
+}
+
+fn files(prefix: &str) -> BTreeSet<PathBuf> {
+    transport::leftover_files(prefix).into_iter().collect()
+}
+
+/// `orchestrator clean --iox-prefix P`: exit status and stdout.
+fn clean(run: &TestRun, prefix: &str) -> (Option<i32>, String) {
+    let o = output_within(run.tool(&["clean", "--iox-prefix", prefix]), Duration::from_secs(20));
+    (o.status.code(), String::from_utf8_lossy(&o.stdout).into_owned())
+}
+
+/// Waits until the participant's node is alive (its monitor complete) and its services exist.
+fn wait_alive(prefix: &str, run_id: &str) {
+    let ipc = transport::Ipc::new("probe", prefix).unwrap();
+    let t0 = Instant::now();
+    while ipc.live_nodes_named(run_id) == 0 || !files(prefix).iter().any(|p| p.to_string_lossy().ends_with(".service")) {
+        assert!(t0.elapsed() < Duration::from_secs(10), "participant of {run_id} never came up");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // The link is opened a little after the first service file appears.
+    std::thread::sleep(Duration::from_millis(200));
+}
+
+/// SIGKILL at 20 delays over the participant's first 600 ms (dense over the first 40 ms, when it
+/// creates its node and services on this machine; on a loaded one this is the 160–555 ms of the
+/// issue). For every trial: `clean` exits 0, lists every file that was there by name with the
+/// right count (or says "nothing to remove"), and afterwards no file of the prefix is left, the
+/// node counter `*.global_mgmt` included; a second `clean` has nothing to remove.
+#[test]
+fn a_participant_sigkilled_during_start_up_leaves_nothing_after_clean() {
+    let delays_ms = [0u64, 1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 18, 22, 26, 30, 40, 60, 120, 300, 600];
+    let mut left_before = 0;
+    for d in delays_ms {
+        let run = TestRun::new("skill");
+        let mut child = damper(&run.run_id, &run.prefix);
+        std::thread::sleep(Duration::from_millis(d));
+        kill(child.id(), libc::SIGKILL);
+        let _ = child.wait();
+        let before = files(&run.prefix);
+        let (code, out) = clean(&run, &run.prefix);
+        assert_eq!(code, Some(0), "delay {d} ms: {out}");
+        if before.is_empty() {
+            assert!(out.contains("nothing to remove"), "delay {d} ms: {out}");
+        } else {
+            left_before += 1;
+            let n = before.len();
+            assert!(out.contains(&format!("removed {n} file(s) under prefix {}", run.prefix)), "delay {d} ms, before {before:?}: {out}");
+            for p in &before {
+                assert!(out.contains(&p.display().to_string()), "delay {d} ms: {} not reported: {out}", p.display());
+            }
+        }
+        let after = files(&run.prefix);
+        assert!(after.is_empty(), "delay {d} ms: left after clean: {after:?} (clean said: {out})");
+        let (code, again) = clean(&run, &run.prefix);
+        assert_eq!(code, Some(0));
+        assert!(again.contains("nothing to remove"), "delay {d} ms, second clean: {again}");
+        println!("| SIGKILL of a damper {d} ms after spawn | files before clean: {} | after: 0 |", before.len());
+    }
+    println!("{left_before} of {} trials had files to remove", delays_ms.len());
+}
+
+/// `clean` must not touch a live run, of its own prefix or of another: a live participant's files
+/// (snapshot once it is up) all survive a `clean` of its prefix that also removes a killed
+/// participant's files, and a live participant under another prefix keeps every file; after the
+/// live one is killed, `clean` leaves nothing.
+#[test]
+fn clean_keeps_the_files_of_live_participants_of_the_same_and_other_prefixes() {
+    let run = TestRun::new("live");
+    let other = TestRun::new("other");
+    let mut live = damper(&run.run_id, &run.prefix);
+    let mut live_other = damper(&other.run_id, &other.prefix);
+    wait_alive(&run.prefix, &run.run_id);
+    wait_alive(&other.prefix, &other.run_id);
+    let live_files = files(&run.prefix);
+    let other_files = files(&other.prefix);
+    // A second participant of the same prefix, killed while starting.
+    let dead_id = format!("{}-dead", run.run_id);
+    let mut dead = damper(&dead_id, &run.prefix);
+    std::thread::sleep(Duration::from_millis(15));
+    kill(dead.id(), libc::SIGKILL);
+    let _ = dead.wait();
+    let (code, out) = clean(&run, &run.prefix);
+    assert_eq!(code, Some(0), "{out}");
+    let now = files(&run.prefix);
+    for p in &live_files {
+        assert!(now.contains(p), "clean removed {} of the live participant: {out}", p.display());
+    }
+    assert_eq!(files(&other.prefix), other_files, "clean of {} touched prefix {}", run.prefix, other.prefix);
+    assert_eq!(transport::Ipc::new("probe", &run.prefix).unwrap().live_nodes_named(&run.run_id), 1);
+    assert!(live.try_wait().unwrap().is_none() && live_other.try_wait().unwrap().is_none(), "a live participant died");
+    // The dead participant's node files are gone even while the live one runs.
+    for p in &now {
+        assert!(!p.to_string_lossy().contains(&dead_id), "{}", p.display());
+    }
+    kill(live.id(), libc::SIGKILL);
+    let _ = live.wait();
+    let (code, out) = clean(&run, &run.prefix);
+    assert_eq!(code, Some(0), "{out}");
+    assert!(files(&run.prefix).is_empty(), "left: {:?}; clean said {out}", files(&run.prefix));
+    assert_eq!(files(&other.prefix), other_files);
+    kill(live_other.id(), libc::SIGKILL);
+    let _ = live_other.wait();
+    let (code, _) = clean(&other, &other.prefix);
+    assert_eq!(code, Some(0));
+    assert!(files(&other.prefix).is_empty());
+}
+
+/// The next run under the prefix removes what a start-up kill left, and leaves nothing itself
+/// (not even the node counter `*.global_mgmt`, which used to stay in /dev/shm forever).
+#[test]
+fn the_next_run_removes_start_up_leftovers_and_leaves_no_file() {
+    let run = TestRun::new("next");
+    let mut child = damper(&format!("{}-k", run.run_id), &run.prefix);
+    std::thread::sleep(Duration::from_millis(12));
+    kill(child.id(), libc::SIGKILL);
+    let _ = child.wait();
+    let before = files(&run.prefix);
+    let sc = run.scenario("s.toml", "[run]\nname = \"next\"\nduration_s = 0.05\nstep_s = 0.001\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"c800\"\n");
+    let out = run.path("run.mcap");
+    let o = output_within(run.orchestrator(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]), Duration::from_secs(30));
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let after = files(&run.prefix);
+    assert!(after.is_empty(), "files before the run: {before:?}; after: {after:?}");
+    println!("{} file(s) of the killed participant before the run, 0 after", before.len());
+}

@@ -1,0 +1,335 @@
+//! Removal of the iceoryx2 files of one prefix that belong to no live process (issue 20 item 2).
+//!
+//! iceoryx2's own dead-node cleanup (`Node::list` → `NodeState::Dead` →
+//! `try_remove_stale_resources`) only sees a node whose monitor is complete. A node is created in
+//! this order (iceoryx2 0.10, `NodeBuilder::create`):
+//!
+//! 1. the node id (pid, counter from the prefix's `*.global_mgmt` segment, monotonic time);
+//! 2. `nodes/<id>/<prefix>node.details` (the node's directory and its details file);
+//! 3. the monitor token, `ProcessGuard::create`: `nodes/<prefix><id>.node_monitor_context`
+//!    (mode 0600 = "initialising"), `….node_monitor`, `….node_monitor_owner_lock`, the pid
+//!    written into the context, the write lock on `….node_monitor`, then the final modes
+//!    (context 0400).
+//!
+//! A process killed between 2 and 3 leaves a details directory with no monitor: `Node::list`
+//! iterates monitors only and never sees it. Killed inside 3 before the context's final mode, the
+//! monitor reads `ProcessState::Starting`, which iceoryx2 maps to `State::DoesNotExist`: the node
+//! is skipped by `Node::list`, again forever. Both leave `node_monitor` / `_context` /
+//! `_owner_lock` / `node.details` files (and, killed later while opening services, `service_tag`
+//! / `port_tag` files in the node directory) that nothing removes. This is a gap in iceoryx2
+//! (a half-created node has no owner that could ever be declared dead), worked around here.
+//!
+//! The workaround: a node's id contains the pid of the process that created it
+//! (`UniqueSystemId { seconds, nanoseconds, pid, counter }`, `repr(C)`, bits 64..96 of the id).
+//! A node whose process no longer exists cannot be alive, whatever state its files are in, so
+//! its monitor files and its directory are removed. Every other file of the prefix (services,
+//! shared memory, event sockets, the `*.global_mgmt` node counter) is removed only when no node
+//! of the prefix is alive (checked twice, before and after collecting the files). A pid that
+//! exists counts as alive even if it was reused by an unrelated process: that only keeps files,
+//! never removes a live one. In a nested pid namespace (iceoryx2 records the outermost pid from
+//! `/proc/self/status` `NSpid`, which this process's `/proc` may not show) the pid test is not
+//! trusted and only iceoryx2's own cleanup runs.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+/// What a sweep of one prefix did: every path it removed, every path it kept and why, every
+/// removal that failed.
+#[derive(Debug, Default, Clone)]
+pub struct Sweep {
+    /// Files removed (by iceoryx2's cleanup or by the sweep).
+    pub removed: Vec<PathBuf>,
+    /// Node directories (`<root>/nodes/<id>/`) of dead nodes the sweep removed once empty.
+    pub removed_dirs: Vec<PathBuf>,
+    /// Paths kept, with the reason (e.g. `node of live pid 1234`).
+    pub kept: Vec<(PathBuf, String)>,
+    pub failed: Vec<(PathBuf, String)>,
+    /// Dead nodes that iceoryx2's own cleanup removed (their files are in `removed` too).
+    pub iceoryx2_cleaned_nodes: usize,
+    /// Empty node directories of dead processes, of no prefix (they hold nothing that names
+    /// one), removed too: [`remove_empty_dead_node_dirs`].
+    pub empty_node_dirs: Vec<PathBuf>,
+}
+
+/// The iceoryx2 root (node and service files, event sockets) and the shared-memory directory.
+pub(crate) fn roots() -> (PathBuf, PathBuf) {
+    let root = iceoryx2::prelude::Config::default().global.root_path().to_string();
+    (PathBuf::from(root), PathBuf::from("/dev/shm"))
+}
+
+/// True when `rest` (a file name with the prefix taken off) looks like an iceoryx2 name: a
+/// 40-hex-digit hash or a decimal id, followed by `_` or `.`, or the node details file. This
+/// keeps a sweep of prefix `a` off the files of prefix `ab_`.
+fn iceoryx2_name(rest: &str) -> bool {
+    if rest == "node.details" {
+        return true;
+    }
+    let hex = rest.bytes().take_while(u8::is_ascii_hexdigit).count();
+    let dec = rest.bytes().take_while(u8::is_ascii_digit).count();
+    let next = |n: usize| rest.as_bytes().get(n).is_some_and(|&b| b == b'_' || b == b'.');
+    (hex == 40 && next(40)) || (dec > 0 && next(dec))
+}
+
+/// Where a file belongs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Owner {
+    /// A node's monitor or a file in its directory.
+    Node(u128),
+    /// A service, port segment, event socket or the node counter: the prefix as a whole.
+    Prefix,
+}
+
+/// The pid inside an iceoryx2 node id (`UniqueSystemId`, `repr(C)` {seconds: u32,
+/// nanoseconds: u32, pid: u32, counter: u32} transmuted to a little-endian u128).
+pub fn node_pid(id: u128) -> u32 {
+    (id >> 64) as u32
+}
+
+fn pid_alive(pid: u32) -> bool {
+    pid != 0 && Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// True when this process is in a nested pid namespace (its `NSpid` line has more than one
+/// pid): iceoryx2 then records pids this `/proc` may not show.
+fn nested_pid_namespace() -> bool {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("NSpid:")).map(|l| l.split_whitespace().count() > 2))
+        .unwrap_or(true)
+}
+
+/// Every iceoryx2 file of `prefix`, with its owner; plus the node directories (named by the
+/// node id) that hold only files of `prefix` or nothing.
+fn collect(prefix: &str) -> (Vec<(PathBuf, Owner)>, BTreeMap<u128, PathBuf>) {
+    let (root, shm) = roots();
+    let mut files = Vec::new();
+    let mut dirs = BTreeMap::new();
+    let strip = |name: &str| name.strip_prefix(prefix).filter(|r| iceoryx2_name(r)).map(str::to_string);
+    let list = |dir: &Path| -> Vec<(String, PathBuf, bool)> {
+        std::fs::read_dir(dir)
+            .map(|rd| {
+                rd.flatten()
+                    .map(|e| {
+                        let is_dir = e.file_type().is_ok_and(|t| t.is_dir());
+                        (e.file_name().to_string_lossy().into_owned(), e.path(), is_dir)
+                    })
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    for (name, path, _) in list(&shm) {
+        if strip(&name).is_some() {
+            files.push((path, Owner::Prefix));
+        }
+    }
+    for (name, path, is_dir) in list(&root) {
+        if !is_dir && strip(&name).is_some() {
+            files.push((path, Owner::Prefix));
+        }
+    }
+    for (name, path, _) in list(&root.join("services")) {
+        if strip(&name).is_some() {
+            files.push((path, Owner::Prefix));
+        }
+    }
+    for (name, path, is_dir) in list(&root.join("nodes")) {
+        if is_dir {
+            let Ok(id) = name.parse::<u128>() else { continue };
+            let inside = list(&path);
+            let ours: Vec<_> = inside.iter().filter(|(n, _, _)| strip(n).is_some()).collect();
+            for (_, p, _) in &ours {
+                files.push((p.clone(), Owner::Node(id)));
+            }
+            if ours.len() == inside.len() {
+                dirs.insert(id, path);
+            }
+        } else if let Some(rest) = strip(&name) {
+            let id = rest.split('.').next().and_then(|d| d.parse::<u128>().ok());
+            files.push((path, id.map_or(Owner::Prefix, Owner::Node)));
+        }
+    }
+    (files, dirs)
+}
+
+fn remove(path: &Path, out: &mut Sweep) {
+    let is_dir = path.is_dir();
+    let r = if is_dir { std::fs::remove_dir(path) } else { std::fs::remove_file(path) };
+    match r {
+        Ok(()) if is_dir => out.removed_dirs.push(path.to_path_buf()),
+        Ok(()) => out.removed.push(path.to_path_buf()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => out.failed.push((path.to_path_buf(), e.to_string())),
+    }
+}
+
+/// Removes the files of `prefix` that belong to no live process (see the module doc), after
+/// iceoryx2's own cleanup of dead nodes (`cleaned` is how many nodes that removed).
+pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> Sweep {
+    let before: BTreeSet<PathBuf> = collect(prefix).0.into_iter().map(|(p, _)| p).collect();
+    let mut out = Sweep { iceoryx2_cleaned_nodes: iceoryx2_cleanup(), ..Sweep::default() };
+    let (files, dirs) = collect(prefix);
+    let after: BTreeSet<&PathBuf> = files.iter().map(|(p, _)| p).collect();
+    out.removed.extend(before.iter().filter(|p| !after.contains(p)).cloned());
+    if nested_pid_namespace() {
+        for (p, _) in files {
+            out.kept.push((p, "in a nested pid namespace node pids cannot be checked".into()));
+        }
+        return out;
+    }
+    let nodes: BTreeSet<u128> = files.iter().filter_map(|(_, o)| if let Owner::Node(id) = o { Some(*id) } else { None }).collect();
+    let live: BTreeSet<u128> = nodes.iter().copied().filter(|&id| pid_alive(node_pid(id))).collect();
+    for (p, owner) in &files {
+        match owner {
+            Owner::Node(id) if live.contains(id) => out.kept.push((p.clone(), format!("node of live pid {}", node_pid(*id)))),
+            Owner::Node(_) => remove(p, &mut out),
+            Owner::Prefix => {}
+        }
+    }
+    for (id, dir) in &dirs {
+        if !live.contains(id) && !pid_alive(node_pid(*id)) {
+            remove(dir, &mut out);
+        }
+    }
+    // Prefix-wide files only when no node of the prefix is alive, checked again now (a run that
+    // started meanwhile has a node before it has any service).
+    let live_now: BTreeSet<u32> = collect(prefix)
+        .0
+        .iter()
+        .filter_map(|(_, o)| if let Owner::Node(id) = o { Some(node_pid(*id)) } else { None })
+        .filter(|&pid| pid_alive(pid))
+        .collect();
+    for (p, owner) in &files {
+        if *owner == Owner::Prefix {
+            if live_now.is_empty() {
+                remove(p, &mut out);
+            } else {
+                out.kept.push((p.clone(), format!("a node of the prefix is alive (pid {:?})", live_now)));
+            }
+        }
+    }
+    out.removed.sort();
+    out.removed.dedup();
+    out
+}
+
+/// Empty node directories (`<root>/nodes/<id>/`) whose process is gone: they carry no prefix
+/// (earlier versions removed the files inside but not the directory). Returns what it removed.
+pub fn remove_empty_dead_node_dirs() -> Vec<PathBuf> {
+    let mut out = Sweep::default();
+    if nested_pid_namespace() {
+        return vec![];
+    }
+    let nodes = roots().0.join("nodes");
+    for e in std::fs::read_dir(&nodes).into_iter().flatten().flatten() {
+        let Ok(id) = e.file_name().to_string_lossy().parse::<u128>() else { continue };
+        let p = e.path();
+        if p.is_dir() && !pid_alive(node_pid(id)) && std::fs::read_dir(&p).is_ok_and(|mut rd| rd.next().is_none()) {
+            remove(&p, &mut out);
+        }
+    }
+    out.removed_dirs
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The name filter, against the file names iceoryx2 0.10 writes (observed in a live run).
+    #[test]
+    fn iceoryx2_names_are_recognised_and_longer_prefixes_are_not() {
+        for ok in [
+            "0354a209029e7d094a819e2d4030ea331e6caaf0_1346878872246319384603643618587.data",
+            "9204dd183d1c4d8e1ff592a30766ffa6765aa8b5_node.0_10_0.global_mgmt",
+            "05ca8e89860df471bbc4d7585345d7bac1f74d21.service_tag",
+            "109503488977733031044379.node_monitor_owner_lock",
+            "158456434532079177227122517275.event",
+            "node.details",
+        ] {
+            assert!(iceoryx2_name(ok), "{ok}");
+        }
+        // Prefix `a` must not take the files of prefix `ab_` or `a1x_`.
+        for not in ["b_0354a209029e7d094a819e2d4030ea331e6caaf0_1.data", "1x_123.event", "", "node.detailsx"] {
+            assert!(!iceoryx2_name(not), "{not}");
+        }
+    }
+
+    /// The pid inside a node id: the layout of iceoryx2-bb-posix `UniqueSystemId` (seconds,
+    /// nanoseconds, pid, counter as u32, little-endian), checked against this process's own
+    /// node.
+    #[test]
+    fn the_pid_of_a_node_id_is_the_creating_process() {
+        let prefix = format!("ydsw{}a_", std::process::id());
+        let ipc = crate::Ipc::new("sweep-unit", &prefix).unwrap();
+        let node = ipc.node("sweep-unit").unwrap();
+        let id = node.id().value();
+        assert_eq!(node_pid(id), std::process::id());
+        drop(node);
+        let s = ipc.sweep();
+        assert!(s.failed.is_empty(), "{:?}", s.failed);
+        assert!(crate::leftover_files(&prefix).is_empty(), "{:?}", crate::leftover_files(&prefix));
+    }
+}
+
+#[cfg(test)]
+mod partial_states {
+    use super::*;
+
+    /// A node id as iceoryx2 0.10 makes it, for `pid`.
+    fn node_id(pid: u32, counter: u32) -> u128 {
+        (u128::from(counter) << 96) | (u128::from(pid) << 64) | 12345
+    }
+
+    fn dead_pid() -> u32 {
+        let mut c = std::process::Command::new("true").spawn().expect("spawn true");
+        let pid = c.id();
+        c.wait().unwrap();
+        pid
+    }
+
+    fn write(path: &Path, mode: u32) {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+        std::fs::write(path, b"").unwrap();
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(mode)).unwrap();
+    }
+
+    /// The two states iceoryx2's `Node::list` never reports, built file by file as
+    /// `NodeBuilder::create` / `ProcessGuard::create` leave them when killed (module doc): a
+    /// details directory without a monitor, and a monitor whose context still has its
+    /// initialisation mode 0600 (`ProcessState::Starting`, listed as "does not exist"). With the
+    /// pid dead both are removed; the same files with a live pid (this process) are kept, and so
+    /// is the prefix's service file while that live node exists.
+    #[test]
+    fn half_created_nodes_of_dead_processes_are_removed_and_of_live_ones_kept() {
+        let prefix = format!("ydsw{}b_", std::process::id());
+        let (root, _) = roots();
+        let nodes = root.join("nodes");
+        let dead = dead_pid();
+        let (a, b, live) = (node_id(dead, 1), node_id(dead, 2), node_id(std::process::id(), 3));
+        write(&nodes.join(a.to_string()).join(format!("{prefix}node.details")), 0o400);
+        for id in [b, live] {
+            write(&nodes.join(id.to_string()).join(format!("{prefix}node.details")), 0o400);
+            write(&nodes.join(format!("{prefix}{id}.node_monitor_context")), 0o600);
+            write(&nodes.join(format!("{prefix}{id}.node_monitor")), 0o600);
+        }
+        let service = root.join("services").join(format!("{prefix}{}.service", "ab".repeat(20)));
+        write(&service, 0o600);
+        let s = sweep(&prefix, || 0);
+        assert!(s.failed.is_empty(), "{:?}", s.failed);
+        let left = crate::leftover_files(&prefix);
+        for id in [a, b] {
+            assert!(!left.iter().any(|p| p.to_string_lossy().contains(&id.to_string())), "dead node {id} left: {left:?}");
+            assert!(!nodes.join(id.to_string()).exists(), "directory of dead node {id} left");
+        }
+        assert_eq!(left.iter().filter(|p| p.to_string_lossy().contains(&live.to_string())).count(), 3, "{left:?}");
+        assert!(service.exists(), "the prefix's service was removed while a node of the prefix is alive");
+        // The live node gone (its files removed by hand, as its Drop would), the service goes too.
+        for p in left.iter().filter(|p| p.to_string_lossy().contains(&live.to_string())) {
+            std::fs::remove_file(p).unwrap();
+        }
+        std::fs::remove_dir(nodes.join(live.to_string())).unwrap();
+        let s = sweep(&prefix, || 0);
+        assert_eq!(s.removed, vec![service.clone()]);
+        assert!(crate::leftover_files(&prefix).is_empty());
+    }
+}

@@ -99,7 +99,7 @@ impl Ipc {
     /// restricted to 0600 when `restrict`.
     fn check_global_mgmt(&self, restrict: bool) -> Result<(), TransportError> {
         use std::os::unix::fs::{MetadataExt, PermissionsExt};
-        let me = std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(u32::MAX);
+        let me = sweep::my_uid();
         for p in global_mgmt_files(&self.prefix) {
             let Ok(m) = std::fs::symlink_metadata(&p) else { continue };
             if m.uid() != me {

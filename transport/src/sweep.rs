@@ -52,7 +52,7 @@ pub struct Sweep {
 }
 
 /// The iceoryx2 root (node and service files, event sockets) and the shared-memory directory.
-pub(crate) fn roots() -> (PathBuf, PathBuf) {
+pub fn roots() -> (PathBuf, PathBuf) {
     let root = iceoryx2::prelude::Config::default().global.root_path().to_string();
     (PathBuf::from(root), PathBuf::from("/dev/shm"))
 }
@@ -100,18 +100,31 @@ fn nested_pid_namespace() -> bool {
 
 /// Every iceoryx2 file of `prefix`, with its owner; plus the node directories (named by the
 /// node id) that hold only files of `prefix` or nothing.
-fn collect(prefix: &str) -> (Vec<(PathBuf, Owner)>, BTreeMap<u128, PathBuf>) {
+///
+/// Files of another uid are left out (a process cannot judge another user's nodes, and must
+/// not remove their files even as root): they go to `foreign`.
+fn collect(prefix: &str, foreign: &mut Vec<(PathBuf, u32)>) -> (Vec<(PathBuf, Owner)>, BTreeMap<u128, PathBuf>) {
+    use std::os::unix::fs::MetadataExt;
     let (root, shm) = roots();
     let mut files = Vec::new();
     let mut dirs = BTreeMap::new();
+    let me = my_uid();
     let strip = |name: &str| name.strip_prefix(prefix).filter(|r| iceoryx2_name(r)).map(str::to_string);
-    let list = |dir: &Path| -> Vec<(String, PathBuf, bool)> {
+    let mut list = |dir: &Path| -> Vec<(String, PathBuf, bool)> {
         std::fs::read_dir(dir)
             .map(|rd| {
                 rd.flatten()
-                    .map(|e| {
+                    .filter_map(|e| {
                         let is_dir = e.file_type().is_ok_and(|t| t.is_dir());
-                        (e.file_name().to_string_lossy().into_owned(), e.path(), is_dir)
+                        let uid = e.metadata().map(|m| m.uid()).unwrap_or(me);
+                        let name = e.file_name().to_string_lossy().into_owned();
+                        if uid != me {
+                            if strip(&name).is_some() {
+                                foreign.push((e.path(), uid));
+                            }
+                            return None;
+                        }
+                        Some((name, e.path(), is_dir))
                     })
                     .collect()
             })
@@ -151,6 +164,12 @@ fn collect(prefix: &str) -> (Vec<(PathBuf, Owner)>, BTreeMap<u128, PathBuf>) {
     (files, dirs)
 }
 
+/// This process's effective uid (the owner of `/proc/self`).
+pub fn my_uid() -> u32 {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(u32::MAX)
+}
+
 fn remove(path: &Path, out: &mut Sweep) {
     let is_dir = path.is_dir();
     let r = if is_dir { std::fs::remove_dir(path) } else { std::fs::remove_file(path) };
@@ -165,9 +184,13 @@ fn remove(path: &Path, out: &mut Sweep) {
 /// Removes the files of `prefix` that belong to no live process (see the module doc), after
 /// iceoryx2's own cleanup of dead nodes (`cleaned` is how many nodes that removed).
 pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> Sweep {
-    let before: BTreeSet<PathBuf> = collect(prefix).0.into_iter().map(|(p, _)| p).collect();
+    let mut foreign = Vec::new();
+    let before: BTreeSet<PathBuf> = collect(prefix, &mut vec![]).0.into_iter().map(|(p, _)| p).collect();
     let mut out = Sweep { iceoryx2_cleaned_nodes: iceoryx2_cleanup(), ..Sweep::default() };
-    let (files, dirs) = collect(prefix);
+    let (files, dirs) = collect(prefix, &mut foreign);
+    for (p, uid) in foreign {
+        out.kept.push((p, format!("owned by uid {uid}, another user")));
+    }
     let after: BTreeSet<&PathBuf> = files.iter().map(|(p, _)| p).collect();
     out.removed.extend(before.iter().filter(|p| !after.contains(p)).cloned());
     if nested_pid_namespace() {
@@ -192,7 +215,7 @@ pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> S
     }
     // Prefix-wide files only when no node of the prefix is alive, checked again now (a run that
     // started meanwhile has a node before it has any service).
-    let live_now: BTreeSet<u32> = collect(prefix)
+    let live_now: BTreeSet<u32> = collect(prefix, &mut vec![])
         .0
         .iter()
         .filter_map(|(_, o)| if let Owner::Node(id) = o { Some(node_pid(*id)) } else { None })

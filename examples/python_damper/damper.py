@@ -144,13 +144,24 @@ def serve(sub, pub, handler: Handler, watch: OrchestratorWatch, idle_timeout_s: 
     spins, max_spins = 0, 2000
     sleep_s = 20e-6
     last = time.monotonic()
+    rx_seq, tx_seq = 0, 0
+    integrity = os.environ.get("YAWDAMP_NO_INTEGRITY") != "1"  # transport::NO_INTEGRITY_ENV
     while True:
         sample = sub.receive()
         if sample is not None:
             cmd = wire.DamperCommand.from_buffer_copy(sample.payload().contents)
             del sample  # release the shared-memory sample before replying
             watch.seen_peer = True  # only the orchestrator sends commands
+            # Integrity (docs/protocol.md): a corrupt command ends this participant.
+            if integrity and (not wire.intact(cmd) or cmd.seq != rx_seq):
+                what = "checksum mismatch" if not wire.intact(cmd) else f"sequence number {cmd.seq} where {rx_seq} was expected"
+                print(f"python damper: a command is corrupt: {what} (step {cmd.step}); something wrote into the run's shared memory", file=sys.stderr)
+                return 1
+            rx_seq += 1
             reply, stop = handler.handle(cmd)
+            if integrity:
+                wire.seal(reply, tx_seq)
+                tx_seq += 1
             pub.send_copy(reply)
             if stop:
                 return 0

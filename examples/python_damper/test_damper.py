@@ -93,6 +93,26 @@ class Protocol(unittest.TestCase):
         r, stop = h.handle(self.cmd(wire.STOP, 1))
         self.assertTrue(stop)
 
+    def test_sealed_messages_are_intact_and_any_flipped_byte_is_detected(self):
+        # Against the definition in docs/protocol.md, evaluated here byte by byte.
+        r = Handler('{"model":"c800"}', {}).handle(self.cmd(wire.HELLO))[0]
+        wire.seal(r, 5)
+        raw = bytes(r)
+        body = raw[:-8]
+        lanes = [0xCBF29CE484222325] * 4
+        for i in range(len(body) // 8):
+            w = int.from_bytes(body[8 * i : 8 * i + 8], "little")
+            lanes[i % 4] = ((lanes[i % 4] ^ w) * 1099511628211) % 2**64
+        h = 0xCBF29CE484222325
+        for lane in lanes:
+            h = ((h ^ lane) * 1099511628211) % 2**64
+        self.assertEqual((r.seq, r.checksum), (5, h))
+        self.assertTrue(wire.intact(r))
+        for i in range(len(raw)):
+            bad = bytearray(raw)
+            bad[i] ^= 1
+            self.assertFalse(wire.intact(wire.DamperReply.from_buffer_copy(bytes(bad))), f"byte {i}")
+
     def test_wrong_step_and_schema_version_are_refused(self):
         h = Handler('{"model":"c800"}', {})
         h.handle(self.cmd(wire.INITIALIZE))

@@ -6,10 +6,11 @@ when a port opens a service, so a layout that drifts is refused at once rather t
 """
 
 import ctypes
+import struct
 
 #: Version of the wire layout (`schemas::SCHEMA_VERSION`). Hello replies carry it; a command
 #: carrying another one is refused.
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 
 #: Command and reply kinds (`schemas::wire::kind`).
 HELLO = 1
@@ -39,7 +40,7 @@ def service_name(run_id: str, participant: str, direction: str) -> str:
 
 
 class DamperCommand(ctypes.Structure):
-    """Orchestrator -> damper, 72 bytes, alignment 8."""
+    """Orchestrator -> damper, 88 bytes, alignment 8."""
 
     _fields_ = [
         ("kind", ctypes.c_uint32),
@@ -54,6 +55,9 @@ class DamperCommand(ctypes.Structure):
         # bit 0 (JACOBIAN): the orchestrator asks for dforce_dstroke / dforce_dvelocity
         ("flags", ctypes.c_uint32),
         ("_reserved", ctypes.c_uint32),
+        # integrity (docs/protocol.md, "Integrity"): set by seal(), checked by intact()
+        ("seq", ctypes.c_uint64),
+        ("checksum", ctypes.c_uint64),
     ]
 
     @staticmethod
@@ -85,7 +89,7 @@ class DamperSignals(ctypes.Structure):
 
 
 class DamperReply(ctypes.Structure):
-    """Damper -> orchestrator, 384 bytes, alignment 8."""
+    """Damper -> orchestrator, 400 bytes, alignment 8."""
 
     _fields_ = [
         ("kind", ctypes.c_uint32),
@@ -98,6 +102,8 @@ class DamperReply(ctypes.Structure):
         ("implementation", ctypes.c_uint8 * NAME_LEN),
         ("signals", DamperSignals),
         ("message", ctypes.c_uint8 * MESSAGE_LEN),
+        ("seq", ctypes.c_uint64),
+        ("checksum", ctypes.c_uint64),
     ]
 
     @staticmethod
@@ -129,6 +135,36 @@ def fnv1a64(data: bytes) -> int:
         h ^= b
         h = (h * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
     return h
+
+
+_FNV_BASIS = 0xCBF29CE484222325
+_FNV_PRIME = 0x100000001B3
+_MASK = 0xFFFFFFFFFFFFFFFF
+_WORDS = struct.Struct("<Q")
+
+
+def checksum(data: bytes) -> int:
+    """The wire checksum (`schemas::wire::checksum`): FNV-1a over little-endian 64-bit words in
+    four lanes (word i into lane i mod 4), the lanes then hashed into the offset basis in order."""
+    lanes = [_FNV_BASIS] * 4
+    for i, (w,) in enumerate(_WORDS.iter_unpack(data)):
+        lanes[i & 3] = ((lanes[i & 3] ^ w) * _FNV_PRIME) & _MASK
+    h = _FNV_BASIS
+    for lane in lanes:
+        h = ((h ^ lane) * _FNV_PRIME) & _MASK
+    return h
+
+
+
+def seal(msg, seq: int) -> None:
+    """Sets `seq`, then `checksum` over every byte before it (what the sender does last)."""
+    msg.seq = seq
+    msg.checksum = checksum(bytes(msg)[: ctypes.sizeof(msg) - 8])
+
+
+def intact(msg) -> bool:
+    """True when `checksum` is the checksum of the bytes before it."""
+    return checksum(bytes(msg)[: ctypes.sizeof(msg) - 8]) == msg.checksum
 
 
 def layout() -> dict:

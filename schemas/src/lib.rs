@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 /// Version of the wire layout. A participant whose `hello` carries another version is refused.
 /// Bump it on any change of a `#[repr(C)]` type in [`wire`].
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// The four yaw-damper positions, numbered as on the wire (index into the `[f64; 4]` arrays).
 /// "Front" is the leading bogie (bogie 1); "left" is +y.

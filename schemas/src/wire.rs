@@ -9,6 +9,7 @@
 //! answered by exactly one reply of the same kind and step index.
 
 use iceoryx2::prelude::ZeroCopySend;
+use zerocopy::{Immutable, IntoBytes};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
@@ -68,7 +69,7 @@ pub fn get_str<const N: usize>(src: &[u8; N]) -> String {
 }
 
 /// Orchestrator → damper.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("yawdamp::DamperCommand")]
 pub struct DamperCommand {
@@ -89,6 +90,10 @@ pub struct DamperCommand {
     /// Bit set of [`flags`]: what the orchestrator asks for besides the force (STEP only).
     pub flags: u32,
     pub _reserved: u32,
+    /// Per-link message counter (0, 1, … in each direction), set by the sender's transport.
+    pub seq: u64,
+    /// [`checksum`] of every byte before this field, set by the sender's transport.
+    pub checksum: u64,
 }
 
 /// Bits of [`DamperCommand::flags`].
@@ -100,7 +105,7 @@ pub mod flags {
 }
 
 /// Outputs of a damper at the end of a step (also the in-process model output).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("yawdamp::DamperSignals")]
 pub struct DamperSignals {
@@ -128,7 +133,7 @@ pub struct DamperSignals {
 }
 
 /// Damper → orchestrator.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("yawdamp::DamperReply")]
 pub struct DamperReply {
@@ -146,10 +151,14 @@ pub struct DamperReply {
     pub signals: DamperSignals,
     /// Error text when `status == ERROR`, NUL-padded UTF-8.
     pub message: [u8; MESSAGE_LEN],
+    /// Per-link message counter (0, 1, … in each direction), set by the sender's transport.
+    pub seq: u64,
+    /// [`checksum`] of every byte before this field, set by the sender's transport.
+    pub checksum: u64,
 }
 
 /// Orchestrator → vehicle.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("yawdamp::VehicleCommand")]
 pub struct VehicleCommand {
@@ -171,10 +180,14 @@ pub struct VehicleCommand {
     pub damper_damping_ns_per_m: [f64; 4],
     pub damper_stroke_ref_m: [f64; 4],
     pub damper_velocity_ref_m_per_s: [f64; 4],
+    /// Per-link message counter (0, 1, … in each direction), set by the sender's transport.
+    pub seq: u64,
+    /// [`checksum`] of every byte before this field, set by the sender's transport.
+    pub checksum: u64,
 }
 
 /// Outputs of a vehicle (or bench rig) at the end of a step.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("yawdamp::VehicleSignals")]
 pub struct VehicleSignals {
@@ -208,7 +221,7 @@ pub struct VehicleSignals {
 }
 
 /// Vehicle → orchestrator.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, Immutable)]
 #[repr(C)]
 #[type_name("yawdamp::VehicleReply")]
 pub struct VehicleReply {
@@ -222,6 +235,10 @@ pub struct VehicleReply {
     pub implementation: [u8; NAME_LEN],
     pub signals: VehicleSignals,
     pub message: [u8; MESSAGE_LEN],
+    /// Per-link message counter (0, 1, … in each direction), set by the sender's transport.
+    pub seq: u64,
+    /// [`checksum`] of every byte before this field, set by the sender's transport.
+    pub checksum: u64,
 }
 
 macro_rules! impl_reply_ctor {
@@ -240,6 +257,8 @@ macro_rules! impl_reply_ctor {
                     implementation: [0; NAME_LEN],
                     signals,
                     message: [0; MESSAGE_LEN],
+                    seq: 0,
+                    checksum: 0,
                 };
                 put_str(&mut r.implementation, implementation);
                 r
@@ -273,6 +292,8 @@ impl DamperCommand {
             velocity_end_m_per_s: 0.0,
             flags: 0,
             _reserved: 0,
+            seq: 0,
+            checksum: 0,
         }
     }
 }
@@ -291,9 +312,73 @@ impl VehicleCommand {
             damper_damping_ns_per_m: [0.0; 4],
             damper_stroke_ref_m: [0.0; 4],
             damper_velocity_ref_m_per_s: [0.0; 4],
+            seq: 0,
+            checksum: 0,
         }
     }
 }
+
+/// The checksum of a wire message: FNV-1a (64-bit offset basis and prime, as
+/// [`crate::fnv1a64`]) applied to little-endian 64-bit words instead of bytes, in four
+/// interleaved lanes (word i goes to lane i mod 4) whose results are then hashed in lane order.
+/// Words and lanes make it about 30 times cheaper than byte-wise FNV-1a on these messages
+/// (400–700 bytes each); it detects any change of a single word and is not a MAC (a process
+/// that can write the segment can also rewrite the checksum: see docs/reliability.md).
+/// `bytes.len()` must be a multiple of 8 (every wire message is).
+pub fn checksum(bytes: &[u8]) -> u64 {
+    const BASIS: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    let word = |b: &[u8]| u64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]);
+    let mut lane = [BASIS; 4];
+    let mut blocks = bytes.chunks_exact(32);
+    for b in &mut blocks {
+        // Four independent multiply chains per block (the CPU overlaps them).
+        lane[0] = (lane[0] ^ word(&b[0..8])).wrapping_mul(PRIME);
+        lane[1] = (lane[1] ^ word(&b[8..16])).wrapping_mul(PRIME);
+        lane[2] = (lane[2] ^ word(&b[16..24])).wrapping_mul(PRIME);
+        lane[3] = (lane[3] ^ word(&b[24..32])).wrapping_mul(PRIME);
+    }
+    for (i, w) in blocks.remainder().chunks_exact(8).enumerate() {
+        lane[i] = (lane[i] ^ word(w)).wrapping_mul(PRIME);
+    }
+    lane.iter().fold(BASIS, |h, &l| (h ^ l).wrapping_mul(PRIME))
+}
+
+/// What the transport does to every message it sends ([`Sealed::seal`]) and receives
+/// ([`Sealed::intact`]): a per-link sequence number and the [`checksum`] of the message.
+pub trait Sealed {
+    /// Sets `seq` and then `checksum` over every byte before it.
+    fn seal(&mut self, seq: u64);
+    fn seq(&self) -> u64;
+    /// True when `checksum` is the checksum of the bytes before it.
+    fn intact(&self) -> bool;
+    /// The step index the message says it carries (for error messages).
+    fn step_index(&self) -> u64;
+}
+
+macro_rules! impl_sealed {
+    ($($t:ty),*) => {$(
+        impl Sealed for $t {
+            fn seal(&mut self, seq: u64) {
+                self.seq = seq;
+                let b = self.as_bytes();
+                self.checksum = checksum(&b[..b.len() - 8]);
+            }
+            fn seq(&self) -> u64 {
+                self.seq
+            }
+            fn intact(&self) -> bool {
+                let b = self.as_bytes();
+                checksum(&b[..b.len() - 8]) == self.checksum
+            }
+            fn step_index(&self) -> u64 {
+                self.step
+            }
+        }
+    )*};
+}
+
+impl_sealed!(DamperCommand, DamperReply, VehicleCommand, VehicleReply);
 
 #[cfg(test)]
 mod tests {
@@ -303,14 +388,14 @@ mod tests {
     /// The layouts documented in docs/protocol.md; an external implementation relies on them.
     #[test]
     fn wire_layouts_are_the_documented_ones() {
-        assert_eq!(size_of::<DamperCommand>(), 72);
+        assert_eq!(size_of::<DamperCommand>(), 88);
         assert_eq!(offset_of!(DamperCommand, stroke_start_m), 32);
         assert_eq!(offset_of!(DamperCommand, flags), 64);
         assert_eq!(size_of::<DamperSignals>(), 88);
         assert_eq!(offset_of!(DamperReply, implementation), 40);
         assert_eq!(offset_of!(DamperReply, signals), 104);
-        assert_eq!(size_of::<DamperReply>(), 104 + 88 + MESSAGE_LEN);
-        assert_eq!(size_of::<VehicleCommand>(), 32 + 6 * 32);
+        assert_eq!(size_of::<DamperReply>(), 104 + 88 + MESSAGE_LEN + 16);
+        assert_eq!(size_of::<VehicleCommand>(), 32 + 6 * 32 + 16);
         assert_eq!(align_of::<VehicleReply>(), 8);
     }
 
@@ -391,7 +476,7 @@ mod tests {
         check_doc::<DamperCommand>(doc, fields!(DamperCommand {
             kind: u32, schema_version: u32, step: u64, t_ns: i64, dt_ns: i64,
             stroke_start_m: f64, stroke_end_m: f64, velocity_start_m_per_s: f64, velocity_end_m_per_s: f64,
-            flags: u32, _reserved: u32,
+            flags: u32, _reserved: u32, seq: u64, checksum: u64,
         }));
         check_doc::<DamperSignals>(doc, fields!(DamperSignals {
             force_n: f64, pressure_rebound_pa: f64, pressure_compression_pa: f64, pressure_reservoir_pa: f64,
@@ -401,13 +486,13 @@ mod tests {
         }));
         check_doc::<DamperReply>(doc, fields!(DamperReply {
             kind: u32, status: u32, step: u64, t_ns: i64, schema_version: u32, _reserved: u32, param_digest: u64,
-            implementation: [u8; 64], signals: DamperSignals, message: [u8; 192],
+            implementation: [u8; 64], signals: DamperSignals, message: [u8; 192], seq: u64, checksum: u64,
         }));
         check_doc::<VehicleCommand>(doc, fields!(VehicleCommand {
             kind: u32, schema_version: u32, step: u64, t_ns: i64, dt_ns: i64,
             damper_force_start_n: [f64; 4], damper_force_end_n: [f64; 4],
             damper_stiffness_n_per_m: [f64; 4], damper_damping_ns_per_m: [f64; 4],
-            damper_stroke_ref_m: [f64; 4], damper_velocity_ref_m_per_s: [f64; 4],
+            damper_stroke_ref_m: [f64; 4], damper_velocity_ref_m_per_s: [f64; 4], seq: u64, checksum: u64,
         }));
         check_doc::<VehicleSignals>(doc, fields!(VehicleSignals {
             damper_stroke_m: [f64; 4], damper_velocity_m_per_s: [f64; 4], distance_m: f64, speed_m_per_s: f64,
@@ -419,7 +504,7 @@ mod tests {
         }));
         check_doc::<VehicleReply>(doc, fields!(VehicleReply {
             kind: u32, status: u32, step: u64, t_ns: i64, schema_version: u32, _reserved: u32, param_digest: u64,
-            implementation: [u8; 64], signals: VehicleSignals, message: [u8; 192],
+            implementation: [u8; 64], signals: VehicleSignals, message: [u8; 192], seq: u64, checksum: u64,
         }));
         assert!(doc.contains(&format!("`schemas::SCHEMA_VERSION` is **{}**", crate::SCHEMA_VERSION)), "docs/protocol.md states another schema version");
         for (k, v) in [("HELLO", kind::HELLO), ("INITIALIZE", kind::INITIALIZE), ("STEP", kind::STEP), ("STOP", kind::STOP)] {
@@ -431,6 +516,43 @@ mod tests {
         assert!(doc.contains(&format!("yawdamp/<run-id>/<participant>/{}", "cmd")));
         assert_eq!(service_name("R", "front-left", Direction::Command), "yawdamp/R/front-left/cmd");
         assert_eq!(service_name("R", "front-left", Direction::Reply), "yawdamp/R/front-left/reply");
+    }
+
+    /// The checksum against an independent byte-at-a-time evaluation of its definition (FNV-1a
+    /// on words, four lanes), and sealing: a sealed message is intact, and a change of any one
+    /// byte of it — payload, sequence number or the checksum itself — is detected.
+    #[test]
+    fn checksum_follows_its_definition_and_sealing_detects_every_single_byte_change() {
+        let bytes: Vec<u8> = (0..96u32).map(|i| (i * 37 % 251) as u8).collect();
+        let mut lanes = [0xcbf2_9ce4_8422_2325u64; 4];
+        for i in 0..bytes.len() / 8 {
+            let mut w = 0u64;
+            for j in (0..8).rev() {
+                w = (w << 8) | u64::from(bytes[8 * i + j]);
+            }
+            lanes[i % 4] ^= w;
+            lanes[i % 4] = lanes[i % 4].wrapping_mul(1_099_511_628_211);
+        }
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        for l in lanes {
+            h = (h ^ l).wrapping_mul(1_099_511_628_211);
+        }
+        assert_eq!(checksum(&bytes), h);
+        let mut r = DamperReply::ok(kind::STEP, 7, 8_000_000, 42, "c800", DamperSignals { force_n: 1234.5, ..Default::default() });
+        r.seal(3);
+        assert!(r.intact());
+        assert_eq!((r.seq(), r.step_index()), (3, 7));
+        let n = size_of::<DamperReply>();
+        for i in 0..n {
+            let mut b = r.as_bytes().to_vec();
+            b[i] ^= 0x01;
+            // Rebuild the message from the changed bytes field by field is not needed: the
+            // checksum of the changed body differs from the stored one, or (last 8 bytes) the
+            // stored one differs from the body's.
+            let body_sum = checksum(&b[..n - 8]);
+            let stored = u64::from_le_bytes(b[n - 8..].try_into().unwrap());
+            assert_ne!(body_sum, stored, "a flip of byte {i} went unnoticed");
+        }
     }
 
     #[test]

@@ -173,9 +173,9 @@ fn python_ctypes_layouts_match_the_rust_wire_types() {
             }
         }};
     }
-    check!(DamperCommand, "yawdamp::DamperCommand", [kind, schema_version, step, t_ns, dt_ns, stroke_start_m, stroke_end_m, velocity_start_m_per_s, velocity_end_m_per_s, flags, _reserved]);
+    check!(DamperCommand, "yawdamp::DamperCommand", [kind, schema_version, step, t_ns, dt_ns, stroke_start_m, stroke_end_m, velocity_start_m_per_s, velocity_end_m_per_s, flags, _reserved, seq, checksum]);
     check!(DamperSignals, "yawdamp::DamperSignals", [force_n, pressure_rebound_pa, pressure_compression_pa, pressure_reservoir_pa, aux_travel_rebound_m, aux_travel_compression_m, fsd_flow_rebound_m3_per_s, fsd_flow_compression_m3_per_s, piston_stroke_m, dforce_dstroke_n_per_m, dforce_dvelocity_ns_per_m]);
-    check!(DamperReply, "yawdamp::DamperReply", [kind, status, step, t_ns, schema_version, _reserved, param_digest, implementation, signals, message]);
+    check!(DamperReply, "yawdamp::DamperReply", [kind, status, step, t_ns, schema_version, _reserved, param_digest, implementation, signals, message, seq, checksum]);
 }
 
 /// One failing external damper: the run ends with exit status 1, a message naming the position
@@ -227,13 +227,13 @@ fn an_external_damper_sending_the_wrong_step_index_ends_the_run_naming_it() {
     ]);
 }
 
-/// The Python damper's hello carries schema version 3 (this orchestrator speaks 2): refused
+/// The Python damper's hello carries schema version 4 (this orchestrator speaks 3): refused
 /// before the first step.
 #[test]
 fn an_external_damper_speaking_another_schema_version_is_refused_at_hello() {
     let Some(py) = python() else { return };
-    expect_failure(&py, "schema", Position::FrontLeft, python_damper(&py, &["--fault", "schema-version:3"], 10.0), 0, &[
-        "front-left at t = 0.000000 s (step 0): speaks schema version 3, this orchestrator speaks 2",
+    expect_failure(&py, "schema", Position::FrontLeft, python_damper(&py, &["--fault", "schema-version:4"], 10.0), 0, &[
+        "front-left at t = 0.000000 s (step 0): speaks schema version 4, this orchestrator speaks 3",
     ]);
 }
 

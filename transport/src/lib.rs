@@ -24,7 +24,8 @@ use iceoryx2::node::NodeView;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::PortFactory as _;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
-use schemas::wire::{Direction, service_name};
+use schemas::wire::{Direction, Sealed, service_name};
+use std::cell::Cell;
 use std::fmt::Debug;
 use std::path::{Path as StdPath, PathBuf};
 use std::time::{Duration, Instant};
@@ -42,6 +43,8 @@ pub enum TransportError {
     Idle(Duration),
     #[error("terminated by a signal")]
     Terminated,
+    #[error("a message on {channel} is corrupt: {detail} (message step index {step}); something wrote into the run's shared memory")]
+    Corrupt { channel: String, step: u64, detail: String },
     #[error("the iceoryx2 node counter {path} of this prefix belongs to uid {owner}, not to this process's uid {me}: another user could disturb the run through it; use another --iox-prefix (or remove the file as root)")]
     ForeignSegment { path: String, owner: u32, me: u32 },
 }
@@ -200,8 +203,8 @@ type Sub<T> = Subscriber<ipc::Service, T, ()>;
 /// One participant's two services, from one side: `Tx` is what this side sends.
 pub struct Link<Tx, Rx>
 where
-    Tx: Debug + ZeroCopySend + Copy + 'static,
-    Rx: Debug + ZeroCopySend + Copy + 'static,
+    Tx: Debug + WireType + Copy + 'static,
+    Rx: Debug + WireType + Copy + 'static,
 {
     tx_service: PortFactory<ipc::Service, Tx, ()>,
     rx_service: PortFactory<ipc::Service, Rx, ()>,
@@ -212,12 +215,17 @@ where
     /// The participant side's own parker (the orchestrator has one [`Parker`] for all links).
     parker: Option<Parker>,
     pub participant: String,
+    /// Service name of the receiving direction (named in corruption errors).
+    rx_name: String,
+    /// Sequence number of the next message sent and of the next one expected.
+    tx_seq: Cell<u64>,
+    rx_seq: Cell<u64>,
 }
 
 impl<Tx, Rx> Debug for Link<Tx, Rx>
 where
-    Tx: Debug + ZeroCopySend + Copy + 'static,
-    Rx: Debug + ZeroCopySend + Copy + 'static,
+    Tx: Debug + WireType + Copy + 'static,
+    Rx: Debug + WireType + Copy + 'static,
 {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "Link({})", self.participant)
@@ -241,8 +249,8 @@ fn open_service<T: Debug + ZeroCopySend + Copy + 'static>(
 
 impl<Tx, Rx> Link<Tx, Rx>
 where
-    Tx: Debug + ZeroCopySend + Copy + 'static,
-    Rx: Debug + ZeroCopySend + Copy + 'static,
+    Tx: Debug + WireType + Copy + 'static,
+    Rx: Debug + WireType + Copy + 'static,
 {
     /// `tx_dir`: the direction this side sends in (the orchestrator sends commands).
     pub fn open(node: &Node<ipc::Service>, ipc: &Ipc, participant: &str, tx_dir: Direction) -> Result<Self, TransportError> {
@@ -262,7 +270,18 @@ where
             Direction::Reply => (wake_name(&ipc.run_id, ORCHESTRATOR), Some(Parker::open(node, ipc, participant)?)),
         };
         let notifier = open_event(node, &peer_wake)?.notifier_builder().create().map_err(|e| ipc_err("notifier creation", &peer_wake, e))?;
-        Ok(Self { tx_service, rx_service, publisher, subscriber, notifier, parker, participant: participant.to_string() })
+        Ok(Self {
+            tx_service,
+            rx_service,
+            publisher,
+            subscriber,
+            notifier,
+            parker,
+            participant: participant.to_string(),
+            rx_name,
+            tx_seq: Cell::new(0),
+            rx_seq: Cell::new(0),
+        })
     }
 
     /// True once the peer's subscriber and publisher exist.
@@ -289,22 +308,53 @@ where
         any_dead(&self.rx_service) || any_dead(&self.tx_service)
     }
 
-    /// Sends one message (a copy into shared memory; the receiver reads it in place).
-    pub fn send(&self, msg: Tx) -> Result<(), TransportError> {
+    /// Sends one message (a copy into shared memory; the receiver reads it in place), sealed
+    /// with this link's next sequence number and its checksum.
+    pub fn send(&self, mut msg: Tx) -> Result<(), TransportError> {
+        if integrity() {
+            msg.seal(self.tx_seq.get());
+            self.tx_seq.set(self.tx_seq.get() + 1);
+        }
         let sample = self.publisher.loan_uninit().map_err(|e| ipc_err("loan", &self.participant, e))?;
         sample.write_payload(msg).send().map_err(|e| ipc_err("send", &self.participant, e))?;
         self.notifier.notify().map_err(|e| ipc_err("notify", &self.participant, e))?;
         Ok(())
     }
 
-    /// The next received message, if any.
+    /// The next received message, if any, copied out of shared memory and checked: its
+    /// checksum, and its sequence number is the next expected one ([`TransportError::Corrupt`]).
     pub fn try_recv(&self) -> Result<Option<Rx>, TransportError> {
         match self.subscriber.receive() {
-            Ok(Some(s)) => Ok(Some(*s.payload())),
+            Ok(Some(s)) => {
+                let m = *s.payload();
+                if !integrity() {
+                    return Ok(Some(m));
+                }
+                let corrupt = |detail: String| TransportError::Corrupt { channel: self.rx_name.clone(), step: m.step_index(), detail };
+                if !m.intact() {
+                    return Err(corrupt(format!("checksum mismatch in message {}", self.rx_seq.get())));
+                }
+                if m.seq() != self.rx_seq.get() {
+                    return Err(corrupt(format!("sequence number {} where {} was expected (a message lost, repeated or injected)", m.seq(), self.rx_seq.get())));
+                }
+                self.rx_seq.set(self.rx_seq.get() + 1);
+                Ok(Some(m))
+            }
             Ok(None) => Ok(None),
             Err(e) => Err(ipc_err("receive", &self.participant, e)),
         }
     }
+}
+
+/// Environment variable that turns the per-message sequence number and checksum off in every
+/// process of a run (`YAWDAMP_NO_INTEGRITY=1`, inherited by the participants): for measuring
+/// their cost only (docs/reliability.md, "Shared memory and trust").
+pub const NO_INTEGRITY_ENV: &str = "YAWDAMP_NO_INTEGRITY";
+
+/// True unless [`NO_INTEGRITY_ENV`] is `1` (read once per process).
+pub fn integrity() -> bool {
+    static ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ON.get_or_init(|| std::env::var(NO_INTEGRITY_ENV).as_deref() != Ok("1"))
 }
 
 /// Name of the orchestrator's wake event in [`wake_name`].
@@ -482,8 +532,8 @@ impl Default for ServeOptions {
 /// long, so that a crashed orchestrator never leaves participants behind.
 pub fn serve<C, R>(link: &Link<R, C>, opts: &ServeOptions, mut handler: impl FnMut(&C) -> (R, bool)) -> Result<(), TransportError>
 where
-    C: Debug + ZeroCopySend + Copy + 'static,
-    R: Debug + ZeroCopySend + Copy + 'static,
+    C: Debug + WireType + Copy + 'static,
+    R: Debug + WireType + Copy + 'static,
 {
     let parent = opts.parent_pid;
     let mut backoff = opts.backoff.clone();
@@ -521,7 +571,10 @@ where
 
 /// The node type of every yawdamp process.
 pub type IpcNode = Node<ipc::Service>;
-pub use iceoryx2::prelude::ZeroCopySend as WireType;
+/// A message type the transport carries: shared-memory safe (`ZeroCopySend`) and sealed with a
+/// sequence number and checksum on every send, checked on every receive ([`schemas::wire::Sealed`]).
+pub trait WireType: ZeroCopySend + Sealed {}
+impl<T: ZeroCopySend + Sealed> WireType for T {}
 
 /// The whole participant side of a process: opens the run's iceoryx2 node
 /// `yawdamp-<run-id>-<participant>` under `prefix`, the participant's link, and [`serve`]s it.
@@ -533,8 +586,8 @@ pub fn serve_participant<C, R>(
     handler: impl FnMut(&C) -> (R, bool),
 ) -> Result<(), TransportError>
 where
-    C: Debug + ZeroCopySend + Copy + 'static,
-    R: Debug + ZeroCopySend + Copy + 'static,
+    C: Debug + WireType + Copy + 'static,
+    R: Debug + WireType + Copy + 'static,
 {
     let ipc = Ipc::new(run_id, prefix)?;
     let node = ipc.node(&format!("yawdamp-{run_id}-{participant}"))?;

@@ -206,3 +206,70 @@ fn a_node_counter_planted_by_another_user_is_refused() {
     std::fs::remove_file(&planted).unwrap();
     println!("exit {:?}, refused: {}", o.status.code(), err.lines().find(|l| l.contains("belongs to uid")).unwrap_or(""));
 }
+
+/// A STEP reply in a data segment: kind STEP (3) and status OK (0) at +0, schema version 3 and
+/// `_reserved` 0 at +24, and `t_ns` = (step + 1) ms at +16 (the 1 ms step of these runs): the
+/// header of `DamperReply` / `VehicleReply` (docs/protocol.md). Returns the payload offsets.
+fn reply_slots(seg: &[u8]) -> Vec<u64> {
+    let u64_at = |p: usize| u64::from_le_bytes(seg[p..p + 8].try_into().unwrap());
+    (0..seg.len().saturating_sub(112))
+        .step_by(8)
+        .filter(|&p| u64_at(p) == 3 && u64_at(p + 24) == u64::from(schemas::SCHEMA_VERSION) && u64_at(p + 16) == (u64_at(p + 8) + 1) * 1_000_000)
+        .map(|p| p as u64)
+        .collect()
+}
+
+/// Issue 20 item 7, the finding itself: a process of the same user (trusted by the threat model,
+/// so it can) writes into the run's data segments — it flips one bit of the first signal
+/// (`force_n` of a damper reply, `damper_stroke_m[0]` of the vehicle's, payload offset 104) of
+/// every reply slot, over and over. Before, this changed thousands of logged forces and the run
+/// ended 0; now the receiver's checksum catches the first corrupted reply: exit 1, the message
+/// names the participant, the step and the service, and the log holds exactly the steps before,
+/// on every channel (the corrupt reply is never logged).
+#[test]
+fn a_same_user_write_into_a_data_segment_is_detected_and_ends_the_run_naming_channel_and_step() {
+    use std::os::unix::fs::FileExt;
+    let run = TestRun::new("corrupt");
+    let sc = run.scenario("s.toml", &SCENARIO.replace("duration_s = 60.0", "duration_s = 600.0"));
+    let out = run.path("run.mcap");
+    let mut child = run.orchestrator(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let t0 = Instant::now();
+    let mut slots: Vec<(std::fs::File, u64)> = vec![];
+    while slots.is_empty() {
+        assert!(t0.elapsed() < Duration::from_secs(20), "no reply slot found in the run's data segments");
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before any corruption");
+        for p in transport::leftover_files(&run.prefix).into_iter().filter(|p| p.to_string_lossy().ends_with(".data")) {
+            let (Ok(bytes), Ok(f)) = (std::fs::read(&p), std::fs::OpenOptions::new().read(true).write(true).open(&p)) else { continue };
+            for s in reply_slots(&bytes) {
+                slots.push((f.try_clone().unwrap(), s + 104));
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut writes = 0u64;
+    while child.try_wait().unwrap().is_none() && t0.elapsed() < Duration::from_secs(60) {
+        for (f, at) in &slots {
+            let mut b = [0u8; 1];
+            if f.read_at(&mut b, *at).is_ok() {
+                b[0] ^= 0x01;
+                let _ = f.write_at(&b, *at);
+                writes += 1;
+            }
+        }
+    }
+    let o = wait_output(child, Duration::from_secs(10));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let line = err.lines().find(|l| l.contains("is corrupt")).unwrap_or_else(|| panic!("no corruption reported: {err}"));
+    assert!(line.contains(" failed at t = ") && line.contains("(step ") && line.contains("checksum mismatch"), "{line}");
+    assert!(line.contains(&format!("yawdamp/{}/", run.run_id)) && line.contains("/reply"), "the service is not named: {line}");
+    let m = read_mcap(&out);
+    let steps = m.status()["completed_steps"].as_u64().unwrap();
+    assert_eq!(m.status()["outcome"], "failed");
+    assert_eq!(m.count("/vehicle") as u64, steps);
+    for p in ["front_left", "front_right", "rear_left", "rear_right"] {
+        assert_eq!(m.count(&format!("/damper/{p}")) as u64, steps, "{p}");
+    }
+    println!("{} reply slots, {writes} one-bit writes, detected after {steps} completed steps: {line}", slots.len());
+    run.assert_clean();
+}

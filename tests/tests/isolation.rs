@@ -162,7 +162,7 @@ fn another_user_cannot_open_write_or_remove_any_file_of_a_live_run() {
     }
     let dirs = targets.iter().filter(|p| p.is_dir()).count();
     assert_eq!(denied, dirs * 2 + (targets.len() - dirs) * 4, "one line per attempt:\n{stdout}");
-    assert!(wait_output_running(&child), "the run ended before the probe finished: the probe proves nothing");
+    assert!(still_running(&child), "the run ended before the probe finished: the probe proves nothing");
     let o = wait_output(child, Duration::from_secs(120));
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(payloads(&out), payloads(&reference), "the probed run differs from the reference run");
@@ -174,8 +174,8 @@ fn another_user_cannot_open_write_or_remove_any_file_of_a_live_run() {
     assert!(transport::global_mgmt_files(&run.prefix).is_empty(), "the node counter stayed after the run");
 }
 
-fn wait_output_running(child: &std::process::Child) -> bool {
-    // SAFETY-free liveness check: the child's /proc entry exists and is not a zombie.
+fn still_running(child: &std::process::Child) -> bool {
+    // The child's /proc entry exists and it is not a zombie.
     std::fs::read_to_string(format!("/proc/{}/stat", child.id())).is_ok_and(|s| s.rsplit(')').next().is_some_and(|r| !r.trim_start().starts_with('Z')))
 }
 

@@ -56,7 +56,7 @@ pub fn run_point(p: &BenchPoint, coupling_step_s: f64, opts: &RunOptions, mcap: 
     let sc = point_scenario(p, coupling_step_s);
     let mut rec = Recorder::default();
     let mut logger = match mcap {
-        Some(path) => Some(McapLogger::create(path).map_err(|e| format!("{}: {e}", path.display()))?),
+        Some(path) => Some(McapLogger::create_reusing_stale(path).map_err(|e| format!("{}: {e}", path.display()))?),
         None => None,
     };
     let mut opts = opts.clone();

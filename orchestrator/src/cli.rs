@@ -26,6 +26,9 @@ pub enum Command {
     Study(StudyArgs),
     /// Metrics and plots of one run computed only from its MCAP log.
     Report(ReportArgs),
+    /// Rebuild a valid MCAP (summary, index, run status) from the readable chunks of the log of
+    /// a killed run (`RUN.mcap.partial`).
+    Recover(RecoverArgs),
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -189,6 +192,16 @@ pub struct ReportArgs {
     /// Output directory: metrics.json and the plots.
     #[arg(long, default_value = "out/report")]
     pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct RecoverArgs {
+    /// The broken log (typically `RUN.mcap.partial`, left by a killed orchestrator).
+    pub mcap: PathBuf,
+    /// The rebuilt log (default: the input's name without `.partial` and `.mcap`, plus
+    /// `.recovered.mcap`). An existing file is not overwritten.
+    #[arg(short = 'o', long = "out")]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

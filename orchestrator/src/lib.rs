@@ -9,6 +9,7 @@ pub mod jobs;
 pub mod mcap_log;
 pub mod metrics_obs;
 pub mod observer;
+pub mod outfile;
 pub mod participant;
 pub mod progress;
 pub mod report;

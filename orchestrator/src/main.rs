@@ -14,7 +14,7 @@ fn main() -> ExitCode {
     let code = match commands::dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", output::clean_message(&format!("{e:#}")));
             ExitCode::FAILURE
         }
     };

@@ -19,8 +19,11 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
+use crate::outfile::{ReserveError, Reserved};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 /// `/vehicle`: the vehicle's outputs at the end of a step.
@@ -79,7 +82,11 @@ enum Msg {
     Finish(Outcome),
 }
 
-/// Writes the run to an MCAP file (see the module docs).
+/// Writes the run to an MCAP file (see the module docs). The file is written as
+/// `<path>.partial`, locked, and renamed to `<path>` when the log is finished (every outcome:
+/// completed, failed, interrupted); see [`crate::outfile`]. A write error (full disk, …) stops
+/// the run at the next step when a stop flag was given ([`McapLogger::stop_run_on_error`]),
+/// and leaves what was written in the `.partial`.
 pub struct McapLogger {
     path: PathBuf,
     tx: Option<SyncSender<Msg>>,
@@ -87,9 +94,38 @@ pub struct McapLogger {
     batch: Vec<StepRecord>,
     /// Emptied batches coming back from the writer.
     spare: Receiver<Vec<StepRecord>>,
-    handle: Option<JoinHandle<Result<(), String>>>,
+    handle: Option<JoinHandle<Result<(), WriteFailure>>>,
     result: Option<Result<(), String>>,
+    failure: Option<WriteFailure>,
     metrics: crate::metrics_obs::MetricsSlot,
+    reserved: Option<Reserved>,
+    stop: Arc<Mutex<Option<Arc<AtomicBool>>>>,
+    /// The run started (`Observer::start`): a log with a run in it is written. A logger
+    /// finished without a start (the run failed before it began) writes nothing and leaves an
+    /// earlier file of that name alone.
+    started: bool,
+}
+
+/// A failed write of the log: the OS error, and where in the run it happened.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WriteFailure {
+    /// The step whose records were being written (`None`: at the start or the end of the log).
+    pub step: Option<u64>,
+    /// Simulation time at the end of that step, s.
+    pub t_s: Option<f64>,
+    /// What was being written (`step records`, `the summary`, …).
+    pub what: String,
+    /// The error, the OS error text when there is one (`No space left on device (os error 28)`).
+    pub error: String,
+}
+
+impl std::fmt::Display for WriteFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match (self.step, self.t_s) {
+            (Some(n), Some(t)) => write!(f, "writing {} of step {n} (t = {t:.3} s) failed: {}", self.what, self.error),
+            _ => write!(f, "writing {} failed: {}", self.what, self.error),
+        }
+    }
 }
 
 impl std::fmt::Debug for McapLogger {
@@ -99,19 +135,79 @@ impl std::fmt::Debug for McapLogger {
 }
 
 impl McapLogger {
-    /// Creates the file now (so that a bad path fails before any process starts).
-    pub fn create(path: &Path) -> std::io::Result<Self> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir)?;
-        }
-        let file = File::create(path)?;
+    /// Reserves the output now (so that a bad, shared or stale path fails before any process
+    /// starts): `<path>.partial` created and locked, refused when another run holds it or a
+    /// killed run left a non-empty one.
+    pub fn create(path: &Path) -> Result<Self, ReserveError> {
+        Self::open(Reserved::reserve(path, false)?)
+    }
+
+    /// As [`Self::create`], but a `.partial` left by a killed run is overwritten (outputs of a
+    /// managed directory, such as a study's or the bench's runs, which are rerun anyway).
+    pub fn create_reusing_stale(path: &Path) -> Result<Self, ReserveError> {
+        Self::open(Reserved::reserve(path, true)?)
+    }
+
+    /// Writes to an already reserved output.
+    pub fn open(reserved: Reserved) -> Result<Self, ReserveError> {
+        let io = |e| ReserveError::Io { path: reserved.partial.display().to_string(), source: e };
+        let file = reserved.file().try_clone().map_err(io)?;
         let (tx, rx) = sync_channel::<Msg>(64);
         let (spare_tx, spare) = sync_channel::<Vec<StepRecord>>(4);
-        let p = path.to_path_buf();
         let metrics: crate::metrics_obs::MetricsSlot = Default::default();
         let m = metrics.clone();
-        let handle = std::thread::Builder::new().name("mcap-writer".into()).spawn(move || writer_thread(file, &p, rx, spare_tx, m))?;
-        Ok(Self { path: path.to_path_buf(), tx: Some(tx), batch: Vec::with_capacity(BATCH), spare, handle: Some(handle), result: None, metrics })
+        let stop: Arc<Mutex<Option<Arc<AtomicBool>>>> = Default::default();
+        let s = stop.clone();
+        let handle = std::thread::Builder::new()
+            .name("mcap-writer".into())
+            .spawn(move || {
+                let r = writer_thread(file, rx, spare_tx, m);
+                if r.is_err()
+                    && let Ok(g) = s.lock()
+                    && let Some(flag) = g.as_ref()
+                {
+                    flag.store(true, Ordering::SeqCst);
+                }
+                r
+            })
+            .map_err(io)?;
+        Ok(Self {
+            path: reserved.path.clone(),
+            tx: Some(tx),
+            batch: Vec::with_capacity(BATCH),
+            spare,
+            handle: Some(handle),
+            result: None,
+            failure: None,
+            metrics,
+            reserved: Some(reserved),
+            stop,
+            started: false,
+        })
+    }
+
+    /// A write error sets `flag` (the run's stop flag): the run ends at the next step instead of
+    /// computing on with nowhere to log. [`Self::failure`] then says why.
+    pub fn stop_run_on_error(&self, flag: Arc<AtomicBool>) {
+        if let Ok(mut g) = self.stop.lock() {
+            *g = Some(flag);
+        }
+    }
+
+    /// The temporary name the log is written under until it is finished.
+    pub fn partial_path(&self) -> PathBuf {
+        crate::outfile::partial_path(&self.path)
+    }
+
+    /// Whether a log was written under the final name (the run started, the log was finished
+    /// and renamed).
+    pub fn written(&self) -> bool {
+        self.started && matches!(self.result, Some(Ok(())))
+    }
+
+    /// The write error, once `finish` ran, if writing failed.
+    pub fn failure(&self) -> Option<&WriteFailure> {
+        self.failure.as_ref()
     }
 
     pub fn path(&self) -> &Path {
@@ -163,15 +259,29 @@ impl McapLogger {
         self.tx = None;
         let r = match self.handle.take().map(|h| h.join()) {
             Some(Ok(r)) => r,
-            Some(Err(_)) => Err("the MCAP writer thread panicked".into()),
+            Some(Err(_)) => Err(WriteFailure { step: None, t_s: None, what: "the log".into(), error: "the MCAP writer thread panicked".into() }),
             None => Ok(()),
         };
-        self.result = Some(r.map_err(|e| format!("{}: {e}", self.path.display())));
+        // Finished: renamed to the final name. Failed: what was written stays in the .partial
+        // (`orchestrator recover` rebuilds a valid file from it), an earlier log is untouched.
+        let r = match (r, self.reserved.take()) {
+            (Ok(()), Some(res)) if !self.started => {
+                res.abandon();
+                Ok(())
+            }
+            (Ok(()), Some(res)) => res
+                .commit()
+                .map_err(|e| WriteFailure { step: None, t_s: None, what: format!("the rename to {}", self.path.display()), error: e.to_string() }),
+            (r, _) => r,
+        };
+        self.result = Some(r.as_ref().map(|_| ()).map_err(|f| format!("{}: {f}", self.partial_path().display())));
+        self.failure = r.err();
     }
 }
 
 impl Observer for McapLogger {
     fn start(&mut self, info: &RunInfo) {
+        self.started = true;
         self.send(Msg::Start(Box::new(info.clone())));
     }
     fn step(&mut self, record: &StepRecord) {
@@ -202,8 +312,29 @@ struct Channels {
     coupling: u16,
 }
 
-fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), String> {
-    let e = |x: mcap::McapError| x.to_string();
+/// Where the writer is, for the message of a write error.
+struct Ctx {
+    step: Option<u64>,
+    t_s: Option<f64>,
+    what: &'static str,
+}
+
+/// The error text of the mcap crate's error: the OS error itself for I/O (the crate's own
+/// text for it says only "I/O error from writing, …").
+fn mcap_error_text(x: mcap::McapError) -> String {
+    match x {
+        mcap::McapError::Io(e) => e.to_string(),
+        other => other.to_string(),
+    }
+}
+
+fn writer_thread(file: File, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
+    let mut ctx = Ctx { step: None, t_s: None, what: "the file header" };
+    write_log(file, rx, spare, metrics, &mut ctx).map_err(|error| WriteFailure { step: ctx.step, t_s: ctx.t_s, what: ctx.what.into(), error })
+}
+
+fn write_log(file: File, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot, ctx: &mut Ctx) -> Result<(), String> {
+    let e = mcap_error_text;
     let opts = mcap::WriteOptions::new()
         .library(format!("yawdamp-orchestrator {}", env!("CARGO_PKG_VERSION")))
         .compression(Some(mcap::Compression::Zstd))
@@ -215,10 +346,10 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
     let mut outcome = None;
     let mut last_t: u64 = 0;
     let mut monitor: Option<crate::coupling::CouplingMonitor> = None;
-    let _ = path;
     for m in rx.iter() {
         match m {
             Msg::Start(info) => {
+                ctx.what = "the run's schemas, metadata and scenario";
                 let vs = w.add_schema("yawdamp.VehicleRecord", "jsonschema", &schema_json::<VehicleRecord>()).map_err(e)?;
                 let ds = w.add_schema("yawdamp.DamperRecord", "jsonschema", &schema_json::<DamperRecord>()).map_err(e)?;
                 let ss = w.add_schema("yawdamp.StatusRecord", "jsonschema", &schema_json::<StatusRecord>()).map_err(e)?;
@@ -272,7 +403,10 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
             }
             Msg::Steps(mut batch) => {
                 let Some(c) = &ch else { continue };
+                ctx.what = "the records";
                 for r in batch.drain(..) {
+                    ctx.step = Some(r.step);
+                    ctx.t_s = Some(r.t_ns as f64 * 1e-9);
                     let t = r.t_ns.max(0) as u64;
                     last_t = t;
                     let t_s = r.t_ns as f64 * 1e-9;
@@ -302,6 +436,9 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
             }
         }
     }
+    ctx.what = "the end of the log (status, summary, index)";
+    ctx.step = None;
+    ctx.t_s = None;
     let o = outcome.unwrap_or(Outcome::Failed { steps: 0, message: "log closed without an outcome".into(), participant: None });
     if let Some(c) = &ch {
         let msg = match &o {
@@ -334,7 +471,7 @@ fn writer_thread(file: File, path: &Path, rx: Receiver<Msg>, spare: SyncSender<V
     }
     w.finish().map_err(e)?;
     let inner = w.into_inner();
-    let file = inner.into_inner().map_err(|x| x.to_string())?;
+    let file = inner.into_inner().map_err(|x| x.error().to_string())?;
     file.sync_all().map_err(|x| x.to_string())?;
     Ok(())
 }

@@ -49,3 +49,58 @@ macro_rules! out_raw {
         $crate::output::write(format_args!($($arg)*))
     };
 }
+
+/// Longest line of a message printed on the terminal, characters; a longer one (a huge value
+/// echoed in an error) is cut with "…" and the count of characters left out.
+pub const MAX_LINE_CHARS: usize = 400;
+
+/// A user-supplied string (a run name, a value echoed in an error) made safe for one terminal
+/// line: control characters (newline, carriage return, escape sequences, …) written as escapes
+/// (`\n`, `\u{1b}`), so that a name cannot forge an `error:` line or recolour the terminal, and
+/// the whole cut to [`MAX_LINE_CHARS`] characters.
+pub fn clean(s: &str) -> String {
+    let mut out = String::new();
+    let mut n = 0;
+    let total = s.chars().count();
+    for c in s.chars() {
+        if n >= MAX_LINE_CHARS {
+            out.push_str(&format!("… ({} more characters)", total - n));
+            break;
+        }
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+        n += 1;
+    }
+    out
+}
+
+/// A multi-line message (a parse error with its source excerpt) for the terminal: every line
+/// through [`clean`], the lines after the first indented by two spaces (so that no line of the
+/// message can pass for an `error:` line of its own).
+pub fn clean_message(s: &str) -> String {
+    s.lines().map(clean).enumerate().map(|(i, l)| if i == 0 { l } else { format!("  {l}") }).collect::<Vec<_>>().join("\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A forged line, an escape sequence and a 50 MB value: one line, no control character,
+    /// bounded length. Validated by counting characters of the result.
+    #[test]
+    fn user_strings_are_cleaned_for_the_terminal() {
+        assert_eq!(clean("ok name"), "ok name");
+        let forged = clean("x\nerror: forged\u{1b}[31m");
+        assert!(!forged.contains('\n') && !forged.contains('\u{1b}'), "{forged}");
+        assert_eq!(forged, "x\\nerror: forged\\u{1b}[31m");
+        let huge = "v".repeat(50_000_000);
+        let c = clean(&huge);
+        assert!(c.chars().count() < MAX_LINE_CHARS + 40, "{}", c.len());
+        assert!(c.ends_with(&format!("… ({} more characters)", 50_000_000 - MAX_LINE_CHARS)), "{}", &c[c.len() - 40..]);
+        let m = clean_message("first\nerror: second\n  |");
+        assert_eq!(m, "first\n  error: second\n    |");
+    }
+}

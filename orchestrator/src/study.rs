@@ -236,7 +236,7 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
         return Ok(RunResult { metrics: m.metrics, coupling: m.coupling, skipped: true });
     }
     let _ = std::fs::remove_file(&paths.key);
-    let mut logger = McapLogger::create(&paths.mcap).map_err(|e| format!("{}: {e}", paths.mcap.display()))?;
+    let mut logger = McapLogger::create_reusing_stale(&paths.mcap).map_err(|e| format!("{}: {e}", paths.mcap.display()))?;
     let mut metrics = MetricsObserver::new(sc.metrics, Some(logger.metrics_slot()));
     let mut opts = opts.clone();
     // Each run its own id: the given id (or a generated one) followed by the run's name.

@@ -2,6 +2,8 @@
 
 pub mod bench;
 pub mod clean;
+pub mod preflight;
+pub mod recover;
 pub mod report;
 pub mod run;
 pub mod study;
@@ -26,6 +28,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Clean(a) => clean::run(a),
         Command::Study(a) => study::run(a),
         Command::Report(a) => report::run(a),
+        Command::Recover(a) => recover::run(a),
     }
 }
 
@@ -37,8 +40,9 @@ pub fn stop_flag() -> Arc<AtomicBool> {
     flag
 }
 
-/// Prints a bad-input error and returns exit status 2.
+/// Prints a bad-input error (through [`crate::output::clean_message`]: control characters
+/// escaped, huge values cut) and returns exit status 2.
 pub fn bad_input(e: impl std::fmt::Display) -> ExitCode {
-    eprintln!("error: {e}");
+    eprintln!("error: {}", crate::output::clean_message(&e.to_string()));
     ExitCode::from(EXIT_BAD_INPUT)
 }

@@ -1,7 +1,10 @@
 //! `orchestrator run`: one coupled scenario, logged to MCAP.
 
 use crate::cli::RunArgs;
-use crate::commands::{EXIT_INTERRUPTED, bad_input, stop_flag};
+use crate::commands::{EXIT_INTERRUPTED, bad_input, preflight, stop_flag};
+use crate::output::clean;
+use orchestrator::outfile::{Reserved, partial_path};
+use std::io::Write;
 use orchestrator::RunError;
 use orchestrator::coupling::{CouplingObserver, OnUnconverged};
 use orchestrator::mcap_log::McapLogger;
@@ -14,8 +17,13 @@ use schemas::validate::Validate;
 use std::process::ExitCode;
 
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    // Everything up to the `running` line is checked before anything is created or started;
+    // each failure is bad input (exit 2).
+    if let Err(e) = preflight::check_process_args(&a.process, !a.process.in_process && !a.print_scenario) {
+        return Ok(bad_input(e));
+    }
     let mut sc = match &a.scenario {
-        Some(p) => match Scenario::load(p) {
+        Some(p) => match preflight::load_scenario(p) {
             Ok(s) => s,
             Err(e) => return Ok(bad_input(e)),
         },
@@ -53,16 +61,51 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         },
         None => (None, None),
     };
-    let mut logger = match McapLogger::create(&a.out) {
-        Ok(l) => l,
-        Err(e) => return Ok(bad_input(format!("--out {}: {e}", a.out.display()))),
+    let mut inputs = match preflight::check_referenced_files(&sc) {
+        Ok(f) => f,
+        Err(e) => return Ok(bad_input(e)),
     };
+    if let Some(p) = &a.scenario {
+        inputs.push(("the scenario file".into(), p.clone()));
+    }
+    if let Some(m) = &a.metrics
+        && let Err(e) = preflight::check_metrics_feasible(&sc, m)
+    {
+        return Ok(bad_input(e));
+    }
+    let mut outputs = vec![("--out".to_string(), a.out.clone()), ("--out (its temporary name)".to_string(), partial_path(&a.out))];
+    if let Some(m) = &a.metrics {
+        outputs.push(("--metrics".into(), m.clone()));
+        outputs.push(("--metrics (its temporary name)".into(), partial_path(m)));
+    }
+    if let Err(e) = preflight::check_distinct(&outputs, &inputs) {
+        return Ok(bad_input(e));
+    }
+    // The outputs reserved: `.partial` created and locked (writable, not in use by another
+    // run, no killed run's log overwritten); renamed when finished.
+    let out_res = match Reserved::reserve(&a.out, false) {
+        Ok(r) => r,
+        Err(e) => return Ok(bad_input(format!("--out: {e}"))),
+    };
+    let metrics_res = match a.metrics.as_deref().map(|m| Reserved::reserve(m, true)).transpose() {
+        Ok(r) => r,
+        Err(e) => {
+            out_res.abandon();
+            return Ok(bad_input(format!("--metrics: {e}")));
+        }
+    };
+    let stop = stop_flag();
+    let mut logger = match McapLogger::open(out_res) {
+        Ok(l) => l,
+        Err(e) => return Ok(bad_input(format!("--out: {e}"))),
+    };
+    logger.stop_run_on_error(stop.clone());
     let opts = RunOptions {
         in_process: a.process.in_process,
         bin_dir: a.process.bin_dir.clone(),
         run_id: a.process.run_id.clone(),
         iox_prefix: a.process.iox_prefix.clone(),
-        stop: stop_flag(),
+        stop,
         time_steps: a.timing,
         inject_nan,
         inject_nan_vehicle,
@@ -73,7 +116,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     let mode = if opts.in_process { "in-process" } else { "multi-process" };
     eprintln!(
         "running `{}`: {} steps of {} s ({}, {mode}) -> {}",
-        sc.run.name,
+        clean(&sc.run.name),
         sc.steps(),
         sc.run.step_s,
         sc.run.algorithm.name(),
@@ -110,30 +153,59 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         observers.push(&mut progress);
         run_scenario(&sc, &opts, &mut observers)
     };
+    // A write error of the log ends the run at once (the writer set the stop flag): exit 1 with
+    // the OS error and the step, what was written kept in the .partial; no `done:` line.
+    if let Some(f) = logger.failure() {
+        eprintln!("error: MCAP log {}: {}", logger.partial_path().display(), clean(&f.to_string()));
+        eprintln!(
+            "the run was stopped; what was written is kept in {} (`orchestrator recover {}` rebuilds a valid log from it)",
+            logger.partial_path().display(),
+            logger.partial_path().display()
+        );
+        if let Some(r) = metrics_res {
+            r.abandon();
+        }
+        return Ok(ExitCode::FAILURE);
+    }
     // A requested metrics file that is not written fails the run (exit 1), with the reason.
     let mut metrics_failed = false;
-    if let (Some(m), Some(path)) = (&metrics, &a.metrics) {
+    if let (Some(m), Some(res)) = (&metrics, metrics_res) {
+        let path = res.path.clone();
         match &m.result {
             Some(Ok(mt)) => {
-                let json = serde_json::to_string_pretty(&MetricsFile { metrics: *mt, coupling: coupling.summary.clone() })?;
-                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    std::fs::create_dir_all(dir)?;
+                let json = serde_json::to_string_pretty(&MetricsFile { metrics: *mt, coupling: coupling.summary.clone() })? + "\n";
+                // Written and synced under the temporary name, then renamed (a full disk leaves
+                // no truncated metrics file).
+                let written = { res.file() }.write_all(json.as_bytes());
+                match written {
+                    Err(e) => {
+                        res.abandon();
+                        eprintln!("error: metrics: writing {} failed: {e}; {} not written", partial_path(&path).display(), path.display());
+                        metrics_failed = true;
+                    }
+                    Ok(()) => match res.commit() {
+                        Ok(()) => eprintln!("metrics: {}", path.display()),
+                        Err(e) => {
+                            eprintln!("error: metrics: writing {} failed: {e}; {} not written", partial_path(&path).display(), path.display());
+                            metrics_failed = true;
+                        }
+                    },
                 }
-                std::fs::write(path, json + "\n").map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-                eprintln!("metrics: {}", path.display());
             }
             Some(Err(e)) => {
-                eprintln!("error: metrics: {e}; {} not written", path.display());
+                res.abandon();
+                eprintln!("error: metrics: {}; {} not written", clean(e), path.display());
                 metrics_failed = true;
             }
             None => {
+                res.abandon();
                 eprintln!("error: metrics: not computed (the run did not complete); {} not written", path.display());
                 metrics_failed = true;
             }
         }
     }
     if let Some(Err(e)) = logger.result() {
-        eprintln!("error: MCAP log: {e}");
+        eprintln!("error: MCAP log: {}", clean(e));
     }
     // The coupling verdict of a completed run: printed, a warning or (on_unconverged_coupling =
     // "fail") exit 1 when not converged.
@@ -181,8 +253,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             eprintln!("{e}; log {}", a.out.display());
             Ok(ExitCode::from(EXIT_INTERRUPTED))
         }
+        Err(e) if !logger.written() => {
+            eprintln!("error: {}; no log written (the run did not start)", clean(&e.to_string()));
+            Ok(ExitCode::FAILURE)
+        }
         Err(e) => {
-            eprintln!("error: {e}; log of the completed steps: {}", a.out.display());
+            eprintln!("error: {}; log of the completed steps: {}", clean(&e.to_string()), a.out.display());
             Ok(ExitCode::FAILURE)
         }
     }

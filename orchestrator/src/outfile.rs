@@ -1,0 +1,209 @@
+//! Output files written under a temporary name and renamed on completion (issue 20).
+//!
+//! An output `DIR/NAME` is written as `DIR/NAME.partial` (same directory, so the rename is
+//! atomic), held under an exclusive advisory lock (`flock`, through `File::try_lock`) for as
+//! long as it is being written, and renamed to `DIR/NAME` by [`Reserved::commit`]. So:
+//! * a second run writing the same output finds the `.partial` locked and is refused before it
+//!   starts anything ([`ReserveError::InUse`]);
+//! * a killed run leaves only its `.partial` (the earlier `NAME`, if any, is untouched); the
+//!   next run refuses to overwrite a non-empty unlocked `.partial` of a log
+//!   ([`ReserveError::Stale`]: `orchestrator recover` rebuilds it, or the user removes it).
+
+use std::fs::{File, OpenOptions};
+use std::io;
+use std::path::{Path, PathBuf};
+
+/// `DIR/NAME` → `DIR/NAME.partial`.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_os_string();
+    s.push(".partial");
+    PathBuf::from(s)
+}
+
+/// Why an output cannot be reserved. Every case is bad input (exit 2, nothing started).
+#[derive(Debug, thiserror::Error)]
+pub enum ReserveError {
+    #[error("{path}: cannot write here: {source}")]
+    Io { path: String, source: io::Error },
+    #[error("{path}: exists and is not a regular file")]
+    NotRegular { path: String },
+    #[error("{partial} is being written by another run (it holds the lock); choose another output")]
+    InUse { partial: String },
+    #[error(
+        "{partial} holds the log of a run that was killed; rebuild it with `orchestrator recover {partial}`, or remove it, before writing {path} again"
+    )]
+    Stale { path: String, partial: String },
+}
+
+/// An output reserved for this run: its `.partial` created (or reused when empty) and locked.
+#[derive(Debug)]
+pub struct Reserved {
+    pub path: PathBuf,
+    pub partial: PathBuf,
+    file: File,
+}
+
+impl Reserved {
+    /// Creates the directory, checks the target, creates and locks `path.partial`.
+    /// `reuse_stale`: an unlocked non-empty `.partial` (of a killed run) is truncated and reused
+    /// instead of refused (for outputs that hold nothing worth recovering, such as the metrics
+    /// JSON, which is written in one piece at the end).
+    pub fn reserve(path: &Path, reuse_stale: bool) -> Result<Self, ReserveError> {
+        let disp = |p: &Path| p.display().to_string();
+        let io_err = |p: &Path, source| ReserveError::Io { path: disp(p), source };
+        if path.as_os_str().is_empty() || path.file_name().is_none() {
+            return Err(ReserveError::NotRegular { path: disp(path) });
+        }
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
+        }
+        if let Ok(m) = std::fs::metadata(path)
+            && !m.is_file()
+        {
+            return Err(ReserveError::NotRegular { path: disp(path) });
+        }
+        let partial = partial_path(path);
+        let file = match std::fs::symlink_metadata(&partial) {
+            Ok(m) if !m.is_file() => return Err(ReserveError::NotRegular { path: disp(&partial) }),
+            Ok(_) => {
+                let f = OpenOptions::new().read(true).write(true).open(&partial).map_err(|e| io_err(&partial, e))?;
+                match f.try_lock() {
+                    Ok(()) => {}
+                    Err(std::fs::TryLockError::WouldBlock) => return Err(ReserveError::InUse { partial: disp(&partial) }),
+                    Err(std::fs::TryLockError::Error(e)) => return Err(io_err(&partial, e)),
+                }
+                let len = f.metadata().map_err(|e| io_err(&partial, e))?.len();
+                if len > 0 && !reuse_stale {
+                    return Err(ReserveError::Stale { path: disp(path), partial: disp(&partial) });
+                }
+                f.set_len(0).map_err(|e| io_err(&partial, e))?;
+                f
+            }
+            Err(_) => {
+                let f = match OpenOptions::new().read(true).write(true).create_new(true).open(&partial) {
+                    Ok(f) => f,
+                    Err(e) if e.kind() == io::ErrorKind::AlreadyExists => return Err(ReserveError::InUse { partial: disp(&partial) }),
+                    Err(e) => return Err(io_err(&partial, e)),
+                };
+                match f.try_lock() {
+                    Ok(()) => f,
+                    Err(std::fs::TryLockError::WouldBlock) => return Err(ReserveError::InUse { partial: disp(&partial) }),
+                    Err(std::fs::TryLockError::Error(e)) => {
+                        let _ = std::fs::remove_file(&partial);
+                        return Err(io_err(&partial, e));
+                    }
+                }
+            }
+        };
+        Ok(Self { path: path.to_path_buf(), partial, file })
+    }
+
+    /// The open, locked `.partial`.
+    pub fn file(&self) -> &File {
+        &self.file
+    }
+
+    /// Flushes the file to disk and renames `.partial` to the final name (replacing an earlier
+    /// file there), then syncs the directory so that the rename survives a crash.
+    pub fn commit(self) -> io::Result<()> {
+        self.file.sync_all()?;
+        std::fs::rename(&self.partial, &self.path)?;
+        if let Some(dir) = self.path.parent() {
+            let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+            if let Ok(d) = File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    }
+
+    /// Removes the `.partial` (nothing was written worth keeping).
+    pub fn abandon(self) {
+        let _ = std::fs::remove_file(&self.partial);
+    }
+}
+
+/// The identity of a path for comparison: the canonical path of the file if it exists, else the
+/// canonical path of its directory joined with its name (so `./a/../x` and `x` compare equal,
+/// and a symbolic link compares equal to its target).
+pub fn canonical(path: &Path) -> PathBuf {
+    if let Ok(p) = std::fs::canonicalize(path) {
+        return p;
+    }
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    match (std::fs::canonicalize(dir), path.file_name()) {
+        (Ok(d), Some(n)) => d.join(n),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// Whether two paths name the same file: the same canonical path, or (both existing) the same
+/// device and inode (hard links).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    if canonical(a) == canonical(b) {
+        return true;
+    }
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(tag: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("yawdamp-outfile-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// A reserved output is locked: a second reservation is refused while the first is held,
+    /// the commit renames, and a stale non-empty `.partial` is refused (or reused on request).
+    /// Validated against the flock(2) semantics: the lock belongs to the open file description.
+    #[test]
+    fn reservation_locks_renames_and_refuses_a_stale_partial() {
+        let d = tmp("lock");
+        let out = d.join("run.mcap");
+        std::fs::write(&out, b"earlier good log").unwrap();
+        let r = Reserved::reserve(&out, false).unwrap();
+        assert!(matches!(Reserved::reserve(&out, false), Err(ReserveError::InUse { .. })));
+        use std::io::Write;
+        (&*r.file()).write_all(b"new").unwrap();
+        // Until the commit, the earlier file is untouched.
+        assert_eq!(std::fs::read(&out).unwrap(), b"earlier good log");
+        r.commit().unwrap();
+        assert_eq!(std::fs::read(&out).unwrap(), b"new");
+        assert!(!partial_path(&out).exists());
+        // A killed run: a non-empty .partial, nobody holding it.
+        std::fs::write(partial_path(&out), b"chunks").unwrap();
+        assert!(matches!(Reserved::reserve(&out, false), Err(ReserveError::Stale { .. })));
+        assert_eq!(std::fs::read(partial_path(&out)).unwrap(), b"chunks", "a refused reservation does not touch the .partial");
+        let r = Reserved::reserve(&out, true).unwrap();
+        assert_eq!(r.file().metadata().unwrap().len(), 0);
+        r.abandon();
+        assert!(!partial_path(&out).exists());
+        assert!(matches!(Reserved::reserve(&d, false), Err(ReserveError::NotRegular { .. })));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// `x`, `./x`, `sub/../x` and a symbolic link to `x` are the same file; `y` is not.
+    #[test]
+    fn same_file_sees_through_dots_and_links() {
+        let d = tmp("same");
+        let x = d.join("x");
+        std::fs::write(&x, b"1").unwrap();
+        std::fs::create_dir_all(d.join("sub")).unwrap();
+        std::os::unix::fs::symlink(&x, d.join("link")).unwrap();
+        std::fs::hard_link(&x, d.join("hard")).unwrap();
+        assert!(same_file(&x, &d.join("sub/../x")));
+        assert!(same_file(&x, &d.join("link")));
+        assert!(same_file(&x, &d.join("hard")));
+        assert!(same_file(&d.join("new"), &d.join("sub/../new")), "not-yet-existing files compare by directory and name");
+        assert!(!same_file(&x, &d.join("y")));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+}

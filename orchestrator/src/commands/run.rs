@@ -68,17 +68,17 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     if let Some(p) = &a.scenario {
         inputs.push(("the scenario file".into(), p.clone()));
     }
-    if let Some(m) = &a.metrics
-        && let Err(e) = preflight::check_metrics_feasible(&sc, m)
-    {
-        return Ok(bad_input(e));
-    }
     let mut outputs = vec![("--out".to_string(), a.out.clone()), ("--out (its temporary name)".to_string(), partial_path(&a.out))];
     if let Some(m) = &a.metrics {
         outputs.push(("--metrics".into(), m.clone()));
         outputs.push(("--metrics (its temporary name)".into(), partial_path(m)));
     }
     if let Err(e) = preflight::check_distinct(&outputs, &inputs) {
+        return Ok(bad_input(e));
+    }
+    if let Some(m) = &a.metrics
+        && let Err(e) = preflight::check_metrics_feasible(&sc, m)
+    {
         return Ok(bad_input(e));
     }
     // The outputs reserved: `.partial` created and locked (writable, not in use by another

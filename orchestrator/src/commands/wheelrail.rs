@@ -33,6 +33,9 @@ pub fn conicity(a: ConicityArgs) -> anyhow::Result<ExitCode> {
             Ok(p) => p,
             Err(e) => return Ok(bad_input(format!("--rail {}: {e}", r.display()))),
         };
+        for w in wheel.warnings.iter().chain(&rail.warnings) {
+            eprintln!("warning: {}", crate::output::clean(w));
+        }
         let mut p = WheelsetParams::default();
         if let Some(g) = a.gauge_mm {
             p.track_gauge_m = g * 1e-3;

@@ -87,6 +87,11 @@ pub struct Profile {
     pub z_m: Vec<f64>,
     /// Mapping from the file's coordinates.
     pub file_transform: FileTransform,
+    /// What building the profile changed in its input points, one sentence each naming the
+    /// profile and the count (points out of order sorted, duplicate or vertical points dropped,
+    /// non-finite points dropped): for the caller to print as warnings. Empty when every point
+    /// was used as given.
+    pub warnings: Vec<String>,
 }
 
 impl Profile {
@@ -96,6 +101,11 @@ impl Profile {
         let name = name.into();
         if points.iter().any(|(y, z)| !y.is_finite() || !z.is_finite()) {
             return Err(ProfileError::Invalid(format!("{name}: non-finite profile point")));
+        }
+        let mut warnings = Vec::new();
+        let unordered = points.windows(2).filter(|w| w[1].0 < w[0].0).count();
+        if unordered > 0 {
+            warnings.push(format!("{name}: {unordered} of {} points are not in increasing y order (non-monotonic); the points were sorted by y", points.len()));
         }
         let mut pts = points.to_vec();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -107,10 +117,14 @@ impl Profile {
                 z_m.push(z);
             }
         }
+        let dropped = points.len() - y_m.len();
+        if dropped > 0 {
+            warnings.push(format!("{name}: {dropped} of {} points dropped: y not more than 1 nm beyond the previous point (duplicate or vertical)", points.len()));
+        }
         if y_m.len() < 3 {
             return Err(ProfileError::TooFewPoints(name));
         }
-        Ok(Self { name, kind, y_m, z_m, file_transform: FileTransform::default() })
+        Ok(Self { name, kind, y_m, z_m, file_transform: FileTransform::default(), warnings })
     }
 
     /// Linear interpolation of z at `y` (clamped to the ends).
@@ -221,6 +235,11 @@ impl Profile {
             return Err(ProfileError::Invalid(format!("{name}: bad units factors")));
         }
         tr.rotate_rad /= units_ang;
+        // Non-finite points (NaN) would otherwise fall out of the distance and bounds tests
+        // below without a word: dropped here, and counted for a warning.
+        let n_raw = raw.len();
+        raw.retain(|(y, z)| y.is_finite() && z.is_finite());
+        let non_finite = n_raw - raw.len();
         // 1: minimum point distance.
         let mut pts: Vec<(f64, f64)> = Vec::with_capacity(raw.len());
         for p in raw {
@@ -244,6 +263,9 @@ impl Profile {
             out.reverse();
         }
         let mut p = Self::from_points(name, kind, &out)?;
+        if non_finite > 0 {
+            p.warnings.insert(0, format!("{name}: {non_finite} non-finite (NaN or infinite) points dropped"));
+        }
         p.file_transform = tr;
         Ok(p)
     }
@@ -385,5 +407,23 @@ mod tests {
         assert!(Profile::parse_csv("c", "a,b\n0,0\n", ProfileKind::Wheel).is_err());
         let back = Profile::parse_csv("c", &c.to_csv(), ProfileKind::Wheel).unwrap();
         assert_eq!(back.y_m.len(), 3);
+    }
+
+    /// Issue 20 item 9: points out of order, duplicates and NaN points of a SIMPACK file are no
+    /// longer changed or dropped silently: each gives a warning naming the profile and the
+    /// count. Validated by counting the points written into the test input.
+    #[test]
+    fn dropped_and_reordered_points_are_reported() {
+        let p = Profile::from_points("w.csv", ProfileKind::Wheel, &[(0.0, 0.0), (0.002, 0.1), (0.001, 0.2), (0.003, 0.0), (0.003, 0.5)]).unwrap();
+        assert_eq!(p.y_m.len(), 4);
+        assert_eq!(p.warnings.len(), 2, "{:?}", p.warnings);
+        assert!(p.warnings[0].starts_with("w.csv: 1 of 5 points are not in increasing y order"), "{:?}", p.warnings);
+        assert!(p.warnings[1].starts_with("w.csv: 1 of 5 points dropped"), "{:?}", p.warnings);
+        let clean = Profile::from_points("ok", ProfileKind::Wheel, &[(0.0, 0.0), (0.001, 0.0), (0.002, 0.0)]).unwrap();
+        assert!(clean.warnings.is_empty());
+        let text = "header.begin\n type = 1\nheader.end\nspline.begin\n point.begin\n 0 0\n 1 NaN\n 2 0\n 3 0\n 4 0\n point.end\nspline.end\n";
+        let p = Profile::parse_simpack("nan.prw", text).unwrap();
+        assert_eq!(p.y_m.len(), 4);
+        assert_eq!(p.warnings, vec!["nan.prw: 1 non-finite (NaN or infinite) points dropped".to_string()]);
     }
 }

@@ -52,7 +52,7 @@ macro_rules! out_raw {
 
 /// Longest line of a message printed on the terminal, characters; a longer one (a huge value
 /// echoed in an error) is cut with "…" and the count of characters left out.
-pub const MAX_LINE_CHARS: usize = 400;
+pub const MAX_LINE_CHARS: usize = 2000;
 
 /// A user-supplied string (a run name, a value echoed in an error) made safe for one terminal
 /// line: control characters (newline, carriage return, escape sequences, …) written as escapes

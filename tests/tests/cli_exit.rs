@@ -1,24 +1,29 @@
-//! Exit statuses of the CLI in the cases of issue 18: a run whose requested metrics cannot be
-//! computed fails (1, "the run failed"), and a closed standard output (`| head`) is a clean end.
+//! Exit statuses of the CLI in the cases of issues 18 and 20: a run whose requested metrics cannot
+//! be computed is refused (2, bad input), and a closed standard output (`| head`) is a clean end.
 
 use std::process::{Command, Stdio};
 use std::time::Duration;
 use tests::{TestRun, output_within, wait_output};
 
-/// README "Exit status": 1 means the run failed. `--metrics FILE` on a 2 s run of the default
-/// locomotive scenario cannot be computed (the Sperling window is 5 s, the Welch segment 4 s), so
-/// the command must exit 1, say why, and not leave the file (before: error printed, exit 0).
+/// README "Exit status": 2 means bad input, nothing started. `--metrics FILE` on a 2 s run of
+/// the default locomotive scenario cannot be computed (after the 2 s `skip_initial_s` no sample
+/// is left; the Welch segment needs 8 s), so the command is refused before it starts (issue 20
+/// item 6; issue 18 made it exit 1 after the run, before that it exited 0), says why and
+/// leaves neither the file nor a log. A run too short for metrics that only the end can tell
+/// still exits 1 with the reason (commands/run.rs).
 #[test]
-fn run_whose_metrics_cannot_be_computed_exits_1_with_the_reason() {
+fn run_whose_metrics_cannot_be_computed_is_refused_with_the_reason() {
     let run = TestRun::new("metrics-short");
     let out = run.path("run.mcap");
     let metrics = run.path("m.json");
     let o = output_within(run.orchestrator(&["run", "--duration", "2", "--out", out.to_str().unwrap(), "--metrics", metrics.to_str().unwrap()]), Duration::from_secs(120));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("error: metrics:") && err.contains("m.json not written"), "{err}");
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("error: metrics:") && err.contains("m.json cannot be written"), "{err}");
     assert!(err.to_lowercase().contains("window") || err.to_lowercase().contains("segment"), "the reason (too short a record) is named: {err}");
+    assert!(!err.contains("running `"), "a run started: {err}");
     assert!(!metrics.exists(), "no metrics file may be left");
+    assert!(!out.exists(), "no log may be left");
     run.assert_clean();
 }
 

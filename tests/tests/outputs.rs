@@ -350,7 +350,7 @@ fn bad_names_and_bad_referenced_files_exit_2_before_anything_starts() {
 /// Issue 20 item 9: control characters in `run.name` were printed raw (a fake `error:` line
 /// could be forged), and a huge value was echoed whole in an error. The name is printed with
 /// its control characters escaped (no forged line, no escape sequence reaches the terminal),
-/// and an error about a 10-million-character name stays under 1 kB.
+/// and an error about a 10-million-character name stays under 4 kB.
 #[test]
 fn user_strings_are_cleaned_and_bounded_on_the_terminal() {
     let run = TestRun::new("clean");
@@ -365,7 +365,7 @@ fn user_strings_are_cleaned_and_bounded_on_the_terminal() {
     let o = output_within(run.orchestrator(&["run", huge.to_str().unwrap(), "--out", run.path("h.mcap").to_str().unwrap()]), Duration::from_secs(20));
     let err = stderr(&o);
     assert_refused(&run, &o, "10 M character name", &["run.name", "more characters)"]);
-    assert!(err.len() < 1024, "the error has {} bytes", err.len());
+    assert!(err.len() < 4096, "the error has {} bytes", err.len());
     run.assert_clean();
 }
 

@@ -63,7 +63,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     };
     let mut inputs = match preflight::check_referenced_files(&sc) {
         Ok(f) => f,
-        Err(e) => return Ok(bad_input(e)),
+        Err(e) => {
+            let file = a.scenario.as_ref().map_or("<embedded default scenario>".to_string(), |p| p.display().to_string());
+            return Ok(bad_input(format!("{file}: {e}")));
+        }
     };
     if let Some(p) = &a.scenario {
         inputs.push(("the scenario file".into(), p.clone()));

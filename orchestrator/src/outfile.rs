@@ -172,7 +172,7 @@ mod tests {
         let r = Reserved::reserve(&out, false).unwrap();
         assert!(matches!(Reserved::reserve(&out, false), Err(ReserveError::InUse { .. })));
         use std::io::Write;
-        (&*r.file()).write_all(b"new").unwrap();
+        r.file().write_all(b"new").unwrap();
         // Until the commit, the earlier file is untouched.
         assert_eq!(std::fs::read(&out).unwrap(), b"earlier good log");
         r.commit().unwrap();

@@ -60,11 +60,9 @@ pub const MAX_LINE_CHARS: usize = 2000;
 /// the whole cut to [`MAX_LINE_CHARS`] characters.
 pub fn clean(s: &str) -> String {
     let mut out = String::new();
-    let mut n = 0;
-    let total = s.chars().count();
-    for c in s.chars() {
+    for (n, c) in s.chars().enumerate() {
         if n >= MAX_LINE_CHARS {
-            out.push_str(&format!("… ({} more characters)", total - n));
+            out.push_str(&format!("… ({} more characters)", s.chars().count() - n));
             break;
         }
         if c.is_control() {
@@ -72,7 +70,6 @@ pub fn clean(s: &str) -> String {
         } else {
             out.push(c);
         }
-        n += 1;
     }
     out
 }

@@ -2,11 +2,13 @@
 //! killed run (issue 20 item 5).
 //!
 //! A killed orchestrator leaves `RUN.mcap.partial`: the header, then every chunk the writer
-//! finished (each with its CRC), then whatever part of the next record reached the disk, and no
-//! summary, index or end magic. The file is read record by record (the `mcap` crate's linear
-//! reader, chunks decompressed and their CRCs checked) up to the first record that is
-//! incomplete or corrupt, and what was read is written anew with the `mcap` writer, which adds
-//! the summary (statistics, chunk and metadata indexes) and the footer.
+//! finished (each with its CRC) and the metadata and attachment records, then whatever part of
+//! the chunk being written reached the disk (the `mcap` writer streams a chunk and patches its
+//! header when it closes it), and no summary, index or end magic. The file is read record by
+//! record with the `mcap` crate's sans-io linear reader (chunk CRCs checked before any record
+//! of the chunk is used) up to the first record that is incomplete or corrupt, and what was read
+//! is written anew with the `mcap` writer, which adds the summary (statistics, chunk and
+//! metadata indexes) and the footer.
 //!
 //! For a yawdamp run log, a step is kept only when all of its per-step messages (`/vehicle`,
 //! `/coupling`, `/damper/<position>`) were read, so every channel holds the same steps
@@ -46,46 +48,66 @@ fn is_step_topic(t: &str) -> bool {
     t == VEHICLE_TOPIC || t == COUPLING_TOPIC || t.starts_with("/damper/")
 }
 
-fn reader(bytes: &[u8]) -> mcap::McapResult<mcap::read::ChunkFlattener<'_>> {
-    mcap::read::ChunkFlattener::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic | mcap::read::Options::ValidateChunkCrcs)
+fn mcap_text(x: mcap::McapError) -> String {
+    match x {
+        mcap::McapError::Io(io) => io.to_string(),
+        other => other.to_string(),
+    }
+}
+
+/// Reads `bytes` record by record (chunk contents flattened) and hands each record to `f`, up
+/// to the data section's end or the first record that cannot be read. A chunk's records are
+/// handed over only after the whole chunk was read and its CRC checked (`mcap`'s sans-io
+/// reader with `prevalidate_chunk_crcs`), so a chunk cut short by the kill, or damaged,
+/// contributes nothing. Returns why reading stopped (`None`: at the data section's end).
+fn scan(bytes: &[u8], mut f: impl FnMut(mcap::records::Record<'_>) -> Result<(), String>) -> Result<Option<String>, String> {
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut r = LinearReader::new_with_options(LinearReaderOptions::default().with_skip_end_magic(true).with_prevalidate_chunk_crcs(true));
+    let mut pos = 0usize;
+    while let Some(ev) = r.next_event() {
+        match ev {
+            Ok(LinearReadEvent::ReadRequest(n)) => {
+                let k = n.min(bytes.len() - pos);
+                r.insert(k).copy_from_slice(&bytes[pos..pos + k]);
+                r.notify_read(k);
+                pos += k;
+            }
+            Ok(LinearReadEvent::Record { data, opcode }) => match mcap::parse_record(opcode, data) {
+                Ok(mcap::records::Record::DataEnd(_)) | Ok(mcap::records::Record::Footer(_)) => return Ok(None),
+                Ok(rec) => f(rec)?,
+                Err(x) => return Ok(Some(mcap_text(x))),
+            },
+            Err(x) => return Ok(Some(mcap_text(x))),
+        }
+    }
+    Ok(Some("the end of the file, which has no data-end record (the log was not finished)".into()))
 }
 
 /// Rebuilds `bytes` (a possibly truncated MCAP) into `out`; `source` names it in the added
 /// status. `Err` when not even the header is readable.
 pub fn recover<W: Write + Seek>(bytes: &[u8], source: &str, out: W) -> Result<(Recovered, W), String> {
-    let e = |x: mcap::McapError| match x {
-        mcap::McapError::Io(io) => io.to_string(),
-        other => other.to_string(),
-    };
+    let e = mcap_text;
     // Pass 1: how far the file reads, and how many messages each channel has.
     let mut rec = Recovered::default();
     let mut topics: HashMap<u16, String> = HashMap::new();
     let mut counts: HashMap<u16, u64> = HashMap::new();
     let mut status_seen = false;
-    for r in reader(bytes).map_err(e)? {
+    rec.stopped = scan(bytes, |r| {
+        rec.records += 1;
         match r {
-            Ok(mcap::records::Record::DataEnd(_)) | Ok(mcap::records::Record::Footer(_)) => break,
-            Ok(r) => {
-                rec.records += 1;
-                match r {
-                    mcap::records::Record::Channel(c) => {
-                        topics.insert(c.id, c.topic.clone());
-                    }
-                    mcap::records::Record::Message { header, .. } => {
-                        *counts.entry(header.channel_id).or_default() += 1;
-                        if topics.get(&header.channel_id).is_some_and(|t| t == STATUS_TOPIC) {
-                            status_seen = true;
-                        }
-                    }
-                    _ => {}
+            mcap::records::Record::Channel(c) => {
+                topics.insert(c.id, c.topic.clone());
+            }
+            mcap::records::Record::Message { header, .. } => {
+                *counts.entry(header.channel_id).or_default() += 1;
+                if topics.get(&header.channel_id).is_some_and(|t| t == STATUS_TOPIC) {
+                    status_seen = true;
                 }
             }
-            Err(x) => {
-                rec.stopped = Some(e(x));
-                break;
-            }
+            _ => {}
         }
-    }
+        Ok(())
+    })?;
     if rec.records == 0 {
         return Err(format!("no readable record ({})", rec.stopped.as_deref().unwrap_or("empty data section")));
     }
@@ -102,22 +124,24 @@ pub fn recover<W: Write + Seek>(bytes: &[u8], source: &str, out: W) -> Result<(R
     let mut w = opts.create(out).map_err(e)?;
     let mut schemas_done: HashSet<u16> = HashSet::new();
     let mut channels_done: HashSet<u16> = HashSet::new();
-    let mut schema_names: HashMap<u16, String> = HashMap::new();
     let mut written: HashMap<u16, u64> = HashMap::new();
     let mut last_seq = 0u32;
-    for r in reader(bytes).map_err(e)?.take(rec.records) {
-        let r = r.map_err(e)?;
+    let mut left = rec.records;
+    let mut msgs: BTreeMap<String, usize> = BTreeMap::new();
+    let mut dropped: BTreeMap<String, usize> = BTreeMap::new();
+    let mut last_t = 0u64;
+    scan(bytes, |r| {
+        if left == 0 {
+            return Ok(());
+        }
+        left -= 1;
         match r {
-            mcap::records::Record::Schema { header, data } => {
-                if schemas_done.insert(header.id) {
-                    schema_names.insert(header.id, header.name.clone());
-                    w.add_schema_with_id(header.id, &header.name, &header.encoding, &data).map_err(e)?;
-                }
+            // Chunks repeat the schemas and channels they use: each is written once.
+            mcap::records::Record::Schema { header, data } if schemas_done.insert(header.id) => {
+                w.add_schema_with_id(header.id, &header.name, &header.encoding, &data).map_err(e)?;
             }
-            mcap::records::Record::Channel(c) => {
-                if channels_done.insert(c.id) {
-                    w.add_channel_with_id(c.id, c.schema_id, &c.topic, &c.message_encoding, &c.metadata).map_err(e)?;
-                }
+            mcap::records::Record::Channel(c) if channels_done.insert(c.id) => {
+                w.add_channel_with_id(c.id, c.schema_id, &c.topic, &c.message_encoding, &c.metadata).map_err(e)?;
             }
             mcap::records::Record::Message { header, data } => {
                 let topic = topics.get(&header.channel_id).cloned().unwrap_or_default();
@@ -126,14 +150,14 @@ pub fn recover<W: Write + Seek>(bytes: &[u8], source: &str, out: W) -> Result<(R
                     && is_step_topic(&topic)
                     && *n >= s
                 {
-                    *rec.dropped.entry(topic).or_default() += 1;
-                    continue;
+                    *dropped.entry(topic).or_default() += 1;
+                    return Ok(());
                 }
                 *n += 1;
                 w.write_to_known_channel(&header, &data).map_err(e)?;
-                rec.last_log_time_ns = rec.last_log_time_ns.max(header.log_time);
+                last_t = last_t.max(header.log_time);
                 last_seq = last_seq.max(header.sequence);
-                *rec.messages.entry(topic).or_default() += 1;
+                *msgs.entry(topic).or_default() += 1;
             }
             mcap::records::Record::Metadata(m) => w.write_metadata(&m).map_err(e)?,
             mcap::records::Record::Attachment { header, data, .. } => w
@@ -141,7 +165,11 @@ pub fn recover<W: Write + Seek>(bytes: &[u8], source: &str, out: W) -> Result<(R
                 .map_err(e)?,
             _ => {}
         }
-    }
+        Ok(())
+    })?;
+    rec.messages = msgs;
+    rec.dropped = dropped;
+    rec.last_log_time_ns = last_t;
     if let Some(n) = steps
         && !status_seen
     {
@@ -221,7 +249,7 @@ pub fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
                 eprintln!("  whole steps: {n}{}", if r.status_added { " (a /run/status `failed` was added: the run's own was never written)" } else { "" });
             }
             eprintln!("  last log time: {:.6} s", r.last_log_time_ns as f64 * 1e-9);
-            eprintln!("  reading stopped at: {}", r.stopped.as_deref().unwrap_or("the end of the file's data section (the file was whole)"));
+            eprintln!("  reading stopped at: {}", r.stopped.as_deref().unwrap_or("the end of the data section (the file was whole)"));
             Ok(ExitCode::SUCCESS)
         }
         Ok(r) => {

@@ -385,7 +385,7 @@ fn reordered_and_dropped_profile_points_are_warned() {
     let wheel = run.scenario("wheel.csv", &csv);
     let o = output_within(run.tool(&["conicity", "--wheel", wheel.to_str().unwrap(), "--rail", rail.to_str().unwrap(), "--out", run.path("c").to_str().unwrap()]), Duration::from_secs(60));
     let err = stderr(&o);
-    assert!(err.contains("warning:") && err.contains("wheel.csv: 1 of 122 points are not in increasing y order"), "{err}");
+    assert!(err.contains("warning:") && err.contains("wheel.csv: 1 of 122 points step against the profile's direction of y"), "{err}");
     assert!(err.contains("wheel.csv: 1 of 122 points dropped"), "{err}");
     run.assert_clean();
 }

@@ -103,9 +103,16 @@ impl Profile {
             return Err(ProfileError::Invalid(format!("{name}: non-finite profile point")));
         }
         let mut warnings = Vec::new();
-        let unordered = points.windows(2).filter(|w| w[1].0 < w[0].0).count();
+        // A file may list its points in either direction of y; steps against the file's own
+        // (majority) direction make the profile non-monotonic.
+        let down = points.windows(2).filter(|w| w[1].0 < w[0].0).count();
+        let up = points.windows(2).filter(|w| w[1].0 > w[0].0).count();
+        let unordered = down.min(up);
         if unordered > 0 {
-            warnings.push(format!("{name}: {unordered} of {} points are not in increasing y order (non-monotonic); the points were sorted by y", points.len()));
+            warnings.push(format!(
+                "{name}: {unordered} of {} points step against the profile's direction of y (non-monotonic); the points were sorted by y",
+                points.len()
+            ));
         }
         let mut pts = points.to_vec();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -417,7 +424,10 @@ mod tests {
         let p = Profile::from_points("w.csv", ProfileKind::Wheel, &[(0.0, 0.0), (0.002, 0.1), (0.001, 0.2), (0.003, 0.0), (0.003, 0.5)]).unwrap();
         assert_eq!(p.y_m.len(), 4);
         assert_eq!(p.warnings.len(), 2, "{:?}", p.warnings);
-        assert!(p.warnings[0].starts_with("w.csv: 1 of 5 points are not in increasing y order"), "{:?}", p.warnings);
+        assert!(p.warnings[0].starts_with("w.csv: 1 of 5 points step against the profile's direction of y"), "{:?}", p.warnings);
+        // A profile listed from large to small y is monotonic: reversed, not warned.
+        let rev = Profile::from_points("rev", ProfileKind::Wheel, &[(0.002, 0.0), (0.001, 0.1), (0.0, 0.2)]).unwrap();
+        assert!(rev.warnings.is_empty(), "{:?}", rev.warnings);
         assert!(p.warnings[1].starts_with("w.csv: 1 of 5 points dropped"), "{:?}", p.warnings);
         let clean = Profile::from_points("ok", ProfileKind::Wheel, &[(0.0, 0.0), (0.001, 0.0), (0.002, 0.0)]).unwrap();
         assert!(clean.warnings.is_empty());

@@ -251,7 +251,11 @@ fn a_full_disk_ends_the_run_at_once_with_the_os_error_and_the_step() {
     assert!(err.contains("No space left on device"), "{err}");
     assert!(!err.contains("done:"), "{err}");
     let step: u64 = err.split("of step ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).unwrap_or_else(|| panic!("no step in: {err}"));
-    assert!(step < 600_000, "the run went on to its end ({step} steps)");
+    // The run stops when the writer fails: the lockstep loop is at most the channel's 64 batches,
+    // the batch being written and the batch being filled (256 steps each, mcap_log.rs) ahead of
+    // the step being written — not at the end of its 600 000 steps.
+    let stopped: u64 = err.split("stopped after step ").nth(1).and_then(|s| s.split(';').next()).and_then(|s| s.parse().ok()).unwrap_or_else(|| panic!("no stop step in: {err}"));
+    assert!(stopped >= step && stopped <= step + (64 + 2) * 256, "the write failed at step {step}, the run stopped after step {stopped}");
     assert!(!out.exists());
     let kept = std::fs::metadata(partial(&out)).map(|m| m.len()).unwrap_or(0);
     assert!(kept > 1 << 20, "what was written is kept ({kept} bytes)");
@@ -261,7 +265,7 @@ fn a_full_disk_ends_the_run_at_once_with_the_os_error_and_the_step() {
     let n = read_mcap(&fixed).status()["completed_steps"].as_u64().unwrap();
     assert!(n > 0 && n <= step, "recovered {n} steps, the write failed at step {step}");
     mcap_check(&fixed, "failed", n);
-    println!("2 MB filesystem: stopped at step {step} with ENOSPC; {n} whole steps recovered from the {kept} bytes kept");
+    println!("2 MB filesystem: the write of step {step} failed with ENOSPC, the run stopped after step {stopped}; {n} whole steps recovered from the {kept} bytes kept");
     run.assert_clean();
     // Metrics to a full filesystem: fill it first.
     std::fs::remove_file(partial(&out)).unwrap();

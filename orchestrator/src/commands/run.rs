@@ -160,8 +160,13 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // the OS error and the step, what was written kept in the .partial; no `done:` line.
     if let Some(f) = logger.failure() {
         eprintln!("error: MCAP log {}: {}", logger.partial_path().display(), clean(&f.to_string()));
+        let stopped = match &result {
+            Ok(s) => format!("after its last step ({})", s.completed_steps),
+            Err(RunnerError::Run(RunError::Interrupted { steps, .. })) => format!("after step {steps}"),
+            Err(e) => format!("({})", clean(&e.to_string())),
+        };
         eprintln!(
-            "the run was stopped; what was written is kept in {} (`orchestrator recover {}` rebuilds a valid log from it)",
+            "the run was stopped {stopped}; what was written is kept in {} (`orchestrator recover {}` rebuilds a valid log from it)",
             logger.partial_path().display(),
             logger.partial_path().display()
         );

@@ -96,7 +96,8 @@ pub fn check_referenced_files(sc: &Scenario) -> Result<Vec<(String, PathBuf)>, S
 /// `steps − round(skip_initial_s / step)` samples, the Sperling window (the whole record, or
 /// `sperling_window_s`) needs at least 2 (or the window's samples), the Welch segment
 /// `max(8, round(welch_segment_s / step))` — the same counts as `vehicle_proc::metrics`
-/// (`skipped_samples`, `sperling`, `welch_psd`).
+/// (`skipped_samples`, `sperling`, `welch_psd`; the streamed computation on main counts alike).
+/// A shortfall only the end can see still fails the run with exit 1 and the reason.
 pub fn check_metrics_feasible(sc: &Scenario, path: &Path) -> Result<(), String> {
     let o = &sc.metrics;
     let dt = sc.step_ns() as f64 * 1e-9;

@@ -18,6 +18,20 @@ model = "test-bogie"
 model = "c800"
 "#;
 
+/// Waits (up to 60 s) until the run's log under its temporary name, `<out>.partial`, holds 64
+/// KiB: the header, metadata and scenario take about 4 kB, the test bogie's steps about 0.47 kB
+/// each compressed (483 steps in 226 579 bytes, docs/reliability.md), so about 100 steps have
+/// been completed and logged, however loaded the machine. A condition, not a fixed sleep, so
+/// that the fault lands mid-run (issue 20 item 8: these tests failed with 0 steps under load).
+fn wait_until_steps_are_logged(out: &std::path::Path) {
+    let partial = std::path::PathBuf::from(format!("{}.partial", out.display()));
+    let t0 = Instant::now();
+    while std::fs::metadata(&partial).map_or(0, |m| m.len()) < 64 * 1024 {
+        assert!(t0.elapsed() < Duration::from_secs(60), "{} did not reach 64 KiB", partial.display());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 fn check_mcap_complete_up_to_fault(path: &std::path::Path) -> u64 {
     let m = read_mcap(path);
     let status = m.status();
@@ -40,7 +54,7 @@ fn sigkill_of_a_damper_ends_the_run_within_two_seconds_naming_it() {
     let out = run.path("run.mcap");
     let child = run.orchestrator(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     let pid = wait_for_participant(&run, "rear-left", Duration::from_secs(10)).expect("rear-left damper process");
-    std::thread::sleep(Duration::from_millis(300));
+    wait_until_steps_are_logged(&out);
     kill(pid, libc::SIGKILL);
     let t0 = Instant::now();
     let o = wait_output(child, Duration::from_secs(10));
@@ -62,7 +76,7 @@ fn ctrl_c_leaves_a_valid_mcap_and_no_child_process() {
     let out = run.path("run.mcap");
     let child = run.orchestrator(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     wait_for_participant(&run, "vehicle", Duration::from_secs(10)).expect("vehicle process");
-    std::thread::sleep(Duration::from_millis(400));
+    wait_until_steps_are_logged(&out);
     kill(child.id(), libc::SIGINT);
     let o = wait_output(child, Duration::from_secs(10));
     let err = String::from_utf8_lossy(&o.stderr);
@@ -80,7 +94,7 @@ fn sigterm_stops_the_run_like_ctrl_c() {
     let out = run.path("run.mcap");
     let child = run.orchestrator(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     wait_for_participant(&run, "vehicle", Duration::from_secs(10)).expect("vehicle process");
-    std::thread::sleep(Duration::from_millis(300));
+    wait_until_steps_are_logged(&out);
     kill(child.id(), libc::SIGTERM);
     let o = wait_output(child, Duration::from_secs(10));
     assert_eq!(o.status.code(), Some(130), "stderr: {}", String::from_utf8_lossy(&o.stderr));
@@ -181,7 +195,7 @@ fn a_hung_damper_ends_the_run_at_the_step_timeout_naming_it() {
     let out = run.path("run.mcap");
     let child = run.orchestrator(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
     let pid = wait_for_participant(&run, "front-right", Duration::from_secs(10)).expect("front-right damper process");
-    std::thread::sleep(Duration::from_millis(300));
+    wait_until_steps_are_logged(&out);
     kill(pid, libc::SIGSTOP);
     let t0 = Instant::now();
     let o = wait_output(child, Duration::from_secs(10));

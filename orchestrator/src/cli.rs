@@ -26,6 +26,8 @@ pub enum Command {
     Study(StudyArgs),
     /// Metrics and plots of one run computed only from its MCAP log.
     Report(ReportArgs),
+    /// Run one entry of a run plan (`study --plan`) exactly as the study would; skipped when finished.
+    RunPlan(RunPlanArgs),
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -178,8 +180,38 @@ pub struct StudyArgs {
     /// Redo runs whose inputs and binaries are unchanged (otherwise skipped).
     #[arg(long)]
     pub force: bool,
+    /// Write the run plan (every run resolved, JSON) to this file and run nothing.
+    #[arg(long, value_name = "FILE.json", conflicts_with = "collect")]
+    pub plan: Option<PathBuf>,
+    /// Only build the tables, figures and report.md from the finished runs in DIR (its plan.json).
+    #[arg(long, value_name = "DIR")]
+    pub collect: Option<PathBuf>,
     #[command(flatten)]
     pub process: ProcessArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct RunPlanArgs {
+    /// The run plan (`orchestrator study --plan FILE.json`).
+    pub plan: PathBuf,
+    /// The entry to run (0-based).
+    #[arg(long)]
+    pub index: usize,
+    /// The study's output directory (the entry writes its files under `runs/`).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Redo the entry even when its outputs and key are there.
+    #[arg(long)]
+    pub force: bool,
+    /// Directory of the `damper-proc` and `vehicle-proc` binaries (default: next to this one).
+    #[arg(long)]
+    pub bin_dir: Option<PathBuf>,
+    /// iceoryx2 file prefix of the run's shared memory.
+    #[arg(long, default_value = transport::DEFAULT_PREFIX)]
+    pub iox_prefix: String,
+    /// Run id (default: generated); the entry's name is appended as in the study.
+    #[arg(long)]
+    pub run_id: Option<String>,
 }
 
 #[derive(Args, Debug)]

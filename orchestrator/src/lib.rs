@@ -10,6 +10,7 @@ pub mod mcap_log;
 pub mod metrics_obs;
 pub mod observer;
 pub mod participant;
+pub mod plan;
 pub mod progress;
 pub mod report;
 pub mod runner;

@@ -218,26 +218,45 @@ impl RunPaths {
 /// The result of one study run.
 #[derive(Debug, Clone)]
 pub struct RunResult {
-    pub metrics: Metrics,
-    /// The coupling monitor's verdict (`None` for a skipped run whose file predates it).
+    /// The ride and safety metrics (`None` for a vehicle without them, the test bogie: such a
+    /// run writes no metrics JSON).
+    pub metrics: Option<Metrics>,
+    /// The coupling monitor's verdict (`None` for a skipped run whose file predates it, or
+    /// without metrics JSON).
     pub coupling: Option<crate::coupling::CouplingSummary>,
     /// The run was skipped: its key matched and its outputs were present.
     pub skipped: bool,
 }
 
-/// Runs one resolved scenario unless its key file matches (and `force` is off).
+/// The scenario's vehicle has ride and safety metrics (the locomotive).
+pub fn has_metrics(sc: &Scenario) -> bool {
+    matches!(sc.vehicle, VehicleConfig::Locomotive(_))
+}
+
+/// The finished outputs of a run with this key, if there are: the key file matches, the MCAP is
+/// there and, for a vehicle with metrics, the metrics JSON reads.
+pub fn finished_run(sc: &Scenario, key: &str, paths: &RunPaths) -> Option<RunResult> {
+    if std::fs::read_to_string(&paths.key).ok().as_deref() != Some(key) || !paths.mcap.is_file() {
+        return None;
+    }
+    if !has_metrics(sc) {
+        return Some(RunResult { metrics: None, coupling: None, skipped: true });
+    }
+    let text = std::fs::read_to_string(&paths.metrics).ok()?;
+    let m = serde_json::from_str::<MetricsFile>(&text).ok()?;
+    Some(RunResult { metrics: Some(m.metrics), coupling: m.coupling, skipped: true })
+}
+
+/// Runs one resolved scenario unless its key file matches (and `force` is off). The key file
+/// is written last: a run killed before the end leaves none, and is redone.
 pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, force: bool) -> Result<RunResult, String> {
-    if !force
-        && std::fs::read_to_string(&paths.key).ok().as_deref() == Some(key)
-        && paths.mcap.is_file()
-        && let Ok(text) = std::fs::read_to_string(&paths.metrics)
-        && let Ok(m) = serde_json::from_str::<MetricsFile>(&text)
-    {
-        return Ok(RunResult { metrics: m.metrics, coupling: m.coupling, skipped: true });
+    if !force && let Some(r) = finished_run(sc, key, paths) {
+        return Ok(r);
     }
     let _ = std::fs::remove_file(&paths.key);
     let mut logger = McapLogger::create(&paths.mcap).map_err(|e| format!("{}: {e}", paths.mcap.display()))?;
-    let mut metrics = MetricsObserver::new(sc.metrics, Some(logger.metrics_slot()));
+    let with_metrics = has_metrics(sc);
+    let mut metrics = MetricsObserver::new(sc.metrics, with_metrics.then(|| logger.metrics_slot()));
     let mut opts = opts.clone();
     // Each run its own id: the given id (or a generated one) followed by the run's name.
     let name = sc.run.name.replace('.', "_");
@@ -247,12 +266,17 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     });
     let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
-        let mut obs: Vec<&mut dyn Observer> = vec![&mut coupling, &mut metrics, &mut logger];
+        let mut obs: Vec<&mut dyn Observer> = if with_metrics { vec![&mut coupling, &mut metrics, &mut logger] } else { vec![&mut coupling, &mut logger] };
         run_scenario(sc, &opts, &mut obs)
     };
     result.map_err(|e| format!("{e}; log of the completed steps: {}", paths.mcap.display()))?;
     if let Some(Err(e)) = logger.result() {
         return Err(format!("MCAP log: {e}"));
+    }
+    if !with_metrics {
+        let _ = std::fs::remove_file(&paths.metrics);
+        std::fs::write(&paths.key, key).map_err(|e| format!("{}: {e}", paths.key.display()))?;
+        return Ok(RunResult { metrics: None, coupling: coupling.summary, skipped: false });
     }
     let m = match metrics.result {
         Some(Ok(m)) => m,
@@ -263,7 +287,7 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     let json = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
     std::fs::write(&paths.metrics, json + "\n").map_err(|e| format!("{}: {e}", paths.metrics.display()))?;
     std::fs::write(&paths.key, key).map_err(|e| format!("{}: {e}", paths.key.display()))?;
-    Ok(RunResult { metrics: m, coupling: file.coupling, skipped: false })
+    Ok(RunResult { metrics: Some(m), coupling: file.coupling, skipped: false })
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@ pub mod bench;
 pub mod clean;
 pub mod report;
 pub mod run;
+pub mod run_plan;
 pub mod study;
 pub mod wheelrail;
 
@@ -26,6 +27,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Clean(a) => clean::run(a),
         Command::Study(a) => study::run(a),
         Command::Report(a) => report::run(a),
+        Command::RunPlan(a) => run_plan::run(a),
     }
 }
 

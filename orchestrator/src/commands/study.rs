@@ -1,12 +1,16 @@
-//! `orchestrator study [STUDY.toml]`: every run of a study in parallel, the bench, the tables
-//! (`straight.csv`, `boss_height.csv`, `s_curve.csv`), the plots and `report.md`.
+//! `orchestrator study [STUDY.toml]`: plan (every run resolved; `--plan FILE` writes it and
+//! stops), run (every entry in parallel, as `run-plan` runs it), the bench, and collect (the tables
+//! `straight.csv`, `boss_height.csv`, `s_curve.csv`, the plots and `report.md`; `--collect DIR`
+//! alone does this from the finished runs of `DIR/plan.json`).
 
 use crate::cli::StudyArgs;
 use crate::commands::{bad_input, stop_flag};
 use orchestrator::report::{RunLog, read_run, thin, up_to};
 use orchestrator::runner::RunOptions;
 use orchestrator::scenario::Scenario;
-use orchestrator::study::{RunPaths, RunResult, StudyFile, StudyRun, Table, binaries_signature, run_key};
+use orchestrator::plan::{Mode, Plan, binaries_for, plan_in, run_entry};
+use orchestrator::study::{RunPaths, RunResult, StudyFile, StudyRun, Table, finished_run};
+use std::collections::BTreeMap;
 use plot::{Figure, Series};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -17,7 +21,6 @@ use vehicle_proc::metrics::Metrics;
 struct Job {
     run: StudyRun,
     scenario: Scenario,
-    key: String,
     paths: RunPaths,
 }
 
@@ -41,29 +44,42 @@ impl Job {
 
 pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
     let t0 = std::time::Instant::now();
-    let (file, base) = match &a.file {
+    if let Some(dir) = &a.collect {
+        return collect_only(dir, t0);
+    }
+    let (file, base, source) = match &a.file {
         Some(p) => match StudyFile::load(p) {
-            Ok(f) => (f, p.parent().map(Path::to_path_buf).unwrap_or_default()),
+            Ok(f) => (f, p.parent().map(Path::to_path_buf).unwrap_or_default(), p.display().to_string()),
             Err(e) => return Ok(bad_input(e)),
         },
-        None => (StudyFile::default_study(), PathBuf::from(".")),
+        None => (StudyFile::default_study(), PathBuf::from("."), "<embedded default study>".to_string()),
     };
-    let binaries = if a.process.in_process {
-        // In-process runs use only this executable.
-        match std::env::current_exe().and_then(std::fs::metadata) {
-            Ok(m) => format!("orchestrator size={} mtime_ns={}\n", m.len(), m.modified().ok().and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok()).map_or(0, |d| d.as_nanos())),
-            Err(e) => return Ok(bad_input(format!("current executable: {e}"))),
-        }
-    } else {
-        match binaries_signature(a.process.bin_dir.as_deref()) {
-            Ok(s) => s,
-            Err(e) => return Ok(bad_input(e)),
-        }
+    let mode = if a.process.in_process { Mode::InProcess } else { Mode::MultiProcess };
+    let binaries = match binaries_for(mode, a.process.bin_dir.as_deref()) {
+        Ok(s) => s,
+        Err(e) => return Ok(bad_input(e)),
     };
+    // Plan: every run resolved; a run whose scenario does not resolve is a failed run, the others go on.
+    let plan = Plan::build(&file, &base, &source, mode, &binaries);
+    if let Some(p) = &a.plan {
+        if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty())
+            && let Err(e) = std::fs::create_dir_all(d)
+        {
+            return Ok(bad_input(format!("--plan {}: {e}", p.display())));
+        }
+        if let Err(e) = std::fs::write(p, plan.to_json()) {
+            return Ok(bad_input(format!("--plan {}: {e}", p.display())));
+        }
+        let unresolved = plan.entries.iter().filter(|e| e.error.is_some()).count();
+        eprintln!("plan: {} entries ({unresolved} unresolved), {}{} -> {}", plan.entries.len(), mode.name(), if plan.bench { "; the bench is not a plan entry (the local study runs it)" } else { "" }, p.display());
+        return Ok(ExitCode::SUCCESS);
+    }
     let out = a.out.clone();
     if let Err(e) = std::fs::create_dir_all(out.join("runs")) {
         return Ok(bad_input(format!("--out {}: {e}", out.display())));
     }
+    let plan_path = plan_in(&out);
+    std::fs::write(&plan_path, plan.to_json()).map_err(|e| anyhow::anyhow!("{}: {e}", plan_path.display()))?;
     let opts = RunOptions {
         in_process: a.process.in_process,
         bin_dir: a.process.bin_dir.clone(),
@@ -72,90 +88,135 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
         stop: stop_flag(),
         ..RunOptions::default()
     };
-    // Resolve every run first: a run whose scenario does not resolve is a failed run, the others go on.
-    let resolved: Vec<Result<Job, String>> = file
-        .runs
-        .iter()
-        .map(|r| {
-            let sc = r.resolve(&base)?;
-            let key = run_key(&sc, opts.in_process, &binaries);
-            Ok(Job { run: r.clone(), scenario: sc, key, paths: RunPaths::new(&out, &r.name) })
-        })
-        .collect();
     let jobs = a.jobs.unwrap_or_else(orchestrator::jobs::default_jobs);
-    let mode = if opts.in_process { "in-process" } else { "multi-process" };
-    eprintln!("study: {} runs{}, {jobs} parallel job(s), {mode} -> {}", file.runs.len(), if file.study.bench { " + bench" } else { "" }, out.display());
-    let results: Vec<Result<RunResult, String>> = orchestrator::jobs::run_parallel(
-        resolved.len(),
-        jobs,
-        "run",
-        |i| file.runs[i].name.clone(),
-        |i| match &resolved[i] {
-            Ok(j) => orchestrator::study::run_one(&j.scenario, &j.key, &j.paths, &opts, a.force),
-            Err(e) => Err(e.clone()),
-        },
-    );
+    eprintln!("study: {} runs{}, {jobs} parallel job(s), {} -> {}", plan.entries.len(), if plan.bench { " + bench" } else { "" }, mode.name(), out.display());
+    // Run: each entry as `run-plan` runs it.
+    let results: Vec<Result<RunResult, String>> = orchestrator::jobs::run_parallel(plan.entries.len(), jobs, "run", |i| plan.entries[i].name.clone(), |i| run_entry(&plan, i, &out, &opts, a.force));
     let runs_wall = t0.elapsed().as_secs_f64();
-    let mut failures: Vec<String> = Vec::new();
-    let mut done: Vec<(&Job, Metrics)> = Vec::new();
-    // The coupling monitor's verdict per run name (marked in the tables and the report).
-    let mut unconverged: Vec<String> = Vec::new();
-    let mut skipped = 0;
+    let mut run_errors = BTreeMap::new();
+    let (mut done, mut skipped) = (0, 0);
     for (i, r) in results.into_iter().enumerate() {
-        match (&resolved[i], r) {
-            (Ok(j), Ok(rr)) => {
+        match r {
+            Ok(rr) => {
+                done += 1;
                 skipped += rr.skipped as usize;
-                if let Some(w) = rr.coupling.as_ref().and_then(|c| c.warning()) {
-                    eprintln!("warning: {}: {w}", j.run.name);
-                    unconverged.push(format!("{}: {w}", j.run.name));
-                }
-                done.push((j, rr.metrics));
             }
-            // A run that did not resolve returned its resolution error as its result.
-            (_, Err(e)) => failures.push(format!("{}: {e}", file.runs[i].name)),
-            (Err(e), Ok(_)) => failures.push(format!("{}: {e}", file.runs[i].name)),
+            Err(e) => {
+                run_errors.insert(i, e);
+            }
         }
     }
-    eprintln!("runs: {} done ({} skipped, unchanged), {} failed, {:.1} s", done.len(), skipped, failures.len(), runs_wall);
+    eprintln!("runs: {done} done ({skipped} skipped, unchanged), {} failed, {runs_wall:.1} s", run_errors.len());
 
-    let mut bench_ok = false;
-    if file.study.bench {
+    let mut bench_failure = None;
+    if plan.bench {
         let tb = std::time::Instant::now();
         match orchestrator::bench::run_bench(&damper_proc::bench::default_bench(), &opts, jobs, &out.join("bench")) {
-            Ok(rows) => {
-                bench_ok = true;
-                eprintln!("bench: {} points, {:.1} s -> {}", rows.len(), tb.elapsed().as_secs_f64(), out.join("bench").display());
-            }
-            Err(e) => failures.push(format!("bench: {e}")),
+            Ok(rows) => eprintln!("bench: {} points, {:.1} s -> {}", rows.len(), tb.elapsed().as_secs_f64(), out.join("bench").display()),
+            Err(e) => bench_failure = Some(format!("bench: {e}")),
         }
     }
+    // Collect: tables, figures and report.md from the finished runs.
+    let how = How { jobs: Some(jobs), skipped: Some(skipped), collected_only: false, t0 };
+    let failures = collect(&out, &plan, &run_errors, bench_failure, &how)?;
+    finish(&out, t0, &failures)
+}
 
-    let tables = write_tables(&out, &done, &unconverged)?;
+/// `orchestrator study --collect DIR`: tables, figures and report.md from the finished runs of
+/// the plan kept in DIR (`DIR/plan.json`).
+fn collect_only(dir: &Path, t0: std::time::Instant) -> anyhow::Result<ExitCode> {
+    let plan = match Plan::load(&plan_in(dir)) {
+        Ok(p) => p,
+        Err(e) => return Ok(bad_input(format!("--collect {}: {e} (the study's plan; `orchestrator study --plan` writes one, copy it there)", dir.display()))),
+    };
+    let bench_failure = (plan.bench && !dir.join("bench/results.csv").is_file()).then(|| "bench: not run (the plan asks for it; `orchestrator bench --out DIR/bench` runs it)".to_string());
+    let how = How { jobs: None, skipped: None, collected_only: true, t0 };
+    let failures = collect(dir, &plan, &BTreeMap::new(), bench_failure, &how)?;
+    let finished = plan.entries.len() - failures.iter().filter(|f| !f.starts_with("bench: ")).count();
+    eprintln!("collected {finished} of {} runs", plan.entries.len());
+    finish(dir, t0, &failures)
+}
+
+fn finish(out: &Path, t0: std::time::Instant, failures: &[String]) -> anyhow::Result<ExitCode> {
+    eprintln!("study done in {:.1} s: {}", t0.elapsed().as_secs_f64(), out.join("report.md").display());
+    if failures.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        eprintln!("{} failure(s):", failures.len());
+        for f in failures {
+            eprintln!("  {f}");
+        }
+        Ok(ExitCode::FAILURE)
+    }
+}
+
+/// How the study directory was made, for the report's first line.
+struct How {
+    /// Parallel jobs of the local runner (`None` when only collected).
+    jobs: Option<usize>,
+    /// Runs skipped as unchanged (`None` when only collected).
+    skipped: Option<usize>,
+    collected_only: bool,
+    t0: std::time::Instant,
+}
+
+/// Reads every finished run of `plan` in `out` and writes the tables, figures and report.md;
+/// returns the failures (unresolved, failed — `run_errors` by index — or unfinished runs, and
+/// `bench_failure`).
+fn collect(out: &Path, plan: &Plan, run_errors: &BTreeMap<usize, String>, bench_failure: Option<String>, how: &How) -> anyhow::Result<Vec<String>> {
+    let mut failures: Vec<String> = Vec::new();
+    let mut jobs: Vec<(Job, Option<RunResult>)> = Vec::new();
+    for e in &plan.entries {
+        if let Some(err) = run_errors.get(&e.index) {
+            failures.push(format!("{}: {err}", e.name));
+            continue;
+        }
+        let sc = match e.scenario() {
+            Ok(sc) => sc,
+            Err(err) => {
+                failures.push(format!("{}: {err}", e.name));
+                continue;
+            }
+        };
+        let paths = e.paths(out);
+        let rr = finished_run(&sc, e.key.as_deref().unwrap_or_default(), &paths);
+        if rr.is_none() {
+            failures.push(format!("{}: not finished ({} missing or not of this plan's key, or its MCAP or metrics missing)", e.name, paths.key.display()));
+        }
+        jobs.push((Job { run: e.run.clone(), scenario: sc, paths }, rr));
+    }
+    // The coupling monitor's verdict per run name (marked in the tables and the report).
+    let mut unconverged: Vec<String> = Vec::new();
+    let mut done: Vec<(&Job, Metrics)> = Vec::new();
+    for (j, rr) in &jobs {
+        let Some(rr) = rr else { continue };
+        if let Some(w) = rr.coupling.as_ref().and_then(|c| c.warning()) {
+            eprintln!("warning: {}: {w}", j.run.name);
+            unconverged.push(format!("{}: {w}", j.run.name));
+        }
+        if let Some(m) = rr.metrics {
+            done.push((j, m));
+        }
+    }
+    let bench_ok = plan.bench && bench_failure.is_none();
+    failures.extend(bench_failure);
+
+    let tables = write_tables(out, &done, &unconverged)?;
     let mut notes = Vec::new();
     if unconverged.is_empty() {
         notes.push("Coupling: the monitor (energy residual and spectral check, `orchestrator/src/coupling.rs`) judged every run converged (`coupling_converged` = yes in the tables).".to_string());
     } else {
         notes.push(format!("Coupling NOT converged in {} run(s) (`coupling_converged` = NO; their figures are coupling artefacts until re-run with a smaller step): {}", unconverged.len(), unconverged.join("; ")));
     }
-    let figures = match figures(&out, &done, &mut notes) {
+    let figures = match figures(out, &done, &mut notes) {
         Ok(f) => f,
         Err(e) => {
             failures.push(format!("plots: {e}"));
             Vec::new()
         }
     };
-    let wall = t0.elapsed().as_secs_f64();
-    write_report_md(&out, &a, &file, &tables, &figures, &notes, bench_ok, &failures, wall, skipped)?;
-    eprintln!("study done in {wall:.1} s: {}", out.join("report.md").display());
-    if failures.is_empty() {
-        Ok(ExitCode::SUCCESS)
-    } else {
-        eprintln!("{} failure(s):", failures.len());
-        for f in &failures {
-            eprintln!("  {f}");
-        }
-        Ok(ExitCode::FAILURE)
-    }
+    write_report_md(out, plan, how, &tables, &figures, &notes, bench_ok, &failures)?;
+    Ok(failures)
 }
 
 /// The three tables as CSV text and as Markdown.
@@ -393,20 +454,28 @@ fn figures(out: &Path, done: &[(&Job, Metrics)], notes: &mut Vec<String>) -> Res
 }
 
 #[allow(clippy::too_many_arguments)]
-fn write_report_md(out: &Path, a: &StudyArgs, file: &StudyFile, tables: &Tables, figs: &[Fig], notes: &[String], bench_ok: bool, failures: &[String], wall: f64, skipped: usize) -> anyhow::Result<()> {
+fn write_report_md(out: &Path, plan: &Plan, how: &How, tables: &Tables, figs: &[Fig], notes: &[String], bench_ok: bool, failures: &[String]) -> anyhow::Result<()> {
     let mut s = String::new();
     writeln!(s, "# Yaw damper study\n")?;
     let cmd = std::env::args().collect::<Vec<_>>().join(" ");
-    writeln!(
-        s,
-        "Command: `{cmd}`. {} co-simulation runs ({} skipped as unchanged){}, {} parallel job(s), {}; wall time {wall:.1} s on {}.\n",
-        file.runs.len(),
-        skipped,
-        if file.study.bench { " and the SPEC §1.3 bench" } else { "" },
-        a.jobs.unwrap_or_else(orchestrator::jobs::default_jobs),
-        if a.process.in_process { "in-process" } else { "four damper processes and one vehicle process per run" },
-        machine()
-    )?;
+    let wall = how.t0.elapsed().as_secs_f64();
+    let mode = if plan.mode.in_process() { "in-process" } else { "four damper processes and one vehicle process per run" };
+    let bench = if plan.bench { " and the SPEC §1.3 bench" } else { "" };
+    match (how.collected_only, how.jobs, how.skipped) {
+        (false, Some(jobs), Some(skipped)) => writeln!(
+            s,
+            "Command: `{cmd}`. {} co-simulation runs ({skipped} skipped as unchanged){bench}, {jobs} parallel job(s), {mode}; wall time {wall:.1} s on {}.\n",
+            plan.entries.len(),
+            machine()
+        )?,
+        _ => writeln!(
+            s,
+            "Command: `{cmd}`: collected from the finished runs of the plan `plan.json` ({}): {} co-simulation runs{bench}, {mode}, run by another runner (e.g. `python -m yawdamp_dask`); collecting took {wall:.1} s on {}.\n",
+            plan.study,
+            plan.entries.len(),
+            machine()
+        )?,
+    }
     if !failures.is_empty() {
         writeln!(s, "## Failures\n")?;
         for f in failures {

@@ -1,0 +1,50 @@
+//! `orchestrator run-plan FILE.json --index I --out DIR`: one entry of a run plan, run exactly as
+//! `orchestrator study` runs it (same outputs under `DIR/runs/`, same key). A finished entry with
+//! the same key is skipped (exit 0, prints `skipped`). The binaries must be those the plan's keys
+//! name (exit 2 otherwise: re-make the plan with these binaries).
+
+use crate::cli::RunPlanArgs;
+use crate::commands::{EXIT_INTERRUPTED, bad_input, stop_flag};
+use orchestrator::plan::{Plan, binaries_for, run_entry};
+use orchestrator::runner::RunOptions;
+use std::process::ExitCode;
+use std::sync::atomic::Ordering;
+
+pub fn run(a: RunPlanArgs) -> anyhow::Result<ExitCode> {
+    let t0 = std::time::Instant::now();
+    let plan = match Plan::load(&a.plan) {
+        Ok(p) => p,
+        Err(e) => return Ok(bad_input(e)),
+    };
+    let Some(entry) = plan.entries.get(a.index) else {
+        return Ok(bad_input(format!("--index {}: {} has {} entries", a.index, a.plan.display(), plan.entries.len())));
+    };
+    if let Some(e) = &entry.error {
+        eprintln!("error: entry {} `{}` did not resolve: {e}", a.index, entry.name);
+        return Ok(ExitCode::FAILURE);
+    }
+    match binaries_for(plan.mode, a.bin_dir.as_deref()) {
+        Ok(b) if b == plan.binaries => {}
+        Ok(b) => return Ok(bad_input(format!("the binaries differ from those the plan's keys name (plan: {:?}, here: {b:?}): make the plan with these binaries", plan.binaries))),
+        Err(e) => return Ok(bad_input(e)),
+    }
+    let stop = stop_flag();
+    let opts = RunOptions { in_process: plan.mode.in_process(), bin_dir: a.bin_dir.clone(), iox_prefix: a.iox_prefix.clone(), run_id: a.run_id.clone(), stop: stop.clone(), ..RunOptions::default() };
+    match run_entry(&plan, a.index, &a.out, &opts, a.force) {
+        Ok(r) if r.skipped => {
+            println!("entry {} `{}`: skipped (finished, same key)", a.index, entry.name);
+            Ok(ExitCode::SUCCESS)
+        }
+        Ok(r) => {
+            if let Some(w) = r.coupling.as_ref().and_then(|c| c.warning()) {
+                eprintln!("warning: {}: {w}", entry.name);
+            }
+            println!("entry {} `{}`: done in {:.1} s", a.index, entry.name, t0.elapsed().as_secs_f64());
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(e) => {
+            eprintln!("error: entry {} `{}`: {e}", a.index, entry.name);
+            Ok(if stop.load(Ordering::SeqCst) { ExitCode::from(EXIT_INTERRUPTED) } else { ExitCode::FAILURE })
+        }
+    }
+}

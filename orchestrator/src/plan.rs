@@ -1,0 +1,242 @@
+//! Run plans: the fully resolved list of runs of a study (`orchestrator study --plan FILE.json`),
+//! each entry runnable on its own (`orchestrator run-plan FILE.json --index I --out DIR`) exactly
+//! as the study runs it, and collected afterwards (`orchestrator study --collect DIR`).
+//!
+//! An entry holds the study run as written (its damper, wheel–rail, boss-height and duration
+//! overrides), the resolved scenario as TOML (every parameter, defaults included), the mode, the
+//! output paths relative to the study directory and the skip key (`<name>.key`: digest of the
+//! resolved scenario, the mode and the binaries). An entry whose scenario does not resolve keeps
+//! the error instead: it is a failed run of the study.
+
+use crate::runner::RunOptions;
+use crate::scenario::Scenario;
+use crate::study::{RunPaths, RunResult, StudyFile, StudyRun, binaries_signature, run_key, run_one};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The `format` field of a plan file.
+pub const PLAN_FORMAT: &str = "yawdamp-plan/1";
+
+/// The name of the plan a study keeps in its output directory (read by `--collect`).
+pub const PLAN_IN_OUT_DIR: &str = "plan.json";
+
+/// How an entry's co-simulation runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Every model inside the orchestrator process.
+    InProcess,
+    /// Four damper processes and one vehicle process over iceoryx2.
+    MultiProcess,
+}
+
+impl Mode {
+    pub fn in_process(self) -> bool {
+        self == Mode::InProcess
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::InProcess => "in-process",
+            Mode::MultiProcess => "multi-process",
+        }
+    }
+}
+
+/// Output files of an entry, relative to the study's output directory.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanOutputs {
+    pub mcap: String,
+    pub metrics: String,
+    pub key: String,
+}
+
+/// One run of a plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanEntry {
+    pub index: usize,
+    pub name: String,
+    /// The study run as written: its table, scenario source and overrides.
+    pub run: StudyRun,
+    pub mode: Mode,
+    /// The resolved scenario (TOML, every parameter); `None` when it did not resolve.
+    pub scenario: Option<String>,
+    /// Why the scenario did not resolve.
+    pub error: Option<String>,
+    pub outputs: PlanOutputs,
+    /// The content of the entry's key file once it has run; `None` when it did not resolve.
+    pub key: Option<String>,
+}
+
+/// A run plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Plan {
+    pub format: String,
+    /// Where the study came from (its file, or the embedded default).
+    pub study: String,
+    /// The study asks for the SPEC §1.3 bench (run by the local `study` into `bench/`; not a plan entry).
+    pub bench: bool,
+    pub mode: Mode,
+    /// The binaries' signature the keys hold (size and modification time of each executable).
+    pub binaries: String,
+    pub entries: Vec<PlanEntry>,
+}
+
+/// The signature of the binaries a run in `mode` uses: the orchestrator alone in-process, the
+/// orchestrator, damper-proc and vehicle-proc otherwise.
+pub fn binaries_for(mode: Mode, bin_dir: Option<&Path>) -> Result<String, String> {
+    match mode {
+        Mode::InProcess => {
+            let m = std::env::current_exe().and_then(std::fs::metadata).map_err(|e| format!("current executable: {e}"))?;
+            let mtime = m.modified().ok().and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok()).map_or(0, |d| d.as_nanos());
+            Ok(format!("orchestrator size={} mtime_ns={mtime}\n", m.len()))
+        }
+        Mode::MultiProcess => binaries_signature(bin_dir),
+    }
+}
+
+fn rel(p: &Path, out: &Path) -> String {
+    p.strip_prefix(out).unwrap_or(p).to_string_lossy().into_owned()
+}
+
+impl Plan {
+    /// Resolves every run of `file` (scenario paths relative to `base`).
+    pub fn build(file: &StudyFile, base: &Path, study: &str, mode: Mode, binaries: &str) -> Plan {
+        let out = Path::new("");
+        let entries = file
+            .runs
+            .iter()
+            .enumerate()
+            .map(|(index, r)| {
+                let p = RunPaths::new(out, &r.name);
+                let outputs = PlanOutputs { mcap: rel(&p.mcap, out), metrics: rel(&p.metrics, out), key: rel(&p.key, out) };
+                let (scenario, error, key) = match r.resolve(base) {
+                    Ok(sc) => {
+                        let key = run_key(&sc, mode.in_process(), binaries);
+                        (Some(sc.to_toml()), None, Some(key))
+                    }
+                    Err(e) => (None, Some(e), None),
+                };
+                PlanEntry { index, name: r.name.clone(), run: r.clone(), mode, scenario, error, outputs, key }
+            })
+            .collect();
+        Plan { format: PLAN_FORMAT.into(), study: study.into(), bench: file.study.bench, mode, binaries: binaries.into(), entries }
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
+    }
+
+    pub fn parse(text: &str, file: &str) -> Result<Plan, String> {
+        let p: Plan = serde_json::from_str(text).map_err(|e| format!("{file}: {e}"))?;
+        if p.format != PLAN_FORMAT {
+            return Err(format!("{file}: format = {:?}: this orchestrator reads {PLAN_FORMAT:?}", p.format));
+        }
+        for (i, e) in p.entries.iter().enumerate() {
+            if e.index != i {
+                return Err(format!("{file}: entries[{i}].index = {}: must be {i}", e.index));
+            }
+            if e.scenario.is_some() == e.error.is_some() || e.scenario.is_some() != e.key.is_some() {
+                return Err(format!("{file}: entries[{i}] ({}): needs either `scenario` and `key`, or `error`", e.name));
+            }
+            if e.mode != p.mode {
+                return Err(format!("{file}: entries[{i}].mode = {}: the plan's mode is {}", e.mode.name(), p.mode.name()));
+            }
+            let expected = RunPaths::new(Path::new(""), &e.name);
+            if e.outputs.mcap != rel(&expected.mcap, Path::new("")) || e.outputs.metrics != rel(&expected.metrics, Path::new("")) || e.outputs.key != rel(&expected.key, Path::new("")) {
+                return Err(format!("{file}: entries[{i}].outputs = {:?}: must be runs/{}.{{mcap,metrics.json,key}}", e.outputs, e.name));
+            }
+        }
+        Ok(p)
+    }
+
+    pub fn load(path: &Path) -> Result<Plan, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        Self::parse(&text, &path.display().to_string())
+    }
+}
+
+impl PlanEntry {
+    /// The entry's resolved scenario, parsed back from the plan.
+    pub fn scenario(&self) -> Result<Scenario, String> {
+        match (&self.scenario, &self.error) {
+            (Some(t), _) => Scenario::parse(t, &format!("<plan entry {} `{}`>", self.index, self.name)).map_err(|e| e.to_string()),
+            (None, Some(e)) => Err(e.clone()),
+            (None, None) => Err(format!("plan entry {} `{}`: no scenario", self.index, self.name)),
+        }
+    }
+
+    pub fn paths(&self, out: &Path) -> RunPaths {
+        RunPaths::new(out, &self.name)
+    }
+
+    /// The entry's outputs in `out` are those of a finished run with this entry's key.
+    pub fn finished(&self, out: &Path) -> bool {
+        let p = self.paths(out);
+        self.key.is_some() && std::fs::read_to_string(&p.key).ok() == self.key && p.mcap.is_file()
+    }
+}
+
+/// Runs entry `index` of `plan` into `out` (skipped when its outputs and key are there, unless
+/// `force`). `opts.in_process` is taken from the plan.
+pub fn run_entry(plan: &Plan, index: usize, out: &Path, opts: &RunOptions, force: bool) -> Result<RunResult, String> {
+    let e = plan.entries.get(index).ok_or_else(|| format!("--index {index}: the plan has {} entries", plan.entries.len()))?;
+    let sc = e.scenario()?;
+    let key = e.key.as_deref().ok_or_else(|| format!("plan entry {index} `{}`: no key", e.name))?;
+    let paths = e.paths(out);
+    if let Some(dir) = paths.mcap.parent() {
+        std::fs::create_dir_all(dir).map_err(|err| format!("{}: {err}", dir.display()))?;
+    }
+    let mut opts = opts.clone();
+    opts.in_process = e.mode.in_process();
+    run_one(&sc, key, &paths, &opts, force)
+}
+
+/// The plan's path inside a study directory.
+pub fn plan_in(out: &Path) -> PathBuf {
+    out.join(PLAN_IN_OUT_DIR)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Validated against the study file itself: every run of the embedded default study is an
+    /// entry, in order, whose scenario parses back to the resolved one (same TOML, so the same
+    /// key), and the JSON round-trips.
+    #[test]
+    fn the_default_study_plans_every_run_and_round_trips() {
+        let f = StudyFile::default_study();
+        let plan = Plan::build(&f, Path::new("."), "<embedded default study>", Mode::InProcess, "orchestrator size=1 mtime_ns=2\n");
+        assert_eq!(plan.entries.len(), f.runs.len());
+        for (i, (e, r)) in plan.entries.iter().zip(&f.runs).enumerate() {
+            assert_eq!((e.index, &e.name, &e.run), (i, &r.name, r));
+            let sc = r.resolve(Path::new(".")).unwrap();
+            let back = e.scenario().unwrap();
+            assert_eq!(back.to_toml(), sc.to_toml(), "{}", e.name);
+            assert_eq!(e.key.as_deref(), Some(run_key(&back, true, "orchestrator size=1 mtime_ns=2\n").as_str()));
+            assert_eq!(e.outputs.mcap, format!("runs/{}.mcap", r.name));
+        }
+        let again = Plan::parse(&plan.to_json(), "x.json").unwrap();
+        assert_eq!(again, plan);
+    }
+
+    #[test]
+    fn a_run_that_does_not_resolve_keeps_its_error_and_bad_plans_are_named() {
+        let f = StudyFile::parse("[[runs]]\nname = \"a\"\nscenario = \"nope.toml\"\n", "x.toml").unwrap();
+        let plan = Plan::build(&f, Path::new("/nonexistent"), "x.toml", Mode::MultiProcess, "");
+        assert!(plan.entries[0].error.as_deref().unwrap().contains("nope.toml"));
+        assert!(plan.entries[0].scenario().unwrap_err().contains("nope.toml"));
+        let mut bad = plan.clone();
+        bad.format = "other/9".into();
+        assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().contains("format = \"other/9\""));
+        let mut bad = plan.clone();
+        bad.entries[0].outputs.mcap = "../../etc/x.mcap".into();
+        assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().contains("entries[0].outputs"));
+        let mut bad = plan;
+        bad.entries[0].index = 3;
+        assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().contains("entries[0].index = 3"));
+    }
+}

@@ -1,0 +1,169 @@
+"""Submits the entries of a run plan as dask.distributed tasks and collects the study."""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+from typing import Callable, Optional
+
+#: The plan format this package reads (the orchestrator's ``PLAN_FORMAT``).
+PLAN_FORMAT = "yawdamp-plan/1"
+
+
+class EntryFailed(RuntimeError):
+    """``orchestrator run-plan`` exited non-zero (the task fails; Dask retries it)."""
+
+
+def load_plan(path) -> dict:
+    """The plan JSON, its format checked."""
+    with open(path, encoding="utf-8") as f:
+        plan = json.load(f)
+    if plan.get("format") != PLAN_FORMAT:
+        raise ValueError(f"{path}: format = {plan.get('format')!r}: this package reads {PLAN_FORMAT!r}")
+    return plan
+
+
+def _kill_me_with_parent(parent_pid: int) -> Callable[[], None]:
+    """A ``preexec_fn`` that makes the kernel SIGKILL the orchestrator when the worker that
+    started it dies (Linux ``PR_SET_PDEATHSIG``), so that a lost worker's run does not go on
+    writing the files its retry on another worker writes. Elsewhere it does nothing."""
+
+    def f() -> None:
+        if sys.platform.startswith("linux"):
+            try:
+                libc = ctypes.CDLL(None, use_errno=True)
+                libc.prctl(1, 9, 0, 0, 0)  # PR_SET_PDEATHSIG = 1, SIGKILL = 9
+            except (OSError, AttributeError):
+                return
+            if os.getppid() != parent_pid:  # the worker died before prctl
+                os._exit(1)
+
+    return f
+
+
+def _worker_name() -> str:
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().name)
+    except (ImportError, ValueError):
+        return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def run_entry(
+    orchestrator: str,
+    plan: str,
+    index: int,
+    out: str,
+    run_id: str,
+    iox_prefix: str,
+    bin_dir: Optional[str] = None,
+    force: bool = False,
+) -> dict:
+    """Runs entry ``index`` of ``plan`` into ``out`` with ``orchestrator run-plan`` (the task body).
+
+    Every execution has its own run id and iceoryx2 prefix (``run_id``/``iox_prefix`` followed
+    by a random token), also a retry of the same entry. Returns the entry's index, status
+    (``done`` or ``skipped``), wall seconds and the worker; raises :class:`EntryFailed` with the
+    end of the orchestrator's stderr when it exits non-zero.
+    """
+    token = uuid.uuid4().hex[:6]
+    cmd = [
+        orchestrator, "run-plan", plan, "--index", str(index), "--out", out,
+        "--run-id", f"{run_id}-e{index}-{token}", "--iox-prefix", f"{iox_prefix}{token}e{index}_",
+    ]
+    if bin_dir:
+        cmd += ["--bin-dir", bin_dir]
+    if force:
+        cmd.append("--force")
+    t0 = time.monotonic()
+    p = subprocess.run(
+        cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True, preexec_fn=_kill_me_with_parent(os.getpid())
+    )
+    seconds = time.monotonic() - t0
+    if p.returncode != 0:
+        tail = "\n".join(p.stderr.strip().splitlines()[-5:])
+        raise EntryFailed(f"entry {index}: `{' '.join(cmd)}` exited with {p.returncode}: {tail}")
+    status = "skipped" if "skipped" in p.stdout else "done"
+    return {"index": index, "status": status, "seconds": seconds, "worker": _worker_name()}
+
+
+def run_plan(
+    plan_path,
+    out,
+    client,
+    orchestrator: str,
+    retries: int = 3,
+    run_id: Optional[str] = None,
+    iox_prefix: str = "yd",
+    bin_dir: Optional[str] = None,
+    force: bool = False,
+    collect: bool = True,
+    log: Callable[[str], None] = print,
+) -> int:
+    """Runs every entry of the plan on ``client``'s cluster, then ``orchestrator study
+    --collect out``. Returns the exit status: 0 when every entry finished and the collect
+    succeeded, 1 otherwise.
+
+    ``out`` must be a directory every worker sees at the same path (a shared file system on a
+    cluster). The plan is copied to ``out/plan.json`` (the copy the workers read and the collect
+    uses). A finished entry (same key) is skipped by ``run-plan``, so re-submitting a plan runs
+    only what is missing. A task whose worker dies is re-run by the scheduler on another worker;
+    a task that fails is retried ``retries`` times.
+    """
+    t0 = time.monotonic()
+    orchestrator = str(Path(orchestrator).resolve())
+    out_dir = Path(out).resolve()
+    (out_dir / "runs").mkdir(parents=True, exist_ok=True)
+    plan = load_plan(plan_path)
+    shared_plan = out_dir / "plan.json"
+    if Path(plan_path).resolve() != shared_plan:
+        shutil.copyfile(plan_path, shared_plan)
+    run_id = run_id or f"dask{uuid.uuid4().hex[:8]}"
+    entries = plan["entries"]
+    failures = []
+    futures = []
+    by_key = {}
+    from distributed import as_completed
+
+    for e in entries:
+        if e.get("error"):
+            failures.append(f"{e['name']}: {e['error']}")
+            continue
+        f = client.submit(
+            run_entry, orchestrator, str(shared_plan), e["index"], str(out_dir), run_id, iox_prefix, bin_dir, force,
+            key=f"yawdamp-{run_id}-entry-{e['index']}", retries=retries, pure=False,
+        )
+        futures.append(f)
+        by_key[f.key] = e
+    n = len(entries)
+    log(f"yawdamp_dask: {len(futures)} of {n} entries submitted ({len(failures)} unresolved) to {client.scheduler.address} -> {out_dir}")
+    counts = {"done": 0, "skipped": 0}
+    k = len(failures)
+    for f in as_completed(futures):
+        e = by_key[f.key]
+        k += 1
+        try:
+            r = f.result()
+            counts[r["status"]] += 1
+            log(f"[{k}/{n}] {e['name']}: {r['status']} in {r['seconds']:.1f} s on {r['worker']}")
+        except Exception as exc:  # the task failed after its retries, or the scheduler gave up on it
+            failures.append(f"{e['name']}: {exc}")
+            log(f"[{k}/{n}] {e['name']}: FAILED: {exc}")
+    log(f"runs: {counts['done']} run, {counts['skipped']} skipped (finished, same key), {len(failures)} failed, {time.monotonic() - t0:.1f} s")
+    for fl in failures:
+        log(f"  failed: {fl}")
+    status = 1 if failures else 0
+    if collect:
+        c = subprocess.run([orchestrator, "study", "--collect", str(out_dir)], stdin=subprocess.DEVNULL)
+        status = status or (0 if c.returncode == 0 else 1)
+    return status
+

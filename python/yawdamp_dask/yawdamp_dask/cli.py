@@ -26,6 +26,7 @@ def main(argv=None) -> int:
     ap.add_argument("--retries", type=int, default=3, help="retries of a failed task (default 3); a task of a lost worker is re-run by the scheduler")
     ap.add_argument("--run-id", help="base of the per-task run ids (default: generated)")
     ap.add_argument("--iox-prefix", default="yd", help="base of the per-task iceoryx2 prefixes (default: yd)")
+    ap.add_argument("--min-workers", type=int, default=0, metavar="N", help="wait (up to 10 min) for N workers before submitting")
     ap.add_argument("--force", action="store_true", help="redo finished entries")
     ap.add_argument("--no-collect", action="store_true", help="do not run `orchestrator study --collect` at the end")
     a = ap.parse_args(argv)
@@ -47,6 +48,8 @@ def main(argv=None) -> int:
         cluster = LocalCluster(n_workers=a.local or os.cpu_count() or 1, threads_per_worker=1, processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
+        if a.min_workers > 0:
+            client.wait_for_workers(a.min_workers, timeout=600)
         return run_plan(
             a.plan, a.out, client, orch, retries=a.retries, run_id=a.run_id, iox_prefix=a.iox_prefix,
             bin_dir=a.bin_dir, force=a.force, collect=not a.no_collect,

@@ -76,7 +76,7 @@ pub struct Plan {
     pub format: String,
     /// Where the study came from (its file, or the embedded default).
     pub study: String,
-    /// The study asks for the SPEC §1.3 bench (run by the local `study` into `bench/`; not a plan entry).
+    /// The study asks for the SPEC §1.3 bench (not a plan entry: the local `study` and `yawdamp_dask` run it into `bench/`).
     pub bench: bool,
     pub mode: Mode,
     /// The binaries' signature the keys hold (size and modification time of each executable).

@@ -71,7 +71,7 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
             return Ok(bad_input(format!("--plan {}: {e}", p.display())));
         }
         let unresolved = plan.entries.iter().filter(|e| e.error.is_some()).count();
-        eprintln!("plan: {} entries ({unresolved} unresolved), {}{} -> {}", plan.entries.len(), mode.name(), if plan.bench { "; the bench is not a plan entry (the local study runs it)" } else { "" }, p.display());
+        eprintln!("plan: {} entries ({unresolved} unresolved), {}{} -> {}", plan.entries.len(), mode.name(), if plan.bench { "; the bench is not a plan entry (the local study and yawdamp_dask run it into bench/)" } else { "" }, p.display());
         return Ok(ExitCode::SUCCESS);
     }
     let out = a.out.clone();

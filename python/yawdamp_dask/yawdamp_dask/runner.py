@@ -72,8 +72,9 @@ def run_entry(
 
     Every execution has its own run id and iceoryx2 prefix (``run_id``/``iox_prefix`` followed
     by a random token), also a retry of the same entry. Returns the entry's index, status
-    (``done`` or ``skipped``), wall seconds and the worker; raises :class:`EntryFailed` with the
-    end of the orchestrator's stderr when it exits non-zero.
+    (``done``, ``skipped``, or ``refused`` with ``error`` for bad input, exit 2, which a retry
+    would not change), wall seconds and the worker; raises :class:`EntryFailed` (retried) with
+    the end of the orchestrator's stderr for any other non-zero exit.
     """
     token = uuid.uuid4().hex[:6]
     cmd = [
@@ -89,11 +90,31 @@ def run_entry(
         cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True, preexec_fn=_kill_me_with_parent(os.getpid())
     )
     seconds = time.monotonic() - t0
+    tail = "\n".join(p.stderr.strip().splitlines()[-5:])
+    if p.returncode == 2:
+        # Bad input (e.g. the plan names other binaries): the same on every retry, not retried.
+        return {"index": index, "status": "refused", "error": f"`{' '.join(cmd)}` exited with 2: {tail}", "seconds": seconds, "worker": _worker_name()}
     if p.returncode != 0:
-        tail = "\n".join(p.stderr.strip().splitlines()[-5:])
         raise EntryFailed(f"entry {index}: `{' '.join(cmd)}` exited with {p.returncode}: {tail}")
     status = "skipped" if "skipped" in p.stdout else "done"
     return {"index": index, "status": status, "seconds": seconds, "worker": _worker_name()}
+
+
+def run_bench(orchestrator: str, out: str, in_process: bool, iox_prefix: str, bin_dir: Optional[str] = None) -> dict:
+    """Runs the default bench (SPEC §1.3) into ``out/bench`` as the local study does (the task
+    body of a plan whose study asks for it)."""
+    token = uuid.uuid4().hex[:6]
+    cmd = [orchestrator, "bench", "--out", str(Path(out) / "bench"), "--jobs", "1", "--iox-prefix", f"{iox_prefix}{token}b_"]
+    if in_process:
+        cmd.append("--in-process")
+    if bin_dir:
+        cmd += ["--bin-dir", bin_dir]
+    t0 = time.monotonic()
+    p = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True, preexec_fn=_kill_me_with_parent(os.getpid()))
+    if p.returncode != 0:
+        tail = "\n".join(p.stderr.strip().splitlines()[-5:])
+        raise EntryFailed(f"bench: `{' '.join(cmd)}` exited with {p.returncode}: {tail}")
+    return {"index": None, "status": "done", "seconds": time.monotonic() - t0, "worker": _worker_name()}
 
 
 def run_plan(
@@ -144,8 +165,18 @@ def run_plan(
         )
         futures.append(f)
         by_key[f.key] = e
-    n = len(entries)
-    log(f"yawdamp_dask: {len(futures)} of {n} entries submitted ({len(failures)} unresolved) to {client.scheduler.address} -> {out_dir}")
+    # The bench is not a plan entry (it has no key): one task when the study asks for it and
+    # `out/bench/results.csv` is not there yet (or with force).
+    bench_task = bool(plan.get("bench")) and (force or not (out_dir / "bench" / "results.csv").is_file())
+    if bench_task:
+        f = client.submit(
+            run_bench, orchestrator, str(out_dir), plan["mode"] == "in-process", iox_prefix, bin_dir,
+            key=f"yawdamp-{run_id}-bench", retries=retries, pure=False,
+        )
+        futures.append(f)
+        by_key[f.key] = {"name": "bench"}
+    n = len(entries) + bench_task
+    log(f"yawdamp_dask: {len(futures) - bench_task} of {len(entries)} entries submitted ({len(failures)} unresolved){' and the bench' if bench_task else ''} to {client.scheduler.address} -> {out_dir}")
     counts = {"done": 0, "skipped": 0}
     k = len(failures)
     for f in as_completed(futures):
@@ -153,7 +184,12 @@ def run_plan(
         k += 1
         try:
             r = f.result()
-            counts[r["status"]] += 1
+            if r["status"] == "refused":
+                failures.append(f"{e['name']}: {r['error']}")
+                log(f"[{k}/{n}] {e['name']}: REFUSED: {r['error']}")
+                continue
+            if r["index"] is not None:
+                counts[r["status"]] += 1
             log(f"[{k}/{n}] {e['name']}: {r['status']} in {r['seconds']:.1f} s on {r['worker']}")
         except Exception as exc:  # the task failed after its retries, or the scheduler gave up on it
             failures.append(f"{e['name']}: {exc}")

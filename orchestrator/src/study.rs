@@ -15,6 +15,9 @@
 //! wheel_rail = "low"                  # optional
 //! boss_height_mm = 1.4                # optional, FSD dampers only
 //! duration_s = 2.0                    # optional
+//! # optional: any numeric damper parameter, by its path in the damper's table (as
+//! # `run --print-scenario` writes it), set at every position (design sweeps)
+//! damper_params = { "fsd_rebound.spring_preload_n" = 80.0 }
 //! ```
 
 use crate::mcap_log::McapLogger;
@@ -91,6 +94,25 @@ pub struct StudyRun {
     /// Simulated duration, s.
     #[serde(default)]
     pub duration_s: Option<f64>,
+    /// Numeric damper parameters by their dotted path in the damper's TOML table (e.g.
+    /// `fsd_rebound.boss_height_m`, in the parameter's own unit), set at every position after
+    /// `damper` and `boss_height_mm`; a path the damper does not have is refused.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub damper_params: std::collections::BTreeMap<String, f64>,
+}
+
+/// `cfg` with the numeric parameter at `path` (dotted, in its serialized table) set to `value`.
+pub fn set_damper_param(cfg: &DamperConfig, path: &str, value: f64) -> Result<DamperConfig, String> {
+    let mut v = toml::Value::try_from(cfg).map_err(|e| e.to_string())?;
+    let mut at = &mut v;
+    for part in path.split('.') {
+        at = at.get_mut(part).ok_or_else(|| format!("the `{}` damper has no parameter `{path}`", cfg.model_name()))?;
+    }
+    match at {
+        toml::Value::Float(_) | toml::Value::Integer(_) => *at = toml::Value::Float(value),
+        other => return Err(format!("`{path}` of the `{}` damper is {}, not a number", cfg.model_name(), other.type_str())),
+    }
+    v.try_into::<DamperConfig>().map_err(|e| format!("`{path}` = {value}: {e}"))
 }
 
 /// Errors of a study file; each names the file, the field and the value.
@@ -168,6 +190,14 @@ impl StudyRun {
                     }
                     other => return Err(format!("{} = {h}: the damper at {pos} is `{}`, not `fsd`", field("boss_height_mm"), other.model_name())),
                 }
+            }
+        }
+        for (path, value) in &self.damper_params {
+            if sc.dampers.is_empty() {
+                return Err(format!("{} = {value}: no dampers", field(&format!("damper_params.{path}"))));
+            }
+            for d in sc.dampers.values_mut() {
+                *d = set_damper_param(d, path, *value).map_err(|e| format!("{}: {e}", field("damper_params")))?;
             }
         }
         if let Some(d) = self.duration_s {
@@ -310,6 +340,35 @@ mod tests {
                 assert_eq!(p.fsd_compression.boss_height_m, h * 1e-3);
             }
         }
+    }
+
+    /// Validated against the parameter structs: a dotted path sets exactly that field at every
+    /// position (the other fields unchanged), an unknown path or a non-numeric one is refused,
+    /// and an out-of-range value fails the scenario's validation.
+    #[test]
+    fn damper_params_set_any_numeric_damper_parameter() {
+        let s = StudyFile::parse(
+            "[[runs]]\nname = \"a\"\nscenario = \"s_curve\"\ndamper = \"fsd\"\ndamper_params = { \"fsd_rebound.boss_height_m\" = 0.0017, \"fsd_compression.boss_height_m\" = 0.0013 }\n",
+            "x.toml",
+        )
+        .unwrap();
+        let sc = s.runs[0].resolve(Path::new(".")).unwrap();
+        let Some(DamperConfig::Fsd(reference)) = DamperConfig::from_name("fsd") else { panic!() };
+        for pos in schemas::Position::ALL {
+            let Some(DamperConfig::Fsd(p)) = sc.damper(pos) else { panic!("{pos:?}") };
+            assert_eq!((p.fsd_rebound.boss_height_m, p.fsd_compression.boss_height_m), (0.0017, 0.0013));
+            let mut q = p.clone();
+            q.fsd_rebound.boss_height_m = reference.fsd_rebound.boss_height_m;
+            q.fsd_compression.boss_height_m = reference.fsd_compression.boss_height_m;
+            assert_eq!(q, reference, "only the two boss heights changed");
+        }
+        let bad = |params: &str| {
+            let s = StudyFile::parse(&format!("[[runs]]\nname = \"a\"\nscenario = \"s_curve\"\ndamper = \"fsd\"\ndamper_params = {{ {params} }}\n"), "x.toml").unwrap();
+            s.runs[0].resolve(Path::new(".")).unwrap_err()
+        };
+        assert!(bad("\"fsd_rebound.boss_hieght_m\" = 0.001").contains("no parameter `fsd_rebound.boss_hieght_m`"));
+        assert!(bad("\"fsd_rebound\" = 0.001").contains("not a number"));
+        assert!(bad("\"fsd_rebound.boss_height_m\" = -1.0").contains("boss_height_m"));
     }
 
     #[test]

@@ -290,3 +290,43 @@ fn resubmitting_a_plan_runs_only_what_is_missing() {
     drop(procs);
     run.assert_clean();
 }
+
+/// Design sweeps (`python -m yawdamp_dask.sweep`): its unit tests (grid and Latin hypercube
+/// against their definitions), and a 4-design LHS over the FSD boss height (both valves) and the
+/// rebound valve's spring preload on two scenarios planned by the orchestrator: 8 entries, each
+/// resolved scenario holding the design's values (checked against designs.csv) at every position.
+#[test]
+fn a_design_sweep_becomes_a_study_whose_plan_holds_each_designs_parameters() {
+    let Some(py) = tests::python() else { return };
+    let o = output_within(py_cmd(&py, &["-m", "unittest", "discover", "-s", repo().join("python/yawdamp_dask/tests").to_str().unwrap(), "-p", "test_*.py"]), Duration::from_secs(60));
+    assert!(o.status.success(), "{}", text(&o));
+    let run = TestRun::new("sweep");
+    let sweep = run.scenario(
+        "sweep.toml",
+        "[sweep]\nmethod = \"lhs\"\nsamples = 4\nseed = 3\ndamper = \"fsd\"\nduration_s = 1.0\n\n\
+         [[scenarios]]\nname = \"low\"\nscenario = \"straight_low_conicity\"\n\n\
+         [[scenarios]]\nname = \"high\"\nscenario = \"straight_high_conicity\"\nwheel_rail = \"high\"\n\n\
+         [parameters.h_c]\npaths = [\"fsd_rebound.boss_height_m\", \"fsd_compression.boss_height_m\"]\nmin = 0.0006\nmax = 0.0026\n\n\
+         [parameters.f_pre]\npaths = [\"fsd_rebound.spring_preload_n\"]\nmin = 40.0\nmax = 80.0\n",
+    );
+    let study = run.path("sweep/study.toml");
+    let o = output_within(py_cmd(&py, &["-m", "yawdamp_dask.sweep", sweep.to_str().unwrap(), "--study", study.to_str().unwrap()]), Duration::from_secs(30));
+    assert!(o.status.success(), "{}", text(&o));
+    let designs: Vec<Vec<f64>> = std::fs::read_to_string(run.path("sweep/designs.csv")).unwrap().lines().skip(1).map(|l| l.split(',').skip(1).map(|v| v.parse().unwrap()).collect()).collect();
+    assert_eq!(designs.len(), 4);
+    let plan = make_plan(&run, &study);
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    let entries = v["entries"].as_array().unwrap();
+    assert_eq!(entries.len(), 8);
+    for e in entries {
+        assert!(e["error"].is_null(), "{e}");
+        let name = e["name"].as_str().unwrap();
+        let d: usize = name[1..4].parse().unwrap();
+        let sc = orchestrator::Scenario::parse(e["scenario"].as_str().unwrap(), name).unwrap();
+        for pos in schemas::Position::ALL {
+            let Some(damper_proc::DamperConfig::Fsd(p)) = sc.damper(pos) else { panic!("{name}: {pos:?} not fsd") };
+            assert_eq!((p.fsd_rebound.boss_height_m, p.fsd_compression.boss_height_m, p.fsd_rebound.spring_preload_n), (designs[d][0], designs[d][0], designs[d][1]), "{name}");
+        }
+    }
+    run.assert_clean();
+}

@@ -15,6 +15,9 @@
 //! wheel_rail = "low"                  # optional
 //! boss_height_mm = 1.4                # optional, FSD dampers only
 //! duration_s = 2.0                    # optional
+//! # optional: any numeric damper parameter, by its path in the damper's table (as
+//! # `run --print-scenario` writes it), set at every position (design sweeps)
+//! damper_params = { "fsd_rebound.spring_preload_n" = 80.0 }
 //! ```
 
 use crate::mcap_log::McapLogger;
@@ -91,6 +94,25 @@ pub struct StudyRun {
     /// Simulated duration, s.
     #[serde(default)]
     pub duration_s: Option<f64>,
+    /// Numeric damper parameters by their dotted path in the damper's TOML table (e.g.
+    /// `fsd_rebound.boss_height_m`, in the parameter's own unit), set at every position after
+    /// `damper` and `boss_height_mm`; a path the damper does not have is refused.
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub damper_params: std::collections::BTreeMap<String, f64>,
+}
+
+/// `cfg` with the numeric parameter at `path` (dotted, in its serialized table) set to `value`.
+pub fn set_damper_param(cfg: &DamperConfig, path: &str, value: f64) -> Result<DamperConfig, String> {
+    let mut v = toml::Value::try_from(cfg).map_err(|e| e.to_string())?;
+    let mut at = &mut v;
+    for part in path.split('.') {
+        at = at.get_mut(part).ok_or_else(|| format!("the `{}` damper has no parameter `{path}`", cfg.model_name()))?;
+    }
+    match at {
+        toml::Value::Float(_) | toml::Value::Integer(_) => *at = toml::Value::Float(value),
+        other => return Err(format!("`{path}` of the `{}` damper is {}, not a number", cfg.model_name(), other.type_str())),
+    }
+    v.try_into::<DamperConfig>().map_err(|e| format!("`{path}` = {value}: {e}"))
 }
 
 /// Errors of a study file; each names the file, the field and the value.
@@ -170,6 +192,14 @@ impl StudyRun {
                 }
             }
         }
+        for (path, value) in &self.damper_params {
+            if sc.dampers.is_empty() {
+                return Err(format!("{} = {value}: no dampers", field(&format!("damper_params.{path}"))));
+            }
+            for d in sc.dampers.values_mut() {
+                *d = set_damper_param(d, path, *value).map_err(|e| format!("{}: {e}", field("damper_params")))?;
+            }
+        }
         if let Some(d) = self.duration_s {
             sc.run.duration_s = d;
         }
@@ -218,26 +248,45 @@ impl RunPaths {
 /// The result of one study run.
 #[derive(Debug, Clone)]
 pub struct RunResult {
-    pub metrics: Metrics,
-    /// The coupling monitor's verdict (`None` for a skipped run whose file predates it).
+    /// The ride and safety metrics (`None` for a vehicle without them, the test bogie: such a
+    /// run writes no metrics JSON).
+    pub metrics: Option<Metrics>,
+    /// The coupling monitor's verdict (`None` for a skipped run whose file predates it, or
+    /// without metrics JSON).
     pub coupling: Option<crate::coupling::CouplingSummary>,
     /// The run was skipped: its key matched and its outputs were present.
     pub skipped: bool,
 }
 
-/// Runs one resolved scenario unless its key file matches (and `force` is off).
+/// The scenario's vehicle has ride and safety metrics (the locomotive).
+pub fn has_metrics(sc: &Scenario) -> bool {
+    matches!(sc.vehicle, VehicleConfig::Locomotive(_))
+}
+
+/// The finished outputs of a run with this key, if there are: the key file matches, the MCAP is
+/// there and, for a vehicle with metrics, the metrics JSON reads.
+pub fn finished_run(sc: &Scenario, key: &str, paths: &RunPaths) -> Option<RunResult> {
+    if std::fs::read_to_string(&paths.key).ok().as_deref() != Some(key) || !paths.mcap.is_file() {
+        return None;
+    }
+    if !has_metrics(sc) {
+        return Some(RunResult { metrics: None, coupling: None, skipped: true });
+    }
+    let text = std::fs::read_to_string(&paths.metrics).ok()?;
+    let m = serde_json::from_str::<MetricsFile>(&text).ok()?;
+    Some(RunResult { metrics: Some(m.metrics), coupling: m.coupling, skipped: true })
+}
+
+/// Runs one resolved scenario unless its key file matches (and `force` is off). The key file
+/// is written last: a run killed before the end leaves none, and is redone.
 pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, force: bool) -> Result<RunResult, String> {
-    if !force
-        && std::fs::read_to_string(&paths.key).ok().as_deref() == Some(key)
-        && paths.mcap.is_file()
-        && let Ok(text) = std::fs::read_to_string(&paths.metrics)
-        && let Ok(m) = serde_json::from_str::<MetricsFile>(&text)
-    {
-        return Ok(RunResult { metrics: m.metrics, coupling: m.coupling, skipped: true });
+    if !force && let Some(r) = finished_run(sc, key, paths) {
+        return Ok(r);
     }
     let _ = std::fs::remove_file(&paths.key);
     let mut logger = McapLogger::create_reusing_stale(&paths.mcap).map_err(|e| format!("{}: {e}", paths.mcap.display()))?;
-    let mut metrics = MetricsObserver::new(sc.metrics, Some(logger.metrics_slot()));
+    let with_metrics = has_metrics(sc);
+    let mut metrics = MetricsObserver::new(sc.metrics, with_metrics.then(|| logger.metrics_slot()));
     let mut opts = opts.clone();
     // Each run its own id: the given id (or a generated one) followed by the run's name.
     let name = sc.run.name.replace('.', "_");
@@ -247,12 +296,17 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     });
     let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
-        let mut obs: Vec<&mut dyn Observer> = vec![&mut coupling, &mut metrics, &mut logger];
+        let mut obs: Vec<&mut dyn Observer> = if with_metrics { vec![&mut coupling, &mut metrics, &mut logger] } else { vec![&mut coupling, &mut logger] };
         run_scenario(sc, &opts, &mut obs)
     };
     result.map_err(|e| format!("{e}; log of the completed steps: {}", paths.mcap.display()))?;
     if let Some(Err(e)) = logger.result() {
         return Err(format!("MCAP log: {e}"));
+    }
+    if !with_metrics {
+        let _ = std::fs::remove_file(&paths.metrics);
+        std::fs::write(&paths.key, key).map_err(|e| format!("{}: {e}", paths.key.display()))?;
+        return Ok(RunResult { metrics: None, coupling: coupling.summary, skipped: false });
     }
     let m = match metrics.result {
         Some(Ok(m)) => m,
@@ -263,7 +317,7 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     let json = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
     std::fs::write(&paths.metrics, json + "\n").map_err(|e| format!("{}: {e}", paths.metrics.display()))?;
     std::fs::write(&paths.key, key).map_err(|e| format!("{}: {e}", paths.key.display()))?;
-    Ok(RunResult { metrics: m, coupling: file.coupling, skipped: false })
+    Ok(RunResult { metrics: Some(m), coupling: file.coupling, skipped: false })
 }
 
 #[cfg(test)]
@@ -286,6 +340,35 @@ mod tests {
                 assert_eq!(p.fsd_compression.boss_height_m, h * 1e-3);
             }
         }
+    }
+
+    /// Validated against the parameter structs: a dotted path sets exactly that field at every
+    /// position (the other fields unchanged), an unknown path or a non-numeric one is refused,
+    /// and an out-of-range value fails the scenario's validation.
+    #[test]
+    fn damper_params_set_any_numeric_damper_parameter() {
+        let s = StudyFile::parse(
+            "[[runs]]\nname = \"a\"\nscenario = \"s_curve\"\ndamper = \"fsd\"\ndamper_params = { \"fsd_rebound.boss_height_m\" = 0.0017, \"fsd_compression.boss_height_m\" = 0.0013 }\n",
+            "x.toml",
+        )
+        .unwrap();
+        let sc = s.runs[0].resolve(Path::new(".")).unwrap();
+        let Some(DamperConfig::Fsd(reference)) = DamperConfig::from_name("fsd") else { panic!() };
+        for pos in schemas::Position::ALL {
+            let Some(DamperConfig::Fsd(p)) = sc.damper(pos) else { panic!("{pos:?}") };
+            assert_eq!((p.fsd_rebound.boss_height_m, p.fsd_compression.boss_height_m), (0.0017, 0.0013));
+            let mut q = p.clone();
+            q.fsd_rebound.boss_height_m = reference.fsd_rebound.boss_height_m;
+            q.fsd_compression.boss_height_m = reference.fsd_compression.boss_height_m;
+            assert_eq!(q, reference, "only the two boss heights changed");
+        }
+        let bad = |params: &str| {
+            let s = StudyFile::parse(&format!("[[runs]]\nname = \"a\"\nscenario = \"s_curve\"\ndamper = \"fsd\"\ndamper_params = {{ {params} }}\n"), "x.toml").unwrap();
+            s.runs[0].resolve(Path::new(".")).unwrap_err()
+        };
+        assert!(bad("\"fsd_rebound.boss_hieght_m\" = 0.001").contains("no parameter `fsd_rebound.boss_hieght_m`"));
+        assert!(bad("\"fsd_rebound\" = 0.001").contains("not a number"));
+        assert!(bad("\"fsd_rebound.boss_height_m\" = -1.0").contains("boss_height_m"));
     }
 
     #[test]

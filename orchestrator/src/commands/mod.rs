@@ -6,6 +6,7 @@ pub mod preflight;
 pub mod recover;
 pub mod report;
 pub mod run;
+pub mod run_plan;
 pub mod study;
 pub mod wheelrail;
 
@@ -29,6 +30,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Study(a) => study::run(a),
         Command::Report(a) => report::run(a),
         Command::Recover(a) => recover::run(a),
+        Command::RunPlan(a) => run_plan::run(a),
     }
 }
 

@@ -270,6 +270,11 @@ pub struct PointResult {
     pub max_aux_travel_compression_m: f64,
     /// Energy dissipated per cycle, J (loop area).
     pub energy_per_cycle_j: f64,
+    /// Open-phase force: the median force magnitude over the samples of the measured cycles
+    /// at which the stroke moves in rebound (compression) and that direction's FSD auxiliary
+    /// piston is beyond its boss height, N (NaN when the valve never opens or without FSD).
+    pub open_force_rebound_n: f64,
+    pub open_force_compression_n: f64,
 }
 
 /// Measured cycles resampled on a uniform phase grid.
@@ -345,7 +350,15 @@ pub fn analyze(point: &BenchPoint, trace: &Trace, conventional: Option<&Trace>) 
     let n = r.t_s.len();
     let a = point.amplitude_m;
     let w = 2.0 * PI * point.frequency_hz;
-    let mut out = PointResult { peak_velocity_m_per_s: a * w, dvr_from_loop: f64::NAN, dvr_from_loop_rebound: f64::NAN, dvr_from_loop_compression: f64::NAN, ..Default::default() };
+    let mut out = PointResult {
+        peak_velocity_m_per_s: a * w,
+        dvr_from_loop: f64::NAN,
+        dvr_from_loop_rebound: f64::NAN,
+        dvr_from_loop_compression: f64::NAN,
+        open_force_rebound_n: f64::NAN,
+        open_force_compression_n: f64::NAN,
+        ..Default::default()
+    };
     if n == 0 {
         return out;
     }
@@ -378,14 +391,19 @@ pub fn analyze(point: &BenchPoint, trace: &Trace, conventional: Option<&Trace>) 
     };
     if let Some((hr, hc)) = boss_heights(point) {
         let (mut xr, mut xc) = (0.0, 0.0);
+        let (mut open_r, mut open_c) = (Vec::new(), Vec::new());
         for i in 0..n {
             let dx = travel(i);
             if dx > 0.0 && r.aux_r_m[i] > hr {
                 xr += dx;
+                open_r.push(r.force_n[i].abs());
             } else if dx < 0.0 && r.aux_c_m[i] > hc {
                 xc -= dx;
+                open_c.push(r.force_n[i].abs());
             }
         }
+        out.open_force_rebound_n = median(&mut open_r);
+        out.open_force_compression_n = median(&mut open_c);
         out.dvr_rebound = xr / x_a;
         out.dvr_compression = xc / x_a;
         out.dvr = 0.5 * (out.dvr_rebound + out.dvr_compression);
@@ -409,6 +427,15 @@ pub fn analyze(point: &BenchPoint, trace: &Trace, conventional: Option<&Trace>) 
         }
     }
     out
+}
+
+/// Median of the values (NaN when empty).
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 /// Whether two points have the same stroke (amplitude and frequency within 1e-9 relative).
@@ -463,7 +490,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BenchError + '_ {
 }
 
 /// The header of `results.csv`.
-pub const RESULTS_HEADER: &str = "label,group,model,amplitude_mm,frequency_hz,dvr_rebound,dvr_compression,dvr,dvr_from_loop,peak_force_rebound_n,peak_force_compression_n,dynamic_stiffness_n_per_m,dynamic_damping_ns_per_m,dvr_from_loop_rebound,dvr_from_loop_compression,peak_velocity_m_per_s,max_aux_travel_rebound_mm,max_aux_travel_compression_mm,energy_per_cycle_j";
+pub const RESULTS_HEADER: &str = "label,group,model,amplitude_mm,frequency_hz,dvr_rebound,dvr_compression,dvr,dvr_from_loop,peak_force_rebound_n,peak_force_compression_n,dynamic_stiffness_n_per_m,dynamic_damping_ns_per_m,dvr_from_loop_rebound,dvr_from_loop_compression,peak_velocity_m_per_s,max_aux_travel_rebound_mm,max_aux_travel_compression_mm,energy_per_cycle_j,open_force_rebound_n,open_force_compression_n";
 
 /// `results.csv` text for the rows.
 pub fn results_csv(rows: &[(BenchPoint, PointResult, Trace)]) -> String {
@@ -473,7 +500,7 @@ pub fn results_csv(rows: &[(BenchPoint, PointResult, Trace)]) -> String {
     for (p, r, _) in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.3},{:.3},{:.1},{:.1},{:.6},{:.6},{:.6},{:.4},{:.4},{:.3}",
+            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.3},{:.3},{:.1},{:.1},{:.6},{:.6},{:.6},{:.4},{:.4},{:.3},{:.1},{:.1}",
             p.label,
             p.group,
             p.model.model_name(),
@@ -492,7 +519,9 @@ pub fn results_csv(rows: &[(BenchPoint, PointResult, Trace)]) -> String {
             r.peak_velocity_m_per_s,
             r.max_aux_travel_rebound_m * 1e3,
             r.max_aux_travel_compression_m * 1e3,
-            r.energy_per_cycle_j
+            r.energy_per_cycle_j,
+            r.open_force_rebound_n,
+            r.open_force_compression_n
         );
     }
     s

@@ -126,6 +126,77 @@ impl Validate for OrificeLaw {
     }
 }
 
+/// Discharge law of a short cylindrical orifice of length `L` and bore `d` (2 ≤ L/d ≤ 10), the
+/// correlation of Lichtarowicz, Duggins & Markland (J. Mech. Eng. Sci. 7(2), 1965, 210–219,
+/// "Discharge coefficients for incompressible non-cavitating flow through long orifices"):
+/// `1/Cd = 1/Cd_u + 20 (1 + 2.25 L/d) / Re`, with the ultimate (turbulent) coefficient
+/// `Cd_u = 0.827 − 0.0085 L/d` and `Re = d √(2Δp/ρ) / ν` (ideal jet velocity). Laminar at
+/// small Re (`Q ∝ Δp`, the entry and developing-flow losses of the bore), turbulent
+/// `Q = Cd_u A √(2Δp/ρ)` at large Re, smooth in between; the length enters both.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ShortOrificeLaw {
+    /// Bore length L, m. Not disclosed: assumed 1 mm, the wall of the auxiliary piston the
+    /// orifice is drilled through (L/d = 5 for the 0.2 mm orifice).
+    pub length_m: f64,
+}
+
+impl Default for ShortOrificeLaw {
+    fn default() -> Self {
+        Self { length_m: 1e-3 }
+    }
+}
+
+impl Validate for ShortOrificeLaw {
+    fn validate(&self, path: &str) -> Result<(), ConfigError> {
+        validate::in_range(path, "length_m", self.length_m, 1e-5, 0.05)
+    }
+}
+
+impl ShortOrificeLaw {
+    /// `Cd_u` for bore `d`: `0.827 − 0.0085 L/d`, with L/d clamped to the correlation's range
+    /// 2…10 (below 2 the jet does not reattach; taken at its L/d = 2 value).
+    pub fn ultimate_cd(&self, d_m: f64) -> f64 {
+        0.827 - 0.0085 * (self.length_m / d_m).clamp(2.0, 10.0)
+    }
+
+    /// Discharge coefficient at `dp` for bore `d` (the closed form above).
+    pub fn discharge_coefficient(&self, oil: &OilParams, d_m: f64, dp_pa: f64) -> f64 {
+        let re = d_m * (2.0 * dp_pa.abs() / oil.density_kg_per_m3).sqrt() / oil.kinematic_viscosity_m2_per_s();
+        1.0 / (1.0 / self.ultimate_cd(d_m) + 20.0 * (1.0 + 2.25 * self.length_m / d_m) / re)
+    }
+}
+
+/// Precomputed constants of one short orifice: `Q/A = u²/(a u + b)`, `u = √(2|Δp|/ρ)`,
+/// `a = 1/Cd_u`, `b = 20 (1 + 2.25 L/d) ν/d`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ShortOrifice {
+    a: f64,
+    b: f64,
+    two_over_rho: f64,
+}
+
+impl ShortOrifice {
+    pub(crate) fn new(law: &ShortOrificeLaw, oil: &OilParams, d_m: f64) -> Self {
+        Self::with_props(law, d_m, oil.kinematic_viscosity_m2_per_s(), oil.density_kg_per_m3)
+    }
+
+    /// With the kinematic viscosity and density given (temperature-dependent oil).
+    pub(crate) fn with_props(law: &ShortOrificeLaw, d_m: f64, nu: f64, rho: f64) -> Self {
+        Self { a: 1.0 / law.ultimate_cd(d_m), b: 20.0 * (1.0 + 2.25 * law.length_m / d_m) * nu / d_m, two_over_rho: 2.0 / rho }
+    }
+
+    /// Flow per unit area and d/dΔp. Antisymmetric, smooth through 0 (slope `2/(ρ b)`).
+    #[inline]
+    pub(crate) fn unit_flow(&self, dp: f64) -> (f64, f64) {
+        let u = (self.two_over_rho * dp.abs()).sqrt();
+        let den = self.a * u + self.b;
+        let q = u * u / den;
+        let dq = 0.5 * self.two_over_rho * (self.a * u + 2.0 * self.b) / (den * den);
+        (q.copysign(dp), dq)
+    }
+}
+
 /// Precomputed constants of one orifice with fixed hydraulic diameter.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Orifice {
@@ -139,11 +210,12 @@ pub(crate) struct Orifice {
 
 impl Orifice {
     pub(crate) fn new(law: &OrificeLaw, oil: &OilParams, hydraulic_diameter_m: f64) -> Self {
-        Self {
-            cq_max: law.cq_max,
-            k_per_u: 2.0 * hydraulic_diameter_m / (oil.kinematic_viscosity_m2_per_s() * law.critical_flow_number),
-            two_over_rho: 2.0 / oil.density_kg_per_m3,
-        }
+        Self::with_props(law, hydraulic_diameter_m, oil.kinematic_viscosity_m2_per_s(), oil.density_kg_per_m3)
+    }
+
+    /// With the kinematic viscosity and density given (temperature-dependent oil).
+    pub(crate) fn with_props(law: &OrificeLaw, hydraulic_diameter_m: f64, nu: f64, rho: f64) -> Self {
+        Self { cq_max: law.cq_max, k_per_u: 2.0 * hydraulic_diameter_m / (nu * law.critical_flow_number), two_over_rho: 2.0 / rho }
     }
 
     /// Flow per unit area and its derivative with respect to Δp: `(Q/A, d(Q/A)/dΔp)`.
@@ -260,6 +332,33 @@ mod tests {
             let fd = (o.unit_flow(dp + h).0 - o.unit_flow(dp - h).0) / (2.0 * h);
             assert_relative_eq!(o.unit_flow(dp).1, fd, max_relative = 1e-5);
         }
+    }
+
+    /// Closed forms of the short-orifice law: turbulent limit `Cd_u A √(2Δp/ρ)` with
+    /// `Cd_u = 0.827 − 0.0085 L/d` (0.7845 at L/d = 5), laminar limit
+    /// `Q = 2 A Δp d / (ρ ν 20 (1 + 2.25 L/d))`, the derivative against a central difference,
+    /// and the Lichtarowicz coefficient at Re = 300 computed by hand: 1/(1/0.7845 + 20·12.25/300).
+    #[test]
+    fn short_orifice_law_limits_and_derivative() {
+        let oil = OilParams::default();
+        let law = ShortOrificeLaw::default();
+        let d = 0.2e-3;
+        let o = ShortOrifice::new(&law, &oil, d);
+        let nu = oil.kinematic_viscosity_m2_per_s();
+        assert_relative_eq!(law.ultimate_cd(d), 0.7845, max_relative = 1e-12);
+        let dp = 1e11; // Re ≈ 6.6e4: the Re term is 0.3 % of 1/Cd_u
+        assert_relative_eq!(o.unit_flow(dp).0, 0.7845 * (2.0 * dp / 830.0).sqrt(), max_relative = 3e-3);
+        let dp = 1e-8; // Re ≈ 2e-5
+        assert_relative_eq!(o.unit_flow(dp).0, 2.0 * dp * d / (830.0 * nu * 20.0 * 12.25), max_relative = 1e-3);
+        for dp in [-30e5_f64, -2e3, 50.0, 1e5, 20e5] {
+            let h = 1e-5 * dp.abs();
+            let fd = (o.unit_flow(dp + h).0 - o.unit_flow(dp - h).0) / (2.0 * h);
+            assert_relative_eq!(o.unit_flow(dp).1, fd, max_relative = 1e-5);
+        }
+        let u = 300.0 * nu / d;
+        let dp = 0.5 * 830.0 * u * u;
+        assert_relative_eq!(law.discharge_coefficient(&oil, d, dp), 1.0 / (1.0 / 0.7845 + 20.0 * 12.25 / 300.0), max_relative = 1e-9);
+        assert_relative_eq!(o.unit_flow(dp).0, law.discharge_coefficient(&oil, d, dp) * u, max_relative = 1e-9);
     }
 
     /// SPEC §1.4 figures of the effective bulk modulus with 1 ‰ air: ≈ 0.13 GPa at 1 bar,

@@ -8,23 +8,27 @@
 //! # Topology
 //! ```text
 //!   rod ──┬──────────────── rebound chamber r (annulus A_a = A_p − A_r) ────────────┐
+//!         │  head: piloted check valve r→res (open only when p_c > p_r)              │
 //!         │  piston: bleed Ø0.45 │ 3 rebound stages r→c │ 3 compression stages c→r  │
 //!         │          FSD valve (rebound)  r→c bypass │ FSD valve (compression) c→r  │
 //!         └──────────────── compression chamber c (full piston A_p) ────────────────┤
-//!            bottom: foot check valve res→c (refill)  │  bottom valve c→res          │
+//!            bottom: foot check valve res→c (refill) only                            │
 //!                      reservoir res (oil + gas cushion)                             │
 //!   end joints (k_j) in series with the oil column ─────────────────────────────────┘
 //! ```
-//! Rebound (extension): oil goes r → c through the rebound stages, the bleed and (once open)
-//! the rebound FSD bypass; the rod volume is refilled from the reservoir through the foot check
-//! valve. Compression: c → r through the compression stages, the bleed and the compression FSD
-//! bypass; the rod volume leaves c through the bottom valve to the reservoir. The bottom valve
-//! is *assumed* to be the compression stack scaled by `A_r/A_a` (same springs and seats, flow
-//! perimeters and bleed area × 0.225), so that at equal Δp it passes exactly the rod share of
-//! the flow and the rebound chamber stays at reservoir pressure in compression (no cavitation,
-//! force ≈ Δp·A_p as SPEC §1.4 reckons). SPEC §1.1 mentions only the foot check valve; some
-//! path for the rod volume in compression is required by continuity, and this is the one that
-//! gives the measured symmetry.
+//! All damping valves are on the piston and the bottom has only the refill check valve (the
+//! reference's Fig. 6; issue 14). Rebound (extension): oil goes r → c through the rebound
+//! stages, the bleed and (once open) the rebound FSD bypass; the rod volume is refilled from
+//! the reservoir through the foot check valve. Compression: the whole swept flow `A_p v` goes
+//! c → r through the compression stages, the bleed and the compression FSD bypass, and the rod
+//! volume leaves r for the reservoir through the head valve, a check valve piloted by the
+//! piston pressure difference (shut in rebound, open in compression; continuity needs such an
+//! outlet once the bottom holds no valve — an ordinary check valve r → res would open in
+//! rebound too). The rebound chamber stays at reservoir pressure in compression, so an open
+//! compression FSD valve relieves the whole compression force. The former model's bottom
+//! valve (the compression stack × A_r/A_a, c → res) could not be relieved by the FSD bypass:
+//! with the valve open it still carried the rod flow at the full stack pressure, 7.5 kN in
+//! compression against 4.2 kN in rebound at 0.637 Hz.
 //!
 //! # Equations
 //! Force, tension positive, absolute pressures, atmosphere `p_a` on the rod end:
@@ -46,9 +50,17 @@
 //! `Cq = Cq_max tanh(2λ/λ_crit)`, `λ = d_h u/ν` — laminar `Q = 4 Cq_max d_h A Δp/(μ λ_crit)`
 //! for small λ, turbulent `Q = Cq_max A u` for large λ.
 //!
-//! Valve stage: static lift `y_s = clamp((Δp A_seat − F_pre)/k, 0, y_max)` (opens at
-//! `Δp = F_pre/A_seat`), opening dynamics `τ ẏ = y_s − y`, curtain area `P y`, `d_h = 2y`.
-//! Foot and refill check valves: fixed area beyond a cracking pressure.
+//! Valve stage: static lift `y_s = (Δp A_seat − F_pre)/k` from `Δp = F_pre/A_seat` up to
+//! `y_max`, then against its stop: rigid (held at `y_max`) or elastic
+//! (`y_max + (Δp A_seat − F_pre − k y_max)/(k + k_stop)`, the blended stages, see
+//! [`params::default_rebound_valves`]); opening dynamics `τ ẏ = y_s − y`, curtain area `P y`,
+//! `d_h = 2y`. Foot and refill check valves: fixed area beyond a cracking pressure. Head
+//! valve: area `A_h S((p_c − p_r)/p_pilot)` (smoothstep S), orifice law on `p_r − p_res`.
+//! FSD constant orifice: the short-orifice law of Lichtarowicz et al. (1965) with the bore
+//! length ([`fluid::ShortOrificeLaw`]), `1/Cd = 1/Cd_u + 20(1 + 2.25 L/d)/Re`,
+//! `Cd_u = 0.827 − 0.0085 L/d` (0.48–0.6 at the 5–25 bar the second chamber sees, 0.78 at the
+//! turbulent limit), in parallel with the laminar clearance gap of the d_c2 land
+//! `Q = π d_c2 c³ P/(12 μ L_land)`.
 //!
 //! FSD valve (one per direction, independent parameters). Drive `Δp_d` = driving chamber minus
 //! the other (rebound valve: `p_r − p_c`; compression valve: `p_c − p_r`). Auxiliary piston
@@ -61,11 +73,15 @@
 //! refill check valve when the spring wins (fast reset at stroke reversal). End stops
 //! `0 ≤ z ≤ z_max`. **Assumed port geometry:** the step land of the auxiliary piston uncovers
 //! an annular groove in the d_c2 bore once `z > h_c`: a rectangular port of width
-//! `π d_c2` = 62.8 mm and height 1.5 mm, area `π d_c2 · clamp(z − h_c, 0, 1.5 mm)`,
+//! `π d_c2` = 62.8 mm (the default `port_width_m`) and height 1.5 mm, area
+//! `π d_c2 · clamp(z − h_c, 0, 1.5 mm)`,
 //! `d_h = 2 w s/(w + s)`, connecting the rebound and compression chambers in parallel with the
 //! piston valves.
 //!
-//! **Auxiliary-piston mass dropped** (SPEC §1.4 allows it where justified): the 30 g mass with
+//! **Auxiliary-piston mass dropped** (SPEC §1.4 allows it where justified; issue 14 asked for
+//! its effect: none measurable, for the reasons below, so it stays a checked simplification;
+//! friction of the piston is not modelled, ASSUMED negligible against the 60 N preload for a
+//! clearance fit without seal): the 30 g mass with
 //! K_d makes a 225 Hz mode and with the trapped oil a ≈ 10 kHz one, far above bench frequencies;
 //! along the model's own motion the inertia force `m_c z̈` stays below 0.02 N (0.03 % of the
 //! preload) while the piston opens, the phase that sets the DVR; during the snap-back at
@@ -106,13 +122,16 @@
 //! | parameter | value | reason |
 //! | --- | --- | --- |
 //! | rebound seat areas | 60 mm² each | SPEC §1.4: 300 N opening at ≈ 51 bar across the annulus; stages open at 10/30/50 bar |
-//! | compression seat areas | 73.5 mm² (× A_p/A_a) | same force across the full piston (42 bar): symmetric damper |
-//! | stage flow perimeters | 3 / 12 / 32 mm | calibrated: ≈ 9.6 kN at 0.01 m/s, knee ≈ 16 kN, ≈ 20 kN at 0.3 m/s |
-//! | stage lift limits | 0.10 / 0.15 / 0.6 mm | calibrated with the perimeters (stage 3 gives the slow post-blow-off rise) |
+//! | compression seat areas | × A_p/A_a (73.5 mm²) | same force across the full piston: symmetric damper (derived) |
+//! | rebound stage perimeters, stops, stop stiffnesses | 1.0 / 20.6 / 37.1 mm; 0.092 / 0.001 / 1.03 mm; 0.30 / 5.3 MN/m / rigid | **calibrated**: smooth curve 9.6 kN at 0.01 m/s → knee ≈ 16 kN → ≈ 20 kN at 0.3 m/s (no staircase) |
+//! | compression perimeters | × (A_p/A_a)² stages 1–2, × (A_p/A_a)^1.5 stage 3 | the stack carries A_p v at Δp·A_a/A_p: laminar / turbulent curtains (derived) |
 //! | valve opening time constant | 1 ms | squeeze-film damped disc valves of this size |
 //! | discharge law, bleed and valves | Cq_max 0.7, λ_crit 1000 | SPEC §1.4 estimates |
-//! | discharge law, FSD constant orifice | Cq_max 1.0, λ_crit 100 | calibrated to the DVR facts (see below): at the physical upper bound |
-//! | bottom valve | compression stack × A_r/A_a | rebound chamber at reservoir pressure in compression |
+//! | FSD constant orifice | short-orifice law, bore 1 mm long (L/d 5) | Lichtarowicz et al. 1965; the auxiliary piston's wall |
+//! | FSD clearance gap | 27 µm radial, 5 mm land | **calibrated** to the static DVR facts (the orifice alone gives η = 0.006 at 1.911 Hz) |
+//! | compression FSD valve | d_c1 × (A_p/A_a)^¼, K_d, F_pre × (A_p/A_a)^−½ | equal open-phase force (regulated Δp × area); the split is **calibrated** |
+//! | FSD refill check valve | 1 mm², cracking 0.2 bar | resets within ≈ 7 ms; 3 mm² made the FSD loop leave the conventional one at 5 Hz (**calibration**) |
+//! | head valve | 50 mm², pilot range 10 bar | rod-volume outlet in compression; 10 bar: Newton robust, below the FSD's 13 bar |
 //! | foot valve | 50 mm², cracking 0.1 bar | refill without cavitation at 0.3 m/s |
 //! | reservoir | 2 bar abs, 0.3 L gas, 0.2 L oil | lightly pressurised yaw-damper reservoir; oil ≫ rod volume |
 //! | dead volumes | 10 cm³ (r), 20 cm³ (c) | passages, foot-valve body |
@@ -121,35 +140,27 @@
 //! | cavitation floor | 2 kPa | vapour pressure order of mineral oil |
 //! | FSD port | groove π d_c2 × 1.5 mm beyond h_c | see above |
 //! | FSD end stop | 5 mm | above the study's largest h_c (2.6 mm) plus the port |
-//! | FSD refill check valve | 3 mm², cracking 0.2 bar | resets within a few ms |
 //!
 //! # Calibration against SPEC §1 (1 ms coupling, `cargo test --release -p damper-proc`)
-//! Conventional (`hydraulic`), 25 mm: peak force 9.6 / 15.9 / 16.9 / 18.3 / 19.8 kN (rebound)
-//! at 0.064 / 0.318 / 0.637 / 1.237 / 1.911 Hz; knee (blow-off) 15.75 kN at 0.0165 m/s, post-blow-off slope 14.1 kN·s/m (target ≈ 16 kN); fastest
-//! point 19.8 kN rebound, 20.4 kN compression (target ≈ 20 kN); rebound/compression within 3.1 %.
+//! Figures and the before/after table of issue 14 are in `docs/validation.md`. Conventional,
+//! 25 mm: knee 16.1 kN at 0.017 m/s, fastest point 19.5 / 19.7 kN (rebound / compression),
+//! 0.064 Hz point 9.5 / 9.6 kN. FSD, valve state η 0.942 / 0.922 / 0.867 / 0.720 / 0.711 /
+//! 0.544 at 0.064 … 1.911 Hz (targets 0.90 ± 0.05 and 0.50 ± 0.05, monotone); open-phase
+//! force 4.0–4.2 kN rebound, 4.2–4.5 kN compression; switching (η < 0.05) at 2.06 Hz (2 mm)
+//! and 2.89 Hz (4 mm). Calibrated quantities: the stage geometry, the FSD clearance, the
+//! compression-valve split and the refill check-valve area (above); each is set against a
+//! SPEC fact, none against a vehicle result.
 //!
-//! FSD DVR η from the valve state at 0.064 / 0.318 / 0.637 / 1.237 / 1.274 / 1.911 Hz:
-//! 0.931 / 0.920 / 0.851 / 0.686 / 0.675 / 0.473 (targets 0.90 at 0.064 Hz, 0.50 at 1.911 Hz:
-//! residuals +3.1 and −2.7 points; monotonic). From the loop (force below 0.8 × the
-//! conventional force): 0.920 / 0.913 / 0.835 / 0.631 / 0.616 / 0.369 — lower at high frequency
-//! because the port opens over tens of ms after the valve state passes h_c. With the SPEC §1.4
-//! law for the 0.2 mm orifice (Cq_max 0.7, λ_crit 1000) the same model gives 0.854 / 0.668 /
-//! 0.469 / 0.075 / – / 0.000: the auxiliary piston cannot sweep 0.28 cm³ through 0.2 mm in the
-//! 0.13 s a 1.911 Hz half-stroke leaves before mid-stroke unless the orifice passes close to the
-//! ideal `A √(2Δp/ρ)`. The FSD orifice law is therefore the calibrated quantity; this is the
-//! weakest assumption of the model and is reported as such.
-//!
-//! Known asymmetries: the compression FSD valve is driven by the piston Δp, which the symmetric
-//! design makes 18 % lower than in rebound, so η_c < η_r by 0.01–0.08; with the FSD open in
-//! compression the bottom valve still carries the rod flow, so the open-valve force is ≈ 7 kN
-//! in compression against ≈ 4 kN in rebound. At 0.5 mm the air in the oil makes rebound softer
-//! than compression (5.6 vs 8.3 kN at 15 Hz).
+//! Known asymmetry: at 0.5 mm the air in the oil makes rebound softer than compression
+//! (4.5 vs 8.5 kN at 15 Hz, conventional and FSD alike): a small stroke at the 2 bar
+//! reservoir pressure compresses the entrained air of the rebound chamber (β_e ≈ 0.3 GPa at
+//! 2 bar) before its pressure rises; not a valve effect, and not changed by issue 14.
 
 pub mod fluid;
 pub mod model;
 pub mod params;
 
-pub use fluid::{OilParams, OrificeLaw};
+pub use fluid::{OilParams, OrificeLaw, ShortOrificeLaw};
 pub use model::HydraulicDamper;
 pub use params::{FsdParams, HydraulicParams, ValveStage};
 

@@ -1,7 +1,7 @@
 //! The hydraulic damper model and its stiff-safe integrator (see the module docs of
 //! [`crate::hydraulic`] for the equations).
 
-use super::fluid::{Orifice, circle_area, fast_tanh};
+use super::fluid::{Orifice, ShortOrifice, circle_area, fast_tanh};
 use super::params::{FsdParams, HydraulicParams, ValveStage};
 use crate::{Damper, DamperSignals, StrokeInput};
 use super::params::MAX_STAGES;
@@ -40,7 +40,9 @@ fn variable_flow(cq_max: f64, c: f64, two_over_rho: f64, area: f64, d_h: f64, dp
 }
 
 /// Static lift of a valve stage at pressure difference `dp` (m), the closed form
-/// `clamp((Δp A_seat − F_pre)/k, 0, y_max)`: it opens at `Δp = F_pre / A_seat`.
+/// `clamp((Δp A_seat − F_pre)/k, 0, y_max)` with a rigid stop, continued beyond `y_max` as
+/// `y_max + (Δp A_seat − F_pre − k y_max)/(k + k_stop)` with an elastic one: it opens at
+/// `Δp = F_pre / A_seat`.
 pub fn static_lift_m(stage: &ValveStage, dp_pa: f64) -> f64 {
     Stage { p: *stage }.static_lift(dp_pa).0
 }
@@ -55,14 +57,25 @@ impl Stage {
     /// Static lift at opening pressure difference `dp` and d(lift)/d(dp).
     #[inline]
     fn static_lift(&self, dp: f64) -> (f64, f64) {
-        let y = (dp * self.p.seat_area_m2 - self.p.preload_n) / self.p.stiffness_n_per_m;
+        let f = dp * self.p.seat_area_m2 - self.p.preload_n;
+        let k = self.p.stiffness_n_per_m;
+        let y = f / k;
         if y <= 0.0 {
             (0.0, 0.0)
-        } else if y >= self.p.lift_max_m {
-            (self.p.lift_max_m, 0.0)
+        } else if y < self.p.lift_max_m {
+            (y, self.p.seat_area_m2 / k)
+        } else if self.p.stop_stiffness_n_per_m > 0.0 {
+            let ks = k + self.p.stop_stiffness_n_per_m;
+            (self.p.lift_max_m + (f - k * self.p.lift_max_m) / ks, self.p.seat_area_m2 / ks)
         } else {
-            (y, self.p.seat_area_m2 / self.p.stiffness_n_per_m)
+            (self.p.lift_max_m, 0.0)
         }
+    }
+
+    /// Upper bound of the lift: the stop with a rigid stop, none with an elastic one.
+    #[inline]
+    fn lift_bound(&self) -> f64 {
+        if self.p.stop_stiffness_n_per_m > 0.0 { f64::INFINITY } else { self.p.lift_max_m }
     }
 }
 
@@ -73,7 +86,9 @@ struct Fsd {
     a1: f64,
     a_ann: f64,
     orifice_area: f64,
-    orifice: Orifice,
+    orifice: ShortOrifice,
+    /// Clearance-gap conductance `π d_c2 c³ / (12 μ L)`, m³/(s·Pa).
+    leak: f64,
     check_d: f64,
 }
 
@@ -85,7 +100,8 @@ impl Fsd {
             a1,
             a_ann: circle_area(p.lower_diameter_m) - a1,
             orifice_area: circle_area(p.orifice_diameter_m),
-            orifice: Orifice::new(&p.orifice_law, &hp.oil, p.orifice_diameter_m),
+            orifice: ShortOrifice::new(&p.orifice_law, &hp.oil, p.orifice_diameter_m),
+            leak: std::f64::consts::PI * p.lower_diameter_m * p.clearance_m.powi(3) / (12.0 * hp.oil.viscosity_pa_s * p.land_length_m),
             check_d: (4.0 * p.check_valve_area_m2 / std::f64::consts::PI).sqrt(),
         }
     }
@@ -104,8 +120,8 @@ impl Fsd {
     fn rate(&self, hp: &Consts, drive: f64, z: f64) -> (f64, f64, f64) {
         let pp = self.second_chamber_dp(drive, z);
         let (uq, duq) = self.orifice.unit_flow(pp);
-        let mut q = self.orifice_area * uq;
-        let mut dq = self.orifice_area * duq;
+        let mut q = self.orifice_area * uq + self.leak * pp;
+        let mut dq = self.orifice_area * duq + self.leak;
         let s = -pp - self.p.check_valve_cracking_pa;
         if s > 0.0 {
             let (qc, dqc, _, _) = variable_flow(hp.cq_max, hp.c, hp.two_over_rho, self.p.check_valve_area_m2, self.check_d, s);
@@ -151,7 +167,6 @@ struct State {
     u: Vec5,
     y_reb: Lifts,
     y_comp: Lifts,
-    y_bot: Lifts,
 }
 
 /// The hydraulic double-cycle damper, with (`fsd`) or without (`hydraulic`) the two FSD
@@ -171,6 +186,7 @@ pub struct HydraulicDamper {
     bleed: Orifice,
     bleed_area: f64,
     foot: Orifice,
+    head: Orifice,
     reb: Vec<Stage>,
     comp: Vec<Stage>,
     fsd_r: Fsd,
@@ -206,6 +222,7 @@ impl HydraulicDamper {
         let nu = p.oil.kinematic_viscosity_m2_per_s();
         let k = Consts { cq_max: p.orifice.cq_max, c: 2.0 / (nu * p.orifice.critical_flow_number), two_over_rho: 2.0 / p.oil.density_kg_per_m3 };
         let foot_d = (4.0 * p.foot_valve_area_m2 / std::f64::consts::PI).sqrt();
+        let head_d = (4.0 * p.head_valve_area_m2 / std::f64::consts::PI).sqrt();
         let mut d = Self {
             with_fsd,
             name: if with_fsd { "fsd" } else { "hydraulic" },
@@ -219,13 +236,14 @@ impl HydraulicDamper {
             bleed: Orifice::new(&p.orifice, &p.oil, p.bleed_diameter_m),
             bleed_area: circle_area(p.bleed_diameter_m),
             foot: Orifice::new(&p.orifice, &p.oil, foot_d),
+            head: Orifice::new(&p.orifice, &p.oil, head_d),
             reb: p.rebound_valves.iter().map(|&s| Stage { p: s }).collect(),
             comp: p.compression_valves.iter().map(|&s| Stage { p: s }).collect(),
             fsd_r: Fsd::new(p.fsd_rebound, &p),
             fsd_c: Fsd::new(p.fsd_compression, &p),
             res_total_m3: 0.0,
-            cur: State { m: [0.0; 3], u: Vec5::zeros(), y_reb: [0.0; MAX_STAGES], y_comp: [0.0; MAX_STAGES], y_bot: [0.0; MAX_STAGES] },
-            prev: State { m: [0.0; 3], u: Vec5::zeros(), y_reb: [0.0; MAX_STAGES], y_comp: [0.0; MAX_STAGES], y_bot: [0.0; MAX_STAGES] },
+            cur: State { m: [0.0; 3], u: Vec5::zeros(), y_reb: [0.0; MAX_STAGES], y_comp: [0.0; MAX_STAGES] },
+            prev: State { m: [0.0; 3], u: Vec5::zeros(), y_reb: [0.0; MAX_STAGES], y_comp: [0.0; MAX_STAGES] },
             h_prev: 0.0,
             stroke_m: 0.0,
             piston_stroke_m: 0.0,
@@ -294,6 +312,24 @@ impl HydraulicDamper {
         self.cur.m
     }
 
+    /// Flow r → reservoir through the piloted head valve and its derivatives with respect to
+    /// `(p_r, p_c, p_res)`: area `A_h S((p_c − p_r)/p_pilot)` with the smoothstep
+    /// `S(s) = s²(3 − 2s)` on 0…1 (shut for `p_c ≤ p_r`, fully open from
+    /// `p_c − p_r = p_pilot`), orifice law on `p_r − p_res`.
+    #[inline]
+    fn head_flow(&self, pr: f64, pc: f64, pres: f64) -> (f64, f64, f64, f64) {
+        let s = (pc - pr) / self.p.head_valve_pilot_pa;
+        if s <= 0.0 {
+            return (0.0, 0.0, 0.0, 0.0);
+        }
+        let (uq, duq) = self.head.unit_flow(pr - pres);
+        let a_full = self.p.head_valve_area_m2;
+        // Smoothstep opening (C¹: no kink for Newton at either end of the pilot range).
+        let (a, da) = if s >= 1.0 { (a_full, 0.0) } else { (a_full * s * s * (3.0 - 2.0 * s), a_full * 6.0 * s * (1.0 - s) / self.p.head_valve_pilot_pa) };
+        let q = a * uq;
+        (q, a * duq - da * uq, da * uq, -a * duq)
+    }
+
     /// Lifted valve flow: lift from the lag law, then the curtain flow. Returns
     /// (Q, dQ/d(dp)) with `dp` the pressure drop across the valve and `open_dp` the pressure
     /// difference that opens it (±dp).
@@ -301,7 +337,7 @@ impl HydraulicDamper {
     #[allow(clippy::too_many_arguments)]
     fn stage_flow(&self, s: &Stage, scale: f64, hist: f64, lag: f64, dp: f64, open_sign: f64) -> (f64, f64, f64) {
         let (ys, dys) = s.static_lift(open_sign * dp);
-        let y = ((hist + lag * ys) / (1.0 + lag)).clamp(0.0, s.p.lift_max_m);
+        let y = ((hist + lag * ys) / (1.0 + lag)).clamp(0.0, s.lift_bound());
         if y <= 0.0 {
             return (0.0, 0.0, 0.0);
         }
@@ -314,7 +350,7 @@ impl HydraulicDamper {
     /// Residual and Jacobian of the implicit step at unknowns `u` for stroke `x`.
     /// `hist_*` are the BDF history terms, `bh` = β h, `lag` = β h / τ.
     #[allow(clippy::too_many_arguments)]
-    fn residual(&self, u: &Vec5, x: f64, hist_m: &[f64; 3], hist_z: [f64; 2], hist_y: (&[f64], &[f64], &[f64]), bh: f64, lag: f64, jac: &mut Mat5) -> Vec5 {
+    fn residual(&self, u: &Vec5, x: f64, hist_m: &[f64; 3], hist_z: [f64; 2], hist_y: (&[f64], &[f64]), bh: f64, lag: f64, jac: &mut Mat5) -> Vec5 {
         let (pr, pc, pres, zr, zc) = (u[PR], u[PC], u[PRES], u[ZR], u[ZC]);
         let oil = &self.p.oil;
         let kj = self.p.joint_stiffness_n_per_m;
@@ -366,18 +402,8 @@ impl HydraulicDamper {
             gc = self.fsd_c.rate(&self.k, -d, zc);
             gc.1 = -gc.1; // drive = −d
         }
-        // Bottom valve c → reservoir.
-        let db = pc - pres;
-        let sc_b = self.p.bottom_valve_scale;
-        let (mut q_bot, mut dq_bot) = {
-            let (q, dq) = self.bleed.unit_flow(db);
-            (q * self.bleed_area * sc_b, dq * self.bleed_area * sc_b)
-        };
-        for (i, s) in self.comp.iter().enumerate() {
-            let (q, dq, _) = self.stage_flow(s, sc_b, hist_y.2[i], lag, db, 1.0);
-            q_bot += q;
-            dq_bot += dq;
-        }
+        // Piloted head valve r → reservoir (the rod volume in compression).
+        let (q_head, dqh_pr, dqh_pc, dqh_pres) = self.head_flow(pr, pc, pres);
         // Foot check valve reservoir → c.
         let sf = pres - pc - self.p.foot_valve_cracking_pa;
         let (q_foot, dq_foot) = if sf > 0.0 {
@@ -388,9 +414,9 @@ impl HydraulicDamper {
         };
 
         let mut r = Vec5::zeros();
-        r[0] = mr - hist_m[0] + bh * rho * q_pc;
-        r[1] = mc - hist_m[1] - bh * rho * (q_pc + q_foot - q_bot);
-        r[2] = mres - hist_m[2] - bh * rho * (q_bot - q_foot);
+        r[0] = mr - hist_m[0] + bh * rho * (q_pc + q_head);
+        r[1] = mc - hist_m[1] - bh * rho * (q_pc + q_foot);
+        r[2] = mres - hist_m[2] - bh * rho * (q_head - q_foot);
         r[3] = zr - hist_z[0] - bh * gr.0;
         r[4] = zc - hist_z[1] - bh * gc.0;
 
@@ -405,12 +431,12 @@ impl HydraulicDamper {
         jac[(2, PRES)] = dmres;
         // q_pc: d/dpr = dq_pc_dd, d/dpc = −dq_pc_dd, d/dzr, d/dzc.
         let dq_pc = [dq_pc_dd, -dq_pc_dd, 0.0, dq_pc_dzr, dq_pc_dzc];
-        let dq_bot_u = [0.0, dq_bot, -dq_bot, 0.0, 0.0];
+        let dq_head_u = [dqh_pr, dqh_pc, dqh_pres, 0.0, 0.0];
         let dq_foot_u = [0.0, -dq_foot, dq_foot, 0.0, 0.0];
         for j in 0..5 {
-            jac[(0, j)] += bh * rho * dq_pc[j];
-            jac[(1, j)] -= bh * rho * (dq_pc[j] + dq_foot_u[j] - dq_bot_u[j]);
-            jac[(2, j)] -= bh * rho * (dq_bot_u[j] - dq_foot_u[j]);
+            jac[(0, j)] += bh * rho * (dq_pc[j] + dq_head_u[j]);
+            jac[(1, j)] -= bh * rho * (dq_pc[j] + dq_foot_u[j]);
+            jac[(2, j)] -= bh * rho * (dq_head_u[j] - dq_foot_u[j]);
         }
         jac[(3, ZR)] = 1.0;
         jac[(4, ZC)] = 1.0;
@@ -440,7 +466,6 @@ impl HydraulicDamper {
         let hist = |c: &Lifts, p: &Lifts| -> Lifts { std::array::from_fn(|i| a1 * c[i] + a2 * p[i]) };
         let hy_r = hist(&self.cur.y_reb, &self.prev.y_reb);
         let hy_c = hist(&self.cur.y_comp, &self.prev.y_comp);
-        let hy_b = hist(&self.cur.y_bot, &self.prev.y_bot);
         let bh = b * h;
         let lag = bh / self.p.valve_time_constant_s;
 
@@ -461,7 +486,7 @@ impl HydraulicDamper {
             self.newton_iterations += 1;
             // Newton can cycle between the kinks of the valve laws: damp late iterations.
             let damping = if it < 8 { 1.0 } else if it < 20 { 0.5 } else { 0.25 };
-            let mut r = self.residual(&u, x, &hist_m, hist_z, (&hy_r, &hy_c, &hy_b), bh, lag, &mut jac);
+            let mut r = self.residual(&u, x, &hist_m, hist_z, (&hy_r, &hy_c), bh, lag, &mut jac);
             // End stops of the auxiliary pistons: an active bound replaces the equation.
             for (i, k) in [ZR, ZC].into_iter().enumerate() {
                 let at_low = u[k] <= 0.0 && r[k] >= 0.0;
@@ -506,22 +531,20 @@ impl HydraulicDamper {
 
         // Accept: masses by the conservative update, valve lifts from the lag law.
         let d = u[PR] - u[PC];
-        let db = u[PC] - u[PRES];
         let lift = |stages: &[Stage], hist: &Lifts, dp: f64| -> Lifts {
-            std::array::from_fn(|i| stages.get(i).map_or(0.0, |s| ((hist[i] + lag * s.static_lift(dp).0) / (1.0 + lag)).clamp(0.0, s.p.lift_max_m)))
+            std::array::from_fn(|i| stages.get(i).map_or(0.0, |s| ((hist[i] + lag * s.static_lift(dp).0) / (1.0 + lag)).clamp(0.0, s.lift_bound())))
         };
         let y_reb = lift(&self.reb, &hy_r, d);
         let y_comp = lift(&self.comp, &hy_c, -d);
-        let y_bot = lift(&self.comp, &hy_b, db);
         // Flows at the solution for the conservative mass update.
-        let flows = self.flows(&u, &y_reb, &y_comp, &y_bot);
+        let flows = self.flows(&u, &y_reb, &y_comp);
         let rho = self.p.oil.density_kg_per_m3;
         let m_new = [
-            hist_m[0] - bh * rho * flows.q_pc,
-            hist_m[1] + bh * rho * (flows.q_pc + flows.q_foot - flows.q_bot),
-            hist_m[2] + bh * rho * (flows.q_bot - flows.q_foot),
+            hist_m[0] - bh * rho * (flows.q_pc + flows.q_head),
+            hist_m[1] + bh * rho * (flows.q_pc + flows.q_foot),
+            hist_m[2] + bh * rho * (flows.q_head - flows.q_foot),
         ];
-        let new = State { m: m_new, u, y_reb, y_comp, y_bot };
+        let new = State { m: m_new, u, y_reb, y_comp };
         // Local error estimate of BDF2 from the distance between the linear predictor and the
         // corrector (Milne's device; the predictor error is ≈ 3× the corrector's at constant
         // step). On the first step after a start the predictor is constant: use backward
@@ -547,7 +570,7 @@ impl HydraulicDamper {
     }
 
     /// Flows at a state with known lifts.
-    fn flows(&self, u: &Vec5, y_reb: &[f64], y_comp: &[f64], y_bot: &[f64]) -> Flows {
+    fn flows(&self, u: &Vec5, y_reb: &[f64], y_comp: &[f64]) -> Flows {
         let d = u[PR] - u[PC];
         let k = &self.k;
         let curtain = |stages: &[Stage], ys: &[f64], scale: f64, dp: f64| -> f64 {
@@ -569,11 +592,10 @@ impl HydraulicDamper {
                 }
             }
         }
-        let db = u[PC] - u[PRES];
-        let q_bot = self.p.bottom_valve_scale * self.bleed_area * self.bleed.unit_flow(db).0 + curtain(&self.comp, y_bot, self.p.bottom_valve_scale, db);
+        let q_head = self.head_flow(u[PR], u[PC], u[PRES]).0;
         let sf = u[PRES] - u[PC] - self.p.foot_valve_cracking_pa;
         let q_foot = if sf > 0.0 { self.p.foot_valve_area_m2 * self.foot.unit_flow(sf).0 } else { 0.0 };
-        Flows { q_pc, q_bot, q_foot, fsd }
+        Flows { q_pc, q_head, q_foot, fsd }
     }
 
     fn signals(&self) -> DamperSignals {
@@ -596,7 +618,7 @@ impl HydraulicDamper {
 #[derive(Debug, Clone, Copy)]
 struct Flows {
     q_pc: f64,
-    q_bot: f64,
+    q_head: f64,
     q_foot: f64,
     fsd: [f64; 2],
 }
@@ -621,7 +643,7 @@ impl Damper for HydraulicDamper {
         let res_oil_m3 = self.p.reservoir_oil_volume_m3;
         self.res_total_m3 = self.p.reservoir_gas_volume_m3 + res_oil_m3;
         let m = [vr / s0, vc / s0, res_oil_m3 / s0];
-        self.cur = State { m, u, y_reb: [0.0; MAX_STAGES], y_comp: [0.0; MAX_STAGES], y_bot: [0.0; MAX_STAGES] };
+        self.cur = State { m, u, y_reb: [0.0; MAX_STAGES], y_comp: [0.0; MAX_STAGES] };
         self.prev = self.cur;
         self.h_prev = 0.0;
         self.stroke_m = stroke_m;

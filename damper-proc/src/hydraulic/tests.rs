@@ -38,15 +38,30 @@ fn drive(d: &mut dyn Damper, p: &BenchPoint, dt: f64, n: usize, start: usize) {
 }
 
 /// Closed form: a valve stage opens when Δp · A_seat exceeds its preload, i.e. at
-/// `Δp = F_pre / A_seat`, then lifts `(Δp A − F_pre)/k` up to its stroke limit.
+/// `Δp = F_pre / A_seat`, then lifts `(Δp A − F_pre)/k` up to `lift_max`; beyond it a rigid
+/// stop holds it, an elastic one lets it lift `(Δp A − F_pre − k y_max)/(k + k_stop)` more.
 #[test]
 fn valve_opening_pressure_is_preload_over_seat_area() {
     for s in params::default_rebound_valves().iter().chain(params::default_compression_valves().iter()) {
         let p_open = s.preload_n / s.seat_area_m2;
         assert_eq!(static_lift_m(s, p_open * (1.0 - 1e-9)), 0.0);
-        let dp = p_open + 1e5;
-        assert_relative_eq!(static_lift_m(s, dp), (1e5 * s.seat_area_m2 / s.stiffness_n_per_m).min(s.lift_max_m), max_relative = 1e-9);
-        assert_eq!(static_lift_m(s, 1e9), s.lift_max_m);
+        let k = s.stiffness_n_per_m;
+        let closed_form = |dp: f64| {
+            let f = dp * s.seat_area_m2 - s.preload_n;
+            if f / k <= s.lift_max_m {
+                f / k
+            } else if s.stop_stiffness_n_per_m > 0.0 {
+                s.lift_max_m + (f - k * s.lift_max_m) / (k + s.stop_stiffness_n_per_m)
+            } else {
+                s.lift_max_m
+            }
+        };
+        for extra in [1e3, 1e5, 20e5] {
+            assert_relative_eq!(static_lift_m(s, p_open + extra), closed_form(p_open + extra), max_relative = 1e-9);
+        }
+        if s.stop_stiffness_n_per_m == 0.0 {
+            assert_eq!(static_lift_m(s, 1e9), s.lift_max_m);
+        }
     }
     // SPEC §1.4: the 300 N stage on 60 mm² opens at 50 bar (16 kN across the annulus).
     assert_relative_eq!(params::default_rebound_valves()[2].preload_n / params::default_rebound_valves()[2].seat_area_m2, 50e5, max_relative = 1e-12);
@@ -58,7 +73,7 @@ fn valve_opening_pressure_is_preload_over_seat_area() {
 /// must equal `β_e(p0) A_p δx / V_c` and the rebound-chamber fall `β_e(p0) A_a δx / V_r`.
 #[test]
 fn chamber_pressure_rise_is_bulk_modulus_times_volume_strain() {
-    let p = HydraulicParams { bleed_diameter_m: 0.0, joint_stiffness_n_per_m: 1e10, max_substep_s: 1e-6, ..HydraulicParams::default() };
+    let p = HydraulicParams { bleed_diameter_m: 0.0, head_valve_area_m2: 0.0, joint_stiffness_n_per_m: 1e10, max_substep_s: 1e-6, ..HydraulicParams::default() };
     let mut d = HydraulicDamper::new(p.clone(), false);
     let d0 = d.initialize(0.0, 0.0);
     let (vr, vc) = d.chamber_volumes_m3();
@@ -428,8 +443,12 @@ fn print_substep_study() {
 #[test]
 #[ignore = "prints Newton statistics"]
 fn print_newton_stats() {
-    for &(a, f) in &[(0.025, 0.637), (0.025, 1.911), (0.002, 10.0)] {
-        let mut d = HydraulicDamper::new(HydraulicParams::default(), true);
+    for &(a, f) in &[(0.025, 0.637), (0.025, 1.911), (0.002, 10.0), (0.004, 15.0)] {
+        let mut hp = HydraulicParams::default();
+        if let Ok(v) = std::env::var("PILOT") {
+            hp.head_valve_pilot_pa = v.parse().unwrap();
+        }
+        let mut d = HydraulicDamper::new(hp, true);
         let pt = point("fsd", a, f);
         let dt = 1e-3;
         let n = (2.0 / f / dt) as usize;
@@ -442,26 +461,140 @@ fn print_newton_stats() {
     }
 }
 
-/// FSD orifice-law sweep (calibration aid).
+/// FSD clearance sweep (calibration aid): `CLEAR` µm list, `DC1C` compression d_c1 in mm.
 #[test]
 #[ignore = "prints the FSD calibration sweep"]
 fn print_fsd_sweep() {
-    let cq: Vec<f64> = std::env::var("CQ").map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![0.7]);
-    let lc: Vec<f64> = std::env::var("LC").map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![1000.0]);
-    for &c in &cq {
-        for &l in &lc {
-            let mut line = format!("cq {c} lc {l}:");
-            for &f in &[0.064, 0.318, 0.637, 1.237, 1.911, 3.0] {
-                let pt = with_params("fsd", 0.025, f, |p| {
-                    for v in [&mut p.fsd_rebound, &mut p.fsd_compression] {
-                        v.orifice_law = OrificeLaw { cq_max: c, critical_flow_number: l };
-                    }
-                });
-                let conv = with_params("hydraulic", 0.025, f, |_| {});
-                let r = analyze(&pt, &run_in_process(&pt, 1e-3).unwrap(), Some(&run_in_process(&conv, 1e-3).unwrap()));
-                line += &format!(" {f}: {:.3}/{:.3}/{:.3} ({:.3})", r.dvr_rebound, r.dvr_compression, r.dvr, r.dvr_from_loop);
-            }
-            println!("{line}");
+    let cl: Vec<f64> = std::env::var("CLEAR").map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![25.0]);
+    let dc1c: Option<f64> = std::env::var("DC1C").ok().map(|s| s.parse().unwrap());
+    for &c in &cl {
+        let mut line = format!("clearance {c} µm:");
+        for &(a, f) in &[(0.025, 0.064), (0.025, 0.318), (0.025, 0.637), (0.025, 1.237), (0.025, 1.911), (0.002, 1.0), (0.002, 2.0), (0.002, 3.0), (0.004, 2.0), (0.004, 3.0)] {
+            let edit = |p: &mut HydraulicParams| {
+                for v in [&mut p.fsd_rebound, &mut p.fsd_compression] {
+                    v.clearance_m = c * 1e-6;
+                }
+                if let Some(d) = dc1c {
+                    p.fsd_compression.upper_diameter_m = d * 1e-3;
+                }
+            };
+            let pt = with_params("fsd", a, f, edit);
+            let conv = with_params("hydraulic", a, f, |_| {});
+            let r = analyze(&pt, &run_in_process(&pt, 1e-3).unwrap(), Some(&run_in_process(&conv, 1e-3).unwrap()));
+            line += &format!(" {}mm/{f}: {:.3}/{:.3}/{:.3} [{:.0}/{:.0}]", a * 1e3, r.dvr_rebound, r.dvr_compression, r.dvr, r.open_force_rebound_n, r.open_force_compression_n);
+        }
+        println!("{line}");
+    }
+}
+
+// ---- issue 14: the reference facts of sections 3–5 ----
+
+/// Steady force of the conventional damper driven at constant rod velocity `v` (positive =
+/// rebound), N: 12 mm of travel from mid-stroke −6 mm (+6 mm in compression), the force
+/// averaged over the last 2 mm (the oil column settles within a few ms).
+fn steady_force(v: f64) -> f64 {
+    let mut d = HydraulicDamper::new(HydraulicParams::default(), false);
+    let x0 = -0.006 * v.signum();
+    d.initialize(x0, 0.0);
+    let dt = 1e-3;
+    let n = (0.012 / v.abs() / dt).round() as usize;
+    let (mut sum, mut cnt) = (0.0, 0);
+    for k in 0..n {
+        let (xa, xb) = (x0 + v * k as f64 * dt, x0 + v * (k + 1) as f64 * dt);
+        let s = d.step(&StrokeInput { stroke_start_m: xa, stroke_end_m: xb, velocity_start_m_per_s: v, velocity_end_m_per_s: v }, dt);
+        if k as f64 >= 0.8 * n as f64 {
+            sum += s.force_n;
+            cnt += 1;
+        }
+    }
+    assert_eq!(d.newton_failures, 0);
+    sum / cnt as f64
+}
+
+/// The largest "staircase riser" of a force–velocity curve sampled on a geometric velocity
+/// grid: `max_i (F_{i+1} − F_i) − (F_i − F_{i−1})`, N. A smooth curve whose slope in log v does
+/// not grow has ≤ 0; a flat step followed by a jump shows the jump.
+fn staircase_riser_n(f: &[f64]) -> f64 {
+    f.windows(3).map(|w| (w[2] - w[1]) - (w[1] - w[0])).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Issue 14, reference §3 (SPEC §1.1: "loops full and smooth", blow-off ≈ 16 kN, ≈ 20 kN at the
+/// fastest point): the conventional damper's steady force–velocity curve, 0.002–0.3 m/s on a
+/// ×1.25 grid, is monotone in both directions and has no staircase: no flat part followed by a
+/// rise of more than 2 kN between neighbouring grid points (the riser measure above; the
+/// former rigid-stop stages gave 3.4 kN, a 9.6–10.7 kN plateau from 0.01 to 0.04 m/s, then a
+/// jump to 15.4 kN). Independent of the bench analysis: constant-velocity runs.
+#[test]
+fn force_velocity_curve_is_monotone_and_smooth() {
+    let vs: Vec<f64> = (0..23).map(|i| 0.002 * 1.25f64.powi(i)).collect();
+    for sign in [1.0, -1.0] {
+        let f: Vec<f64> = vs.iter().map(|&v| sign * steady_force(sign * v)).collect();
+        let riser = staircase_riser_n(&f);
+        println!("{}: riser {riser:.0} N, F = {:?}", if sign > 0.0 { "rebound" } else { "compression" }, f.iter().map(|x| x.round()).collect::<Vec<_>>());
+        for w in f.windows(2) {
+            assert!(w[1] > w[0], "not monotone: {} then {}", w[0], w[1]);
+        }
+        assert!(riser <= 2e3, "staircase riser {riser} N");
+        // Blow-off reached: the curve is within 16–21 kN from 0.05 m/s up (SPEC §1.1).
+        for (v, x) in vs.iter().zip(&f).filter(|(v, _)| **v >= 0.05) {
+            assert!((15.5e3..21e3).contains(x), "{v} m/s: {x} N");
+        }
+    }
+}
+
+/// Issue 14, reference §4 (static loops symmetric with the FSD valve open): at 25 mm and
+/// 0.064, 0.637 and 1.237 Hz the open-phase force (median force magnitude while that
+/// direction's valve is past h_c) agrees between rebound and compression within 10 %.
+#[test]
+fn open_phase_forces_are_symmetric() {
+    for f in [0.064, 0.637, 1.237] {
+        let (r, _) = fsd_and_conventional(0.025, f, 1e-3);
+        let (fr, fc) = (r.open_force_rebound_n, r.open_force_compression_n);
+        println!("{f} Hz: open-phase force rebound {fr:.0} N, compression {fc:.0} N");
+        assert!(fr.is_finite() && fc.is_finite());
+        assert!((fr - fc).abs() <= 0.10 * fr.max(fc), "{f} Hz: {fr} vs {fc}");
+    }
+}
+
+/// Issue 14, reference §5 / SPEC §1.2 design intent: the switching frequency is 2–3 Hz at 2 and
+/// 4 mm. Switching frequency = the frequency above which the valve no longer opens over 5 % of
+/// the stroke (η < 0.05): η(2 Hz) ≥ 0.05 and η(3 Hz) < 0.05 at both amplitudes (the former
+/// model switched between 1 and 2 Hz at 2 mm: η 0.317 at 1 Hz, 0.004 at 2 Hz).
+#[test]
+fn switching_frequency_is_2_to_3_hz_at_2_and_4_mm() {
+    for a in [0.002, 0.004] {
+        let e2 = fsd_and_conventional(a, 2.0, 1e-3).0.dvr;
+        let e3 = fsd_and_conventional(a, 3.0, 1e-3).0.dvr;
+        println!("{} mm: η(2 Hz) = {e2:.3}, η(3 Hz) = {e3:.3}", a * 1e3);
+        assert!(e2 >= 0.05, "{a} m: η(2 Hz) = {e2}");
+        assert!(e3 < 0.05, "{a} m: η(3 Hz) = {e3}");
+    }
+}
+
+/// SPEC §1.3 parameter study, the directions the reference states (25 mm, 0.637 Hz, both
+/// valves changed together, `damper-proc/bench/parameter_study.toml`): η falls with the boss
+/// height h_c and with the spring stiffness K_d and preload F_pre, and rises with the drive
+/// diameter d_c1 and the orifice diameter d_c3 — monotonically along each family.
+#[test]
+fn fsd_parameter_directions_match_the_reference_study() {
+    let rows = crate::bench::run_bench(&crate::bench::parameter_study()).unwrap();
+    let eta = |prefix: &str| -> Vec<f64> { rows.iter().filter(|(p, _, _)| p.label.starts_with(prefix) || p.label == "study-baseline").map(|(_, r, _)| r.dvr).collect() };
+    // Each family with the baseline inserted at its place in the parameter order.
+    let order = |prefix: &str, base_at: usize| -> Vec<f64> {
+        let mut v: Vec<f64> = rows.iter().filter(|(p, _, _)| p.label.starts_with(prefix)).map(|(_, r, _)| r.dvr).collect();
+        v.insert(base_at, eta("study-baseline")[0]);
+        v
+    };
+    for (name, v, rising) in [
+        ("h_c", order("study-hc-", 2), false),
+        ("d_c1", order("study-dc1-", 1), true),
+        ("d_c3", order("study-dc3-", 1), true),
+        ("K_d", order("study-kd-", 1), false),
+        ("F_pre", order("study-fpre-", 1), false),
+    ] {
+        println!("{name}: {v:?}");
+        for w in v.windows(2) {
+            assert!(if rising { w[1] > w[0] } else { w[1] < w[0] }, "{name}: {v:?}");
         }
     }
 }

@@ -34,6 +34,31 @@ use std::f64::consts::PI;
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// Largest number of coupling steps one bench point may take (settle + measured cycles over
+/// the coupling step). A point's trace keeps every step (and the co-simulated bench logs each),
+/// so memory grows with this count (≈ 0.15 KB per step in the trace, more with the MCAP log):
+/// 2 000 000 steps (≈ 0.3 GB of trace) is 2000 s at 1 ms, 32 times the slowest default point
+/// (0.064 Hz, 2 cycles at 1 ms: 31 250 steps). Beyond it a bench file is refused at
+/// validation (exit 2) instead of trying to reserve the memory (issue 20 item 1: 1e-6 s at
+/// 0.001 Hz asked for 1.66 TB).
+pub const MAX_STEPS_PER_POINT: f64 = 2e6;
+
+/// Checks a point's step count against [`MAX_STEPS_PER_POINT`], naming the coupling step.
+fn check_step_count(path: &str, point: &BenchPoint, coupling_step_s: f64) -> Result<(), ConfigError> {
+    let n = point.duration_s() / coupling_step_s;
+    if n > MAX_STEPS_PER_POINT {
+        return Err(ConfigError::new(
+            validate::join(path, "coupling_step_s"),
+            coupling_step_s,
+            format!(
+                "gives {n:.3e} steps for point `{}` ({} + {} cycles at {} Hz); at most {MAX_STEPS_PER_POINT:.0} steps per point: raise coupling_step_s or frequency_hz, or run fewer cycles",
+                point.label, point.settle_cycles, point.measure_cycles, point.frequency_hz
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Resampling density of the analysis, points per cycle.
 pub const SAMPLES_PER_CYCLE: usize = 2000;
 
@@ -166,6 +191,7 @@ impl Validate for BenchFile {
         }
         for (i, p) in self.points.iter().enumerate() {
             p.validate(&format!("{}[{i}]", validate::join(path, "points")))?;
+            check_step_count(path, p, self.coupling_step_s)?;
             if self.points[..i].iter().any(|q| q.label == p.label) {
                 return Err(ConfigError::new(format!("{}[{i}].label", validate::join(path, "points")), &p.label, "is not unique"));
             }
@@ -230,6 +256,7 @@ pub fn bench_stroke(point: &BenchPoint, t_s: f64) -> (f64, f64) {
 pub fn run_in_process(point: &BenchPoint, coupling_step_s: f64) -> Result<Trace, BenchError> {
     point.validate("")?;
     validate::in_range("", "coupling_step_s", coupling_step_s, 1e-6, 1e-2)?;
+    check_step_count("", point, coupling_step_s)?;
     let mut d = point.model.build()?;
     let n = (point.duration_s() / coupling_step_s).round() as u64;
     let mut tr = Trace::default();
@@ -789,6 +816,20 @@ mod tests {
         }).collect();
         assert_eq!(hc.first().copied(), Some(0.6e-3));
         assert_eq!(hc.last().copied(), Some(2.6e-3));
+    }
+
+    /// Issue 20 item 1: a point whose step count exceeds MAX_STEPS_PER_POINT (1e-6 s at
+    /// 0.001 Hz: 2e9 steps) is refused at validation, naming the field, its value and the
+    /// limit, before anything is allocated; the same point at 1 ms passes; `run_in_process`
+    /// refuses it too.
+    #[test]
+    fn bench_refuses_points_with_too_many_steps() {
+        let text = "coupling_step_s = 1e-6\n[[points]]\nlabel = \"slow\"\namplitude_m = 0.025\nfrequency_hz = 0.001\nmodel = { model = \"c800\" }\n";
+        let e = BenchFile::from_toml(text).unwrap_err().to_string();
+        assert!(e.contains("coupling_step_s = 0.000001") && e.contains("2.000e9 steps") && e.contains("at most 2000000"), "{e}");
+        assert!(BenchFile::from_toml(&text.replace("1e-6", "1e-3")).is_ok());
+        let p = BenchPoint::new("slow", "t", DamperConfig::from_name("c800").unwrap(), 0.025, 0.001);
+        assert!(run_in_process(&p, 1e-6).unwrap_err().to_string().contains("at most 2000000"));
     }
 
     #[test]

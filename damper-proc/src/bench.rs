@@ -133,6 +133,16 @@ pub struct BenchPoint {
     /// Loop DVR threshold: force "low" below this fraction of the conventional force.
     #[serde(default = "default_ratio")]
     pub low_force_ratio: f64,
+    /// Oil temperature of the point, °C, held constant (a temperature-controlled bench): for
+    /// the `fsd` and `hydraulic` models it sets `thermal.initial_temperature_c` and turns
+    /// `thermal.heating` off ([`BenchPoint::bench_model`]); the other models have no
+    /// temperature. Default 40 °C, the reference temperature of the calibration.
+    #[serde(default = "default_temperature")]
+    pub temperature_c: f64,
+}
+
+fn default_temperature() -> f64 {
+    40.0
 }
 
 impl BenchPoint {
@@ -147,6 +157,21 @@ impl BenchPoint {
             settle_cycles: default_settle(),
             measure_cycles: default_measure(),
             low_force_ratio: default_ratio(),
+            temperature_c: default_temperature(),
+        }
+    }
+
+    /// The model as the bench runs it: a hydraulic model at the point's `temperature_c` with
+    /// heating off; any other model unchanged.
+    pub fn bench_model(&self) -> DamperConfig {
+        match &self.model {
+            DamperConfig::Fsd(p) | DamperConfig::Hydraulic(p) => {
+                let mut q = p.clone();
+                q.thermal.initial_temperature_c = self.temperature_c;
+                q.thermal.heating = false;
+                if matches!(self.model, DamperConfig::Fsd(_)) { DamperConfig::Fsd(q) } else { DamperConfig::Hydraulic(q) }
+            }
+            other => other.clone(),
         }
     }
 
@@ -179,7 +204,8 @@ impl Validate for BenchPoint {
         validate::in_range(path, "frequency_hz", self.frequency_hz, 1e-3, 200.0)?;
         validate::in_range(path, "settle_cycles", f64::from(self.settle_cycles), 0.0, 1000.0)?;
         validate::in_range(path, "measure_cycles", f64::from(self.measure_cycles), 1.0, 1000.0)?;
-        validate::in_range(path, "low_force_ratio", self.low_force_ratio, 0.01, 0.99)
+        validate::in_range(path, "low_force_ratio", self.low_force_ratio, 0.01, 0.99)?;
+        validate::in_range(path, "temperature_c", self.temperature_c, -40.0, 120.0)
     }
 }
 
@@ -202,9 +228,14 @@ impl Validate for BenchFile {
 
 impl BenchFile {
     /// Parses and validates a bench file.
+    /// Each point's `temperature_c` is folded into its model ([`BenchPoint::bench_model`]), so
+    /// that every runner (in process or co-simulated) drives the same configuration.
     pub fn from_toml(text: &str) -> Result<Self, BenchError> {
-        let f: BenchFile = toml::from_str(text)?;
+        let mut f: BenchFile = toml::from_str(text)?;
         f.validate("")?;
+        for p in &mut f.points {
+            p.model = p.bench_model();
+        }
         Ok(f)
     }
 }
@@ -257,7 +288,7 @@ pub fn run_in_process(point: &BenchPoint, coupling_step_s: f64) -> Result<Trace,
     point.validate("")?;
     validate::in_range("", "coupling_step_s", coupling_step_s, 1e-6, 1e-2)?;
     check_step_count("", point, coupling_step_s)?;
-    let mut d = point.model.build()?;
+    let mut d = point.bench_model().build()?;
     let n = (point.duration_s() / coupling_step_s).round() as u64;
     let mut tr = Trace::default();
     let (x0, v0) = bench_stroke(point, 0.0);
@@ -465,10 +496,11 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-/// Whether two points have the same stroke (amplitude and frequency within 1e-9 relative).
+/// Whether two points have the same stroke (amplitude and frequency within 1e-9 relative) and
+/// the same oil temperature.
 fn same_stroke(a: &BenchPoint, b: &BenchPoint) -> bool {
     let close = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs());
-    close(a.amplitude_m, b.amplitude_m) && close(a.frequency_hz, b.frequency_hz)
+    close(a.amplitude_m, b.amplitude_m) && close(a.frequency_hz, b.frequency_hz) && a.temperature_c == b.temperature_c
 }
 
 /// The pairing rule for `dvr_from_loop`: for an `fsd` point, the index of the first
@@ -517,7 +549,7 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> BenchError + '_ {
 }
 
 /// The header of `results.csv`.
-pub const RESULTS_HEADER: &str = "label,group,model,amplitude_mm,frequency_hz,dvr_rebound,dvr_compression,dvr,dvr_from_loop,peak_force_rebound_n,peak_force_compression_n,dynamic_stiffness_n_per_m,dynamic_damping_ns_per_m,dvr_from_loop_rebound,dvr_from_loop_compression,peak_velocity_m_per_s,max_aux_travel_rebound_mm,max_aux_travel_compression_mm,energy_per_cycle_j,open_force_rebound_n,open_force_compression_n";
+pub const RESULTS_HEADER: &str = "label,group,model,amplitude_mm,frequency_hz,dvr_rebound,dvr_compression,dvr,dvr_from_loop,peak_force_rebound_n,peak_force_compression_n,dynamic_stiffness_n_per_m,dynamic_damping_ns_per_m,dvr_from_loop_rebound,dvr_from_loop_compression,peak_velocity_m_per_s,max_aux_travel_rebound_mm,max_aux_travel_compression_mm,energy_per_cycle_j,open_force_rebound_n,open_force_compression_n,temperature_c";
 
 /// `results.csv` text for the rows.
 pub fn results_csv(rows: &[(BenchPoint, PointResult, Trace)]) -> String {
@@ -527,7 +559,7 @@ pub fn results_csv(rows: &[(BenchPoint, PointResult, Trace)]) -> String {
     for (p, r, _) in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.3},{:.3},{:.1},{:.1},{:.6},{:.6},{:.6},{:.4},{:.4},{:.3},{:.1},{:.1}",
+            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.3},{:.3},{:.1},{:.1},{:.6},{:.6},{:.6},{:.4},{:.4},{:.3},{:.1},{:.1},{}",
             p.label,
             p.group,
             p.model.model_name(),
@@ -548,7 +580,8 @@ pub fn results_csv(rows: &[(BenchPoint, PointResult, Trace)]) -> String {
             r.max_aux_travel_compression_m * 1e3,
             r.energy_per_cycle_j,
             r.open_force_rebound_n,
-            r.open_force_compression_n
+            r.open_force_compression_n,
+            p.temperature_c
         );
     }
     s
@@ -780,6 +813,41 @@ pub fn write_outputs(dir: &Path, rows: &[(BenchPoint, PointResult, Trace)]) -> R
         let cols = panels.len().min(2);
         plot::draw_grid(dir.join("dvr_vs_frequency.png"), 1000 * cols as u32, 650 * panels.len().div_ceil(cols) as u32, cols, &panels)?;
     }
+    temperature_figure(dir, rows)?;
+    Ok(())
+}
+
+/// `temperature.png`: the points of group `temperature` — peak forces (rebound +, compression −)
+/// and the DVR (fsd) against the oil temperature, one curve per model and stroke.
+fn temperature_figure(dir: &Path, rows: &[(BenchPoint, PointResult, Trace)]) -> Result<(), BenchError> {
+    use plot::{Figure, Series};
+    let sel: Vec<_> = rows.iter().filter(|(p, _, _)| p.group == "temperature").collect();
+    if sel.is_empty() {
+        return Ok(());
+    }
+    let mut keys: Vec<(&'static str, String)> = Vec::new();
+    for (p, _, _) in &sel {
+        let k = (p.model.model_name(), stroke_key(p));
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    let curve = |k: &(&'static str, String), f: &dyn Fn(&PointResult) -> f64| -> Vec<(f64, f64)> {
+        let mut v: Vec<(f64, f64)> = sel.iter().filter(|(p, _, _)| p.model.model_name() == k.0 && stroke_key(p) == k.1).map(|(p, r, _)| (p.temperature_c, f(r))).collect();
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        v
+    };
+    let mut force = Vec::new();
+    for (i, k) in keys.iter().take(PALETTE_SIZE / 2).enumerate() {
+        force.push(Series::line_points(format!("{} {} rebound", k.0, k.1), curve(k, &|r| r.peak_force_rebound_n * 1e-3)).with_color(2 * i));
+        force.push(Series::line_points(format!("{} {} compression", k.0, k.1), curve(k, &|r| -r.peak_force_compression_n * 1e-3)).with_color(2 * i + 1));
+    }
+    let dvr: Vec<Series> = keys.iter().filter(|k| k.0 == "fsd").enumerate().map(|(i, k)| Series::line_points(format!("{} {}", k.0, k.1), curve(k, &|r| 100.0 * r.dvr)).with_color(i)).collect();
+    let panels = vec![
+        (Figure::new("Peak force against oil temperature", "oil temperature (°C)", "peak force (kN), tension +"), force),
+        (Figure::new("DVR of the FSD damper against oil temperature", "oil temperature (°C)", "DVR η (%), valve state"), dvr),
+    ];
+    plot::draw_grid(dir.join("temperature.png"), 2000, 700, 2, &panels)?;
     Ok(())
 }
 
@@ -796,7 +864,14 @@ mod tests {
     #[test]
     fn default_bench_holds_the_spec_points_for_both_models() {
         let b = default_bench();
-        assert_eq!(b.points.len(), 2 * (6 + 4 * 7));
+        assert_eq!(b.points.len(), 2 * (6 + 4 * 7) + 2 * 2 * 5);
+        // Issue 14: the temperature series at 25 mm / 0.637 Hz and 2 mm / 2 Hz, both models.
+        for (a, f) in [(0.025, 0.637), (0.002, 2.0)] {
+            for m in ["fsd", "hydraulic"] {
+                let t: Vec<f64> = b.points.iter().filter(|p| p.group == "temperature" && p.model.model_name() == m && p.amplitude_m == a && p.frequency_hz == f).map(|p| p.temperature_c).collect();
+                assert_eq!(t, vec![-20.0, 0.0, 20.0, 40.0, 60.0]);
+            }
+        }
         for m in ["fsd", "hydraulic"] {
             let st: Vec<f64> = b.points.iter().filter(|p| p.group == "static" && p.model.model_name() == m).map(|p| p.frequency_hz).collect();
             assert_eq!(st, vec![0.064, 0.318, 0.637, 1.237, 1.274, 1.911]);

@@ -1,6 +1,7 @@
 //! Oil properties: the equation of state with entrained air and the orifice law with a smooth
 //! laminar–turbulent transition (SPEC §1.4).
 
+use super::thermal::{OilTemperatureLaw, walther_constants, walther_viscosity_mm2_per_s};
 use schemas::validate::{self, ConfigError, Validate};
 use serde::{Deserialize, Serialize};
 
@@ -25,6 +26,9 @@ pub struct OilParams {
     /// mineral damper oil with its dissolved gas; below it the chamber holds a vapour cavity at
     /// this pressure.
     pub vapour_pressure_pa: f64,
+    /// Temperature dependence: the density, viscosity and bulk modulus above hold at its
+    /// reference temperature (see [`OilTemperatureLaw`]).
+    pub temperature: OilTemperatureLaw,
 }
 
 impl Default for OilParams {
@@ -37,6 +41,7 @@ impl Default for OilParams {
             reference_pressure_pa: 101_325.0,
             polytropic_index: 1.4,
             vapour_pressure_pa: 2e3,
+            temperature: OilTemperatureLaw::default(),
         }
     }
 }
@@ -49,11 +54,34 @@ impl Validate for OilParams {
         validate::in_range(path, "air_fraction", self.air_fraction, 0.0, 0.1)?;
         validate::in_range(path, "reference_pressure_pa", self.reference_pressure_pa, 1e4, 1e7)?;
         validate::in_range(path, "polytropic_index", self.polytropic_index, 1.0, 1.67)?;
-        validate::in_range(path, "vapour_pressure_pa", self.vapour_pressure_pa, 1.0, 0.5 * self.reference_pressure_pa)
+        validate::in_range(path, "vapour_pressure_pa", self.vapour_pressure_pa, 1.0, 0.5 * self.reference_pressure_pa)?;
+        self.temperature.validate(&validate::join(path, "temperature"))?;
+        let nu_ref = self.kinematic_viscosity_m2_per_s() * 1e6;
+        if nu_ref.is_nan() || nu_ref <= self.temperature.second_point_viscosity_mm2_per_s {
+            return Err(ConfigError::new(
+                validate::join(path, "temperature.second_point_viscosity_mm2_per_s"),
+                self.temperature.second_point_viscosity_mm2_per_s,
+                "must be below the viscosity at the reference temperature (viscosity_pa_s / density_kg_per_m3)",
+            ));
+        }
+        Ok(())
     }
 }
 
 impl OilParams {
+    /// The properties at temperature `t_c`, °C (ASTM D341 viscosity through the reference
+    /// point `(T_ref, μ/ρ)` and the law's second point; density and bulk modulus by their
+    /// coefficients). Equal to `self` at the reference temperature.
+    pub fn at_temperature(&self, t_c: f64) -> OilParams {
+        let law = &self.temperature;
+        let dt = t_c - law.reference_temperature_c;
+        let nu_ref = self.kinematic_viscosity_m2_per_s() * 1e6;
+        let (a, b) = walther_constants(law.reference_temperature_c, nu_ref, law.second_point_temperature_c, law.second_point_viscosity_mm2_per_s);
+        let nu = if dt == 0.0 { nu_ref } else { walther_viscosity_mm2_per_s(a, b, t_c) } * 1e-6;
+        let rho = self.density_kg_per_m3 * (1.0 - law.expansion_per_k * dt);
+        OilParams { density_kg_per_m3: rho, viscosity_pa_s: nu * rho, bulk_modulus_pa: self.bulk_modulus_pa * (-law.bulk_modulus_coefficient_per_k * dt).exp(), ..*self }
+    }
+
     /// Kinematic viscosity ν = μ/ρ, m²/s.
     pub fn kinematic_viscosity_m2_per_s(&self) -> f64 {
         self.viscosity_pa_s / self.density_kg_per_m3

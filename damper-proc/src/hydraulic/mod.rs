@@ -159,10 +159,12 @@
 pub mod fluid;
 pub mod model;
 pub mod params;
+pub mod thermal;
 
 pub use fluid::{OilParams, OrificeLaw, ShortOrificeLaw};
 pub use model::HydraulicDamper;
 pub use params::{FsdParams, HydraulicParams, ValveStage};
+pub use thermal::{OilTemperatureLaw, ThermalParams};
 
 #[cfg(test)]
 mod tests;

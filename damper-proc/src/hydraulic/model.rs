@@ -209,6 +209,17 @@ pub struct HydraulicDamper {
     pub rejected_substeps: u64,
     /// Next substep length to try, s.
     h_next: f64,
+    /// The oil at its reference temperature (the configured properties).
+    oil_ref: super::fluid::OilParams,
+    /// Oil (and damper) temperature, °C.
+    temp_c: f64,
+    /// Heat capacity of oil, tube and housing, J/K.
+    heat_capacity_j_per_k: f64,
+    /// Convective conductance h A_s, W/K.
+    conductance_w_per_k: f64,
+    /// Energy dissipated (work done on the damper) and convected to ambient since the start, J.
+    dissipated_j: f64,
+    convected_j: f64,
 }
 
 impl HydraulicDamper {
@@ -253,10 +264,52 @@ impl HydraulicDamper {
             newton_failures: 0,
             rejected_substeps: 0,
             h_next: 1e-5,
+            oil_ref: p.oil,
+            temp_c: p.oil.temperature.reference_temperature_c,
+            heat_capacity_j_per_k: 0.0,
+            conductance_w_per_k: p.thermal.convection_coefficient_w_per_m2_k() * p.thermal.surface_area_m2,
+            dissipated_j: 0.0,
+            convected_j: 0.0,
             p,
         };
         d.initialize(0.0, 0.0);
         d
+    }
+
+    /// Sets the oil temperature, °C: the oil properties at that temperature and every constant
+    /// derived from them (orifice laws, FSD orifices and clearance gaps).
+    pub fn set_temperature(&mut self, t_c: f64) {
+        self.temp_c = t_c;
+        let oil = self.oil_ref.at_temperature(t_c);
+        self.p.oil = oil;
+        let p = &self.p;
+        self.k = Consts { cq_max: p.orifice.cq_max, c: 2.0 / (oil.kinematic_viscosity_m2_per_s() * p.orifice.critical_flow_number), two_over_rho: 2.0 / oil.density_kg_per_m3 };
+        self.bleed = Orifice::new(&p.orifice, &oil, p.bleed_diameter_m);
+        let area_d = |a: f64| (4.0 * a / std::f64::consts::PI).sqrt();
+        self.foot = Orifice::new(&p.orifice, &oil, area_d(p.foot_valve_area_m2));
+        self.head = Orifice::new(&p.orifice, &oil, area_d(p.head_valve_area_m2));
+        self.fsd_r = Fsd::new(p.fsd_rebound, p);
+        self.fsd_c = Fsd::new(p.fsd_compression, p);
+    }
+
+    /// Oil temperature, °C.
+    pub fn oil_temperature_c(&self) -> f64 {
+        self.temp_c
+    }
+
+    /// Heat capacity of oil, pressure tube and housing, J/K.
+    pub fn heat_capacity_j_per_k(&self) -> f64 {
+        self.heat_capacity_j_per_k
+    }
+
+    /// Convective conductance to ambient `h(v_air) A_s`, W/K.
+    pub fn convective_conductance_w_per_k(&self) -> f64 {
+        self.conductance_w_per_k
+    }
+
+    /// Work done on the damper and heat convected to ambient since `initialize`, J.
+    pub fn energy_balance_j(&self) -> (f64, f64) {
+        (self.dissipated_j, self.convected_j)
     }
 
     /// The parameters.
@@ -632,6 +685,9 @@ impl Damper for HydraulicDamper {
     /// pistons seated. The velocity is not used (the hydraulic state at rest has no flow);
     /// bench runs discard their settle cycles.
     fn initialize(&mut self, stroke_m: f64, _velocity_m_per_s: f64) -> DamperSignals {
+        self.set_temperature(self.p.thermal.initial_temperature_c);
+        self.dissipated_j = 0.0;
+        self.convected_j = 0.0;
         let p0 = self.p.reservoir_pressure_pa;
         let mut u = Vec5::zeros();
         u[PR] = p0;
@@ -650,6 +706,8 @@ impl Damper for HydraulicDamper {
         self.piston_stroke_m = xp;
         self.fsd_flow = [0.0; 2];
         self.h_next = 1e-5;
+        let th = &self.p.thermal;
+        self.heat_capacity_j_per_k = self.oil_mass_kg() * th.oil_specific_heat_j_per_kg_k + (th.inner_tube_mass_kg + th.housing_mass_kg) * th.steel_specific_heat_j_per_kg_k;
         self.signals()
     }
 
@@ -660,6 +718,7 @@ impl Damper for HydraulicDamper {
         // Adaptive sub-steps: h ≤ max_substep_s, shrunk on a rejected error estimate, grown by
         // at most 2× per step (keeps variable-step BDF2 zero-stable).
         let h_min = 1e-6_f64.min(dt_s);
+        let (f0, x0) = (self.hydraulic_force(&self.cur.u), self.stroke_m);
         let mut t = 0.0;
         while t < dt_s * (1.0 - 1e-12) {
             let mut h = self.h_next.min(self.p.max_substep_s).max(h_min);
@@ -679,6 +738,18 @@ impl Damper for HydraulicDamper {
             }
             t += h;
             self.h_next = h * (0.9 * err.max(1e-12).powf(-1.0 / 3.0)).clamp(0.2, 2.0);
+        }
+        if self.p.thermal.heating {
+            // Work done on the damper over the step (trapezoid), then the lumped heat balance by
+            // backward Euler: C (T₁ − T₀) = E − hA dt (T₁ − T_amb).
+            let e = 0.5 * (f0 + self.hydraulic_force(&self.cur.u)) * (self.stroke_m - x0);
+            let (c, ga, ta) = (self.heat_capacity_j_per_k, self.conductance_w_per_k * dt_s, self.p.thermal.ambient_temperature_c);
+            let t1 = (c * self.temp_c + e + ga * ta) / (c + ga);
+            self.dissipated_j += e;
+            self.convected_j += ga * (t1 - ta);
+            if t1 != self.temp_c {
+                self.set_temperature(t1);
+            }
         }
         self.signals()
     }

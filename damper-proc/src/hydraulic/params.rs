@@ -2,6 +2,7 @@
 //! is in its doc comment (SPEC §1 where given, otherwise the assumption and why).
 
 use super::fluid::{OilParams, OrificeLaw, ShortOrificeLaw};
+use super::thermal::ThermalParams;
 use schemas::validate::{self, ConfigError, Validate};
 use serde::{Deserialize, Serialize};
 
@@ -297,6 +298,8 @@ pub struct HydraulicParams {
     pub fsd_rebound: FsdParams,
     /// The compression FSD valve (SPEC §1.2; the default is [`default_compression_fsd`]).
     pub fsd_compression: FsdParams,
+    /// Oil temperature: initial and ambient temperatures, heating, convection (issue 14).
+    pub thermal: ThermalParams,
     /// Largest internal integration step, s (measured, see the module docs).
     pub max_substep_s: f64,
     /// Local-error tolerance of the adaptive sub-steps on the chamber pressures, Pa.
@@ -330,6 +333,7 @@ impl Default for HydraulicParams {
             joint_stiffness_n_per_m: 20e6,
             fsd_rebound: FsdParams::default(),
             fsd_compression: default_compression_fsd(),
+            thermal: ThermalParams::default(),
             max_substep_s: 1e-3,
             error_tolerance_pa: 0.5e5,
             error_tolerance_m: 1e-5,
@@ -387,6 +391,7 @@ impl Validate for HydraulicParams {
         validate::in_range(path, "joint_stiffness_n_per_m", self.joint_stiffness_n_per_m, 1e5, 1e10)?;
         self.fsd_rebound.validate(&j("fsd_rebound"))?;
         self.fsd_compression.validate(&j("fsd_compression"))?;
+        self.thermal.validate(&j("thermal"))?;
         validate::in_range(path, "max_substep_s", self.max_substep_s, 1e-6, 1e-3)?;
         validate::in_range(path, "error_tolerance_pa", self.error_tolerance_pa, 1.0, 1e6)?;
         validate::in_range(path, "error_tolerance_m", self.error_tolerance_m, 1e-10, 1e-4)

@@ -99,7 +99,11 @@ fn chamber_pressure_rise_is_bulk_modulus_times_volume_strain() {
 #[test]
 fn oil_mass_is_conserved_over_each_cycle() {
     let pt = point("fsd", 0.025, 1.911);
-    let mut d = HydraulicDamper::new(HydraulicParams::default(), true);
+    // At a fixed temperature: heating changes the density, and the stored pressures follow the
+    // masses only at the next sub-step.
+    let mut hp = HydraulicParams::default();
+    hp.thermal.heating = false;
+    let mut d = HydraulicDamper::new(hp, true);
     d.initialize(0.0, 0.0);
     let m0 = d.oil_mass_kg();
     let dt = 1e-3;
@@ -597,4 +601,111 @@ fn fsd_parameter_directions_match_the_reference_study() {
             assert!(if rising { w[1] > w[0] } else { w[1] < w[0] }, "{name}: {v:?}");
         }
     }
+}
+
+// ---- issue 14: temperature ----
+
+/// ASTM D341 (Walther) through the fit's two points: the oil's viscosity equals SPEC's
+/// 47.2 mm²/s (0.0392 Pa·s / 830 kg/m³) at the reference 40 °C and the ISO VG 46 datasheet
+/// value 6.8 mm²/s at 100 °C (1e-9), falls monotonically from −20 to 100 °C, and the Walther
+/// line `log log(ν + 0.7)` is linear in `log T` (a third point checked against the two-point
+/// interpolation computed here by hand). Density and bulk modulus follow their coefficients.
+#[test]
+fn viscosity_follows_the_walther_fit_through_its_two_points() {
+    let oil = OilParams::default();
+    let nu40 = oil.kinematic_viscosity_m2_per_s() * 1e6;
+    assert_relative_eq!(oil.at_temperature(40.0).kinematic_viscosity_m2_per_s() * 1e6, nu40, max_relative = 1e-12);
+    assert_relative_eq!(oil.at_temperature(100.0).kinematic_viscosity_m2_per_s() * 1e6, 6.8, max_relative = 1e-9);
+    let y = |nu: f64| (nu + 0.7f64).log10().log10();
+    let x = |t: f64| (t + 273.15f64).log10();
+    let t = 0.0;
+    let y_line = y(nu40) + (y(6.8) - y(nu40)) * (x(t) - x(40.0)) / (x(100.0) - x(40.0));
+    assert_relative_eq!(y(oil.at_temperature(t).kinematic_viscosity_m2_per_s() * 1e6), y_line, max_relative = 1e-9);
+    let nus: Vec<f64> = [-20.0, 0.0, 20.0, 40.0, 60.0, 100.0].iter().map(|&t| oil.at_temperature(t).kinematic_viscosity_m2_per_s() * 1e6).collect();
+    println!("ν(−20, 0, 20, 40, 60, 100 °C) = {nus:.1?} mm²/s");
+    for w in nus.windows(2) {
+        assert!(w[1] < w[0]);
+    }
+    let o60 = oil.at_temperature(60.0);
+    assert_relative_eq!(o60.density_kg_per_m3, 830.0 * (1.0 - 6.5e-4 * 20.0), max_relative = 1e-12);
+    assert_relative_eq!(o60.bulk_modulus_pa, 1.7e9 * (-0.0055f64 * 20.0).exp(), max_relative = 1e-12);
+    assert_relative_eq!(o60.viscosity_pa_s, o60.kinematic_viscosity_m2_per_s() * o60.density_kg_per_m3, max_relative = 1e-12);
+}
+
+/// Damping force against temperature at 25 mm / 0.637 Hz and 2 mm / 2 Hz (issue 14), both
+/// models, −20 … 60 °C: at 40 °C the bench point equals the default (the calibration
+/// temperature); the conventional damper's peak forces fall as the oil thins (colder oil: more
+/// laminar loss in the bleed and the small valve openings) in both directions, and the FSD
+/// valve, whose clearance gap is laminar, opens more as the oil warms: η rises with temperature
+/// at 25 mm / 0.637 Hz. Directions are physical expectations, the values are printed.
+#[test]
+fn damping_force_varies_with_temperature() {
+    let temps = [-20.0, 0.0, 20.0, 40.0, 60.0];
+    for (a, f) in [(0.025, 0.637), (0.002, 2.0)] {
+        let mut energy = Vec::new();
+        let mut eta = Vec::new();
+        for &t in &temps {
+            let mut conv = point("hydraulic", a, f);
+            let mut fsd = point("fsd", a, f);
+            conv.temperature_c = t;
+            fsd.temperature_c = t;
+            let tc = run_in_process(&conv, 1e-3).unwrap();
+            let rc = analyze(&conv, &tc, None);
+            let rf = analyze(&fsd, &run_in_process(&fsd, 1e-3).unwrap(), Some(&tc));
+            println!(
+                "{} mm {f} Hz {t:>5} °C: hydraulic +{:.0}/−{:.0} N {:.0} J | fsd +{:.0}/−{:.0} N η {:.3}",
+                a * 1e3, rc.peak_force_rebound_n, rc.peak_force_compression_n, rc.energy_per_cycle_j, rf.peak_force_rebound_n, rf.peak_force_compression_n, rf.dvr
+            );
+            energy.push((rc.peak_force_rebound_n, rc.peak_force_compression_n));
+            eta.push(rf.dvr);
+            if t == 40.0 {
+                let base = analyze(&point("hydraulic", a, f), &run_in_process(&point("hydraulic", a, f), 1e-3).unwrap(), None);
+                assert_eq!(base.energy_per_cycle_j, rc.energy_per_cycle_j);
+            }
+        }
+        for w in energy.windows(2) {
+            assert!(w[1].0 < w[0].0 && w[1].1 < w[0].1, "{a} m {f} Hz: peak forces {energy:?}");
+        }
+        if a == 0.025 {
+            for w in eta.windows(2) {
+                assert!(w[1] >= w[0], "η {eta:?}");
+            }
+            assert!(eta[4] > eta[2] && eta[2] > eta[0], "η {eta:?}");
+        }
+    }
+}
+
+/// Heating energy balance (issue 14): a 25 mm / 1.911 Hz stroke for 20 s heats the damper from
+/// 20 °C in 10 °C air (2 m/s across the body). The stored heat `C (T_end − T_0)` equals the
+/// work done on the damper minus the heat convected, within 1 %, with both terms computed here
+/// independently of the model's bookkeeping: the work as the trapezoid integral of force
+/// against stroke over the recorded samples, the convection as `h A ∫ (T − T_amb) dt` over the
+/// recorded temperatures. The damper warms (by several K) and its temperature rise agrees.
+#[test]
+fn heating_stores_dissipated_minus_convected_energy() {
+    let mut hp = HydraulicParams::default();
+    hp.thermal.initial_temperature_c = 20.0;
+    hp.thermal.ambient_temperature_c = 10.0;
+    hp.thermal.air_speed_m_per_s = 2.0;
+    let mut d = HydraulicDamper::new(hp, true);
+    let pt = point("fsd", 0.025, 1.911);
+    let dt = 1e-3;
+    let s0 = d.initialize(0.0, 0.0);
+    let (c, ga) = (d.heat_capacity_j_per_k(), d.convective_conductance_w_per_k());
+    let (mut work, mut conv) = (0.0, 0.0);
+    let (mut f_prev, mut x_prev, mut t_prev) = (s0.force_n, 0.0, d.oil_temperature_c());
+    for k in 0..20_000 {
+        let (xa, va) = bench_stroke(&pt, k as f64 * dt);
+        let (xb, vb) = bench_stroke(&pt, (k + 1) as f64 * dt);
+        let s = d.step(&StrokeInput { stroke_start_m: xa, stroke_end_m: xb, velocity_start_m_per_s: va, velocity_end_m_per_s: vb }, dt);
+        work += 0.5 * (s.force_n + f_prev) * (xb - x_prev);
+        let t = d.oil_temperature_c();
+        conv += ga * dt * (0.5 * (t + t_prev) - 10.0);
+        (f_prev, x_prev, t_prev) = (s.force_n, xb, t);
+    }
+    let stored = c * (d.oil_temperature_c() - 20.0);
+    println!("C = {c:.0} J/K, hA = {ga:.2} W/K; T 20 → {:.2} °C; stored {stored:.0} J, work {work:.0} J, convected {conv:.0} J", d.oil_temperature_c());
+    assert!(d.oil_temperature_c() > 25.0);
+    assert!((stored - (work - conv)).abs() <= 0.01 * stored, "stored {stored} vs {}", work - conv);
+    println!("Newton failures (sub-step retried shorter): {}", d.newton_failures);
 }

@@ -365,6 +365,16 @@ fn config_parses_overrides_and_names_bad_fields() {
     let bad: DamperConfig = toml::from_str("model = \"fsd\"\n[[rebound_valves]]\npreload_n = 60.0\nstiffness_n_per_m = 0.0").unwrap();
     assert_eq!(schemas::validate::Validate::validate(&bad, "d").unwrap_err().field, "d.rebound_valves[0].stiffness_n_per_m");
     assert!(toml::from_str::<DamperConfig>("model = \"fsd\"\n[fsd_rebound]\nbos_height_m = 1e-3").is_err());
+    // Issue 14: a scenario gives the damper its temperatures in the damper table
+    // (`[dampers.all.thermal]`), validated with the dotted field name.
+    let c: DamperConfig = toml::from_str("model = \"fsd\"\n[thermal]\ninitial_temperature_c = -10.0\nambient_temperature_c = -20.0\nair_speed_m_per_s = 30.0").unwrap();
+    match &c {
+        DamperConfig::Fsd(p) => assert_eq!((p.thermal.initial_temperature_c, p.thermal.ambient_temperature_c, p.thermal.heating), (-10.0, -20.0, true)),
+        other => panic!("{other:?}"),
+    }
+    assert!(c.build().is_ok());
+    let hot: DamperConfig = toml::from_str("model = \"hydraulic\"\n[thermal]\nambient_temperature_c = 100.0").unwrap();
+    assert_eq!(schemas::validate::Validate::validate(&hot, "dampers.all").unwrap_err().field, "dampers.all.thermal.ambient_temperature_c");
     assert!(bad.build().is_err());
     for n in ["fsd", "hydraulic"] {
         assert!(DamperConfig::NAMES.contains(&n));

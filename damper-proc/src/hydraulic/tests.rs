@@ -38,15 +38,30 @@ fn drive(d: &mut dyn Damper, p: &BenchPoint, dt: f64, n: usize, start: usize) {
 }
 
 /// Closed form: a valve stage opens when Δp · A_seat exceeds its preload, i.e. at
-/// `Δp = F_pre / A_seat`, then lifts `(Δp A − F_pre)/k` up to its stroke limit.
+/// `Δp = F_pre / A_seat`, then lifts `(Δp A − F_pre)/k` up to `lift_max`; beyond it a rigid
+/// stop holds it, an elastic one lets it lift `(Δp A − F_pre − k y_max)/(k + k_stop)` more.
 #[test]
 fn valve_opening_pressure_is_preload_over_seat_area() {
     for s in params::default_rebound_valves().iter().chain(params::default_compression_valves().iter()) {
         let p_open = s.preload_n / s.seat_area_m2;
         assert_eq!(static_lift_m(s, p_open * (1.0 - 1e-9)), 0.0);
-        let dp = p_open + 1e5;
-        assert_relative_eq!(static_lift_m(s, dp), (1e5 * s.seat_area_m2 / s.stiffness_n_per_m).min(s.lift_max_m), max_relative = 1e-9);
-        assert_eq!(static_lift_m(s, 1e9), s.lift_max_m);
+        let k = s.stiffness_n_per_m;
+        let closed_form = |dp: f64| {
+            let f = dp * s.seat_area_m2 - s.preload_n;
+            if f / k <= s.lift_max_m {
+                f / k
+            } else if s.stop_stiffness_n_per_m > 0.0 {
+                s.lift_max_m + (f - k * s.lift_max_m) / (k + s.stop_stiffness_n_per_m)
+            } else {
+                s.lift_max_m
+            }
+        };
+        for extra in [1e3, 1e5, 20e5] {
+            assert_relative_eq!(static_lift_m(s, p_open + extra), closed_form(p_open + extra), max_relative = 1e-9);
+        }
+        if s.stop_stiffness_n_per_m == 0.0 {
+            assert_eq!(static_lift_m(s, 1e9), s.lift_max_m);
+        }
     }
     // SPEC §1.4: the 300 N stage on 60 mm² opens at 50 bar (16 kN across the annulus).
     assert_relative_eq!(params::default_rebound_valves()[2].preload_n / params::default_rebound_valves()[2].seat_area_m2, 50e5, max_relative = 1e-12);
@@ -58,7 +73,7 @@ fn valve_opening_pressure_is_preload_over_seat_area() {
 /// must equal `β_e(p0) A_p δx / V_c` and the rebound-chamber fall `β_e(p0) A_a δx / V_r`.
 #[test]
 fn chamber_pressure_rise_is_bulk_modulus_times_volume_strain() {
-    let p = HydraulicParams { bleed_diameter_m: 0.0, joint_stiffness_n_per_m: 1e10, max_substep_s: 1e-6, ..HydraulicParams::default() };
+    let p = HydraulicParams { bleed_diameter_m: 0.0, head_valve_area_m2: 0.0, joint_stiffness_n_per_m: 1e10, max_substep_s: 1e-6, ..HydraulicParams::default() };
     let mut d = HydraulicDamper::new(p.clone(), false);
     let d0 = d.initialize(0.0, 0.0);
     let (vr, vc) = d.chamber_volumes_m3();
@@ -84,7 +99,11 @@ fn chamber_pressure_rise_is_bulk_modulus_times_volume_strain() {
 #[test]
 fn oil_mass_is_conserved_over_each_cycle() {
     let pt = point("fsd", 0.025, 1.911);
-    let mut d = HydraulicDamper::new(HydraulicParams::default(), true);
+    // At a fixed temperature: heating changes the density, and the stored pressures follow the
+    // masses only at the next sub-step.
+    let mut hp = HydraulicParams::default();
+    hp.thermal.heating = false;
+    let mut d = HydraulicDamper::new(hp, true);
     d.initialize(0.0, 0.0);
     let m0 = d.oil_mass_kg();
     let dt = 1e-3;
@@ -346,6 +365,16 @@ fn config_parses_overrides_and_names_bad_fields() {
     let bad: DamperConfig = toml::from_str("model = \"fsd\"\n[[rebound_valves]]\npreload_n = 60.0\nstiffness_n_per_m = 0.0").unwrap();
     assert_eq!(schemas::validate::Validate::validate(&bad, "d").unwrap_err().field, "d.rebound_valves[0].stiffness_n_per_m");
     assert!(toml::from_str::<DamperConfig>("model = \"fsd\"\n[fsd_rebound]\nbos_height_m = 1e-3").is_err());
+    // Issue 14: a scenario gives the damper its temperatures in the damper table
+    // (`[dampers.all.thermal]`), validated with the dotted field name.
+    let c: DamperConfig = toml::from_str("model = \"fsd\"\n[thermal]\ninitial_temperature_c = -10.0\nambient_temperature_c = -20.0\nair_speed_m_per_s = 30.0").unwrap();
+    match &c {
+        DamperConfig::Fsd(p) => assert_eq!((p.thermal.initial_temperature_c, p.thermal.ambient_temperature_c, p.thermal.heating), (-10.0, -20.0, true)),
+        other => panic!("{other:?}"),
+    }
+    assert!(c.build().is_ok());
+    let hot: DamperConfig = toml::from_str("model = \"hydraulic\"\n[thermal]\nambient_temperature_c = 100.0").unwrap();
+    assert_eq!(schemas::validate::Validate::validate(&hot, "dampers.all").unwrap_err().field, "dampers.all.thermal.ambient_temperature_c");
     assert!(bad.build().is_err());
     for n in ["fsd", "hydraulic"] {
         assert!(DamperConfig::NAMES.contains(&n));
@@ -428,8 +457,12 @@ fn print_substep_study() {
 #[test]
 #[ignore = "prints Newton statistics"]
 fn print_newton_stats() {
-    for &(a, f) in &[(0.025, 0.637), (0.025, 1.911), (0.002, 10.0)] {
-        let mut d = HydraulicDamper::new(HydraulicParams::default(), true);
+    for &(a, f) in &[(0.025, 0.637), (0.025, 1.911), (0.002, 10.0), (0.004, 15.0)] {
+        let mut hp = HydraulicParams::default();
+        if let Ok(v) = std::env::var("PILOT") {
+            hp.head_valve_pilot_pa = v.parse().unwrap();
+        }
+        let mut d = HydraulicDamper::new(hp, true);
         let pt = point("fsd", a, f);
         let dt = 1e-3;
         let n = (2.0 / f / dt) as usize;
@@ -442,26 +475,247 @@ fn print_newton_stats() {
     }
 }
 
-/// FSD orifice-law sweep (calibration aid).
+/// FSD clearance sweep (calibration aid): `CLEAR` µm list, `DC1C` compression d_c1 in mm.
 #[test]
 #[ignore = "prints the FSD calibration sweep"]
 fn print_fsd_sweep() {
-    let cq: Vec<f64> = std::env::var("CQ").map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![0.7]);
-    let lc: Vec<f64> = std::env::var("LC").map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![1000.0]);
-    for &c in &cq {
-        for &l in &lc {
-            let mut line = format!("cq {c} lc {l}:");
-            for &f in &[0.064, 0.318, 0.637, 1.237, 1.911, 3.0] {
-                let pt = with_params("fsd", 0.025, f, |p| {
-                    for v in [&mut p.fsd_rebound, &mut p.fsd_compression] {
-                        v.orifice_law = OrificeLaw { cq_max: c, critical_flow_number: l };
-                    }
-                });
-                let conv = with_params("hydraulic", 0.025, f, |_| {});
-                let r = analyze(&pt, &run_in_process(&pt, 1e-3).unwrap(), Some(&run_in_process(&conv, 1e-3).unwrap()));
-                line += &format!(" {f}: {:.3}/{:.3}/{:.3} ({:.3})", r.dvr_rebound, r.dvr_compression, r.dvr, r.dvr_from_loop);
-            }
-            println!("{line}");
+    let cl: Vec<f64> = std::env::var("CLEAR").map(|s| s.split(',').map(|x| x.parse().unwrap()).collect()).unwrap_or(vec![25.0]);
+    let dc1c: Option<f64> = std::env::var("DC1C").ok().map(|s| s.parse().unwrap());
+    for &c in &cl {
+        let mut line = format!("clearance {c} µm:");
+        for &(a, f) in &[(0.025, 0.064), (0.025, 0.318), (0.025, 0.637), (0.025, 1.237), (0.025, 1.911), (0.002, 1.0), (0.002, 2.0), (0.002, 3.0), (0.004, 2.0), (0.004, 3.0)] {
+            let edit = |p: &mut HydraulicParams| {
+                for v in [&mut p.fsd_rebound, &mut p.fsd_compression] {
+                    v.clearance_m = c * 1e-6;
+                }
+                if let Some(d) = dc1c {
+                    p.fsd_compression.upper_diameter_m = d * 1e-3;
+                }
+            };
+            let pt = with_params("fsd", a, f, edit);
+            let conv = with_params("hydraulic", a, f, |_| {});
+            let r = analyze(&pt, &run_in_process(&pt, 1e-3).unwrap(), Some(&run_in_process(&conv, 1e-3).unwrap()));
+            line += &format!(" {}mm/{f}: {:.3}/{:.3}/{:.3} [{:.0}/{:.0}]", a * 1e3, r.dvr_rebound, r.dvr_compression, r.dvr, r.open_force_rebound_n, r.open_force_compression_n);
+        }
+        println!("{line}");
+    }
+}
+
+// ---- issue 14: the reference facts of sections 3–5 ----
+
+/// Steady force of the conventional damper driven at constant rod velocity `v` (positive =
+/// rebound), N: 12 mm of travel from mid-stroke −6 mm (+6 mm in compression), the force
+/// averaged over the last 2 mm (the oil column settles within a few ms).
+fn steady_force(v: f64) -> f64 {
+    let mut d = HydraulicDamper::new(HydraulicParams::default(), false);
+    let x0 = -0.006 * v.signum();
+    d.initialize(x0, 0.0);
+    let dt = 1e-3;
+    let n = (0.012 / v.abs() / dt).round() as usize;
+    let (mut sum, mut cnt) = (0.0, 0);
+    for k in 0..n {
+        let (xa, xb) = (x0 + v * k as f64 * dt, x0 + v * (k + 1) as f64 * dt);
+        let s = d.step(&StrokeInput { stroke_start_m: xa, stroke_end_m: xb, velocity_start_m_per_s: v, velocity_end_m_per_s: v }, dt);
+        if k as f64 >= 0.8 * n as f64 {
+            sum += s.force_n;
+            cnt += 1;
         }
     }
+    assert_eq!(d.newton_failures, 0);
+    sum / cnt as f64
+}
+
+/// The largest "staircase riser" of a force–velocity curve sampled on a geometric velocity
+/// grid: `max_i (F_{i+1} − F_i) − (F_i − F_{i−1})`, N. A smooth curve whose slope in log v does
+/// not grow has ≤ 0; a flat step followed by a jump shows the jump.
+fn staircase_riser_n(f: &[f64]) -> f64 {
+    f.windows(3).map(|w| (w[2] - w[1]) - (w[1] - w[0])).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Issue 14, reference §3 (SPEC §1.1: "loops full and smooth", blow-off ≈ 16 kN, ≈ 20 kN at the
+/// fastest point): the conventional damper's steady force–velocity curve, 0.002–0.3 m/s on a
+/// ×1.25 grid, is monotone in both directions and has no staircase: no flat part followed by a
+/// rise of more than 2 kN between neighbouring grid points (the riser measure above; the
+/// former rigid-stop stages gave 3.4 kN, a 9.6–10.7 kN plateau from 0.01 to 0.04 m/s, then a
+/// jump to 15.4 kN). Independent of the bench analysis: constant-velocity runs.
+#[test]
+fn force_velocity_curve_is_monotone_and_smooth() {
+    let vs: Vec<f64> = (0..23).map(|i| 0.002 * 1.25f64.powi(i)).collect();
+    for sign in [1.0, -1.0] {
+        let f: Vec<f64> = vs.iter().map(|&v| sign * steady_force(sign * v)).collect();
+        let riser = staircase_riser_n(&f);
+        println!("{}: riser {riser:.0} N, F = {:?}", if sign > 0.0 { "rebound" } else { "compression" }, f.iter().map(|x| x.round()).collect::<Vec<_>>());
+        for w in f.windows(2) {
+            assert!(w[1] > w[0], "not monotone: {} then {}", w[0], w[1]);
+        }
+        assert!(riser <= 2e3, "staircase riser {riser} N");
+        // Blow-off reached: the curve is within 16–21 kN from 0.05 m/s up (SPEC §1.1).
+        for (v, x) in vs.iter().zip(&f).filter(|(v, _)| **v >= 0.05) {
+            assert!((15.5e3..21e3).contains(x), "{v} m/s: {x} N");
+        }
+    }
+}
+
+/// Issue 14, reference §4 (static loops symmetric with the FSD valve open): at 25 mm and
+/// 0.064, 0.637 and 1.237 Hz the open-phase force (median force magnitude while that
+/// direction's valve is past h_c) agrees between rebound and compression within 10 %.
+#[test]
+fn open_phase_forces_are_symmetric() {
+    for f in [0.064, 0.637, 1.237] {
+        let (r, _) = fsd_and_conventional(0.025, f, 1e-3);
+        let (fr, fc) = (r.open_force_rebound_n, r.open_force_compression_n);
+        println!("{f} Hz: open-phase force rebound {fr:.0} N, compression {fc:.0} N");
+        assert!(fr.is_finite() && fc.is_finite());
+        assert!((fr - fc).abs() <= 0.10 * fr.max(fc), "{f} Hz: {fr} vs {fc}");
+    }
+}
+
+/// Issue 14, reference §5 / SPEC §1.2 design intent: the switching frequency is 2–3 Hz at 2 and
+/// 4 mm. Switching frequency = the frequency above which the valve no longer opens over 5 % of
+/// the stroke (η < 0.05): η(2 Hz) ≥ 0.05 and η(3 Hz) < 0.05 at both amplitudes (the former
+/// model switched between 1 and 2 Hz at 2 mm: η 0.317 at 1 Hz, 0.004 at 2 Hz).
+#[test]
+fn switching_frequency_is_2_to_3_hz_at_2_and_4_mm() {
+    for a in [0.002, 0.004] {
+        let e2 = fsd_and_conventional(a, 2.0, 1e-3).0.dvr;
+        let e3 = fsd_and_conventional(a, 3.0, 1e-3).0.dvr;
+        println!("{} mm: η(2 Hz) = {e2:.3}, η(3 Hz) = {e3:.3}", a * 1e3);
+        assert!(e2 >= 0.05, "{a} m: η(2 Hz) = {e2}");
+        assert!(e3 < 0.05, "{a} m: η(3 Hz) = {e3}");
+    }
+}
+
+/// SPEC §1.3 parameter study, the directions the reference states (25 mm, 0.637 Hz, both
+/// valves changed together, `damper-proc/bench/parameter_study.toml`): η falls with the boss
+/// height h_c and with the spring stiffness K_d and preload F_pre, and rises with the drive
+/// diameter d_c1 and the orifice diameter d_c3 — monotonically along each family.
+#[test]
+fn fsd_parameter_directions_match_the_reference_study() {
+    let rows = crate::bench::run_bench(&crate::bench::parameter_study()).unwrap();
+    let eta = |prefix: &str| -> Vec<f64> { rows.iter().filter(|(p, _, _)| p.label.starts_with(prefix) || p.label == "study-baseline").map(|(_, r, _)| r.dvr).collect() };
+    // Each family with the baseline inserted at its place in the parameter order.
+    let order = |prefix: &str, base_at: usize| -> Vec<f64> {
+        let mut v: Vec<f64> = rows.iter().filter(|(p, _, _)| p.label.starts_with(prefix)).map(|(_, r, _)| r.dvr).collect();
+        v.insert(base_at, eta("study-baseline")[0]);
+        v
+    };
+    for (name, v, rising) in [
+        ("h_c", order("study-hc-", 2), false),
+        ("d_c1", order("study-dc1-", 1), true),
+        ("d_c3", order("study-dc3-", 1), true),
+        ("K_d", order("study-kd-", 1), false),
+        ("F_pre", order("study-fpre-", 1), false),
+    ] {
+        println!("{name}: {v:?}");
+        for w in v.windows(2) {
+            assert!(if rising { w[1] > w[0] } else { w[1] < w[0] }, "{name}: {v:?}");
+        }
+    }
+}
+
+// ---- issue 14: temperature ----
+
+/// ASTM D341 (Walther) through the fit's two points: the oil's viscosity equals SPEC's
+/// 47.2 mm²/s (0.0392 Pa·s / 830 kg/m³) at the reference 40 °C and the ISO VG 46 datasheet
+/// value 6.8 mm²/s at 100 °C (1e-9), falls monotonically from −20 to 100 °C, and the Walther
+/// line `log log(ν + 0.7)` is linear in `log T` (a third point checked against the two-point
+/// interpolation computed here by hand). Density and bulk modulus follow their coefficients.
+#[test]
+fn viscosity_follows_the_walther_fit_through_its_two_points() {
+    let oil = OilParams::default();
+    let nu40 = oil.kinematic_viscosity_m2_per_s() * 1e6;
+    assert_relative_eq!(oil.at_temperature(40.0).kinematic_viscosity_m2_per_s() * 1e6, nu40, max_relative = 1e-12);
+    assert_relative_eq!(oil.at_temperature(100.0).kinematic_viscosity_m2_per_s() * 1e6, 6.8, max_relative = 1e-9);
+    let y = |nu: f64| (nu + 0.7f64).log10().log10();
+    let x = |t: f64| (t + 273.15f64).log10();
+    let t = 0.0;
+    let y_line = y(nu40) + (y(6.8) - y(nu40)) * (x(t) - x(40.0)) / (x(100.0) - x(40.0));
+    assert_relative_eq!(y(oil.at_temperature(t).kinematic_viscosity_m2_per_s() * 1e6), y_line, max_relative = 1e-9);
+    let nus: Vec<f64> = [-20.0, 0.0, 20.0, 40.0, 60.0, 100.0].iter().map(|&t| oil.at_temperature(t).kinematic_viscosity_m2_per_s() * 1e6).collect();
+    println!("ν(−20, 0, 20, 40, 60, 100 °C) = {nus:.1?} mm²/s");
+    for w in nus.windows(2) {
+        assert!(w[1] < w[0]);
+    }
+    let o60 = oil.at_temperature(60.0);
+    assert_relative_eq!(o60.density_kg_per_m3, 830.0 * (1.0 - 6.5e-4 * 20.0), max_relative = 1e-12);
+    assert_relative_eq!(o60.bulk_modulus_pa, 1.7e9 * (-0.0055f64 * 20.0).exp(), max_relative = 1e-12);
+    assert_relative_eq!(o60.viscosity_pa_s, o60.kinematic_viscosity_m2_per_s() * o60.density_kg_per_m3, max_relative = 1e-12);
+}
+
+/// Damping force against temperature at 25 mm / 0.637 Hz and 2 mm / 2 Hz (issue 14), both
+/// models, −20 … 60 °C: at 40 °C the bench point equals the default (the calibration
+/// temperature); the conventional damper's peak forces fall as the oil thins (colder oil: more
+/// laminar loss in the bleed and the small valve openings) in both directions, and the FSD
+/// valve, whose clearance gap is laminar, opens more as the oil warms: η rises with temperature
+/// at 25 mm / 0.637 Hz. Directions are physical expectations, the values are printed.
+#[test]
+fn damping_force_varies_with_temperature() {
+    let temps = [-20.0, 0.0, 20.0, 40.0, 60.0];
+    for (a, f) in [(0.025, 0.637), (0.002, 2.0)] {
+        let mut energy = Vec::new();
+        let mut eta = Vec::new();
+        for &t in &temps {
+            let mut conv = point("hydraulic", a, f);
+            let mut fsd = point("fsd", a, f);
+            conv.temperature_c = t;
+            fsd.temperature_c = t;
+            let tc = run_in_process(&conv, 1e-3).unwrap();
+            let rc = analyze(&conv, &tc, None);
+            let rf = analyze(&fsd, &run_in_process(&fsd, 1e-3).unwrap(), Some(&tc));
+            println!(
+                "{} mm {f} Hz {t:>5} °C: hydraulic +{:.0}/−{:.0} N {:.0} J | fsd +{:.0}/−{:.0} N η {:.3}",
+                a * 1e3, rc.peak_force_rebound_n, rc.peak_force_compression_n, rc.energy_per_cycle_j, rf.peak_force_rebound_n, rf.peak_force_compression_n, rf.dvr
+            );
+            energy.push((rc.peak_force_rebound_n, rc.peak_force_compression_n));
+            eta.push(rf.dvr);
+            if t == 40.0 {
+                let base = analyze(&point("hydraulic", a, f), &run_in_process(&point("hydraulic", a, f), 1e-3).unwrap(), None);
+                assert_eq!(base.energy_per_cycle_j, rc.energy_per_cycle_j);
+            }
+        }
+        for w in energy.windows(2) {
+            assert!(w[1].0 < w[0].0 && w[1].1 < w[0].1, "{a} m {f} Hz: peak forces {energy:?}");
+        }
+        if a == 0.025 {
+            for w in eta.windows(2) {
+                assert!(w[1] >= w[0], "η {eta:?}");
+            }
+            assert!(eta[4] > eta[2] && eta[2] > eta[0], "η {eta:?}");
+        }
+    }
+}
+
+/// Heating energy balance (issue 14): a 25 mm / 1.911 Hz stroke for 20 s heats the damper from
+/// 20 °C in 10 °C air (2 m/s across the body). The stored heat `C (T_end − T_0)` equals the
+/// work done on the damper minus the heat convected, within 1 %, with both terms computed here
+/// independently of the model's bookkeeping: the work as the trapezoid integral of force
+/// against stroke over the recorded samples, the convection as `h A ∫ (T − T_amb) dt` over the
+/// recorded temperatures. The damper warms (by several K) and its temperature rise agrees.
+#[test]
+fn heating_stores_dissipated_minus_convected_energy() {
+    let mut hp = HydraulicParams::default();
+    hp.thermal.initial_temperature_c = 20.0;
+    hp.thermal.ambient_temperature_c = 10.0;
+    hp.thermal.air_speed_m_per_s = 2.0;
+    let mut d = HydraulicDamper::new(hp, true);
+    let pt = point("fsd", 0.025, 1.911);
+    let dt = 1e-3;
+    let s0 = d.initialize(0.0, 0.0);
+    let (c, ga) = (d.heat_capacity_j_per_k(), d.convective_conductance_w_per_k());
+    let (mut work, mut conv) = (0.0, 0.0);
+    let (mut f_prev, mut x_prev, mut t_prev) = (s0.force_n, 0.0, d.oil_temperature_c());
+    for k in 0..20_000 {
+        let (xa, va) = bench_stroke(&pt, k as f64 * dt);
+        let (xb, vb) = bench_stroke(&pt, (k + 1) as f64 * dt);
+        let s = d.step(&StrokeInput { stroke_start_m: xa, stroke_end_m: xb, velocity_start_m_per_s: va, velocity_end_m_per_s: vb }, dt);
+        work += 0.5 * (s.force_n + f_prev) * (xb - x_prev);
+        let t = d.oil_temperature_c();
+        conv += ga * dt * (0.5 * (t + t_prev) - 10.0);
+        (f_prev, x_prev, t_prev) = (s.force_n, xb, t);
+    }
+    let stored = c * (d.oil_temperature_c() - 20.0);
+    println!("C = {c:.0} J/K, hA = {ga:.2} W/K; T 20 → {:.2} °C; stored {stored:.0} J, work {work:.0} J, convected {conv:.0} J", d.oil_temperature_c());
+    assert!(d.oil_temperature_c() > 25.0);
+    assert!((stored - (work - conv)).abs() <= 0.01 * stored, "stored {stored} vs {}", work - conv);
+    println!("Newton failures (sub-step retried shorter): {}", d.newton_failures);
 }

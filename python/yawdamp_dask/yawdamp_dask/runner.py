@@ -70,8 +70,11 @@ def run_entry(
 ) -> dict:
     """Runs entry ``index`` of ``plan`` into ``out`` with ``orchestrator run-plan`` (the task body).
 
-    Every execution has its own run id and iceoryx2 prefix (``run_id``/``iox_prefix`` followed
-    by a random token), also a retry of the same entry. Returns the entry's index, status
+    Every execution has its own run id (``run_id``, the entry and a random token). The iceoryx2
+    prefix is the entry's own (``iox_prefix`` + ``e<index>_``), the same for every attempt: a
+    retry on the node of an attempt killed with its worker removes what that attempt left (the
+    orchestrator sweeps the dead nodes of its prefix at start and end), and no two attempts of
+    one entry run at once (a retry starts after the attempt failed). Returns the entry's index, status
     (``done``, ``skipped``, or ``refused`` with ``error`` for bad input, exit 2, which a retry
     would not change), wall seconds and the worker; raises :class:`EntryFailed` (retried) with
     the end of the orchestrator's stderr for any other non-zero exit.
@@ -79,7 +82,7 @@ def run_entry(
     token = uuid.uuid4().hex[:6]
     cmd = [
         orchestrator, "run-plan", plan, "--index", str(index), "--out", out,
-        "--run-id", f"{run_id}-e{index}-{token}", "--iox-prefix", f"{iox_prefix}{token}e{index}_",
+        "--run-id", f"{run_id}-e{index}-{token}", "--iox-prefix", f"{iox_prefix}e{index}_",
     ]
     if bin_dir:
         cmd += ["--bin-dir", bin_dir]
@@ -103,8 +106,7 @@ def run_entry(
 def run_bench(orchestrator: str, out: str, in_process: bool, iox_prefix: str, bin_dir: Optional[str] = None) -> dict:
     """Runs the default bench (SPEC §1.3) into ``out/bench`` as the local study does (the task
     body of a plan whose study asks for it)."""
-    token = uuid.uuid4().hex[:6]
-    cmd = [orchestrator, "bench", "--out", str(Path(out) / "bench"), "--jobs", "1", "--iox-prefix", f"{iox_prefix}{token}b_"]
+    cmd = [orchestrator, "bench", "--out", str(Path(out) / "bench"), "--jobs", "1", "--iox-prefix", f"{iox_prefix}bench_"]
     if in_process:
         cmd.append("--in-process")
     if bin_dir:

@@ -81,6 +81,8 @@ class DamperSignals(ctypes.Structure):
         # Interface Jacobian (asked by flags bit 0); zeros are allowed: the vehicle then holds F.
         ("dforce_dstroke_n_per_m", ctypes.c_double),
         ("dforce_dvelocity_ns_per_m", ctypes.c_double),
+        # Oil temperature, degC (0: not modelled, as here).
+        ("oil_temperature_c", ctypes.c_double),
     ]
 
     @staticmethod
@@ -89,7 +91,7 @@ class DamperSignals(ctypes.Structure):
 
 
 class DamperReply(ctypes.Structure):
-    """Damper -> orchestrator, 400 bytes, alignment 8."""
+    """Damper -> orchestrator, 408 bytes, alignment 8."""
 
     _fields_ = [
         ("kind", ctypes.c_uint32),

@@ -130,6 +130,9 @@ pub struct DamperSignals {
     /// a spring-like element the discrete-step stiffness), and with the stroke velocity, N·s/m.
     pub dforce_dstroke_n_per_m: f64,
     pub dforce_dvelocity_ns_per_m: f64,
+    /// Oil temperature, °C (the hydraulic models' lumped thermal state; 0 for models without
+    /// one: Maxwell, dashpot, external dampers that do not model it).
+    pub oil_temperature_c: f64,
 }
 
 /// Damper → orchestrator.
@@ -482,7 +485,7 @@ mod tests {
             force_n: f64, pressure_rebound_pa: f64, pressure_compression_pa: f64, pressure_reservoir_pa: f64,
             aux_travel_rebound_m: f64, aux_travel_compression_m: f64, fsd_flow_rebound_m3_per_s: f64,
             fsd_flow_compression_m3_per_s: f64, piston_stroke_m: f64, dforce_dstroke_n_per_m: f64,
-            dforce_dvelocity_ns_per_m: f64,
+            dforce_dvelocity_ns_per_m: f64, oil_temperature_c: f64,
         }));
         check_doc::<DamperReply>(doc, fields!(DamperReply {
             kind: u32, status: u32, step: u64, t_ns: i64, schema_version: u32, _reserved: u32, param_digest: u64,

@@ -174,7 +174,7 @@ fn python_ctypes_layouts_match_the_rust_wire_types() {
         }};
     }
     check!(DamperCommand, "yawdamp::DamperCommand", [kind, schema_version, step, t_ns, dt_ns, stroke_start_m, stroke_end_m, velocity_start_m_per_s, velocity_end_m_per_s, flags, _reserved, seq, checksum]);
-    check!(DamperSignals, "yawdamp::DamperSignals", [force_n, pressure_rebound_pa, pressure_compression_pa, pressure_reservoir_pa, aux_travel_rebound_m, aux_travel_compression_m, fsd_flow_rebound_m3_per_s, fsd_flow_compression_m3_per_s, piston_stroke_m, dforce_dstroke_n_per_m, dforce_dvelocity_ns_per_m]);
+    check!(DamperSignals, "yawdamp::DamperSignals", [force_n, pressure_rebound_pa, pressure_compression_pa, pressure_reservoir_pa, aux_travel_rebound_m, aux_travel_compression_m, fsd_flow_rebound_m3_per_s, fsd_flow_compression_m3_per_s, piston_stroke_m, dforce_dstroke_n_per_m, dforce_dvelocity_ns_per_m, oil_temperature_c]);
     check!(DamperReply, "yawdamp::DamperReply", [kind, status, step, t_ns, schema_version, _reserved, param_digest, implementation, signals, message, seq, checksum]);
 }
 

@@ -663,6 +663,7 @@ impl HydraulicDamper {
             fsd_flow_rebound_m3_per_s: self.fsd_flow[0],
             fsd_flow_compression_m3_per_s: self.fsd_flow[1],
             piston_stroke_m: self.piston_stroke_m,
+            oil_temperature_c: self.temp_c,
             ..DamperSignals::default()
         }
     }

@@ -394,10 +394,10 @@ mod tests {
         assert_eq!(size_of::<DamperCommand>(), 88);
         assert_eq!(offset_of!(DamperCommand, stroke_start_m), 32);
         assert_eq!(offset_of!(DamperCommand, flags), 64);
-        assert_eq!(size_of::<DamperSignals>(), 88);
+        assert_eq!(size_of::<DamperSignals>(), 96);
         assert_eq!(offset_of!(DamperReply, implementation), 40);
         assert_eq!(offset_of!(DamperReply, signals), 104);
-        assert_eq!(size_of::<DamperReply>(), 104 + 88 + MESSAGE_LEN + 16);
+        assert_eq!(size_of::<DamperReply>(), 104 + 96 + MESSAGE_LEN + 16);
         assert_eq!(size_of::<VehicleCommand>(), 32 + 6 * 32 + 16);
         assert_eq!(align_of::<VehicleReply>(), 8);
     }

@@ -76,6 +76,19 @@ pub fn damper_topic(p: Position) -> String {
 /// Step records per channel message.
 pub const BATCH: usize = 256;
 
+/// Batches in flight between the lockstep loop and the writer thread (at most `QUEUE · BATCH`
+/// steps ≈ 4 MB of records ahead of the file, whatever the run's length).
+const QUEUE: usize = 16;
+
+/// Uncompressed size of an MCAP chunk, bytes. The `mcap` writer keeps one chunk index (~0.4 kB)
+/// per chunk in memory until the summary is written, so the chunk size sets how the memory grows
+/// with the run's length (issue 20): 4 MiB chunks (≈ 1000 locomotive steps, ≈ 1.2 MB on disk)
+/// hold a 600 s run at 0.1 ms (≈ 25 GB of JSON) in ≈ 6 000 indexes, ≈ 2.5 MB, against 95 000
+/// (≈ 40 MB) with the 256 KiB chunks before. The cost: one chunk buffer (4 MiB plus its
+/// compressed copy) for every run, and a killed run's log loses up to one chunk
+/// (`orchestrator recover` keeps the whole chunks before it).
+const CHUNK_SIZE: u64 = 4 << 20;
+
 enum Msg {
     Start(Box<RunInfo>),
     Steps(Vec<StepRecord>),
@@ -152,7 +165,7 @@ impl McapLogger {
     pub fn open(reserved: Reserved) -> Result<Self, ReserveError> {
         let io = |e| ReserveError::Io { path: reserved.partial.display().to_string(), source: e };
         let file = reserved.file().try_clone().map_err(io)?;
-        let (tx, rx) = sync_channel::<Msg>(64);
+        let (tx, rx) = sync_channel::<Msg>(QUEUE);
         let (spare_tx, spare) = sync_channel::<Vec<StepRecord>>(4);
         let metrics: crate::metrics_obs::MetricsSlot = Default::default();
         let m = metrics.clone();
@@ -338,7 +351,7 @@ fn write_log(file: File, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, 
     let opts = mcap::WriteOptions::new()
         .library(format!("yawdamp-orchestrator {}", env!("CARGO_PKG_VERSION")))
         .compression(Some(mcap::Compression::Zstd))
-        .chunk_size(Some(256 * 1024));
+        .chunk_size(Some(CHUNK_SIZE));
     let mut w = opts.create(BufWriter::new(file)).map_err(e)?;
     let mut ch: Option<Channels> = None;
     let mut seq: u32 = 0;

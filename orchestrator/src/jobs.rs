@@ -22,6 +22,8 @@ pub fn run_parallel<T: Send, E: Send + std::fmt::Display>(
     f: impl Fn(usize) -> Result<T, E> + Sync,
 ) -> Vec<Result<T, E>> {
     let next = AtomicUsize::new(0);
+    let finished = AtomicUsize::new(0);
+    let t0 = std::time::Instant::now();
     let running = AtomicUsize::new(0);
     let failed = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<Result<T, E>>>> = Mutex::new((0..n).map(|_| None).collect());
@@ -47,17 +49,20 @@ pub fn run_parallel<T: Send, E: Send + std::fmt::Display>(
                     }
                     running.fetch_add(1, Ordering::Relaxed);
                     update(&bar);
+                    let tj = std::time::Instant::now();
                     let r = f(i);
                     running.fetch_sub(1, Ordering::Relaxed);
+                    let k = finished.fetch_add(1, Ordering::Relaxed) + 1;
+                    let progress = progress_line(k, n, tj.elapsed().as_secs_f64(), t0.elapsed().as_secs_f64());
                     if let Err(e) = &r {
                         failed.fetch_add(1, Ordering::Relaxed);
                         let msg = format!("{what} {}: failed: {e}", label(i));
                         match &bar {
                             Some(b) => b.println(msg),
-                            None => eprintln!("{msg}"),
+                            None => eprintln!("{progress} {msg}"),
                         }
                     } else if bar.is_none() {
-                        eprintln!("{what} {}: done", label(i));
+                        eprintln!("{progress} {what} {}: done", label(i));
                     }
                     if let Some(b) = &bar {
                         b.inc(1);
@@ -74,9 +79,24 @@ pub fn run_parallel<T: Send, E: Send + std::fmt::Display>(
     results.into_inner().expect("results lock").into_iter().map(|r| r.expect("every job ran")).collect()
 }
 
+/// The head of a progress line without a terminal: `[k/n] 2.3 s · ETA 30 s` (the job's own
+/// time, and the time left at the mean rate so far).
+pub fn progress_line(k: usize, n: usize, job_s: f64, elapsed_s: f64) -> String {
+    let left = n.saturating_sub(k);
+    let eta = if k == 0 { 0.0 } else { elapsed_s / k as f64 * left as f64 };
+    format!("[{k}/{n}] {job_s:.1} s · ETA {eta:.0} s ·")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// 3 of 12 done in 30 s: 9 left at 10 s each.
+    #[test]
+    fn progress_line_gives_the_count_and_the_time_left() {
+        assert_eq!(progress_line(3, 12, 2.34, 30.0), "[3/12] 2.3 s · ETA 90 s ·");
+        assert_eq!(progress_line(12, 12, 1.0, 60.0), "[12/12] 1.0 s · ETA 0 s ·");
+    }
 
     #[test]
     fn results_keep_their_order_and_failures_do_not_stop_the_others() {

@@ -3,8 +3,11 @@
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
+/// `--version`: the crate version and the git commit it was built from (build.rs).
+pub const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (git ", env!("YAWDAMP_GIT_COMMIT"), ")");
+
 #[derive(Parser, Debug)]
-#[command(name = "orchestrator", version, about = "yawdamp: co-simulation of railway yaw dampers and a Bo'-Bo' locomotive over iceoryx2")]
+#[command(name = "orchestrator", version = VERSION, about = "yawdamp: co-simulation of railway yaw dampers and a Bo'-Bo' locomotive over iceoryx2")]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

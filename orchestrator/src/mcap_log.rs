@@ -395,6 +395,7 @@ fn write_log(file: File, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, 
                 run.insert("mode".to_string(), info.mode.clone());
                 run.insert("schema_version".to_string(), schemas::SCHEMA_VERSION.to_string());
                 run.insert("orchestrator_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
+                run.insert("git_commit".to_string(), env!("YAWDAMP_GIT_COMMIT").to_string());
                 w.write_metadata(&mcap::records::Metadata { name: "run".into(), metadata: run }).map_err(e)?;
                 for id in &info.participants {
                     let mut m = BTreeMap::new();

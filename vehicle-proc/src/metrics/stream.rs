@@ -154,16 +154,16 @@ impl<const C: usize> Decimator<C> {
             let j = j.rem_euclid(n as i64) as usize;
             if j < self.head.len() { self.head[j] } else { self.ring[j % l] }
         };
-        let centres = (0..n).step_by(q);
-        let mut out = Vec::with_capacity(n.div_ceil(q));
-        let mut mid = self.mid.iter();
-        for c in centres {
-            if c >= h && c + h < n {
-                out.push(*mid.next().expect("an output per centre within the record"));
-            } else {
-                out.push(self.output(c, at));
-            }
-        }
+        // The centres whose taps wrap: before the first and after the last of `mid`'s (those
+        // with h ≤ c < n − h), computed here; `mid` is reused as the result (no copy of it).
+        let (start, end): (Vec<[f64; C]>, Vec<[f64; C]>) = {
+            let wrapped = |c: usize| self.output(c, at);
+            ((0..n).step_by(q).take_while(|&c| c < h).map(wrapped).collect(), (0..n).step_by(q).filter(|&c| c >= h && c + h >= n).map(wrapped).collect())
+        };
+        let mut out = self.mid;
+        out.splice(0..0, start);
+        out.extend(end);
+        debug_assert_eq!(out.len(), n.div_ceil(q));
         out
     }
 }
@@ -179,6 +179,8 @@ struct WelchStream {
     psd: Vec<f64>,
     count: usize,
     plan: std::sync::Arc<dyn rustfft::Fft<f64>>,
+    /// The segment being transformed (reused: one allocation per run, not per segment).
+    buf: Vec<Complex<f64>>,
 }
 
 impl std::fmt::Debug for WelchStream {
@@ -193,7 +195,7 @@ impl WelchStream {
         let window: Vec<f64> = (0..ns).map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / ns as f64).cos()).collect();
         let w2 = window.iter().map(|v| v * v).sum();
         let plan = FftPlanner::new().plan_fft_forward(ns.max(1));
-        Self { ns, hop: (ns / 2).max(1), window, w2, ring: vec![0.0; ns.max(1)], n: 0, psd: vec![0.0; ns / 2 + 1], count: 0, plan }
+        Self { ns, hop: (ns / 2).max(1), window, w2, ring: vec![0.0; ns.max(1)], n: 0, psd: vec![0.0; ns / 2 + 1], count: 0, plan, buf: Vec::with_capacity(ns) }
     }
 
     fn push(&mut self, x: f64, fs: f64) {
@@ -210,8 +212,10 @@ impl WelchStream {
         let start = self.n - ns;
         let seg = (0..ns).map(|j| self.ring[(start + j) % ns]);
         let mean = seg.clone().sum::<f64>() / ns as f64;
-        let mut buf: Vec<Complex<f64>> = seg.zip(&self.window).map(|(v, wi)| Complex::new((v - mean) * wi, 0.0)).collect();
-        self.plan.process(&mut buf);
+        self.buf.clear();
+        self.buf.extend(seg.zip(&self.window).map(|(v, wi)| Complex::new((v - mean) * wi, 0.0)));
+        let buf = &mut self.buf;
+        self.plan.process(buf);
         for (k, p) in self.psd.iter_mut().enumerate() {
             let scale = if k == 0 || 2 * k == ns { 1.0 } else { 2.0 };
             *p += scale * buf[k].norm_sqr() / (fs * self.w2);
@@ -485,6 +489,13 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    /// Prints the relative differences of the two whole-record metrics of `a` against `b`.
+    fn print_whole_record_differences(label: &str, a: &Metrics, b: &Metrics) {
+        let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
+        let (fa, fb) = (a.frame_lateral_accel_max_mps2, b.frame_lateral_accel_max_mps2);
+        eprintln!("{label}: Sperling {:.2e}, frame 1 {:.2e}, frame 2 {:.2e} (relative)", rel(a.ride_index_lateral, b.ride_index_lateral), rel(fa[0], fb[0]), rel(fa[1], fb[1]));
+    }
+
     fn run_stream(sig: &[VehicleSignals], d: &[[DamperSignals; 4]], dt: f64, opts: &MetricsOptions) -> Metrics {
         let mut s = MetricsStream::new(opts, dt).unwrap();
         for (v, x) in sig.iter().zip(d) {
@@ -547,13 +558,7 @@ mod tests {
             s.push(v, x);
         }
         let m = s.finish().unwrap();
-        let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
-        eprintln!(
-            "stream vs batch: Sperling {:.2e}, frame 1 {:.2e}, frame 2 {:.2e} (relative)",
-            rel(m.ride_index_lateral, batch.ride_index_lateral),
-            rel(m.frame_lateral_accel_max_mps2[0], batch.frame_lateral_accel_max_mps2[0]),
-            rel(m.frame_lateral_accel_max_mps2[1], batch.frame_lateral_accel_max_mps2[1])
-        );
+        print_whole_record_differences("stream vs batch", &m, &batch);
         assert_relative_eq!(m.ride_index_lateral, batch.ride_index_lateral, max_relative = 1e-4);
         for j in 0..2 {
             assert_relative_eq!(m.frame_lateral_accel_max_mps2[j], batch.frame_lateral_accel_max_mps2[j], max_relative = 1e-4);
@@ -585,19 +590,10 @@ mod tests {
         for j in 0..2 {
             assert_relative_eq!(m3.frame_lateral_accel_max_mps2[j], b3.frame_lateral_accel_max_mps2[j], max_relative = 1e-4);
         }
-        eprintln!(
-            "not aligned: Sperling {:.2e}, frame 1 {:.2e}, frame 2 {:.2e} (relative)",
-            rel(m2.ride_index_lateral, b2.ride_index_lateral),
-            rel(m2.frame_lateral_accel_max_mps2[0], b2.frame_lateral_accel_max_mps2[0]),
-            rel(m2.frame_lateral_accel_max_mps2[1], b2.frame_lateral_accel_max_mps2[1])
-        );
-        let b2_longer = compute_with_dampers(&broadband(dt, n + 40, 11).0, &broadband(dt, n + 40, 11).1, dt, &opts).unwrap();
-        eprintln!(
-            "batch, record 23 samples longer: Sperling {:.2e}, frame 1 {:.2e}, frame 2 {:.2e} (relative)",
-            rel(b2_longer.ride_index_lateral, b2.ride_index_lateral),
-            rel(b2_longer.frame_lateral_accel_max_mps2[0], b2.frame_lateral_accel_max_mps2[0]),
-            rel(b2_longer.frame_lateral_accel_max_mps2[1], b2.frame_lateral_accel_max_mps2[1])
-        );
+        print_whole_record_differences("not aligned", &m2, &b2);
+        let (sig_longer, d_longer) = broadband(dt, n + 40, 11);
+        let b2_longer = compute_with_dampers(&sig_longer, &d_longer, dt, &opts).unwrap();
+        print_whole_record_differences("batch, record 23 samples longer", &b2_longer, &b2);
         assert_relative_eq!(m2.ride_index_lateral, b2.ride_index_lateral, max_relative = 5e-3);
         for j in 0..2 {
             assert_relative_eq!(m2.frame_lateral_accel_max_mps2[j], b2.frame_lateral_accel_max_mps2[j], max_relative = 5e-3);

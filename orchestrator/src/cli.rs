@@ -60,6 +60,14 @@ pub struct ProcessArgs {
     /// Run every model inside the orchestrator process (the baseline; same results bit for bit).
     #[arg(long)]
     pub in_process: bool,
+    #[command(flatten)]
+    pub ipc: IpcArgs,
+}
+
+/// Where the participant binaries are and how a run's shared memory is named (also `run-plan`,
+/// whose plan fixes the mode).
+#[derive(Args, Debug, Clone)]
+pub struct IpcArgs {
     /// Directory of the `damper-proc` and `vehicle-proc` binaries (default: next to this one).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
@@ -209,15 +217,9 @@ pub struct RunPlanArgs {
     /// Redo the entry even when its outputs and key are there.
     #[arg(long)]
     pub force: bool,
-    /// Directory of the `damper-proc` and `vehicle-proc` binaries (default: next to this one).
-    #[arg(long)]
-    pub bin_dir: Option<PathBuf>,
-    /// iceoryx2 file prefix of the run's shared memory.
-    #[arg(long, default_value = transport::DEFAULT_PREFIX)]
-    pub iox_prefix: String,
-    /// Run id (default: generated); the entry's name is appended as in the study.
-    #[arg(long)]
-    pub run_id: Option<String>,
+    /// Binaries, prefix and run id (the entry's name is appended to the run id, as in the study).
+    #[command(flatten)]
+    pub ipc: IpcArgs,
 }
 
 #[derive(Args, Debug)]

@@ -22,8 +22,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
     };
     let opts = RunOptions {
         in_process: a.process.in_process,
-        bin_dir: a.process.bin_dir.clone(),
-        iox_prefix: a.process.iox_prefix.clone(),
+        bin_dir: a.process.ipc.bin_dir.clone(),
+        iox_prefix: a.process.ipc.iox_prefix.clone(),
         stop: stop_flag(),
         ..RunOptions::default()
     };

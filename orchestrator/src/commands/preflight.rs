@@ -2,7 +2,7 @@
 //! contents of referenced files parsed, CLI names valid, outputs distinct from each other and
 //! from the inputs. Every failure here is bad input (exit 2).
 
-use crate::cli::ProcessArgs;
+use crate::cli::IpcArgs;
 use orchestrator::outfile::same_file;
 use orchestrator::scenario::Scenario;
 use std::io::Read;
@@ -64,7 +64,7 @@ fn check_name(option: &str, value: &str, max: usize) -> Result<(), String> {
 
 /// The CLI's process options: run id and iceoryx2 prefix valid, and (for a multi-process run)
 /// the participant binaries present.
-pub fn check_process_args(p: &ProcessArgs, spawns: bool) -> Result<(), String> {
+pub fn check_process_args(p: &IpcArgs, spawns: bool) -> Result<(), String> {
     if let Some(id) = &p.run_id {
         check_name("--run-id", id, MAX_RUN_ID_CHARS)?;
     }

@@ -19,7 +19,7 @@ use std::process::ExitCode;
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // Everything up to the `running` line is checked before anything is created or started;
     // each failure is bad input (exit 2).
-    if let Err(e) = preflight::check_process_args(&a.process, !a.process.in_process && !a.print_scenario) {
+    if let Err(e) = preflight::check_process_args(&a.process.ipc, !a.process.in_process && !a.print_scenario) {
         return Ok(bad_input(e));
     }
     let mut sc = match &a.scenario {
@@ -105,9 +105,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     logger.stop_run_on_error(stop.clone());
     let opts = RunOptions {
         in_process: a.process.in_process,
-        bin_dir: a.process.bin_dir.clone(),
-        run_id: a.process.run_id.clone(),
-        iox_prefix: a.process.iox_prefix.clone(),
+        bin_dir: a.process.ipc.bin_dir.clone(),
+        run_id: a.process.ipc.run_id.clone(),
+        iox_prefix: a.process.ipc.iox_prefix.clone(),
         stop,
         time_steps: a.timing,
         inject_nan,

@@ -23,13 +23,13 @@ pub fn run(a: RunPlanArgs) -> anyhow::Result<ExitCode> {
         eprintln!("error: entry {} `{}` did not resolve: {e}", a.index, entry.name);
         return Ok(ExitCode::FAILURE);
     }
-    match binaries_for(plan.mode, a.bin_dir.as_deref()) {
+    match binaries_for(plan.mode, a.ipc.bin_dir.as_deref()) {
         Ok(b) if b == plan.binaries => {}
         Ok(b) => return Ok(bad_input(format!("the binaries differ from those the plan's keys name (plan: {:?}, here: {b:?}): make the plan with these binaries", plan.binaries))),
         Err(e) => return Ok(bad_input(e)),
     }
     let stop = stop_flag();
-    let opts = RunOptions { in_process: plan.mode.in_process(), bin_dir: a.bin_dir.clone(), iox_prefix: a.iox_prefix.clone(), run_id: a.run_id.clone(), stop: stop.clone(), ..RunOptions::default() };
+    let opts = RunOptions { in_process: plan.mode.in_process(), bin_dir: a.ipc.bin_dir.clone(), iox_prefix: a.ipc.iox_prefix.clone(), run_id: a.ipc.run_id.clone(), stop: stop.clone(), ..RunOptions::default() };
     match run_entry(&plan, a.index, &a.out, &opts, a.force) {
         Ok(r) if r.skipped => {
             println!("entry {} `{}`: skipped (finished, same key)", a.index, entry.name);

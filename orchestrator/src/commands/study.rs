@@ -55,7 +55,7 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
         None => (StudyFile::default_study(), PathBuf::from("."), "<embedded default study>".to_string()),
     };
     let mode = if a.process.in_process { Mode::InProcess } else { Mode::MultiProcess };
-    let binaries = match binaries_for(mode, a.process.bin_dir.as_deref()) {
+    let binaries = match binaries_for(mode, a.process.ipc.bin_dir.as_deref()) {
         Ok(s) => s,
         Err(e) => return Ok(bad_input(e)),
     };
@@ -82,9 +82,9 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
     std::fs::write(&plan_path, plan.to_json()).map_err(|e| anyhow::anyhow!("{}: {e}", plan_path.display()))?;
     let opts = RunOptions {
         in_process: a.process.in_process,
-        bin_dir: a.process.bin_dir.clone(),
-        iox_prefix: a.process.iox_prefix.clone(),
-        run_id: a.process.run_id.clone(),
+        bin_dir: a.process.ipc.bin_dir.clone(),
+        iox_prefix: a.process.ipc.iox_prefix.clone(),
+        run_id: a.process.ipc.run_id.clone(),
         stop: stop_flag(),
         ..RunOptions::default()
     };

@@ -149,25 +149,85 @@ pub fn wait_for_participant(run: &TestRun, position: &str, timeout: Duration) ->
     None
 }
 
-/// Runs a command to completion, killing it after `timeout`.
+/// Runs a command to completion, killing it (and every process it started) after `timeout`.
 pub fn output_within(mut c: Command, timeout: Duration) -> Output {
     let child = c.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("spawn");
     wait_output(child, timeout)
 }
 
+/// The pids of every process below `pid` (children, grandchildren, …), from
+/// `/proc/<pid>/task/<tid>/children`.
+pub fn descendants(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    let mut todo = vec![pid];
+    while let Some(p) = todo.pop() {
+        for t in std::fs::read_dir(format!("/proc/{p}/task")).into_iter().flatten().flatten() {
+            let kids = std::fs::read_to_string(t.path().join("children")).unwrap_or_default();
+            for k in kids.split_whitespace().filter_map(|k| k.parse::<u32>().ok()) {
+                if !out.contains(&k) {
+                    out.push(k);
+                    todo.push(k);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Waits for `child` to end, reading its stdout and stderr meanwhile (so that a chatty child
+/// never blocks on a full pipe). After `timeout` the child and every process it started are
+/// SIGKILLed (the orchestrator's participants run in their own process groups and hold its
+/// stderr: without this, reading the pipes after the kill could wait forever on a hung
+/// participant) and the test fails with what each of them was doing.
 pub fn wait_output(mut child: Child, timeout: Duration) -> Output {
+    use std::io::Read;
+    fn reader(pipe: Option<impl Read + Send + 'static>) -> std::sync::mpsc::Receiver<Vec<u8>> {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(mut p) = pipe {
+                let _ = p.read_to_end(&mut buf);
+            }
+            let _ = tx.send(buf);
+        });
+        rx
+    }
+    let (out, err) = (reader(child.stdout.take()), reader(child.stderr.take()));
     let t0 = Instant::now();
-    loop {
-        if let Ok(Some(_)) = child.try_wait() {
-            return child.wait_with_output().expect("output");
+    let status = loop {
+        if let Ok(Some(status)) = child.try_wait() {
+            break Some(status);
         }
         if t0.elapsed() > timeout {
-            let _ = child.kill();
-            let out = child.wait_with_output().expect("output");
-            panic!("command did not finish within {timeout:?}; stderr: {}", String::from_utf8_lossy(&out.stderr));
+            break None;
         }
         std::thread::sleep(Duration::from_millis(5));
+    };
+    let pid = child.id();
+    let tree = descendants(pid);
+    let mut hung = String::new();
+    if status.is_none() {
+        for p in std::iter::once(pid).chain(tree.iter().copied()) {
+            let cmd = std::fs::read(format!("/proc/{p}/cmdline")).unwrap_or_default();
+            let wchan = std::fs::read_to_string(format!("/proc/{p}/wchan")).unwrap_or_default();
+            hung += &format!("\n  pid {p} (wchan {wchan}): {}", String::from_utf8_lossy(&cmd).replace('\0', " "));
+        }
+        let _ = child.kill();
     }
+    // Whatever the run left alive (a participant that did not exit with it) holds the pipes.
+    for p in &tree {
+        kill(*p, libc::SIGKILL);
+    }
+    let status = status.unwrap_or_else(|| child.wait().expect("wait"));
+    let collect = |rx: std::sync::mpsc::Receiver<Vec<u8>>| rx.recv_timeout(Duration::from_secs(10)).unwrap_or_default();
+    let output = Output { status, stdout: collect(out), stderr: collect(err) };
+    if !hung.is_empty() {
+        panic!(
+            "command did not finish within {timeout:?}; processes:{hung}\nstderr: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+    }
+    output
 }
 
 /// What an MCAP file holds, read with the `mcap` crate (which checks CRCs).

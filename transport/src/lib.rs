@@ -77,6 +77,12 @@ impl Ipc {
         let mut config = Config::default();
         config.global.prefix =
             FileName::new(prefix.as_bytes()).map_err(|e| TransportError::Name(prefix.into(), format!("{e:?}")))?;
+        // Dead nodes are removed by the orchestrator's [`Self::sweep`] before and after every
+        // run (and by `orchestrator clean`), not by iceoryx2 in every node's creation and drop:
+        // iceoryx2 0.10's cleanup can wait forever on a segment a killed process left unsized
+        // ([`sweep::remove_unfinished_segments`]), and a participant must never hang in it.
+        config.global.node.cleanup_dead_nodes_on_creation = false;
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
         Ok(Self { run_id: run_id.to_string(), prefix: prefix.to_string(), config })
     }
 

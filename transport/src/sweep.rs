@@ -186,7 +186,10 @@ fn remove(path: &Path, out: &mut Sweep) {
 pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> Sweep {
     let mut foreign = Vec::new();
     let before: BTreeSet<PathBuf> = collect(prefix, &mut vec![]).0.into_iter().map(|(p, _)| p).collect();
+    // First the segments iceoryx2's own cleanup would wait on forever.
+    let unfinished = remove_unfinished_segments(prefix);
     let mut out = Sweep { iceoryx2_cleaned_nodes: iceoryx2_cleanup(), ..Sweep::default() };
+    out.removed.extend(unfinished);
     let (files, dirs) = collect(prefix, &mut foreign);
     for (p, uid) in foreign {
         out.kept.push((p, format!("owned by uid {uid}, another user")));
@@ -233,6 +236,45 @@ pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> S
     out.removed.sort();
     out.removed.dedup();
     out
+}
+
+/// How long a zero-length segment may exist while a live node of its prefix is there before it
+/// counts as abandoned: its creator sizes it (`ftruncate`) microseconds after creating it.
+const UNFINISHED_SEGMENT_AGE: std::time::Duration = std::time::Duration::from_secs(1);
+
+/// Removes the zero-length shared-memory segments of `prefix` in /dev/shm: a process killed
+/// between creating a segment (`shm_open`) and sizing it leaves one, and iceoryx2 0.10's
+/// dead-node cleanup then waits forever on it (`posix_shared_memory` `open_impl` retries a
+/// zero-size mapping, `MappingSizeIsZero`, without its timeout: found as a hung test, the
+/// `*.dynamic` service segment of a damper SIGKILLed during start-up, mode 0200, size 0). A
+/// segment is removed when no node of the prefix is alive, or when it is older than
+/// [`UNFINISHED_SEGMENT_AGE`] (a live creator would have sized it long before). Returns what it
+/// removed.
+pub(crate) fn remove_unfinished_segments(prefix: &str) -> Vec<PathBuf> {
+    use std::os::unix::fs::MetadataExt;
+    let (_, shm) = roots();
+    let me = my_uid();
+    let zero: Vec<(PathBuf, std::fs::Metadata)> = std::fs::read_dir(&shm)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| e.file_name().to_str().and_then(|n| n.strip_prefix(prefix)).is_some_and(iceoryx2_name))
+        .filter_map(|e| e.metadata().ok().map(|m| (e.path(), m)))
+        .filter(|(_, m)| m.is_file() && m.len() == 0 && m.uid() == me)
+        .collect();
+    if zero.is_empty() {
+        return vec![];
+    }
+    let nobody_alive = !nested_pid_namespace()
+        && !collect(prefix, &mut vec![]).0.iter().any(|(_, o)| matches!(o, Owner::Node(id) if pid_alive(node_pid(*id))));
+    let mut out = Sweep::default();
+    for (p, m) in zero {
+        let old = m.modified().ok().and_then(|t| t.elapsed().ok()).is_some_and(|a| a >= UNFINISHED_SEGMENT_AGE);
+        if nobody_alive || old {
+            remove(&p, &mut out);
+        }
+    }
+    out.removed
 }
 
 /// Empty node directories (`<root>/nodes/<id>/`) whose process is gone: they carry no prefix
@@ -296,6 +338,48 @@ mod tests {
 #[cfg(test)]
 mod partial_states {
     use super::*;
+
+    /// A zero-length segment (a creator killed between `shm_open` and `ftruncate`, on which
+    /// iceoryx2 0.10's own cleanup spins forever): removed by the sweep when no node of the prefix
+    /// lives; while one lives, kept when young and removed once older than
+    /// [`UNFINISHED_SEGMENT_AGE`]; a sized segment or another prefix's is never touched here.
+    #[test]
+    fn zero_length_segments_are_removed_before_iceoryx2_cleanup_sees_them() {
+        let prefix = format!("ydsw{}c_", std::process::id());
+        let (root, shm) = roots();
+        let seg = shm.join(format!("{prefix}{}_{}.dynamic", "ab".repeat(20), 396141383150769326u64));
+        let sized = shm.join(format!("{prefix}{}_{}.dynamic", "cd".repeat(20), 1u64));
+        let other = shm.join(format!("{prefix}x_{}_{}.dynamic", "ab".repeat(20), 1u64));
+        write(&seg, 0o200);
+        std::fs::write(&sized, b"x").unwrap();
+        write(&other, 0o200);
+        // No node alive: removed before the cleanup closure runs.
+        let mut seen_by_cleanup = true;
+        let s = sweep(&prefix, || {
+            seen_by_cleanup = seg.exists();
+            0
+        });
+        assert!(!seen_by_cleanup, "iceoryx2's cleanup ran while the zero-length segment was there");
+        assert!(s.removed.contains(&seg), "{:?}", s.removed);
+        assert!(other.exists(), "a longer prefix's segment was removed");
+        // A live node of the prefix (this process): a young segment is kept, an old one removed.
+        let live = node_id(std::process::id(), 7);
+        let nodes = root.join("nodes");
+        write(&nodes.join(live.to_string()).join(format!("{prefix}node.details")), 0o400);
+        write(&nodes.join(format!("{prefix}{live}.node_monitor")), 0o600);
+        write(&seg, 0o200);
+        std::fs::write(&sized, b"x").unwrap();
+        assert!(remove_unfinished_segments(&prefix).is_empty());
+        assert!(seg.exists() && sized.exists());
+        let f = std::fs::OpenOptions::new().write(true).open(&seg).unwrap();
+        f.set_modified(std::time::SystemTime::now() - 2 * UNFINISHED_SEGMENT_AGE).unwrap();
+        assert_eq!(remove_unfinished_segments(&prefix), vec![seg.clone()]);
+        assert!(sized.exists(), "a sized segment was removed");
+        for p in [sized, other, nodes.join(format!("{prefix}{live}.node_monitor")), nodes.join(live.to_string()).join(format!("{prefix}node.details"))] {
+            std::fs::remove_file(p).unwrap();
+        }
+        std::fs::remove_dir(nodes.join(live.to_string())).unwrap();
+    }
 
     /// A node id as iceoryx2 0.10 makes it, for `pid`.
     fn node_id(pid: u32, counter: u32) -> u128 {

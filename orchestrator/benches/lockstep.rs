@@ -74,7 +74,7 @@ fn floor(n: usize) -> (f64, f64, f64) {
     let ipc = Ipc::new(&run_id, prefix).expect("ipc");
     let node = ipc.node(&format!("yawdamp-{run_id}-orchestrator")).expect("node");
     let link = Link::<DamperCommand, DamperReply>::open(&node, &ipc, ECHO, Direction::Command).expect("link");
-    let parker = Parker::open(&node, &ipc, transport::ORCHESTRATOR).expect("parker");
+    let parker = Parker::open(&ipc, transport::ORCHESTRATOR).expect("parker");
     let mut child = std::process::Command::new(std::env::current_exe().expect("exe"))
         .args(["--echo", &run_id, prefix])
         .spawn()
@@ -90,6 +90,7 @@ fn floor(n: usize) -> (f64, f64, f64) {
         let mut b = Backoff::default();
         loop {
             if let Some(r) = link.try_recv().expect("recv") {
+                parker.disarm();
                 assert_eq!(r.step, step);
                 return t.elapsed().as_nanos() as u64;
             }

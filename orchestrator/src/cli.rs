@@ -60,6 +60,11 @@ pub struct ProcessArgs {
     /// Run every model inside the orchestrator process (the baseline; same results bit for bit).
     #[arg(long)]
     pub in_process: bool,
+    /// CPU placement of a multi-process run: `auto` pins the vehicle alone on one CPU and the
+    /// orchestrator and dampers on the other(s), each with the wait strategy of its CPU; `off`
+    /// leaves it to the scheduler. A study with more than one job always runs unplaced.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub placement: orchestrator::placement::Placement,
     #[command(flatten)]
     pub ipc: IpcArgs,
 }

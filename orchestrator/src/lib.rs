@@ -11,6 +11,7 @@ pub mod metrics_obs;
 pub mod observer;
 pub mod outfile;
 pub mod participant;
+pub mod placement;
 pub mod plan;
 pub mod progress;
 pub mod report;

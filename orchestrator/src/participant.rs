@@ -120,20 +120,22 @@ where
     C: Debug + ZeroCopySend + Copy + 'static,
     R: Debug + ZeroCopySend + Copy + 'static,
 {
-    /// Opens the participant's services and spawns `program args…` in its own process group (so
-    /// that a terminal's Ctrl-C reaches the orchestrator only). Call [`Self::wait_connected`]
-    /// before the first command.
+    /// Opens the participant's services and spawns `program args…` (with `env` added to its
+    /// environment) in its own process group (so that a terminal's Ctrl-C reaches the
+    /// orchestrator only). Call [`Self::wait_connected`] before the first command.
     pub fn spawn(
         node: &transport::IpcNode,
         ipc: &Ipc,
         name: &str,
         program: &Path,
         args: &[String],
+        env: &[(String, String)],
     ) -> Result<Self, Fault> {
         use std::os::unix::process::CommandExt;
         let link = Link::<C, R>::open(node, ipc, name, Direction::Command).map_err(|e| Fault::Transport(e.to_string()))?;
         let child = Command::new(program)
             .args(args)
+            .envs(env.iter().map(|(k, v)| (k, v)))
             .env(transport::ORCHESTRATOR_PID_ENV, std::process::id().to_string())
             .stdin(Stdio::null())
             .process_group(0)

@@ -4,6 +4,7 @@
 use crate::execution::{Coupled, DamperParticipant, ExecOptions, RunError, Summary, VehicleParticipant, WheelLift, execute};
 use crate::observer::{Observer, Outcome, RunInfo};
 use crate::participant::{Fault, InProcess, Remote};
+use crate::placement::{self, Placement};
 use crate::scenario::Scenario;
 use damper_proc::DamperConfig;
 use damper_proc::participant::DamperHandler;
@@ -33,6 +34,8 @@ pub struct RunOptions {
     pub inject_nan: Option<(schemas::Position, u64)>,
     /// Test hook: make the vehicle return a NaN damper stroke from this step on.
     pub inject_nan_vehicle: Option<u64>,
+    /// CPU placement and per-process wait strategy of a multi-process run ([`Placement`]).
+    pub placement: Placement,
 }
 
 impl Default for RunOptions {
@@ -47,6 +50,7 @@ impl Default for RunOptions {
             backoff: Backoff::default(),
             inject_nan: None,
             inject_nan_vehicle: None,
+            placement: Placement::Off,
         }
     }
 }
@@ -117,6 +121,8 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
         return Ok(execute(&mut c, &exec, info, observers)?);
     }
     let bin_dir = find_bin_dir(opts.bin_dir.as_deref()).map_err(RunnerError::Setup)?;
+    // The calling thread may be pinned for the run ([`Placement::Auto`]); it gets its CPUs back.
+    let cpus_before = placement::allowed_cpus();
     let ipc = Ipc::new(&run_id, &opts.iox_prefix).map_err(|e| RunnerError::Setup(e.to_string()))?;
     // Resources left by runs that were killed (SIGKILL leaves shared memory behind).
     ipc.cleanup_dead_nodes();
@@ -140,6 +146,9 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
     };
     drop(node);
     ipc.cleanup_dead_nodes();
+    if opts.placement == Placement::Auto {
+        let _ = placement::pin(0, &cpus_before);
+    }
     result
 }
 
@@ -175,13 +184,28 @@ fn spawn_all(
 ) -> Result<Coupled, RunnerError> {
     let common = |name: &str| vec!["--run-id".to_string(), ipc.run_id.clone(), "--position".into(), name.to_string(), "--iox-prefix".into(), ipc.prefix.clone()];
     let fault = |who: &str, f: Fault| RunnerError::Run(RunError::Fault { participant: who.into(), t_s: 0.0, step: 0, fault: f });
-    let parker = transport::Parker::open(node, ipc, transport::ORCHESTRATOR).map_err(|e| RunnerError::Setup(e.to_string()))?;
+    let parker = transport::Parker::open(ipc, transport::ORCHESTRATOR).map_err(|e| RunnerError::Setup(e.to_string()))?;
+    let places = match opts.placement {
+        Placement::Auto => placement::plan(&placement::allowed_cpus(), sc.positions().len()),
+        Placement::Off => placement::plan(&[], 0),
+    };
+    // A placement the kernel refuses (a cgroup's CPU limit, say) only costs speed: said once.
+    let mut pin_warned = false;
+    let mut pin = |pid: Option<u32>, role: &placement::Role| {
+        if let Err(e) = placement::pin(pid.unwrap_or(0), &role.cpus)
+            && !std::mem::replace(&mut pin_warned, true)
+        {
+            eprintln!("warning: CPU placement not applied ({e}); the run continues unplaced");
+        }
+    };
+    pin(None, &places.orchestrator);
     let mut vargs = common("vehicle");
     vargs.extend(["--config-json".into(), sc.vehicle.to_json()]);
     if let Some(step) = opts.inject_nan_vehicle {
         vargs.extend(["--inject-nan-at-step".into(), step.to_string()]);
     }
-    let mut vehicle = Remote::<VehicleCommand, VehicleReply>::spawn(node, ipc, "vehicle", &bin_dir.join("vehicle-proc"), &vargs).map_err(|f| fault("vehicle", f))?;
+    let mut vehicle = Remote::<VehicleCommand, VehicleReply>::spawn(node, ipc, "vehicle", &bin_dir.join("vehicle-proc"), &vargs, &places.vehicle.env()).map_err(|f| fault("vehicle", f))?;
+    pin(vehicle.pid(), &places.vehicle);
     let mut dampers: Vec<(schemas::Position, Remote<DamperCommand, DamperReply>, Option<u64>, Duration)> = Vec::new();
     for p in sc.positions() {
         let cfg = sc.damper(p).expect("position has a damper");
@@ -195,7 +219,7 @@ fn spawn_all(
                 } else {
                     let mut args: Vec<String> = ext.command[1..].to_vec();
                     args.extend(common(name));
-                    (Remote::spawn(node, ipc, name, Path::new(&ext.command[0]), &args).map_err(|f| fault(name, f))?, None, timeout)
+                    (Remote::spawn(node, ipc, name, Path::new(&ext.command[0]), &args, &[]).map_err(|f| fault(name, f))?, None, timeout)
                 }
             }
             _ => {
@@ -206,9 +230,10 @@ fn spawn_all(
                 {
                     args.extend(["--inject-nan-at-step".into(), step.to_string()]);
                 }
-                (Remote::spawn(node, ipc, name, &bin_dir.join("damper-proc"), &args).map_err(|f| fault(name, f))?, Some(cfg.digest()), Duration::from_secs(10))
+                (Remote::spawn(node, ipc, name, &bin_dir.join("damper-proc"), &args, &places.dampers.env()).map_err(|f| fault(name, f))?, Some(cfg.digest()), Duration::from_secs(10))
             }
         };
+        pin(remote.pid(), &places.dampers);
         dampers.push((p, remote, digest, timeout));
     }
     vehicle.wait_connected(Duration::from_secs(10)).map_err(|f| fault("vehicle", f))?;

@@ -19,8 +19,8 @@ pub use sweep::Sweep;
 pub mod participant_main;
 pub use participant_main::{ParticipantArgs, participant_main};
 
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
+pub mod wake;
+
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::node::NodeView;
@@ -220,7 +220,7 @@ where
     publisher: Pub<Tx>,
     subscriber: Sub<Rx>,
     /// Wakes the peer after every send (its parker, if it is parked).
-    notifier: Notifier<ipc::Service>,
+    waker: wake::Waker,
     /// The participant side's own parker (the orchestrator has one [`Parker`] for all links).
     parker: Option<Parker>,
     pub participant: String,
@@ -273,18 +273,18 @@ where
         let rx_service = open_service::<Rx>(node, &rx_name)?;
         let publisher = tx_service.publisher_builder().create().map_err(|e| ipc_err("publisher creation", &tx_name, e))?;
         let subscriber = rx_service.subscriber_builder().create().map_err(|e| ipc_err("subscriber creation", &rx_name, e))?;
-        // The orchestrator wakes the participant's event; participants wake the orchestrator's.
+        // The orchestrator wakes the participant's waiter; participants wake the orchestrator's.
         let (peer_wake, parker) = match tx_dir {
             Direction::Command => (wake_name(&ipc.run_id, participant), None),
-            Direction::Reply => (wake_name(&ipc.run_id, ORCHESTRATOR), Some(Parker::open(node, ipc, participant)?)),
+            Direction::Reply => (wake_name(&ipc.run_id, ORCHESTRATOR), Some(Parker::open(ipc, participant)?)),
         };
-        let notifier = open_event(node, &peer_wake)?.notifier_builder().create().map_err(|e| ipc_err("notifier creation", &peer_wake, e))?;
+        let waker = wake::Waker::open(&ipc.prefix, &peer_wake)?;
         Ok(Self {
             tx_service,
             rx_service,
             publisher,
             subscriber,
-            notifier,
+            waker,
             parker,
             participant: participant.to_string(),
             rx_name,
@@ -326,7 +326,7 @@ where
         }
         let sample = self.publisher.loan_uninit().map_err(|e| ipc_err("loan", &self.participant, e))?;
         sample.write_payload(msg).send().map_err(|e| ipc_err("send", &self.participant, e))?;
-        self.notifier.notify().map_err(|e| ipc_err("notify", &self.participant, e))?;
+        self.waker.wake();
         Ok(())
     }
 
@@ -369,21 +369,18 @@ pub fn integrity() -> bool {
 /// Name of the orchestrator's wake event in [`wake_name`].
 pub const ORCHESTRATOR: &str = "orchestrator";
 
-/// Event service `yawdamp/<run-id>/<name>/wake`: notified after every message sent to `name`.
+/// Name of the wake event of `name`, `yawdamp/<run-id>/<name>/wake` ([`wake`]): woken after
+/// every message sent to `name`.
 pub fn wake_name(run_id: &str, name: &str) -> String {
     format!("yawdamp/{run_id}/{name}/wake")
 }
 
-fn open_event(node: &Node<ipc::Service>, name: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<ipc::Service>, TransportError> {
-    let sn: ServiceName = name.try_into().map_err(|e| TransportError::Name(name.into(), format!("{e:?}")))?;
-    node.service_builder(&sn).event().open_or_create().map_err(|e| ipc_err("event service open", name, e))
-}
-
-/// Where a process blocks when nothing arrived during the spin phase: the listener of its wake
-/// event, which every peer notifies after it sends. A notification sent before the wait began is
-/// kept, so no wake-up is lost; a peer that does not notify is still seen, one park timeout later.
+/// Where a process blocks when nothing arrived during the spin phase: its own futex wait
+/// ([`wake::Waiter`]), which every peer wakes after it sends. A wake sent before the wait began
+/// is not lost; a peer that does not wake (an external process that only publishes) is still
+/// seen, one park timeout later.
 pub struct Parker {
-    listener: Listener<ipc::Service>,
+    waiter: wake::Waiter,
 }
 
 impl Debug for Parker {
@@ -393,16 +390,20 @@ impl Debug for Parker {
 }
 
 impl Parker {
-    /// The listener of `name`'s wake event (`ORCHESTRATOR` for the orchestrator).
-    pub fn open(node: &Node<ipc::Service>, ipc: &Ipc, name: &str) -> Result<Self, TransportError> {
-        let wake = wake_name(&ipc.run_id, name);
-        let listener = open_event(node, &wake)?.listener_builder().create().map_err(|e| ipc_err("listener creation", &wake, e))?;
-        Ok(Self { listener })
+    /// The waiter of `name` (`ORCHESTRATOR` for the orchestrator) in this run.
+    pub fn open(ipc: &Ipc, name: &str) -> Result<Self, TransportError> {
+        Ok(Self { waiter: wake::Waiter::open(&ipc.prefix, &wake_name(&ipc.run_id, name))? })
     }
 
-    /// Blocks until a notification or `timeout`, then drains all pending notifications.
+    /// First call after a poll found nothing: arms and returns (poll once more); the next call
+    /// blocks until a peer wakes it or `timeout`.
     pub fn park(&self, timeout: Duration) {
-        let _ = self.listener.timed_wait(|_| {}, timeout);
+        self.waiter.park(timeout);
+    }
+
+    /// Call when a poll found something: ends an armed wait.
+    pub fn disarm(&self) {
+        self.waiter.disarm();
     }
 }
 
@@ -551,6 +552,9 @@ where
     loop {
         match link.try_recv()? {
             Some(cmd) => {
+                if let Some(p) = link.parker.as_ref() {
+                    p.disarm();
+                }
                 let (reply, stop) = handler(&cmd);
                 link.send(reply)?;
                 if stop {
@@ -599,7 +603,16 @@ where
     R: Debug + WireType + Copy + 'static,
 {
     let ipc = Ipc::new(run_id, prefix)?;
-    let node = ipc.node(&format!("yawdamp-{run_id}-{participant}"))?;
-    let link = Link::<R, C>::open(&node, &ipc, participant, Direction::Reply)?;
-    serve(&link, opts, handler)
+    let result = {
+        let node = ipc.node(&format!("yawdamp-{run_id}-{participant}"))?;
+        let link = Link::<R, C>::open(&node, &ipc, participant, Direction::Reply)?;
+        serve(&link, opts, handler)
+    };
+    // An orchestrator that died did not sweep the run's files after it: every participant
+    // sweeps after its own node is gone, so the last one out finds no node alive and removes
+    // the rest (iceoryx2's own cleanup on node drop is off, see `Ipc::new`).
+    if matches!(result, Err(TransportError::OrchestratorGone(_) | TransportError::Idle(_))) {
+        ipc.sweep();
+    }
+    result
 }

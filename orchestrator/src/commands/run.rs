@@ -112,6 +112,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         time_steps: a.timing,
         inject_nan,
         inject_nan_vehicle,
+        placement: a.process.placement,
         ..RunOptions::default()
     };
     let is_loco = matches!(sc.vehicle, vehicle_proc::VehicleConfig::Locomotive(_));

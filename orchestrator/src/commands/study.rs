@@ -89,6 +89,9 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
         ..RunOptions::default()
     };
     let jobs = a.jobs.unwrap_or_else(orchestrator::jobs::default_jobs);
+    // Several runs at once outnumber the cores: placing each run's vehicle on "its own" CPU
+    // would put every run's vehicle on the same one.
+    let opts = RunOptions { placement: if jobs == 1 { a.process.placement } else { orchestrator::placement::Placement::Off }, ..opts };
     eprintln!("study: {} runs{}, {jobs} parallel job(s), {} -> {}", plan.entries.len(), if plan.bench { " + bench" } else { "" }, mode.name(), out.display());
     // Run: each entry as `run-plan` runs it.
     let results: Vec<Result<RunResult, String>> = orchestrator::jobs::run_parallel(plan.entries.len(), jobs, "run", |i| plan.entries[i].name.clone(), |i| run_entry(&plan, i, &out, &opts, a.force));

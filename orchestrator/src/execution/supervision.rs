@@ -65,6 +65,9 @@ pub(crate) fn collect(c: &mut Coupled, want: Want, step: u64, t_s: f64, timeout:
             }
         }
         if !pending {
+            if let Some(p) = c.parker.as_ref() {
+                p.disarm();
+            }
             return Ok(Replies { vehicle, dampers: dampers.into_iter().flatten().collect() });
         }
         backoff.snooze_on(c.parker.as_ref());

@@ -11,9 +11,14 @@
 //!    multi-process vs in-process wall time, their ratio and the real-time factor.
 //! 4. **mcap**: the MCAP logger's cost per step (the FSD scenario in-process with and without it).
 //! 5. **testbogie**: wall-time ratio of the test bogie with four C800 dampers.
+//! 6. **scaling**: lockstep steps with N = 1, 2, 4, 8, 16 participant processes (echo children
+//!    of this binary, replying at once or after one FSD damper step each), p50 / p99 per step and
+//!    the growth per added participant; then the same with two CPU hogs running (child busy
+//!    loops started and killed by the bench).
 
 use orchestrator::mcap_log::McapLogger;
 use orchestrator::observer::Observer;
+use orchestrator::placement::Placement;
 use orchestrator::runner::{RunOptions, run_scenario};
 use orchestrator::scenario::Scenario;
 use schemas::wire::{DamperCommand, DamperReply, DamperSignals, Direction, kind};
@@ -38,8 +43,18 @@ fn stats(mut v: Vec<u64>) -> (f64, f64, f64) {
     (q(0.5), q(0.99), mean)
 }
 
+/// The placement of the multi-process runs: `YAWDAMP_BENCH_PLACEMENT=off` for the unplaced
+/// figures (default `auto`, as `orchestrator run`).
+fn placement() -> Placement {
+    match std::env::var("YAWDAMP_BENCH_PLACEMENT").as_deref() {
+        Ok("off") => Placement::Off,
+        _ => Placement::Auto,
+    }
+}
+
 fn run_with(sc: &Scenario, in_process: bool, tag: &str, observers: &mut [&mut dyn Observer]) -> orchestrator::execution::Summary {
     let opts = RunOptions {
+        placement: placement(),
         in_process,
         bin_dir: Some(bin_dir()),
         run_id: Some(format!("bench-{}-{tag}", std::process::id())),
@@ -55,16 +70,98 @@ fn run(sc: &Scenario, in_process: bool, tag: &str) -> orchestrator::execution::S
 
 const ECHO: &str = "echo";
 
-/// The echo participant: replies to every command with its step index, until STOP.
-fn echo_main(run_id: &str, prefix: &str) {
+/// The echo participant `name`: replies to every command until STOP — at once (`null`), or
+/// after a step of the SPEC FSD damper model (`fsd`, the real damper work of one position).
+fn echo_main(run_id: &str, prefix: &str, name: &str, work: &str) {
     let ipc = Ipc::new(run_id, prefix).expect("ipc");
-    let node = ipc.node(&format!("yawdamp-{run_id}-{ECHO}")).expect("node");
-    let link = Link::<DamperReply, DamperCommand>::open(&node, &ipc, ECHO, Direction::Reply).expect("link");
-    transport::serve(&link, &ServeOptions::default(), |c| {
-        let r = DamperReply::ok(c.kind, c.step, c.t_ns, 0, ECHO, DamperSignals::default());
-        (r, c.kind == kind::STOP)
+    let node = ipc.node(&format!("yawdamp-{run_id}-{name}")).expect("node");
+    let link = Link::<DamperReply, DamperCommand>::open(&node, &ipc, name, Direction::Reply).expect("link");
+    let mut fsd = (work == "fsd").then(|| damper_proc::participant::DamperHandler::new(&damper_proc::DamperConfig::from_name("fsd").unwrap()).expect("fsd"));
+    transport::serve(&link, &ServeOptions::default(), |c| match fsd.as_mut() {
+        Some(h) if c.kind != kind::STOP => h.handle(c),
+        _ => (DamperReply::ok(c.kind, c.step, c.t_ns, 0, name, DamperSignals::default()), c.kind == kind::STOP),
     })
     .expect("serve");
+}
+
+/// Two CPU hogs (busy loops in child processes of this bench) while `f` runs, killed after it.
+fn with_hogs<T>(hogs: bool, f: impl FnOnce() -> T) -> T {
+    let children: Vec<std::process::Child> = if hogs {
+        (0..2).map(|_| std::process::Command::new(std::env::current_exe().expect("exe")).arg("--hog").spawn().expect("spawn hog")).collect()
+    } else {
+        vec![]
+    };
+    let r = f();
+    for mut c in children {
+        let _ = c.kill();
+        let _ = c.wait();
+    }
+    r
+}
+
+/// Lockstep steps with `n` echo participant processes doing `work` (`null` or `fsd`): each step
+/// sends every participant a command, then waits for every reply, as the Jacobi schedule does.
+/// p50 / p99 / mean of the step wall time, µs.
+fn scaling(n: usize, work: &str, steps: usize) -> (f64, f64, f64) {
+    let run_id = format!("bench-{}-scale{n}{work}", std::process::id());
+    let prefix = transport::DEFAULT_PREFIX;
+    let ipc = Ipc::new(&run_id, prefix).expect("ipc");
+    let node = ipc.node(&format!("yawdamp-{run_id}-orchestrator")).expect("node");
+    let parker = Parker::open(&ipc, transport::ORCHESTRATOR).expect("parker");
+    let names: Vec<String> = (0..n).map(|i| format!("echo-{i}")).collect();
+    let links: Vec<Link<DamperCommand, DamperReply>> = names.iter().map(|nm| Link::open(&node, &ipc, nm, Direction::Command).expect("link")).collect();
+    let mut children: Vec<std::process::Child> = names
+        .iter()
+        .map(|nm| std::process::Command::new(std::env::current_exe().expect("exe")).args(["--echo", &run_id, prefix, nm, work]).spawn().expect("spawn echo"))
+        .collect();
+    let t0 = Instant::now();
+    while !links.iter().all(|l| l.peer_connected()) {
+        assert!(t0.elapsed() < Duration::from_secs(20), "echo children did not attach");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let dt_ns = 100_000;
+    let exchange = |k: u32, step: u64| -> u64 {
+        let t = Instant::now();
+        for l in &links {
+            let mut c = DamperCommand::new(k, step, step as i64 * dt_ns, dt_ns);
+            let x = 0.005 * (step as f64 * 1e-4 * std::f64::consts::TAU).sin();
+            (c.stroke_start_m, c.stroke_end_m) = (x, x);
+            l.send(c).expect("send");
+        }
+        let mut got = vec![false; links.len()];
+        let mut b = Backoff::default();
+        while got.iter().any(|g| !g) {
+            let mut any = false;
+            for (l, g) in links.iter().zip(got.iter_mut()) {
+                if !*g && let Some(r) = l.try_recv().expect("recv") {
+                    assert_eq!(r.step, step);
+                    *g = true;
+                    any = true;
+                }
+            }
+            if any {
+                parker.disarm();
+            } else {
+                b.snooze_on(Some(&parker));
+            }
+        }
+        parker.disarm();
+        t.elapsed().as_nanos() as u64
+    };
+    exchange(kind::INITIALIZE, 0);
+    for s in 0..1000 {
+        exchange(kind::STEP, s);
+    }
+    let v: Vec<u64> = (0..steps as u64).map(|s| exchange(kind::STEP, 1000 + s)).collect();
+    exchange(kind::STOP, u64::MAX);
+    for c in &mut children {
+        let _ = c.wait();
+    }
+    drop(links);
+    drop(parker);
+    drop(node);
+    ipc.cleanup_dead_nodes();
+    stats(v)
 }
 
 /// Round trips of one command and its reply to the echo child: p50 / p99 / mean, µs.
@@ -76,7 +173,7 @@ fn floor(n: usize) -> (f64, f64, f64) {
     let link = Link::<DamperCommand, DamperReply>::open(&node, &ipc, ECHO, Direction::Command).expect("link");
     let parker = Parker::open(&ipc, transport::ORCHESTRATOR).expect("parker");
     let mut child = std::process::Command::new(std::env::current_exe().expect("exe"))
-        .args(["--echo", &run_id, prefix])
+        .args(["--echo", &run_id, prefix, ECHO, "null"])
         .spawn()
         .expect("spawn echo");
     let t0 = Instant::now();
@@ -117,12 +214,21 @@ fn main() {
         return;
     }
     if let Some(i) = args.iter().position(|a| a == "--echo") {
-        echo_main(&args[i + 1], &args[i + 2]);
+        echo_main(&args[i + 1], &args[i + 2], &args[i + 3], &args[i + 4]);
+        return;
+    }
+    if args.iter().any(|a| a == "--hog") {
+        // A CPU hog for the "under load" figures: spins until the bench kills it (at most 10 min).
+        let t0 = Instant::now();
+        while t0.elapsed() < Duration::from_secs(600) {
+            std::hint::black_box(0u64.wrapping_add(1));
+        }
         return;
     }
     let only: Vec<&str> = args[1..].iter().map(String::as_str).filter(|a| !a.starts_with('-')).collect();
     let want = |p: &str| only.is_empty() || only.contains(&p);
     let cpus = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
+ println!("placement of the multi-process runs: {:?} (YAWDAMP_BENCH_PLACEMENT)", placement());
     println!("machine: {cpus} cores; {}", std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.to_string())).unwrap_or_default());
     if want("floor") {
         let (p50, p99, mean) = floor(20_000);
@@ -146,6 +252,22 @@ fn main() {
                 alg.name(),
                 m.completed_steps
             );
+        }
+    }
+    if want("scaling") {
+        for hogs in [false, true] {
+            for work in ["null", "fsd"] {
+                let mut base = None;
+                for n in [1usize, 2, 4, 8, 16] {
+                    let (p50, p99, mean) = with_hogs(hogs, || scaling(n, work, 20_000));
+                    let b = *base.get_or_insert(p50);
+                    println!(
+                        "     scaling: {n:>2} {work:<4} participant processes{}: step p50 {p50:.1} us, p99 {p99:.1} us, mean {mean:.1} us; p50 growth per added participant {:.2} us",
+                        if hogs { " + 2 CPU hogs" } else { "" },
+                        if n > 1 { (p50 - b) / (n - 1) as f64 } else { 0.0 }
+                    );
+                }
+            }
         }
     }
     let fsd_path = root().join("scenarios/straight_low_conicity.toml");

@@ -3,18 +3,18 @@
 //! The step's critical path is the vehicle's own step (≈ 18 µs) while the four dampers
 //! (≈ 2.5 µs each) run beside it. On two cores that is only reached when the vehicle has a core
 //! to itself and the dampers and the orchestrator share the other: the vehicle may then spin
-//! between steps (it takes time from no one), while the dampers park at once after their reply
-//! (their core is shared, and a spinning damper takes it from the orchestrator and the other
-//! dampers). Left to the scheduler, the six processes of a run migrate and spin against each
-//! other on both cores.
+//! between steps (it takes time from no one), while the dampers and the orchestrator hand their
+//! CPU round with `yield` polls before they park. Left to the scheduler, the six processes of a
+//! run migrate and spin against each other on both cores, the vehicle's among them.
 //!
 //! [`plan`] decides from the CPUs this process may use (`sched_getaffinity`, so `taskset` and
 //! cgroup limits are respected):
 //! * one CPU: nothing pinned, every participant parks at once (spinning only delays the peer
 //!   that has the work);
-//! * two CPUs: the vehicle alone on the first; the orchestrator and the dampers on the second;
+//! * two CPUs: the vehicle alone on the first (spinning up to 1 ms before it parks); the
+//!   orchestrator and the dampers on the second (the default spin-then-park);
 //! * three or more: the vehicle on the first, the orchestrator on the second, the dampers on the
-//!   rest (they park at once only when more than one shares a CPU).
+//!   rest (spinning like the vehicle when each has a CPU of its own).
 //!
 //! [`Placement::Off`] leaves everything to the scheduler with the default wait strategy (used by
 //! studies running several runs at once, whose processes outnumber the cores anyway).
@@ -64,26 +64,50 @@ pub struct Plan {
 /// A participant alone on its CPU: spins up to 1 ms before it parks (it takes time from no one;
 /// the gap between two of the vehicle's steps is the orchestrator's and the dampers' share).
 pub const ALONE_SPINS: (u32, u64) = (20_000, 1_000);
-/// A participant that shares its CPU: parks at once.
-pub const SHARED_SPINS: (u32, u64) = (0, 0);
+/// A participant alone with its process on one CPU (one CPU in all): parks at once, spinning
+/// only delays the process that has the work.
+pub const PARK_SPINS: (u32, u64) = (0, 0);
 
-/// The placement for `n_dampers` dampers on the CPUs `allowed` (see the module doc).
+/// `YAWDAMP_<name>` as `count/µs`, for tuning runs (`YAWDAMP_VEHICLE_SPINS`,
+/// `YAWDAMP_DAMPER_SPINS` override the plan's wait strategy of that role).
+fn env_spins(name: &str) -> Option<(u32, u64)> {
+    let v = std::env::var(format!("YAWDAMP_{name}")).ok()?;
+    let (n, us) = v.split_once('/')?;
+    Some((n.trim().parse().ok()?, us.trim().parse().ok()?))
+}
+
+/// The placement for `n_dampers` dampers on the CPUs `allowed` (see the module doc), with the
+/// tuning overrides of the environment.
 pub fn plan(allowed: &[usize], n_dampers: usize) -> Plan {
+    let mut p = plan_for(allowed, n_dampers);
+    if let Some(s) = env_spins("VEHICLE_SPINS") {
+        p.vehicle.spins = Some(s);
+    }
+    if let Some(s) = env_spins("DAMPER_SPINS") {
+        p.dampers.spins = Some(s);
+    }
+    p
+}
+
+fn plan_for(allowed: &[usize], n_dampers: usize) -> Plan {
     match allowed {
         [] => Plan { orchestrator: Role::unpinned(), vehicle: Role::unpinned(), dampers: Role::unpinned() },
         [_] => {
-            let park = Role { cpus: vec![], spins: Some(SHARED_SPINS) };
+            let park = Role { cpus: vec![], spins: Some(PARK_SPINS) };
             Plan { orchestrator: Role::unpinned(), vehicle: park.clone(), dampers: park }
         }
         [v, o] => Plan {
             orchestrator: Role { cpus: vec![*o], spins: None },
             vehicle: Role { cpus: vec![*v], spins: Some(ALONE_SPINS) },
-            dampers: Role { cpus: vec![*o], spins: Some(SHARED_SPINS) },
+            // Measured (BENCHMARKS.md): dampers that park at once on the shared CPU pay a
+            // futex wake-up each per step (null step 19 µs against 8 µs spinning), so they keep
+            // the default spin-then-park strategy, whose yields hand the CPU round.
+            dampers: Role { cpus: vec![*o], spins: None },
         },
         [v, o, rest @ ..] => Plan {
             orchestrator: Role { cpus: vec![*o], spins: None },
             vehicle: Role { cpus: vec![*v], spins: Some(ALONE_SPINS) },
-            dampers: Role { cpus: rest.to_vec(), spins: Some(if n_dampers > rest.len() { SHARED_SPINS } else { ALONE_SPINS }) },
+            dampers: Role { cpus: rest.to_vec(), spins: (n_dampers <= rest.len()).then_some(ALONE_SPINS) },
         },
     }
 }
@@ -116,15 +140,16 @@ mod tests {
     #[test]
     fn the_vehicle_gets_a_cpu_of_its_own_when_there_are_two() {
         let one = plan(&[3], 4);
-        assert!(one.vehicle.cpus.is_empty() && one.dampers.spins == Some(SHARED_SPINS) && one.vehicle.spins == Some(SHARED_SPINS));
+        assert!(one.vehicle.cpus.is_empty() && one.dampers.spins == Some(PARK_SPINS) && one.vehicle.spins == Some(PARK_SPINS));
         let two = plan(&[0, 1], 4);
         assert_eq!((two.vehicle.cpus.clone(), two.orchestrator.cpus.clone(), two.dampers.cpus.clone()), (vec![0], vec![1], vec![1]));
-        assert_eq!((two.vehicle.spins, two.dampers.spins), (Some(ALONE_SPINS), Some(SHARED_SPINS)));
+        assert_eq!((two.vehicle.spins, two.dampers.spins), (Some(ALONE_SPINS), None));
         let three = plan(&[0, 1, 2], 4);
-        assert_eq!((three.dampers.cpus.clone(), three.dampers.spins), (vec![2], Some(SHARED_SPINS)));
+        assert_eq!((three.dampers.cpus.clone(), three.dampers.spins), (vec![2], None));
         let six = plan(&[0, 1, 2, 3, 4, 5], 4);
         assert_eq!((six.dampers.cpus.clone(), six.dampers.spins), (vec![2, 3, 4, 5], Some(ALONE_SPINS)));
-        assert_eq!(two.dampers.env(), vec![("YAWDAMP_PARTICIPANT_SPINS".to_string(), "0/0".to_string())]);
+        assert_eq!(one.dampers.env(), vec![("YAWDAMP_PARTICIPANT_SPINS".to_string(), "0/0".to_string())]);
+        assert!(two.dampers.env().is_empty());
         assert!(plan(&[], 4).vehicle.env().is_empty());
     }
 

@@ -43,12 +43,12 @@ fn stats(mut v: Vec<u64>) -> (f64, f64, f64) {
     (q(0.5), q(0.99), mean)
 }
 
-/// The placement of the multi-process runs: `YAWDAMP_BENCH_PLACEMENT=off` for the unplaced
-/// figures (default `auto`, as `orchestrator run`).
+/// The placement of the multi-process runs: `YAWDAMP_BENCH_PLACEMENT=auto` for the placed
+/// figures (default `off`, as `orchestrator run`).
 fn placement() -> Placement {
     match std::env::var("YAWDAMP_BENCH_PLACEMENT").as_deref() {
-        Ok("off") => Placement::Off,
-        _ => Placement::Auto,
+        Ok("auto") => Placement::Auto,
+        _ => Placement::Off,
     }
 }
 

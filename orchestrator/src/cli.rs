@@ -62,8 +62,9 @@ pub struct ProcessArgs {
     pub in_process: bool,
     /// CPU placement of a multi-process run: `auto` pins the vehicle alone on one CPU and the
     /// orchestrator and dampers on the other(s), each with the wait strategy of its CPU; `off`
-    /// leaves it to the scheduler. A study with more than one job always runs unplaced.
-    #[arg(long, value_enum, default_value = "auto")]
+    /// (default: measured faster on the 2-core machine, BENCHMARKS.md) leaves it to the
+    /// scheduler. A study with more than one job always runs unplaced.
+    #[arg(long, value_enum, default_value = "off")]
     pub placement: orchestrator::placement::Placement,
     #[command(flatten)]
     pub ipc: IpcArgs,

@@ -341,6 +341,9 @@ fn mcap_error_text(x: mcap::McapError) -> String {
     }
 }
 
+/// The zstd level of the log's chunks (see `write_log`).
+const ZSTD_LEVEL: u32 = 1;
+
 fn writer_thread(file: File, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
     let mut ctx = Ctx { step: None, t_s: None, what: "the file header" };
     write_log(file, rx, spare, metrics, &mut ctx).map_err(|error| WriteFailure { step: ctx.step, t_s: ctx.t_s, what: ctx.what.into(), error })
@@ -351,6 +354,11 @@ fn write_log(file: File, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, 
     let opts = mcap::WriteOptions::new()
         .library(format!("yawdamp-orchestrator {}", env!("CARGO_PKG_VERSION")))
         .compression(Some(mcap::Compression::Zstd))
+        // zstd level 1, not the default 3: on the FSD straight run (4 s simulated, 40 000 steps,
+        // in-process) the process used 1.62–1.77 s of CPU against 1.91–2.26 s, and the log is
+        // 36.1 MB against 40.9 MB (lz4: 1.60–1.66 s, 65.2 MB; none: 1.40 s, 175 MB). The writer
+        // thread's CPU is taken from the participants in a multi-process run (BENCHMARKS.md).
+        .compression_level(ZSTD_LEVEL)
         .chunk_size(Some(CHUNK_SIZE));
     let mut w = opts.create(BufWriter::new(file)).map_err(e)?;
     let mut ch: Option<Channels> = None;

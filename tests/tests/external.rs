@@ -276,7 +276,16 @@ fn an_attached_external_damper_killed_mid_run_is_detected_through_its_dead_node(
         .stdin(Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    // Once all six nodes (orchestrator, vehicle, four dampers) are up the run steps; half a
+    // second later it is well into it, however slowly the interpreter started on a loaded machine.
+    let ipc = transport::Ipc::new("probe", &run.prefix).unwrap();
+    let t0 = Instant::now();
+    while ipc.live_nodes_named(&run.run_id) < 6 {
+        assert!(t0.elapsed() < Duration::from_secs(20), "the run's six nodes never came up");
+        assert!(damper.try_wait().unwrap().is_none(), "the attached damper ended early");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(500));
     assert!(damper.try_wait().unwrap().is_none(), "the attached damper ended early");
     kill(damper.id(), libc::SIGKILL);
     let t0 = Instant::now();

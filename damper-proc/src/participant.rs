@@ -63,7 +63,7 @@ impl DamperHandler {
                     let m = format!("step {} received, expected {:?}", cmd.step, self.next_step);
                     return (self.err(cmd, &m), true);
                 }
-                if !(cmd.dt_ns > 0) {
+                if cmd.dt_ns <= 0 {
                     return (self.err(cmd, &format!("dt_ns = {} must be > 0", cmd.dt_ns)), true);
                 }
                 let input = StrokeInput::from_command(cmd);

@@ -46,10 +46,13 @@ pub trait Participant<C, R> {
     fn shutdown(&mut self, graceful: bool);
 }
 
+/// A model's protocol handler: the reply to a command, and whether to stop after it.
+pub type Handler<C, R> = Box<dyn FnMut(&C) -> (R, bool)>;
+
 /// The protocol handler of a model, called directly.
 pub struct InProcess<C, R> {
     name: String,
-    handler: Box<dyn FnMut(&C) -> (R, bool)>,
+    handler: Handler<C, R>,
     pending: Option<R>,
 }
 

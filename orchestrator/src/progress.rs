@@ -33,7 +33,7 @@ impl Observer for Progress {
     }
     fn step(&mut self, record: &StepRecord) {
         if let Some(b) = &self.bar
-            && record.step % 64 == 0
+            && record.step.is_multiple_of(64)
         {
             b.set_position(record.step + 1);
         }

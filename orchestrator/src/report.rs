@@ -193,7 +193,7 @@ pub fn thin(pts: Vec<(f64, f64)>, max: usize) -> Vec<(f64, f64)> {
 /// The y range of a set of series (finite points), 5 % margin on each side.
 pub fn y_extent(series: &[Series]) -> Option<(f64, f64)> {
     let (lo, hi) = series.iter().flat_map(|s| s.points.iter()).filter(|p| p.0.is_finite() && p.1.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
-    (lo < hi).then(|| (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)))
+    (lo < hi).then_some((lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)))
 }
 
 /// PSD points up to `f_max_hz`.

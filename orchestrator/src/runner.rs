@@ -206,7 +206,9 @@ fn spawn_all(
     }
     let mut vehicle = Remote::<VehicleCommand, VehicleReply>::spawn(node, ipc, "vehicle", &bin_dir.join("vehicle-proc"), &vargs, &places.vehicle.env()).map_err(|f| fault("vehicle", f))?;
     pin(vehicle.pid(), &places.vehicle);
-    let mut dampers: Vec<(schemas::Position, Remote<DamperCommand, DamperReply>, Option<u64>, Duration)> = Vec::new();
+    // Position, its process, its expected parameter digest, its attach timeout.
+    type Spawned = (schemas::Position, Remote<DamperCommand, DamperReply>, Option<u64>, Duration);
+    let mut dampers: Vec<Spawned> = Vec::new();
     for p in sc.positions() {
         let cfg = sc.damper(p).expect("position has a damper");
         let name = p.name();

@@ -225,14 +225,14 @@ impl Validate for Scenario {
         if self.positions().is_empty() {
             return Err(ConfigError::new("dampers", "{}", "at least one damper is needed ([dampers.all] or a position)"));
         }
-        if !matches!(self.vehicle, VehicleConfig::BenchRig(_)) {
-            if let Some(p) = Position::ALL.into_iter().find(|p| self.damper(*p).is_none()) {
-                return Err(ConfigError::new(
-                    format!("dampers.{}", p.name()),
-                    "(missing)",
-                    format!("the {} vehicle needs a damper at every position", self.vehicle.model_name()),
-                ));
-            }
+        if !matches!(self.vehicle, VehicleConfig::BenchRig(_))
+            && let Some(p) = Position::ALL.into_iter().find(|p| self.damper(*p).is_none())
+        {
+            return Err(ConfigError::new(
+                format!("dampers.{}", p.name()),
+                "(missing)",
+                format!("the {} vehicle needs a damper at every position", self.vehicle.model_name()),
+            ));
         }
         Ok(())
     }

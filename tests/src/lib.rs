@@ -102,12 +102,10 @@ impl Drop for TestRun {
     }
 }
 
-/// Sends a signal to a process.
+/// Sends a signal (a `libc::SIG*` number) to a process; a process already gone is no error.
 pub fn kill(pid: u32, sig: i32) {
-    // SAFETY: kill(2) has no memory-safety preconditions.
-    #[allow(unsafe_code)]
-    unsafe {
-        libc::kill(pid as i32, sig);
+    if let Ok(sig) = nix::sys::signal::Signal::try_from(sig) {
+        let _ = nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), sig);
     }
 }
 

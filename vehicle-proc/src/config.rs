@@ -20,7 +20,7 @@ pub enum VehicleConfig {
     /// The linear test vehicle used to verify the coupling.
     TestBogie(TestBogieParams),
     /// The Bo'-Bo' locomotive on a track (SPEC §2–3).
-    Locomotive(LocomotiveConfig),
+    Locomotive(Box<LocomotiveConfig>),
 }
 
 /// The locomotive, its wheel–rail state, its track and its speed.
@@ -67,7 +67,7 @@ impl LocomotiveConfig {
         let contact = Arc::new(contact_table(self.wheel_rail));
         let creep = Arc::new(KalkerShe { params: self.creep });
         let track = Track::build(&self.track, None).map_err(|e| ModelError::Build(format!("vehicle.track: {e}")))?;
-        Locomotive::with_contact_params(self.params.clone(), self.contact, contact, creep, Arc::new(track), self.speed_m_per_s())
+        Locomotive::with_contact_params(self.params, self.contact, contact, creep, Arc::new(track), self.speed_m_per_s())
     }
 
     /// Simulated time for the leading wheelset to reach the end of the track, s.

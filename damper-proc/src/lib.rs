@@ -11,6 +11,7 @@
 
 pub mod bench;
 pub mod config;
+pub mod fmi;
 pub mod hydraulic;
 pub mod maxwell;
 pub mod participant;

@@ -34,6 +34,9 @@ pub enum Command {
     Recover(RecoverArgs),
     /// Run one entry of a run plan (`study --plan`) exactly as the study would; skipped when finished.
     RunPlan(RunPlanArgs),
+    /// Build an FMI 2.0 co-simulation FMU of one of our dampers (parameters, stroke/velocity
+    /// inputs, force and state outputs).
+    ExportFmu(ExportFmuArgs),
 }
 
 #[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -239,6 +242,19 @@ pub struct RecoverArgs {
     /// `.recovered.mcap`). An existing file is not overwritten.
     #[arg(short = 'o', long = "out")]
     pub out: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct ExportFmuArgs {
+    /// Damper model, as for `--damper` (c200, c400, c600, c800, maxwell, fsd, hydraulic).
+    #[arg(long)]
+    pub model: String,
+    /// Output FMU file.
+    #[arg(long)]
+    pub out: std::path::PathBuf,
+    /// Directory of the FMU library `libyawdamp_fmu.so` (default: next to this binary).
+    #[arg(long)]
+    pub bin_dir: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

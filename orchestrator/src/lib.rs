@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod coupling;
 pub mod execution;
+pub mod fmu;
 pub mod jobs;
 pub mod mcap_log;
 pub mod metrics_obs;

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod clean;
+pub mod export_fmu;
 pub mod preflight;
 pub mod recover;
 pub mod report;
@@ -31,6 +32,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Report(a) => report::run(a),
         Command::Recover(a) => recover::run(a),
         Command::RunPlan(a) => run_plan::run(a),
+        Command::ExportFmu(a) => export_fmu::run(a),
     }
 }
 

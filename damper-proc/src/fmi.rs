@@ -1,0 +1,606 @@
+//! The FMI 2.0 co-simulation view of a damper model, without any C: the variable table, the
+//! `modelDescription.xml` generated from it, and the slave state machine that the `fmu` crate's
+//! C API (`fmi2DoStep`, `fmi2GetReal`, …) calls. Safe Rust, testable here.
+//!
+//! **One parameter list.** The FMU parameters are the leaves of the model's own configuration
+//! as it serialises ([`DamperConfig::to_json`]): `piston_diameter_m`, `oil.density_kg_per_m3`,
+//! `rebound_valves[1].preload_n`, … — the same serde structs the scenario files and the
+//! `damper-proc` binary read, so the XML cannot drift from the model. The start values are the
+//! configuration's values (the SPEC defaults for `fsd`/`hydraulic`, the preset values for the
+//! C-presets). The unit of each variable comes from its name's unit suffix ([`unit_of`]), the
+//! project's naming rule.
+//!
+//! **Inputs and stepping.** Inputs `stroke_m` (m) and `stroke_velocity_mps` (m/s) are the values
+//! at the communication point `t_n` (FMI 2.0 semantics). `fmi2DoStep(t_n, h)` drives the model
+//! with the stroke extrapolated from them at constant velocity over `[t_n, t_n + h]`
+//! ([`StrokeInput::extrapolated`]) — exactly what the orchestrator sends a native damper under
+//! the Jacobi and interface-Jacobian algorithms, so an FMU in the co-simulation steps bit for
+//! bit like the native model there. (Under Gauss-Seidel a native damper is given the end
+//! stroke as well; an FMI 2.0 slave is not, so there the FMU's result differs by the
+//! extrapolation error.)
+//!
+//! **Outputs.** Every field of [`DamperSignals`] (`force_n`, chamber pressures, FSD travels and
+//! bypass flows, `oil_temperature_c`, …) at the end of the step, including the interface
+//! Jacobian `dforce_dstroke_n_per_m` (every step is [`Damper::step_with_jacobian`], whose force is
+//! bit-identical to `step`'s; for the hydraulic model this costs one extra probe step).
+
+use crate::{Damper, DamperConfig, DamperSignals, StrokeInput};
+use serde_json::Value;
+
+/// The `modelIdentifier` of every FMU exported by this project (the shared library's name in
+/// `binaries/linux64/`); which model it runs is in `resources/` ([`CONFIG_RESOURCE`]).
+pub const MODEL_IDENTIFIER: &str = "yawdamp_damper";
+/// The configuration the FMU runs with, inside the FMU's `resources/` folder (JSON of
+/// [`DamperConfig`], the parameters' start values).
+pub const CONFIG_RESOURCE: &str = "damper.json";
+/// Conventional input names (the import side maps by them by default).
+pub const INPUT_STROKE: &str = "stroke_m";
+pub const INPUT_VELOCITY: &str = "stroke_velocity_mps";
+/// Conventional force output name.
+pub const OUTPUT_FORCE: &str = "force_n";
+/// Value reference of the first output (inputs are 0 and 1).
+const FIRST_OUTPUT_VR: u32 = 2;
+/// Value reference of the first parameter.
+pub const FIRST_PARAMETER_VR: u32 = 1000;
+
+/// A unit of the model description: its name and SI base-unit exponents (kg, m, s, K), plus
+/// the offset for °C.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unit {
+    pub name: &'static str,
+    pub kg: i32,
+    pub m: i32,
+    pub s: i32,
+    pub k: i32,
+    pub offset: f64,
+}
+
+const fn u(name: &'static str, kg: i32, m: i32, s: i32, k: i32) -> Unit {
+    Unit { name, kg, m, s, k, offset: 0.0 }
+}
+
+/// Name suffix → unit, longest suffixes first (the first match wins).
+const UNITS: &[(&str, Unit)] = &[
+    ("_j_per_kg_k", u("J/(kg.K)", 0, 2, -2, -1)),
+    ("_w_per_m2_k", u("W/(m2.K)", 1, 0, -3, -1)),
+    ("_mm2_per_s", u("mm2/s", 0, 2, -1, 0)),
+    ("_m3_per_s", u("m3/s", 0, 3, -1, 0)),
+    ("_kg_per_m3", u("kg/m3", 1, -3, 0, 0)),
+    ("_ns_per_m", u("N.s/m", 1, 0, -1, 0)),
+    ("_n_per_m", u("N/m", 1, 0, -2, 0)),
+    ("_m_per_s", u("m/s", 0, 1, -1, 0)),
+    ("_per_k", u("1/K", 0, 0, 0, -1)),
+    ("_kg_m2", u("kg.m2", 1, 2, 0, 0)),
+    ("_pa_s", u("Pa.s", 1, -1, -1, 0)),
+    ("_mps", u("m/s", 0, 1, -1, 0)),
+    ("_m2", u("m2", 0, 2, 0, 0)),
+    ("_m3", u("m3", 0, 3, 0, 0)),
+    ("_kg", u("kg", 1, 0, 0, 0)),
+    ("_pa", u("Pa", 1, -1, -2, 0)),
+    ("_c", Unit { name: "degC", kg: 0, m: 0, s: 0, k: 1, offset: 273.15 }),
+    ("_m", u("m", 0, 1, 0, 0)),
+    ("_n", u("N", 1, 1, -2, 0)),
+    ("_s", u("s", 0, 0, 1, 0)),
+];
+
+/// The unit of a variable by its name's suffix (`…_n_per_m` → N/m); `None` for dimensionless
+/// names (`air_fraction`, `polytropic_index`, `cq_max`, …).
+pub fn unit_of(name: &str) -> Option<Unit> {
+    let leaf = name.rsplit('.').next().unwrap_or(name);
+    UNITS.iter().find(|(suffix, _)| leaf.ends_with(suffix)).map(|(_, u)| *u)
+}
+
+/// The value of a parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamValue {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(String),
+}
+
+/// One step of a parameter's path in the configuration's JSON.
+#[derive(Debug, Clone, PartialEq)]
+enum Key {
+    Field(String),
+    Index(usize),
+}
+
+/// One FMU parameter: a leaf of the configuration.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Parameter {
+    /// Structured FMI name (`fsd_rebound.boss_height_m`, `rebound_valves[1].preload_n`; array
+    /// indices 1-based, as in Modelica).
+    pub name: String,
+    pub value_reference: u32,
+    pub start: ParamValue,
+    path: Vec<Key>,
+}
+
+/// The output variables: the fields of [`DamperSignals`], `force_n` first (value reference 2),
+/// the others in name order.
+pub fn output_names() -> Vec<String> {
+    let mut names: Vec<String> = match serde_json::to_value(DamperSignals::default()) {
+        Ok(Value::Object(m)) => m.keys().cloned().collect(),
+        _ => Vec::new(),
+    };
+    names.sort_by_key(|n| (n != OUTPUT_FORCE, n.clone()));
+    names
+}
+
+fn output_value(s: &DamperSignals, name: &str) -> Option<f64> {
+    serde_json::to_value(s).ok()?.get(name)?.as_f64()
+}
+
+/// Errors of the FMI view.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum FmiError {
+    #[error("unknown value reference {0} for {1}")]
+    UnknownValueReference(u32, &'static str),
+    #[error("parameter `{0}` cannot be set after initialisation (variability fixed)")]
+    FixedParameter(String),
+    #[error("`{0}` is an output and cannot be set")]
+    NotSettable(String),
+    #[error("{0} is not allowed in this state ({1})")]
+    State(&'static str, &'static str),
+    #[error("the configuration does not build: {0}")]
+    Build(String),
+    #[error("the model returned a non-finite force ({0}) at t = {1} s")]
+    NonFinite(f64, f64),
+}
+
+/// The configuration exported for a model name: the C-presets resolved to their Maxwell
+/// parameters (so they appear as FMU parameters), everything else as [`DamperConfig::from_name`].
+pub fn export_config(name: &str) -> Option<DamperConfig> {
+    let c = DamperConfig::from_name(name)?;
+    Some(match c {
+        DamperConfig::C200(_) => DamperConfig::Maxwell(crate::maxwell::MaxwellParams::preset(200e3)),
+        DamperConfig::C400(_) => DamperConfig::Maxwell(crate::maxwell::MaxwellParams::preset(400e3)),
+        DamperConfig::C600(_) => DamperConfig::Maxwell(crate::maxwell::MaxwellParams::preset(600e3)),
+        DamperConfig::C800(_) => DamperConfig::Maxwell(crate::maxwell::MaxwellParams::preset(800e3)),
+        other => other,
+    })
+}
+
+/// The parameters of a configuration: every leaf of its JSON but the `model` tag, in order.
+pub fn parameters(config: &DamperConfig) -> Vec<Parameter> {
+    let mut out = Vec::new();
+    let v = serde_json::to_value(config).unwrap_or(Value::Null);
+    fn walk(v: &Value, name: &str, path: &mut Vec<Key>, out: &mut Vec<Parameter>) {
+        let mut push = |start| {
+            let value_reference = FIRST_PARAMETER_VR + out.len() as u32;
+            out.push(Parameter { name: name.to_string(), value_reference, start, path: path.clone() })
+        };
+        match v {
+            Value::Object(m) => {
+                for (k, x) in m {
+                    if path.is_empty() && k == "model" {
+                        continue;
+                    }
+                    path.push(Key::Field(k.clone()));
+                    let n = if name.is_empty() { k.clone() } else { format!("{name}.{k}") };
+                    walk(x, &n, path, out);
+                    path.pop();
+                }
+            }
+            Value::Array(a) => {
+                for (i, x) in a.iter().enumerate() {
+                    path.push(Key::Index(i));
+                    walk(x, &format!("{name}[{}]", i + 1), path, out);
+                    path.pop();
+                }
+            }
+            Value::Bool(b) => push(ParamValue::Boolean(*b)),
+            Value::Number(n) if n.is_i64() || n.is_u64() => match n.as_i64().and_then(|i| i32::try_from(i).ok()) {
+                Some(i) => push(ParamValue::Integer(i)),
+                None => push(ParamValue::Real(n.as_f64().unwrap_or(f64::NAN))),
+            },
+            Value::Number(n) => push(ParamValue::Real(n.as_f64().unwrap_or(f64::NAN))),
+            Value::String(s) => push(ParamValue::String(s.clone())),
+            Value::Null => {}
+        }
+    }
+    walk(&v, "", &mut Vec::new(), &mut out);
+    out
+}
+
+fn leaf_mut<'a>(root: &'a mut Value, path: &[Key]) -> Option<&'a mut Value> {
+    let mut v = root;
+    for k in path {
+        v = match k {
+            Key::Field(f) => v.get_mut(f.as_str())?,
+            Key::Index(i) => v.get_mut(*i)?,
+        };
+    }
+    Some(v)
+}
+
+/// The GUID of the FMU of a configuration: FNV-1a 64 of its canonical JSON, so an FMU whose
+/// `resources/damper.json` was edited no longer matches its model description.
+pub fn guid(config: &DamperConfig) -> String {
+    format!("{{yawdamp-{:016x}}}", config.digest())
+}
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+fn real(x: f64) -> String {
+    // `{:e}` is the shortest representation that reads back to the same f64.
+    format!("{x:e}")
+}
+
+/// The FMI 2.0 `modelDescription.xml` of a configuration (co-simulation).
+pub fn model_description(config: &DamperConfig, model_name: &str) -> String {
+    use std::fmt::Write;
+    let params = parameters(config);
+    let outputs = output_names();
+    let mut units: Vec<Unit> = Vec::new();
+    let mut note = |name: &str| {
+        if let Some(u) = unit_of(name)
+            && !units.iter().any(|x| x.name == u.name)
+        {
+            units.push(u);
+        }
+    };
+    for n in [INPUT_STROKE, INPUT_VELOCITY].iter().map(|s| s.to_string()).chain(outputs.iter().cloned()).chain(params.iter().map(|p| p.name.clone())) {
+        note(&n);
+    }
+    let mut x = String::new();
+    let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        x,
+        r#"<fmiModelDescription fmiVersion="2.0" modelName="{}" guid="{}" description="yawdamp yaw damper {} (FMI 2.0 co-simulation)" generationTool="yawdamp {}" variableNamingConvention="structured" numberOfEventIndicators="0">"#,
+        xml_escape(model_name),
+        guid(config),
+        xml_escape(model_name),
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        x,
+        r#"  <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>"#
+    );
+    let _ = writeln!(x, "  <UnitDefinitions>");
+    for u in &units {
+        let mut base = String::new();
+        for (k, e) in [("kg", u.kg), ("m", u.m), ("s", u.s), ("K", u.k)] {
+            if e != 0 {
+                let _ = write!(base, r#" {k}="{e}""#);
+            }
+        }
+        if u.offset != 0.0 {
+            let _ = write!(base, r#" offset="{}""#, real(u.offset));
+        }
+        if u.name == "mm2/s" {
+            base.push_str(r#" factor="1e-6""#);
+        }
+        let _ = writeln!(x, r#"    <Unit name="{}"><BaseUnit{base}/></Unit>"#, xml_escape(u.name));
+    }
+    let _ = writeln!(x, "  </UnitDefinitions>");
+    let _ = writeln!(x, r#"  <DefaultExperiment startTime="0" stopTime="1" stepSize="1e-4"/>"#);
+    let _ = writeln!(x, "  <ModelVariables>");
+    let unit_attr = |name: &str| unit_of(name).map(|u| format!(r#" unit="{}""#, xml_escape(u.name))).unwrap_or_default();
+    let mut index = 0usize;
+    let mut output_indices = Vec::new();
+    let mut var = |x: &mut String, body: String| {
+        index += 1;
+        let _ = writeln!(x, "    <!-- {index} -->\n{body}");
+        index
+    };
+    var(&mut x, format!(r#"    <ScalarVariable name="{INPUT_STROKE}" valueReference="0" causality="input" variability="continuous" description="Stroke, positive in extension (rebound)"><Real{} start="0"/></ScalarVariable>"#, unit_attr(INPUT_STROKE)));
+    var(&mut x, format!(r#"    <ScalarVariable name="{INPUT_VELOCITY}" valueReference="1" causality="input" variability="continuous" description="Stroke velocity, positive in extension"><Real{} start="0"/></ScalarVariable>"#, unit_attr(INPUT_VELOCITY)));
+    for (i, n) in outputs.iter().enumerate() {
+        let vr = FIRST_OUTPUT_VR + i as u32;
+        let k = var(&mut x, format!(r#"    <ScalarVariable name="{n}" valueReference="{vr}" causality="output" variability="continuous" initial="calculated"><Real{}/></ScalarVariable>"#, unit_attr(n)));
+        output_indices.push(k);
+    }
+    for p in &params {
+        let (ty, start) = match &p.start {
+            ParamValue::Real(v) => ("Real", format!(r#"{} start="{}""#, unit_attr(&p.name), real(*v))),
+            ParamValue::Integer(v) => ("Integer", format!(r#" start="{v}""#)),
+            ParamValue::Boolean(v) => ("Boolean", format!(r#" start="{v}""#)),
+            ParamValue::String(v) => ("String", format!(r#" start="{}""#, xml_escape(v))),
+        };
+        var(&mut x, format!(r#"    <ScalarVariable name="{}" valueReference="{}" causality="parameter" variability="fixed" initial="exact"><{ty}{start}/></ScalarVariable>"#, xml_escape(&p.name), p.value_reference));
+    }
+    let _ = writeln!(x, "  </ModelVariables>");
+    let _ = writeln!(x, "  <ModelStructure>\n    <Outputs>");
+    for k in &output_indices {
+        let _ = writeln!(x, r#"      <Unknown index="{k}"/>"#);
+    }
+    let _ = writeln!(x, "    </Outputs>\n    <InitialUnknowns>");
+    for k in &output_indices {
+        let _ = writeln!(x, r#"      <Unknown index="{k}"/>"#);
+    }
+    let _ = writeln!(x, "    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>");
+    x
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum State {
+    Instantiated,
+    Initialization,
+    Stepping,
+    Failed,
+}
+
+impl State {
+    fn name(self) -> &'static str {
+        match self {
+            State::Instantiated => "instantiated",
+            State::Initialization => "initialization mode",
+            State::Stepping => "stepping",
+            State::Failed => "failed",
+        }
+    }
+}
+
+/// One FMU instance: the parameters (a JSON tree of the configuration), the inputs, and the
+/// model, built when initialisation ends.
+pub struct Slave {
+    initial: Value,
+    config: Value,
+    params: Vec<Parameter>,
+    n_outputs: usize,
+    output_names: Vec<String>,
+    stroke_m: f64,
+    velocity_m_per_s: f64,
+    outputs: DamperSignals,
+    model: Option<Box<dyn Damper>>,
+    time_s: f64,
+    state: State,
+}
+
+impl std::fmt::Debug for Slave {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Slave({:?}, t = {})", self.state, self.time_s)
+    }
+}
+
+impl Slave {
+    /// An instance running `config` (its values the parameters' start values).
+    pub fn new(config: &DamperConfig) -> Self {
+        let initial = serde_json::to_value(config).unwrap_or(Value::Null);
+        Self {
+            config: initial.clone(),
+            initial,
+            params: parameters(config),
+            n_outputs: output_names().len(),
+            output_names: output_names(),
+            stroke_m: 0.0,
+            velocity_m_per_s: 0.0,
+            outputs: DamperSignals::default(),
+            model: None,
+            time_s: 0.0,
+            state: State::Instantiated,
+        }
+    }
+
+    fn param(&self, vr: u32) -> Option<&Parameter> {
+        vr.checked_sub(FIRST_PARAMETER_VR).and_then(|i| self.params.get(i as usize))
+    }
+
+    fn param_value(&self, vr: u32) -> Option<Value> {
+        let p = self.param(vr)?;
+        let mut c = self.config.clone();
+        leaf_mut(&mut c, &p.path).cloned()
+    }
+
+    fn set_param(&mut self, vr: u32, v: Value, ty: &'static str) -> Result<(), FmiError> {
+        let p = self.param(vr).ok_or(FmiError::UnknownValueReference(vr, ty))?.clone();
+        if self.state == State::Stepping || self.state == State::Failed {
+            return Err(FmiError::FixedParameter(p.name));
+        }
+        let matches = matches!((&p.start, &v), (ParamValue::Real(_), Value::Number(_)) | (ParamValue::Integer(_), Value::Number(_)) | (ParamValue::Boolean(_), Value::Bool(_)) | (ParamValue::String(_), Value::String(_)));
+        if !matches {
+            return Err(FmiError::UnknownValueReference(vr, ty));
+        }
+        if let Some(slot) = leaf_mut(&mut self.config, &p.path) {
+            *slot = v;
+        }
+        Ok(())
+    }
+
+    pub fn set_real(&mut self, vr: u32, v: f64) -> Result<(), FmiError> {
+        match vr {
+            0 => self.stroke_m = v,
+            1 => self.velocity_m_per_s = v,
+            _ if (FIRST_OUTPUT_VR..FIRST_OUTPUT_VR + self.n_outputs as u32).contains(&vr) => {
+                return Err(FmiError::NotSettable(self.output_names[(vr - FIRST_OUTPUT_VR) as usize].clone()));
+            }
+            _ => {
+                let n = serde_json::Number::from_f64(v).map(Value::Number).unwrap_or(Value::Null);
+                return self.set_param(vr, n, "Real");
+            }
+        }
+        Ok(())
+    }
+
+    pub fn get_real(&self, vr: u32) -> Result<f64, FmiError> {
+        match vr {
+            0 => Ok(self.stroke_m),
+            1 => Ok(self.velocity_m_per_s),
+            _ if vr >= FIRST_OUTPUT_VR && vr < FIRST_OUTPUT_VR + self.n_outputs as u32 => output_value(&self.outputs, &self.output_names[(vr - FIRST_OUTPUT_VR) as usize]).ok_or(FmiError::UnknownValueReference(vr, "Real")),
+            _ => match (self.param(vr).map(|p| &p.start), self.param_value(vr)) {
+                (Some(ParamValue::Real(_)), Some(v)) => v.as_f64().ok_or(FmiError::UnknownValueReference(vr, "Real")),
+                _ => Err(FmiError::UnknownValueReference(vr, "Real")),
+            },
+        }
+    }
+
+    pub fn set_integer(&mut self, vr: u32, v: i32) -> Result<(), FmiError> {
+        self.set_param(vr, Value::from(v), "Integer")
+    }
+
+    pub fn get_integer(&self, vr: u32) -> Result<i32, FmiError> {
+        match (self.param(vr).map(|p| &p.start), self.param_value(vr)) {
+            (Some(ParamValue::Integer(_)), Some(v)) => v.as_i64().and_then(|i| i32::try_from(i).ok()).ok_or(FmiError::UnknownValueReference(vr, "Integer")),
+            _ => Err(FmiError::UnknownValueReference(vr, "Integer")),
+        }
+    }
+
+    pub fn set_boolean(&mut self, vr: u32, v: bool) -> Result<(), FmiError> {
+        self.set_param(vr, Value::Bool(v), "Boolean")
+    }
+
+    pub fn get_boolean(&self, vr: u32) -> Result<bool, FmiError> {
+        match (self.param(vr).map(|p| &p.start), self.param_value(vr)) {
+            (Some(ParamValue::Boolean(_)), Some(Value::Bool(b))) => Ok(b),
+            _ => Err(FmiError::UnknownValueReference(vr, "Boolean")),
+        }
+    }
+
+    pub fn set_string(&mut self, vr: u32, v: &str) -> Result<(), FmiError> {
+        self.set_param(vr, Value::String(v.to_string()), "String")
+    }
+
+    pub fn get_string(&self, vr: u32) -> Result<String, FmiError> {
+        match (self.param(vr).map(|p| &p.start), self.param_value(vr)) {
+            (Some(ParamValue::String(_)), Some(Value::String(s))) => Ok(s),
+            _ => Err(FmiError::UnknownValueReference(vr, "String")),
+        }
+    }
+
+    /// `fmi2SetupExperiment`: the start time.
+    pub fn setup_experiment(&mut self, start_time_s: f64) -> Result<(), FmiError> {
+        if self.state != State::Instantiated {
+            return Err(FmiError::State("fmi2SetupExperiment", self.state.name()));
+        }
+        self.time_s = start_time_s;
+        Ok(())
+    }
+
+    pub fn enter_initialization(&mut self) -> Result<(), FmiError> {
+        if self.state != State::Instantiated {
+            return Err(FmiError::State("fmi2EnterInitializationMode", self.state.name()));
+        }
+        self.state = State::Initialization;
+        Ok(())
+    }
+
+    /// Builds the model from the parameters and initialises it at rest at the current inputs.
+    pub fn exit_initialization(&mut self) -> Result<(), FmiError> {
+        if self.state != State::Initialization {
+            return Err(FmiError::State("fmi2ExitInitializationMode", self.state.name()));
+        }
+        let config: DamperConfig = serde_json::from_value(self.config.clone()).map_err(|e| FmiError::Build(e.to_string()))?;
+        let mut model = config.build().map_err(|e| FmiError::Build(e.to_string()))?;
+        self.outputs = model.initialize(self.stroke_m, self.velocity_m_per_s);
+        self.model = Some(model);
+        self.state = State::Stepping;
+        Ok(())
+    }
+
+    /// `fmi2DoStep(t, h)`: one step on the stroke extrapolated from the current inputs.
+    pub fn do_step(&mut self, _current_time_s: f64, step_s: f64) -> Result<(), FmiError> {
+        let Some(model) = self.model.as_mut().filter(|_| self.state == State::Stepping) else {
+            return Err(FmiError::State("fmi2DoStep", self.state.name()));
+        };
+        let input = StrokeInput::extrapolated(self.stroke_m, self.velocity_m_per_s, step_s);
+        let s = model.step_with_jacobian(&input, step_s);
+        self.time_s += step_s;
+        self.outputs = s;
+        if !s.force_n.is_finite() {
+            self.state = State::Failed;
+            return Err(FmiError::NonFinite(s.force_n, self.time_s));
+        }
+        Ok(())
+    }
+
+    /// `fmi2Reset`: back to the instantiated state with the start values.
+    pub fn reset(&mut self) {
+        self.config = self.initial.clone();
+        self.model = None;
+        self.outputs = DamperSignals::default();
+        self.stroke_m = 0.0;
+        self.velocity_m_per_s = 0.0;
+        self.time_s = 0.0;
+        self.state = State::Instantiated;
+    }
+
+    /// `fmi2Terminate`.
+    pub fn terminate(&mut self) {
+        self.model = None;
+        self.state = State::Failed;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every parameter and output of the exported models has a unit from its name, except the
+    /// known dimensionless ones (checked against the names in the parameter structs' docs).
+    #[test]
+    fn every_exported_variable_has_its_unit_or_is_dimensionless() {
+        let dimensionless = ["air_fraction", "polytropic_index", "cq_max", "critical_flow_number", "heating"];
+        for name in DamperConfig::NAMES {
+            let c = export_config(name).unwrap();
+            for p in parameters(&c) {
+                let leaf = p.name.rsplit('.').next().unwrap();
+                let leaf = leaf.split('[').next().unwrap();
+                assert!(unit_of(&p.name).is_some() || dimensionless.contains(&leaf), "{name}: {} has no unit", p.name);
+            }
+        }
+        assert_eq!(unit_of("fsd_rebound.boss_height_m").unwrap().name, "m");
+        assert_eq!(unit_of("damping_ns_per_m").unwrap().name, "N.s/m");
+        assert_eq!(unit_of("series_stiffness_n_per_m").unwrap().name, "N/m");
+        assert_eq!(unit_of("oil_temperature_c").unwrap().name, "degC");
+        assert_eq!(unit_of(INPUT_VELOCITY).unwrap().name, "m/s");
+        assert_eq!(unit_of(OUTPUT_FORCE).unwrap().name, "N");
+    }
+
+    /// The parameter list is the configuration: setting every parameter to its start value
+    /// and building gives the same configuration (digest), and a changed parameter reaches the
+    /// model (the C800 preset's damping set to 200 kN·s/m steps exactly like C200).
+    #[test]
+    fn parameters_round_trip_and_reach_the_model() {
+        let c = export_config("c800").unwrap();
+        let ps = parameters(&c);
+        let damping = ps.iter().find(|p| p.name == "damping_ns_per_m").unwrap();
+        let mut a = Slave::new(&c);
+        a.set_real(damping.value_reference, 200e3).unwrap();
+        let mut b = Slave::new(&export_config("c200").unwrap());
+        for s in [&mut a, &mut b] {
+            s.setup_experiment(0.0).unwrap();
+            s.enter_initialization().unwrap();
+            s.exit_initialization().unwrap();
+        }
+        for n in 0..100 {
+            let t = n as f64 * 1e-3;
+            for s in [&mut a, &mut b] {
+                s.set_real(0, 3e-3 * (10.0 * t).sin()).unwrap();
+                s.set_real(1, 3e-2 * (10.0 * t).cos()).unwrap();
+                s.do_step(t, 1e-3).unwrap();
+            }
+            assert_eq!(a.get_real(2).unwrap().to_bits(), b.get_real(2).unwrap().to_bits());
+        }
+        assert!(a.get_real(2).unwrap().abs() > 100.0);
+        assert_eq!(a.set_real(damping.value_reference, 1.0), Err(FmiError::FixedParameter("damping_ns_per_m".into())));
+        assert!(matches!(a.set_real(2, 1.0), Err(FmiError::NotSettable(_))));
+        let fsd = export_config("fsd").unwrap();
+        let s = Slave::new(&fsd);
+        for p in parameters(&fsd) {
+            match p.start {
+                ParamValue::Real(v) => assert_eq!(s.get_real(p.value_reference).unwrap(), v, "{}", p.name),
+                ParamValue::Boolean(v) => assert_eq!(s.get_boolean(p.value_reference).unwrap(), v, "{}", p.name),
+                ParamValue::Integer(v) => assert_eq!(s.get_integer(p.value_reference).unwrap(), v, "{}", p.name),
+                ParamValue::String(ref v) => assert_eq!(&s.get_string(p.value_reference).unwrap(), v, "{}", p.name),
+            }
+        }
+    }
+
+    /// The model description lists each parameter once with its start value, and the outputs
+    /// in the model structure (an independent count of the XML against the parameter list).
+    #[test]
+    fn model_description_lists_every_parameter() {
+        let c = export_config("fsd").unwrap();
+        let x = model_description(&c, "fsd");
+        let n = parameters(&c).len();
+        assert!(n > 80, "{n}");
+        assert_eq!(x.matches(r#"causality="parameter""#).count(), n);
+        assert_eq!(x.matches(r#"causality="output""#).count(), output_names().len());
+        assert!(x.contains(r#"name="fsd_rebound.boss_height_m" valueReference="#));
+        assert!(x.contains(r#"<Real unit="m" start="1.4e-3"/>"#), "boss height start");
+    }
+}

@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""Third-party check of an FMU exported by `orchestrator export-fmu`, with FMPy (PyPI).
+
+1. `fmpy.validation.validate_fmu` on the file: every problem is printed, and any problem fails.
+2. `fmpy.simulate_fmu` (FMI 2.0 co-simulation, FMPy's own master loop) on a sine stroke
+   x(t) = A sin(2 pi f t), v(t) = A 2 pi f cos(2 pi f t), given to FMPy as an input table sampled
+   at the communication step, with `stroke_m`, `stroke_velocity_mps` and `force_n` recorded at
+   every communication point.
+3. The recorded rows are written to a CSV with every float in full precision (repr): `time_s`,
+   `stroke_m`, `stroke_velocity_mps` (the inputs FMPy had set for the step that ended there) and
+   `force_n`. The caller (tests/tests/fmi.rs) steps the native model on exactly these inputs
+   and step sizes and compares.
+
+Usage: fmu_check.py FILE.fmu OUT.csv [--amplitude-m A] [--frequency-hz F] [--step-s H]
+                    [--duration-s T]
+Exit status 0 when valid and simulated, 1 on a validation problem or a failed simulation.
+"""
+
+import argparse
+import math
+import sys
+
+import numpy as np
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("fmu")
+    ap.add_argument("out_csv")
+    ap.add_argument("--amplitude-m", type=float, default=5e-3)
+    ap.add_argument("--frequency-hz", type=float, default=2.0)
+    ap.add_argument("--step-s", type=float, default=1e-4)
+    ap.add_argument("--duration-s", type=float, default=0.5)
+    a = ap.parse_args()
+
+    problems = validate_fmu(a.fmu)
+    for p in problems:
+        print(f"{a.fmu}: validation problem: {p}")
+    if problems:
+        return 1
+    print(f"{a.fmu}: fmpy.validate_fmu: no problems")
+
+    n = int(round(a.duration_s / a.step_s))
+    t = np.arange(n + 1) * a.step_s
+    w = 2.0 * math.pi * a.frequency_hz
+    signals = np.zeros(n + 1, dtype=[("time", np.float64), ("stroke_m", np.float64), ("stroke_velocity_mps", np.float64)])
+    signals["time"] = t
+    signals["stroke_m"] = a.amplitude_m * np.sin(w * t)
+    signals["stroke_velocity_mps"] = a.amplitude_m * w * np.cos(w * t)
+
+    result = simulate_fmu(
+        a.fmu,
+        start_time=0.0,
+        stop_time=t[-1],
+        step_size=a.step_s,
+        output_interval=a.step_s,
+        input=signals,
+        output=["stroke_m", "stroke_velocity_mps", "force_n"],
+    )
+    with open(a.out_csv, "w") as f:
+        f.write("time_s,stroke_m,stroke_velocity_mps,force_n\n")
+        for row in result:
+            f.write(",".join(repr(float(row[k])) for k in ("time", "stroke_m", "stroke_velocity_mps", "force_n")) + "\n")
+    print(f"{a.fmu}: fmpy.simulate_fmu: {len(result)} rows, |force| max {np.max(np.abs(result['force_n'])):.6g} N -> {a.out_csv}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -3,6 +3,7 @@
 
 use crate::hydraulic::{HydraulicDamper, HydraulicParams};
 use crate::maxwell::{LinearDashpot, LinearParams, Maxwell, MaxwellParams};
+use crate::fmu_import::{FmuDamper, FmuParams};
 use crate::{Damper, ModelError};
 use schemas::validate::{ConfigError, Validate};
 use serde::{Deserialize, Serialize};
@@ -28,6 +29,9 @@ pub enum DamperConfig {
     Hydraulic(HydraulicParams),
     /// A damper served by a process outside this library (any language), see docs/protocol.md.
     External(ExternalParams),
+    /// A damper served by an FMI 2.0 co-simulation FMU (any supplier's), hosted by the damper
+    /// process, see [`crate::fmu_import`].
+    Fmu(FmuParams),
 }
 
 /// A preset takes no parameters (an empty table that refuses any field).
@@ -84,6 +88,7 @@ impl DamperConfig {
             DamperConfig::Fsd(_) => "fsd",
             DamperConfig::Hydraulic(_) => "hydraulic",
             DamperConfig::External(_) => "external",
+            DamperConfig::Fmu(_) => "fmu",
         }
     }
 
@@ -102,6 +107,7 @@ impl DamperConfig {
             DamperConfig::External(_) => {
                 return Err(ModelError::NotBuildable("external".into(), "it runs as its own process".into()));
             }
+            DamperConfig::Fmu(p) => Box::new(FmuDamper::new(p).map_err(|e| ModelError::NotBuildable("fmu".into(), e))?),
         })
     }
 
@@ -122,6 +128,7 @@ impl Validate for DamperConfig {
             DamperConfig::Linear(p) => p.validate(path),
             DamperConfig::Maxwell(p) => p.validate(path),
             DamperConfig::Fsd(p) | DamperConfig::Hydraulic(p) => p.validate(path),
+            DamperConfig::Fmu(p) => p.validate(path),
             DamperConfig::External(e) => {
                 schemas::validate::in_range(path, "attach_timeout_s", e.attach_timeout_s, 0.01, 3600.0)
             }

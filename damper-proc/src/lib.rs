@@ -12,6 +12,7 @@
 pub mod bench;
 pub mod config;
 pub mod fmi;
+pub mod fmu_import;
 pub mod hydraulic;
 pub mod maxwell;
 pub mod participant;

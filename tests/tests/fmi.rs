@@ -118,3 +118,168 @@ fn export_fmu_bad_input_exits_2_naming_the_problem() {
     assert!(e.contains("libyawdamp_fmu.so") && e.contains("missing"), "{e}");
     assert!(!out.exists());
 }
+
+// ---- Import: `model = "fmu"` in the co-simulation ----
+
+use damper_proc::DamperConfig;
+use damper_proc::fmu_import::FmuParams;
+use orchestrator::scenario::Scenario;
+use schemas::Position;
+use std::io::{Read, Write};
+use std::path::PathBuf;
+use tests::read_mcap;
+
+/// The straight-track locomotive scenario (SPEC §3), shortened for the test: 0.5 s at a 1 ms
+/// coupling step, the irregularity from the track's start (so the short run is excited).
+const BASE_SCENARIO: &str = include_str!("../../scenarios/straight_low_conicity.toml");
+const RUN_DURATION_S: f64 = 0.5;
+const RUN_STEPS: usize = 500;
+
+/// The base scenario with FSD everywhere except `special` at one position.
+fn scenario(special: Option<(Position, DamperConfig)>) -> Scenario {
+    let mut sc = Scenario::parse(BASE_SCENARIO, "BASE_SCENARIO").expect("base scenario");
+    sc.run.duration_s = RUN_DURATION_S;
+    sc.run.step_s = 0.001;
+    if let vehicle_proc::VehicleConfig::Locomotive(l) = &mut sc.vehicle {
+        l.track.irregularity_start_m = 0.0;
+    }
+    sc.dampers.clear();
+    sc.dampers.insert("all".into(), DamperConfig::from_name("fsd").unwrap());
+    if let Some((p, d)) = special {
+        sc.dampers.insert(p.name().into(), d);
+    }
+    sc
+}
+
+/// Runs the orchestrator on `sc` (extra args after), returning (exit code, stderr, MCAP path).
+fn run_scenario(run: &TestRun, name: &str, sc: &Scenario, extra: &[&str], env: &[(&str, &str)]) -> (Option<i32>, String, PathBuf) {
+    let path = run.scenario(&format!("{name}.toml"), &sc.to_toml());
+    let out = run.path(&format!("{name}.mcap"));
+    let mut args = vec!["run", path.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let mut c = run.orchestrator(&args);
+    c.envs(env.iter().copied());
+    let o = output_within(c, Duration::from_secs(120));
+    (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned(), out)
+}
+
+/// Force history per position from a log.
+fn forces(mcap: &Path) -> Vec<Vec<f64>> {
+    let m = read_mcap(mcap);
+    Position::ALL.iter().map(|p| m.json(&format!("/damper/{}", p.snake())).iter().map(|r| r["force_n"].as_f64().expect("force_n")).collect()).collect()
+}
+
+/// Round trip (issue 17): the exported FSD FMU imported back as the damper at one position
+/// (hosted by its damper-proc process), native FSD at the three others, against the all-native
+/// run: every force at every step of every position bit-identical, under the scenario's
+/// interface-Jacobian algorithm (the FMU reports the model's own ∂F/∂s output) and under Jacobi.
+/// Why bit for bit is the expectation: both algorithms send the dampers the stroke extrapolated
+/// at constant velocity from (x_n, v_n), which is what the FMU computes from its inputs at t_n,
+/// and the FMU runs the same model code on the same f64 step size. (Gauss-Seidel is not
+/// compared: an FMI 2.0 slave gets no end-of-step stroke, see docs.)
+#[test]
+fn exported_fsd_fmu_in_the_cosimulation_matches_the_all_native_run_bit_for_bit() {
+    let run = TestRun::new("fmi-roundtrip");
+    let fmu = export(&run, "fsd");
+    for alg in ["interface-jacobian", "jacobi"] {
+        let mixed = scenario(Some((Position::FrontLeft, DamperConfig::Fmu(FmuParams::new(&fmu)))));
+        let (code, err, mixed_out) = run_scenario(&run, &format!("mixed-{alg}"), &mixed, &["--algorithm", alg], &[]);
+        assert_eq!(code, Some(0), "{alg}: {err}");
+        let (code, err, native_out) = run_scenario(&run, &format!("native-{alg}"), &scenario(None), &["--algorithm", alg], &[]);
+        assert_eq!(code, Some(0), "{alg}: {err}");
+        let (fm, fnat) = (forces(&mixed_out), forces(&native_out));
+        let mut peak = 0.0f64;
+        for (p, (a, b)) in fm.iter().zip(&fnat).enumerate() {
+            assert_eq!(a.len(), RUN_STEPS, "{alg}: steps at position {p}");
+            for (k, (x, y)) in a.iter().zip(b).enumerate() {
+                assert_eq!(x.to_bits(), y.to_bits(), "{alg}: position {p} step {k}: FMU run {x} N, native {y} N");
+                peak = peak.max(y.abs());
+            }
+        }
+        assert!(peak > 100.0, "{alg}: the run loads the dampers (peak {peak} N)");
+        let md = &read_mcap(&mixed_out).metadata[&format!("participant/{}", Position::FrontLeft.name())];
+        assert_eq!(md["implementation"], "fmu", "{md:?}");
+        println!("{alg}: FSD FMU at front-left: {RUN_STEPS} steps x 4 positions bit-identical to the all-native run, peak {peak:.1} N");
+    }
+}
+
+/// Rewrites the FMU `src` into `dst`, `edit` deciding for each entry (name, bytes) what is kept.
+fn rewrite_fmu(src: &Path, dst: &Path, edit: impl Fn(&str, Vec<u8>) -> Option<Vec<u8>>) {
+    let mut zin = zip::ZipArchive::new(std::fs::File::open(src).unwrap()).unwrap();
+    let mut zout = zip::ZipWriter::new(std::fs::File::create(dst).unwrap());
+    for i in 0..zin.len() {
+        let mut f = zin.by_index(i).unwrap();
+        let name = f.name().unwrap().to_string();
+        let mut bytes = Vec::new();
+        f.read_to_end(&mut bytes).unwrap();
+        if let Some(b) = edit(&name, bytes) {
+            zout.start_file(name.as_str(), zip::write::SimpleFileOptions::default()).unwrap();
+            zout.write_all(&b).unwrap();
+        }
+    }
+    zout.finish().unwrap();
+}
+
+/// Bad FMUs are refused before any process starts: exit 2, the message naming the file and the
+/// problem, no log written — a corrupt zip, no binary for linux64, a model-exchange-only FMU,
+/// a mapped variable that does not exist, one of the wrong causality.
+#[test]
+fn bad_fmus_exit_2_naming_file_and_problem_before_any_process_starts() {
+    let run = TestRun::new("fmi-badfmu");
+    let good = export(&run, "c800");
+    let corrupt = run.path("corrupt.fmu");
+    std::fs::write(&corrupt, b"PK\x03\x04 this is not a zip archive").unwrap();
+    let nobin = run.path("nobin.fmu");
+    rewrite_fmu(&good, &nobin, |n, b| (!n.starts_with("binaries/")).then_some(b));
+    let me = run.path("me.fmu");
+    rewrite_fmu(&good, &me, |n, b| {
+        if n != "modelDescription.xml" {
+            return Some(b);
+        }
+        let x = String::from_utf8(b).unwrap();
+        let start = x.find("<CoSimulation").unwrap();
+        let end = start + x[start..].find("/>").unwrap() + 2;
+        Some(format!("{}<ModelExchange modelIdentifier=\"yawdamp_damper\"/>{}", &x[..start], &x[end..]).into_bytes())
+    });
+    let missing = FmuParams { force_output: "axial_force".into(), ..FmuParams::new(&good) };
+    let causality = FmuParams { stroke_input: "force_n".into(), ..FmuParams::new(&good) };
+    let cases: [(&str, FmuParams, &str); 5] = [
+        ("corrupt", FmuParams::new(&corrupt), "not a readable FMU"),
+        ("nobin", FmuParams::new(&nobin), "no binary for this platform: binaries/linux64/yawdamp_damper.so"),
+        ("me", FmuParams::new(&me), "model exchange only"),
+        ("missing", missing, "force_output `axial_force`: no such variable"),
+        ("causality", causality, "stroke_input `force_n`: causality output, expected input"),
+    ];
+    for (name, p, problem) in cases {
+        let file = p.path.display().to_string();
+        let sc = scenario(Some((Position::RearLeft, DamperConfig::Fmu(p))));
+        let (code, err, out) = run_scenario(&run, name, &sc, &[], &[]);
+        assert_eq!(code, Some(2), "{name}: {err}");
+        assert!(err.contains(&file) && err.contains(problem), "{name}: the message names {file} and `{problem}`: {err}");
+        assert!(err.contains("dampers.rear-left"), "{name}: names the position: {err}");
+        assert!(!out.exists() && !run.path(&format!("{name}.mcap.partial")).exists(), "{name}: nothing ran");
+        println!("{name}: {}", err.trim());
+    }
+    run.assert_clean();
+}
+
+/// An FMU that crashes mid-run (the test hook of the exported FMU aborts its process at
+/// t = 0.2 s) fails the run with exit 1 naming the position and the step, and leaves a valid
+/// MCAP (checked by tools/mcap_check.py) with the run marked failed.
+#[test]
+fn fmu_crashing_mid_run_exits_1_naming_position_and_step_with_a_valid_log() {
+    let Some(py) = python() else { return };
+    let run = TestRun::new("fmi-crash");
+    let fmu = export(&run, "c800");
+    let sc = scenario(Some((Position::RearRight, DamperConfig::Fmu(FmuParams::new(&fmu)))));
+    let (code, err, out) = run_scenario(&run, "crash", &sc, &[], &[("YAWDAMP_FMU_TEST_ABORT_AT_S", "0.2")]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("rear-right"), "names the position: {err}");
+    assert!(err.contains("step 200") || err.contains("step 199") || err.contains("step 201"), "names the step: {err}");
+    let mut c = Command::new(py);
+    c.arg(repo().join("tools/mcap_check.py")).arg(&out).args(["--expect-outcome", "failed"]);
+    let o = output_within(c, Duration::from_secs(30));
+    assert!(o.status.success(), "mcap_check: {}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    println!("{}", err.trim());
+    run.assert_clean();
+}

@@ -11,6 +11,8 @@
 
 pub mod bench;
 pub mod config;
+pub mod fmi;
+pub mod fmu_import;
 pub mod hydraulic;
 pub mod maxwell;
 pub mod participant;

@@ -37,6 +37,23 @@ class SweepTest(unittest.TestCase):
         self.assertIn('name = "d005_s"', text)
         self.assertIn('"fsd_compression.boss_height_m" = 0.0026', text)
 
+    def test_factors_scale_each_path_and_references_run_on_every_scenario(self):
+        """A variable with factors writes value × factor per path (designs.csv keeps the value);
+        each reference runs once per scenario with its own damper and no damper_params."""
+        params = {"k_d": {"paths": ["fsd_rebound.spring_stiffness_n_per_m", "fsd_compression.spring_stiffness_n_per_m"], "factors": [1.0, 0.5], "min": 60000.0, "max": 60000.0, "levels": 1}}
+        sweep = {"sweep": {"method": "grid", "damper": "fsd"}, "parameters": params,
+                 "scenarios": [{"name": "low", "scenario": "straight_low_conicity"}, {"name": "s", "scenario": "s_curve"}],
+                 "references": [{"name": "ref_fsd", "damper": "fsd"}, {"name": "c200", "damper": "c200"}]}
+        text = study_toml(sweep, designs(sweep))
+        self.assertIn('"fsd_rebound.spring_stiffness_n_per_m" = 60000.0, "fsd_compression.spring_stiffness_n_per_m" = 30000.0', text)
+        self.assertEqual(text.count("[[runs]]"), 2 + 4)
+        self.assertIn('name = "c200_s"\nscenario = "s_curve"\ndamper = "c200"\n', text)
+        self.assertEqual(text.count("damper_params"), 2)
+        with self.assertRaisesRegex(SweepError, "parameters.k_d.factors"):
+            designs({"sweep": {"method": "grid"}, "parameters": {"k_d": dict(params["k_d"], factors=[1.0])}})
+        with self.assertRaisesRegex(SweepError, "references\\[0\\]"):
+            study_toml(dict(sweep, references=[{"name": "x y", "damper": "fsd"}]), designs(sweep))
+
     def test_bad_sweeps_are_named(self):
         with self.assertRaisesRegex(SweepError, "sweep.method = 'sobol'"):
             designs({"sweep": {"method": "sobol"}, "parameters": PARAMS})

@@ -23,10 +23,16 @@ The sweep file::
     min = 0.0006            # in the parameters' own unit (here m)
     max = 0.0026
     levels = 3              # grid only: values min..max, evenly spaced
+    factors = [1.0, 1.0]    # optional, one per path: path i is set to value × factors[i]
+                            # (e.g. the compression valve's fixed ratio to the rebound one)
 
-The runs are named ``d000_low`` …; ``designs.csv`` beside the study has one row per design with
-its variables' values. The FSD design study's objectives and analysis (Pareto front, sensitivity)
-are not part of this module yet.
+    [[references]]          # optional: runs beside the designs, each on every scenario
+    name = "ref_fsd"        # part of the run names (ref_fsd_low, …)
+    damper = "fsd"          # its damper model at every position, its own default parameters
+
+The runs are named ``d000_low`` … and ``ref_fsd_low`` …; ``designs.csv`` beside the study has one
+row per design with its variables' values (the values before `factors`). The objectives, Pareto
+front and sensitivity analysis of a finished sweep: ``python -m yawdamp_dask.design``.
 """
 
 from __future__ import annotations
@@ -81,6 +87,9 @@ def designs(sweep: dict) -> list[dict]:
             raise SweepError(f"parameters.{name}: min = {p['min']} > max = {p['max']}")
         if not p.get("paths") or not all(isinstance(x, str) and x for x in p["paths"]):
             raise SweepError(f"parameters.{name}.paths = {p.get('paths')!r}: a list of damper parameter paths")
+        f = p.get("factors")
+        if f is not None and (not isinstance(f, list) or len(f) != len(p["paths"]) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in f)):
+            raise SweepError(f"parameters.{name}.factors = {f!r}: one positive number per path ({len(p['paths'])})")
     method = s.get("method")
     if method == "grid":
         return _grid(params)
@@ -118,9 +127,27 @@ def study_toml(sweep: dict, points: list[dict]) -> str:
                 out.append(f"wheel_rail = {_toml_str(sc['wheel_rail'])}")
             if s.get("duration_s") is not None:
                 out.append(f"duration_s = {float(s['duration_s'])!r}")
-            pairs = [f"{_toml_str(path)} = {float(point[name])!r}" for name in params for path in params[name]["paths"]]
+            pairs = [f"{_toml_str(path)} = {_set_value(params[name], i, point[name])!r}" for name in params for i, path in enumerate(params[name]["paths"])]
             out += ["damper_params = { " + ", ".join(pairs) + " }", ""]
+    refs = sweep.get("references", [])
+    for i, ref in enumerate(refs):
+        if not ref.get("name") or not set(ref["name"]) <= NAME_OK or not ref.get("damper"):
+            raise SweepError(f"references[{i}]: needs `name` (A-Z a-z 0-9 - _ .) and `damper`")
+    for ref in refs:
+        for sc in scenarios:
+            out += ["[[runs]]", f"name = \"{ref['name']}_{sc['name']}\"", f"scenario = {_toml_str(sc['scenario'])}", f"damper = {_toml_str(ref['damper'])}"]
+            if sc.get("wheel_rail"):
+                out.append(f"wheel_rail = {_toml_str(sc['wheel_rail'])}")
+            if s.get("duration_s") is not None:
+                out.append(f"duration_s = {float(s['duration_s'])!r}")
+            out.append("")
     return "\n".join(out)
+
+
+def _set_value(param: dict, i: int, value: float) -> float:
+    """The value written for path `i` of a design variable: the design value × its factor."""
+    f = param.get("factors")
+    return float(value) if f is None else float(value) * float(f[i])
 
 
 def designs_csv(sweep: dict, points: list[dict]) -> str:

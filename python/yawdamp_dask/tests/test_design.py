@@ -22,6 +22,7 @@ def metrics(w, frame, force_n, yq, converged=True):
         "frame_lateral_accel_max_mps2": frame,
         "wheelset_lateral_force_max_n": force_n,
         "yq_max": yq,
+        "fsd_bypass_open_fraction": [0.0, 0.25, 0.5, 0.0],
         "coupling": {"converged": converged},
     }
 
@@ -55,7 +56,7 @@ class ParetoTest(unittest.TestCase):
 class TableTest(unittest.TestCase):
     def test_run_objectives_reduce_and_scale(self):
         o = run_objectives(metrics(2.3, [1.5, 2.5], [10e3, 40e3, 30e3, 20e3], [0.2, 0.1, 0.4, 0.3], converged=False))
-        self.assertEqual(o, {"ride_index_w_1": 2.3, "frame_lateral_accel_max_mps2": 2.5, "wheelset_lateral_force_max_kn": 40.0, "yq_max_1": 0.4, "coupling_converged": False})
+        self.assertEqual(o, {"ride_index_w_1": 2.3, "frame_lateral_accel_max_mps2": 2.5, "wheelset_lateral_force_max_kn": 40.0, "yq_max_1": 0.4, "fsd_bypass_open_fraction_max_1": 0.5, "coupling_converged": False})
         with self.assertRaisesRegex(DesignError, "yq_max"):
             run_objectives({k: v for k, v in metrics(2.3, [1, 2], [1, 2, 3, 4], [0, 0, 0, 0]).items() if k != "yq_max"})
 

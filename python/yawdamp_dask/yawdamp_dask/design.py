@@ -15,6 +15,7 @@ OUT_DIR/study.toml``, then ``orchestrator study`` or ``python -m yawdamp_dask``)
     ``<sc>_frame_lateral_accel_max_mps2`` largest bogie-frame lateral acceleration, both frames
     ``<sc>_wheelset_lateral_force_max_kn`` largest wheelset lateral force, wheelsets 1-4
     ``<sc>_yq_max_1``                    largest Y/Q (2 m sliding mean), wheelsets 1-4
+    ``<sc>_fsd_bypass_open_fraction_max_1`` FSD bypass open time fraction, largest of the 4
     ``<sc>_coupling_converged``          the coupling monitor's verdict (True/False)
     ===================================  =====================================================
 
@@ -53,6 +54,9 @@ OBJECTIVES = [
     ("wheelset_lateral_force_max_kn", "wheelset_lateral_force_max_n", max, 1e-3),
     ("yq_max_1", "yq_max", max, 1.0),
 ]
+# Beside them, the FSD valve's activity that explains them (not an objective): the largest
+# fraction of the run any of the four FSD dampers had its bypass open (0 for Maxwell dampers).
+DIAGNOSTICS = [("fsd_bypass_open_fraction_max_1", "fsd_bypass_open_fraction", max, 1.0)]
 
 # The competing objectives of the reference's open contradiction: ride comfort on the
 # low-conicity track (λe 0.04) against bogie stability, the frame's lateral acceleration at
@@ -89,7 +93,7 @@ def pareto_mask(points: list[list[float]]) -> list[bool]:
 def run_objectives(metrics: dict) -> dict:
     """The objectives of one run's metrics JSON (column suffix → value)."""
     out = {}
-    for col, field, reduce, scale in OBJECTIVES:
+    for col, field, reduce, scale in OBJECTIVES + DIAGNOSTICS:
         v = metrics.get(field)
         if v is None:
             raise DesignError(f"metrics field {field!r} missing")
@@ -123,7 +127,7 @@ def read_designs(path: Path) -> tuple[list[str], dict[str, dict[str, float]]]:
 def objectives_table(variables: list[str], designs: dict, references: list[str], scenarios: list[str], runs: dict) -> tuple[list[str], list[dict]]:
     """(header, rows) of the objectives table. `runs` maps (design or reference, scenario) to
     that run's objectives (``run_objectives``)."""
-    header = ["design", "kind"] + variables + [f"{sc}_{c}" for sc in scenarios for c in [o[0] for o in OBJECTIVES] + ["coupling_converged"]]
+    header = ["design", "kind"] + variables + [f"{sc}_{c}" for sc in scenarios for c in [o[0] for o in OBJECTIVES + DIAGNOSTICS] + ["coupling_converged"]]
     rows = []
     for kind, names in (("design", list(designs)), ("reference", references)):
         for d in names:
@@ -178,7 +182,9 @@ def sensitivity(variables: list[str], bounds: list[tuple[float, float]], x: list
         keep = ~np.isnan(Y)
         if keep.sum() < 8:
             continue
-        with contextlib.redirect_stdout(io.StringIO()):  # SALib prints binning notes
+        # SALib prints binning notes of its "balanced" delta bootstrap (which needs ≥ 10 points
+        # per bin and fails on a 32-point sample); the "raw" bootstrap used here is unaffected.
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             r = rbd_fast.analyze(problem, X[keep], Y[keep], M=4, seed=seed)
             d = delta.analyze(problem, X[keep], Y[keep], seed=seed, method="delta")
         for i, v in enumerate(variables):
@@ -211,6 +217,14 @@ def _label(col: str) -> str:
     return f"{what}, {where}"
 
 
+def _mark_unconverged(ax, rows, xo, yo) -> None:
+    """Crosses over the designs one of whose two plotted runs the coupling monitor did not
+    judge converged (their values are not certified by it)."""
+    bad = [r for r in rows if xo in r and yo in r and not (r.get(xo.split("_", 1)[0] + "_coupling_converged", True) and r.get(yo.split("_", 1)[0] + "_coupling_converged", True))]
+    if bad:
+        ax.scatter([r[xo] for r in bad], [r[yo] for r in bad], marker="x", color="tab:red", s=60, zorder=4, label="coupling not converged")
+
+
 def plot_front(path: Path, rows: list[dict], xo: str, yo: str, front: list[dict], color_by: str | None, title: str) -> None:
     import matplotlib
 
@@ -230,6 +244,7 @@ def plot_front(path: Path, rows: list[dict], xo: str, yo: str, front: list[dict]
         m = MARKERS.get(r["design"])
         if m and xo in r and yo in r:
             ax.scatter([r[xo]], [r[yo]], marker=m[0], color=m[1], s=160 if m[0] == "*" else 70, zorder=3, label=m[2])
+    _mark_unconverged(ax, rows, xo, yo)
     ax.set_xlabel(_label(xo))
     ax.set_ylabel(_label(yo))
     ax.set_title(title, fontsize=10)
@@ -304,7 +319,7 @@ def analyse(out: Path, sweep_file: Path | None = None, figures: Path | None = No
         summary[fname] = [r["design"] for r in front]
 
     ds = [r for r in rows if r["kind"] == "design"]
-    outputs = {f"{sc}_{c}": [r.get(f"{sc}_{c}", math.nan) for r in ds] for sc in scenarios for c in [o[0] for o in OBJECTIVES]}
+    outputs = {f"{sc}_{c}": [r.get(f"{sc}_{c}", math.nan) for r in ds] for sc in scenarios for c in [o[0] for o in OBJECTIVES + DIAGNOSTICS]}
     sens = sensitivity(variables, bounds, [[r[v] for v in variables] for r in ds], outputs)
     write_csv(out / "sensitivity.csv", ["objective", "parameter", "n", "rbd_fast_s1", "rbd_fast_s1_conf", "delta", "delta_conf"], sens)
 
@@ -341,6 +356,7 @@ def _circle(path: Path, rows, front, xo, yo, hc) -> None:
         m = MARKERS.get(r["design"])
         if m and xo in r and yo in r:
             ax.scatter([r[xo]], [r[yo]], marker=m[0], color=m[1], s=160 if m[0] == "*" else 70, zorder=3, label=m[2])
+    _mark_unconverged(ax, rows, xo, yo)
     ax.set_xlabel(_label(xo))
     ax.set_ylabel(_label(yo))
     ax.set_title("S-curve wheelset force vs bogie stability at λe 0.70 (all minimised)", fontsize=10)

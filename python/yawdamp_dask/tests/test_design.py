@@ -119,7 +119,7 @@ class SensitivityTest(unittest.TestCase):
         """y = 10 x0 + 0.1 x1 on x0, x1 uniform on [0, 1]: the closed-form first-order
         indices are 100/100.01 and 0.01/100.01; on a 32-point Latin hypercube (the sweep's own
         sampler) both estimators must rank x0 first, RBD-FAST S1 of x0 above 0.8 and of x1
-        below 0.2."""
+        below 0.2, and the rank correlation with x0 (monotone increasing) be above 0.9."""
         from yawdamp_dask.design import sensitivity
 
         params = {"x0": {"paths": ["a"], "min": 0.0, "max": 1.0}, "x1": {"paths": ["b"], "min": 0.0, "max": 1.0}}
@@ -129,7 +129,8 @@ class SensitivityTest(unittest.TestCase):
         by = {r["parameter"]: r for r in rows}
         self.assertGreater(by["x0"]["rbd_fast_s1"], 0.8)
         self.assertLess(by["x1"]["rbd_fast_s1"], 0.2)
-        self.assertGreater(by["x0"]["delta"], by["x1"]["delta"])
+        self.assertGreater(by["x0"]["pawn_median"], by["x1"]["pawn_median"])
+        self.assertGreater(by["x0"]["spearman_rho"], 0.9)
 
 
 if __name__ == "__main__":

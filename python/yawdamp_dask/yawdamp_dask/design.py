@@ -27,11 +27,12 @@ OUT_DIR/study.toml``, then ``orchestrator study`` or ``python -m yawdamp_dask``)
     the non-dominated FSD settings (the designs and ``ref_fsd``) of the objectives in
     ``PARETO_2D`` / ``PARETO_3D``, every objective minimised, sorted by the first one.
 ``sensitivity.csv``
-    per objective and design variable: SALib's RBD-FAST first-order index ``rbd_fast_s1`` and
-    the Borgonovo moment-independent ``delta`` (each with its bootstrap 95 % half-width), both
-    given-data estimators valid on any sample of independent inputs, so on the Latin hypercube
-    of the sweep itself (Morris would need its own trajectories, Saltelli-Sobol' its own
-    N·(2k+2) sample).
+    per objective and design variable: SALib's RBD-FAST first-order index (with its bootstrap
+    95 % half-width) and PAWN index, both given-data estimators valid on any sample of
+    independent inputs, so on the Latin hypercube of the sweep itself (Morris would need its
+    own trajectories, Saltelli-Sobol' its own N·(2k+2) sample), and the Spearman rank
+    correlation for the direction (``sensitivity``). SALib's delta was tried and dropped: at
+    N = 32 its bootstrap gave values above its range [0, 1] on the bimodal outputs.
 ``pareto_*.png``, ``hc_effect.png``
     the fronts with the reference FSD, C200 and C800 marked, and the objectives of the
     contradiction against h_c (into ``--figures``, default OUT_DIR).
@@ -165,14 +166,26 @@ def front_rows(rows: list[dict], objectives: list[str], members: set[str]) -> li
 
 
 def sensitivity(variables: list[str], bounds: list[tuple[float, float]], x: list[list[float]], outputs: dict[str, list[float]], seed: int = 1) -> list[dict]:
-    """SALib RBD-FAST (first order, M = 4 harmonics: with 32 points the spectrum has 16
-    frequencies, a larger M counts noise) and Borgonovo delta (``raw`` bootstrap, the LHS being
-    uniform on the box) of each variable on each output, on the given sample."""
+    """Given-data sensitivity of each output to each variable, on the sample itself (valid for
+    any sample of independent inputs, so for the sweep's Latin hypercube):
+
+    * ``rbd_fast_s1`` ± ``rbd_fast_s1_conf``: SALib's RBD-FAST first-order index (the share of
+      the output variance explained by the variable alone) with its bootstrap 95 % half-width;
+      M = 4 harmonics (with 32 points the spectrum has 16 frequencies, a larger M counts noise);
+    * ``pawn_median``: SALib's PAWN index (median over S = 4 conditioning slices, 8 points each
+      at N = 32, of the Kolmogorov-Smirnov distance between the conditional and the
+      unconditional output distribution; 0 = no influence, 1 = the largest) — moment-free, so
+      not thrown by a bimodal output (a design hunts or it does not), documented as robust at
+      small N for ranking and screening;
+    * ``spearman_rho`` (scipy): the rank correlation, the *direction* of the effect (the
+      indices above have none), with its two-sided p-value ``spearman_p``.
+    """
     import contextlib
     import io
 
     import numpy as np
-    from SALib.analyze import delta, rbd_fast
+    from SALib.analyze import pawn, rbd_fast
+    from scipy.stats import spearmanr
 
     problem = {"num_vars": len(variables), "names": list(variables), "bounds": [list(b) for b in bounds]}
     X = np.asarray(x, dtype=float)
@@ -180,14 +193,13 @@ def sensitivity(variables: list[str], bounds: list[tuple[float, float]], x: list
     for name, y in outputs.items():
         Y = np.asarray(y, dtype=float)
         keep = ~np.isnan(Y)
-        if keep.sum() < 8:
+        if keep.sum() < 8 or np.ptp(Y[keep]) == 0.0:
             continue
-        # SALib prints binning notes of its "balanced" delta bootstrap (which needs ≥ 10 points
-        # per bin and fails on a 32-point sample); the "raw" bootstrap used here is unaffected.
         with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
             r = rbd_fast.analyze(problem, X[keep], Y[keep], M=4, seed=seed)
-            d = delta.analyze(problem, X[keep], Y[keep], seed=seed, method="delta")
+            p = pawn.analyze(problem, X[keep], Y[keep], S=4, seed=seed)
         for i, v in enumerate(variables):
+            rho, pval = spearmanr(X[keep][:, i], Y[keep])
             rows.append(
                 {
                     "objective": name,
@@ -195,11 +207,15 @@ def sensitivity(variables: list[str], bounds: list[tuple[float, float]], x: list
                     "n": int(keep.sum()),
                     "rbd_fast_s1": float(r["S1"][i]),
                     "rbd_fast_s1_conf": float(r["S1_conf"][i]),
-                    "delta": float(d["delta_raw"][i]),
-                    "delta_conf": float(d["delta_raw_conf"][i]),
+                    "pawn_median": float(p["median"][i]),
+                    "spearman_rho": float(rho),
+                    "spearman_p": float(pval),
                 }
             )
     return rows
+
+
+SENSITIVITY_COLUMNS = ["objective", "parameter", "n", "rbd_fast_s1", "rbd_fast_s1_conf", "pawn_median", "spearman_rho", "spearman_p"]
 
 
 MARKERS = {"ref_fsd": ("*", "tab:red", "reference FSD (SPEC)"), "c200": ("s", "k", "C200"), "c800": ("^", "tab:blue", "C800")}
@@ -255,16 +271,21 @@ def plot_front(path: Path, rows: list[dict], xo: str, yo: str, front: list[dict]
     plt.close(fig)
 
 
-def plot_hc(path: Path, rows: list[dict], hc: str, cols: list[str]) -> None:
+def plot_hc(path: Path, rows: list[dict], hc: str, cols: list[str], color_by: str | None = None) -> None:
+    """Each objective of `cols` against h_c, every design coloured by `color_by` (a length
+    variable in m, shown in mm), the references marked."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(cols), figsize=(4.2 * len(cols), 3.8))
+    fig, axes = plt.subplots(1, len(cols), figsize=(4.4 * len(cols), 3.8))
     for ax, col in zip(axes, cols):
         des = [r for r in rows if r["kind"] == "design" and col in r and hc in r]
-        ax.scatter([r[hc] * 1e3 for r in des], [r[col] for r in des], s=20, label="LHS designs (all 5 parameters varied)")
+        c = [r[color_by] * 1e3 for r in des] if color_by else None
+        sc = ax.scatter([r[hc] * 1e3 for r in des], [r[col] for r in des], c=c, cmap="plasma", s=22, label="LHS designs (all parameters varied)")
+        if color_by and ax is axes[-1]:
+            fig.colorbar(sc, ax=ax).set_label(color_by.replace("_m", " (mm)"))
         for r in rows:
             m = MARKERS.get(r["design"])
             if m and col in r:
@@ -321,7 +342,7 @@ def analyse(out: Path, sweep_file: Path | None = None, figures: Path | None = No
     ds = [r for r in rows if r["kind"] == "design"]
     outputs = {f"{sc}_{c}": [r.get(f"{sc}_{c}", math.nan) for r in ds] for sc in scenarios for c in [o[0] for o in OBJECTIVES + DIAGNOSTICS]}
     sens = sensitivity(variables, bounds, [[r[v] for v in variables] for r in ds], outputs)
-    write_csv(out / "sensitivity.csv", ["objective", "parameter", "n", "rbd_fast_s1", "rbd_fast_s1_conf", "delta", "delta_conf"], sens)
+    write_csv(out / "sensitivity.csv", SENSITIVITY_COLUMNS, sens)
 
     fig_dir = figures or out
     fig_dir.mkdir(parents=True, exist_ok=True)
@@ -334,7 +355,7 @@ def analyse(out: Path, sweep_file: Path | None = None, figures: Path | None = No
         front3 = sorted([r for r in rows if r["design"] in f3], key=lambda r: r[PARETO_3D[2]])
         _circle(fig_dir / "pareto_s_curve_force_vs_high_frame.png", rows, front3, PARETO_3D[2], PARETO_3D[1], hc)
         if hc:
-            plot_hc(fig_dir / "hc_effect.png", rows, hc, PARETO_3D)
+            plot_hc(fig_dir / "hc_effect.png", rows, hc, PARETO_3D, next((v for v in variables if v.startswith("d_c1")), None))
     return summary
 
 

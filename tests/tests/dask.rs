@@ -291,8 +291,9 @@ fn resubmitting_a_plan_runs_only_what_is_missing() {
     run.assert_clean();
 }
 
-/// Design sweeps (`python -m yawdamp_dask.sweep`): its unit tests (grid and Latin hypercube
-/// against their definitions), and a 4-design LHS over the FSD boss height (both valves) and the
+/// Design sweeps (`python -m yawdamp_dask.sweep`): the package's unit tests (grid and Latin
+/// hypercube against their definitions; `yawdamp_dask.design`'s Pareto front, objectives table
+/// and sensitivity ranking on synthetic data, test_design.py), and a 4-design LHS over the FSD boss height (both valves) and the
 /// rebound valve's spring preload on two scenarios planned by the orchestrator: 8 entries, each
 /// resolved scenario holding the design's values (checked against designs.csv) at every position.
 #[test]

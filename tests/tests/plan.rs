@@ -147,3 +147,34 @@ fn run_plan_refuses_a_plan_of_other_binaries() {
     assert!(!out.join("runs/bogie_c800.mcap").exists());
     run.assert_clean();
 }
+
+/// `run-plan` checks its process options as `run` does (`commands::preflight::
+/// check_process_args`): a `--run-id` or `--iox-prefix` iceoryx2 cannot hold (`a/b`) and a
+/// missing participant binary exit 2 naming the option, before the entry starts (its output
+/// directory is not even created). Validated against the exit-code rule of issue 20 (bad input:
+/// exit 2, nothing started); before this check a bad run id failed after the start with exit 1.
+#[test]
+fn run_plan_refuses_bad_process_options_before_starting() {
+    let run = TestRun::new("planpre");
+    let study = study(&run);
+    let plan = run.path("plan.json");
+    let o = output_within(run.tool(&["study", study.to_str().unwrap(), "--plan", plan.to_str().unwrap()]), Duration::from_secs(30));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (p, id) = (run.prefix.as_str(), run.run_id.as_str());
+    let cases: [(&[&str], &str); 4] = [
+        (&["--run-id", "a/b", "--iox-prefix", p], "--run-id \"a/b\""),
+        (&["--run-id", id, "--iox-prefix", "a/b"], "--iox-prefix \"a/b\""),
+        (&["--run-id", "", "--iox-prefix", p], "--run-id \"\""),
+        (&["--run-id", id, "--iox-prefix", p, "--bin-dir", "/nonexistent-yawdamp-bin"], "/nonexistent-yawdamp-bin"),
+    ];
+    for (i, (opts, named)) in cases.iter().enumerate() {
+        let out = run.path(&format!("out{i}"));
+        let mut args = vec!["run-plan", plan.to_str().unwrap(), "--index", "0", "--out", out.to_str().unwrap()];
+        args.extend_from_slice(opts);
+        let o = output_within(run.tool(&args), Duration::from_secs(30));
+        assert_eq!(o.status.code(), Some(2), "{opts:?}: {}", stderr(&o));
+        assert!(stderr(&o).starts_with("error: ") && stderr(&o).contains(named), "{opts:?}: {}", stderr(&o));
+        assert!(!out.exists(), "{opts:?}: nothing may be created before the checks pass");
+    }
+    run.assert_clean();
+}

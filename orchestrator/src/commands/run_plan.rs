@@ -1,10 +1,12 @@
 //! `orchestrator run-plan FILE.json --index I --out DIR`: one entry of a run plan, run exactly as
 //! `orchestrator study` runs it (same outputs under `DIR/runs/`, same key). A finished entry with
 //! the same key is skipped (exit 0, prints `skipped`). The binaries must be those the plan's keys
-//! name (exit 2 otherwise: re-make the plan with these binaries).
+//! name (exit 2 otherwise: re-make the plan with these binaries). The process options
+//! (`--run-id`, `--iox-prefix`, the participant binaries) get the preflight of `run`: a bad one
+//! exits 2 before anything starts.
 
 use crate::cli::RunPlanArgs;
-use crate::commands::{EXIT_INTERRUPTED, bad_input, stop_flag};
+use crate::commands::{EXIT_INTERRUPTED, bad_input, preflight, stop_flag};
 use orchestrator::plan::{Plan, binaries_for, run_entry};
 use orchestrator::runner::RunOptions;
 use std::process::ExitCode;
@@ -19,6 +21,11 @@ pub fn run(a: RunPlanArgs) -> anyhow::Result<ExitCode> {
     let Some(entry) = plan.entries.get(a.index) else {
         return Ok(bad_input(format!("--index {}: {} has {} entries", a.index, a.plan.display(), plan.entries.len())));
     };
+    // The same checks as `run` makes of its process options (exit 2, nothing started); the
+    // participant binaries are needed only by a multi-process plan.
+    if let Err(e) = preflight::check_process_args(&a.ipc, !plan.mode.in_process()) {
+        return Ok(bad_input(e));
+    }
     if let Some(e) = &entry.error {
         eprintln!("error: entry {} `{}` did not resolve: {e}", a.index, entry.name);
         return Ok(ExitCode::FAILURE);

@@ -59,6 +59,11 @@ pub fn run_point(p: &BenchPoint, coupling_step_s: f64, opts: &RunOptions, mcap: 
         Some(path) => Some(McapLogger::create_reusing_stale(path).map_err(|e| format!("{}: {e}", path.display()))?),
         None => None,
     };
+    if let Some(l) = logger.as_ref() {
+        // A write error of the log stops this point at once, and with it (the flag is the
+        // bench's) every other point.
+        l.stop_run_on_error(opts.stop.clone());
+    }
     let mut opts = opts.clone();
     opts.run_id = Some(format!("{}-{}", crate::runner::new_run_id(), p.label.replace('.', "_")));
     let result = {
@@ -68,11 +73,30 @@ pub fn run_point(p: &BenchPoint, coupling_step_s: f64, opts: &RunOptions, mcap: 
         }
         run_scenario(&sc, &opts, &mut obs)
     };
+    if let Some(l) = logger.as_ref()
+        && let Some(f) = l.failure()
+    {
+        return Err(format!("{}MCAP log {}: {f}; what was written is kept there", crate::study::WRITE_FAILED, l.partial_path().display()));
+    }
     result.map_err(|e| e.to_string())?;
     if let Some(Err(e)) = logger.as_ref().and_then(|l| l.result()) {
-        return Err(format!("MCAP log: {e}"));
+        return Err(format!("{}MCAP log: {e}", crate::study::WRITE_FAILED));
     }
     Ok(trace_of(&rec))
+}
+
+/// The files [`run_bench`] writes into `out` that can be named before it runs: `results.csv`,
+/// each point's loop CSV and log (with their temporary names where written through `.partial`).
+pub fn bench_outputs(file: &BenchFile, out: &Path) -> Vec<(String, std::path::PathBuf)> {
+    let mut v = vec![("the bench's results.csv".to_string(), out.join("results.csv"))];
+    for p in &file.points {
+        v.push((format!("the loop CSV of point `{}`", p.label), out.join("loops").join(format!("{}.csv", p.label))));
+        let log = out.join("runs").join(format!("{}.mcap", p.label));
+        v.push((format!("the log of point `{}` (its temporary name)", p.label), crate::outfile::partial_path(&log)));
+        v.push((format!("the log of point `{}`", p.label), log));
+    }
+    v.push(("the bench's lock".into(), out.join(crate::outfile::DIR_LOCK)));
+    v
 }
 
 /// Runs a whole bench file (points in parallel up to `jobs`), analyses it and writes the

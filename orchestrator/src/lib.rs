@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod coupling;
 pub mod execution;
+pub mod input;
 pub mod jobs;
 pub mod mcap_log;
 pub mod metrics_obs;

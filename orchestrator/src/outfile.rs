@@ -123,6 +123,50 @@ impl Reserved {
     }
 }
 
+/// Writes `bytes` to `path` as [`Reserved`] does (under `path.partial`, locked, synced, then
+/// renamed): a reader never sees a half-written file, a full disk leaves the earlier file (if
+/// any) and no `.partial`. The error names the file and gives the OS error.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    use std::io::Write;
+    let r = Reserved::reserve(path, true).map_err(|e| e.to_string())?;
+    let partial = r.partial.clone();
+    if let Err(e) = { r.file() }.write_all(bytes) {
+        r.abandon();
+        return Err(format!("{}: writing failed: {e}; {} not written", partial.display(), path.display()));
+    }
+    r.commit().map_err(|e| {
+        let _ = std::fs::remove_file(&partial);
+        format!("{}: writing failed: {e}; {} not written", partial.display(), path.display())
+    })
+}
+
+/// The lock file of an output directory (see [`lock_dir`]).
+pub const DIR_LOCK: &str = ".yawdamp.lock";
+
+/// An output directory held by one command (a study, the bench) for as long as this value
+/// lives: an exclusive advisory lock (`flock`) on `DIR/.yawdamp.lock`.
+#[derive(Debug)]
+pub struct DirLock {
+    pub path: PathBuf,
+    _file: File,
+}
+
+/// Creates `dir` and takes its lock; refused (the error says so) while another command holds
+/// it. The lock file is left in place (removing it would race with a waiting locker); it is
+/// empty.
+pub fn lock_dir(dir: &Path) -> Result<DirLock, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot write here: {e}", dir.display()))?;
+    let path = dir.join(DIR_LOCK);
+    let file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(|e| format!("{}: cannot write here: {e}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => Ok(DirLock { path, _file: file }),
+        Err(std::fs::TryLockError::WouldBlock) => {
+            Err(format!("{} is in use by another study or bench (it holds {}); wait for it to end or choose another output directory", dir.display(), path.display()))
+        }
+        Err(std::fs::TryLockError::Error(e)) => Err(format!("{}: cannot lock: {e}", path.display())),
+    }
+}
+
 /// The identity of a path for comparison: the canonical path of the file if it exists, else the
 /// canonical path of its directory joined with its name (so `./a/../x` and `x` compare equal,
 /// and a symbolic link compares equal to its target).
@@ -187,6 +231,25 @@ mod tests {
         r.abandon();
         assert!(!partial_path(&out).exists());
         assert!(matches!(Reserved::reserve(&d, false), Err(ReserveError::NotRegular { .. })));
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// The directory lock is exclusive while held and free once dropped; `write_atomic` leaves
+    /// the content and no `.partial`. Validated against flock(2): a second open file
+    /// description cannot take the lock.
+    #[test]
+    fn dir_lock_is_exclusive_and_write_atomic_renames() {
+        let d = tmp("dirlock");
+        let l = lock_dir(&d).unwrap();
+        assert!(lock_dir(&d).unwrap_err().contains("in use"));
+        drop(l);
+        let _again = lock_dir(&d).unwrap();
+        let f = d.join("report.md");
+        write_atomic(&f, b"one").unwrap();
+        write_atomic(&f, b"two").unwrap();
+        assert_eq!(std::fs::read(&f).unwrap(), b"two");
+        assert!(!partial_path(&f).exists());
+        assert!(write_atomic(&d, b"x").is_err(), "a directory is not overwritten");
         let _ = std::fs::remove_dir_all(&d);
     }
 

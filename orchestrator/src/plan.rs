@@ -153,7 +153,7 @@ impl Plan {
     }
 
     pub fn load(path: &Path) -> Result<Plan, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        let text = crate::input::read_input(path, "run plan")?;
         Self::parse(&text, &path.display().to_string())
     }
 }

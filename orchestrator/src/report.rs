@@ -219,6 +219,17 @@ pub struct Report {
     pub files: Vec<PathBuf>,
 }
 
+/// The files [`write_report`] may write into `out` (`metrics.json` through `.partial`, its
+/// temporary name included).
+pub fn report_outputs(out: &Path) -> Vec<(String, PathBuf)> {
+    let m = out.join("metrics.json");
+    let mut v = vec![("the report's metrics.json (its temporary name)".to_string(), crate::outfile::partial_path(&m)), ("the report's metrics.json".to_string(), m)];
+    for f in ["carbody_lateral_accel.png", "frame_lateral_accel.png", "wheelset_forces.png", "yaw_damper_forces.png", "damper_force_stroke.png"] {
+        v.push((format!("the report's {f}"), out.join(f)));
+    }
+    v
+}
+
 /// Writes `metrics.json` and the run's plots into `out`. The plots are written whatever the
 /// metrics' fate: the vehicle plots for a locomotive run, the damper forces and force–stroke
 /// loops for every run with dampers.
@@ -231,7 +242,7 @@ pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
     if let Some(Ok(m)) = &metrics {
         let mpath = out.join("metrics.json");
         let json = serde_json::to_string_pretty(m).map_err(|e| werr(&mpath, &e))?;
-        std::fs::write(&mpath, json + "\n").map_err(|e| werr(&mpath, &e))?;
+        crate::outfile::write_atomic(&mpath, (json + "\n").as_bytes()).map_err(|e| werr(&mpath, &e))?;
         files.push(mpath);
     }
     let name = &log.scenario.run.name;

@@ -96,6 +96,9 @@ pub(crate) fn default_wheel_lift_q() -> f64 {
 pub enum ScenarioError {
     #[error("{file}: cannot read: {source}")]
     Read { file: String, source: std::io::Error },
+    /// Not read: not a regular file, over the size bound, not UTF-8 ([`crate::input::read_input`]).
+    #[error("{0}")]
+    Input(String),
     #[error("{file}: {message}")]
     Parse { file: String, message: String },
     #[error("{file}: {source}")]
@@ -119,7 +122,10 @@ impl Scenario {
 
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Read { file: file.clone(), source: e })?;
+        if let Err(e) = std::fs::metadata(path) {
+            return Err(ScenarioError::Read { file, source: e });
+        }
+        let text = crate::input::read_input(path, "scenario file").map_err(ScenarioError::Input)?;
         Self::parse(&text, &file)
     }
 

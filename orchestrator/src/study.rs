@@ -150,7 +150,7 @@ impl StudyFile {
     }
 
     pub fn load(path: &Path) -> Result<Self, StudyError> {
-        let text = std::fs::read_to_string(path).map_err(|e| StudyError { file: path.display().to_string(), message: format!("cannot read: {e}") })?;
+        let text = crate::input::read_input(path, "study file").map_err(|e| StudyError { file: path.display().to_string(), message: e.strip_prefix(&format!("{}: ", path.display())).unwrap_or(&e).to_string() })?;
         Self::parse(&text, &path.display().to_string())
     }
 
@@ -277,14 +277,29 @@ pub fn finished_run(sc: &Scenario, key: &str, paths: &RunPaths) -> Option<RunRes
     Some(RunResult { metrics: Some(m.metrics), coupling: m.coupling, skipped: true })
 }
 
+/// The start of a run's error when an output could not be written (the OS error follows): the
+/// study stops at once ([`run_one`]).
+pub const WRITE_FAILED: &str = "write error: ";
+
+/// The error of a run not started because the study was stopped.
+pub const NOT_STARTED: &str = "not started: the study was stopped";
+
 /// Runs one resolved scenario unless its key file matches (and `force` is off). The key file
 /// is written last: a run killed before the end leaves none, and is redone.
 pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, force: bool) -> Result<RunResult, String> {
     if !force && let Some(r) = finished_run(sc, key, paths) {
         return Ok(r);
     }
+    // A study stopped (Ctrl-C, or a write error of another run: the stop flag is shared) starts
+    // no further run.
+    if opts.stop.load(std::sync::atomic::Ordering::SeqCst) {
+        return Err(NOT_STARTED.to_string());
+    }
     let _ = std::fs::remove_file(&paths.key);
     let mut logger = McapLogger::create_reusing_stale(&paths.mcap).map_err(|e| format!("{}: {e}", paths.mcap.display()))?;
+    // A write error of the log (full disk, …) stops the run at once, and with it (the flag is
+    // the study's) every other run of the study.
+    logger.stop_run_on_error(opts.stop.clone());
     let with_metrics = has_metrics(sc);
     let mut metrics = MetricsObserver::new(sc.metrics, with_metrics.then(|| logger.metrics_slot()));
     let mut opts = opts.clone();
@@ -299,13 +314,22 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
         let mut obs: Vec<&mut dyn Observer> = if with_metrics { vec![&mut coupling, &mut metrics, &mut logger] } else { vec![&mut coupling, &mut logger] };
         run_scenario(sc, &opts, &mut obs)
     };
+    if let Some(f) = logger.failure() {
+        let stopped = match &result {
+            Ok(s) => format!("after its last step ({})", s.completed_steps),
+            Err(crate::runner::RunnerError::Run(crate::RunError::Interrupted { steps, .. })) => format!("after step {steps}"),
+            Err(e) => format!("({e})"),
+        };
+        return Err(format!("{WRITE_FAILED}MCAP log {}: {f}; the run was stopped {stopped}; what was written is kept in {}", logger.partial_path().display(), logger.partial_path().display()));
+    }
     result.map_err(|e| format!("{e}; log of the completed steps: {}", paths.mcap.display()))?;
     if let Some(Err(e)) = logger.result() {
-        return Err(format!("MCAP log: {e}"));
+        return Err(format!("{WRITE_FAILED}MCAP log: {e}"));
     }
+    let write = |p: &Path, bytes: &[u8]| crate::outfile::write_atomic(p, bytes).map_err(|e| format!("{WRITE_FAILED}{e}"));
     if !with_metrics {
         let _ = std::fs::remove_file(&paths.metrics);
-        std::fs::write(&paths.key, key).map_err(|e| format!("{}: {e}", paths.key.display()))?;
+        write(&paths.key, key.as_bytes())?;
         return Ok(RunResult { metrics: None, coupling: coupling.summary, skipped: false });
     }
     let m = match metrics.result {
@@ -315,8 +339,8 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     };
     let file = MetricsFile { metrics: m, coupling: coupling.summary };
     let json = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
-    std::fs::write(&paths.metrics, json + "\n").map_err(|e| format!("{}: {e}", paths.metrics.display()))?;
-    std::fs::write(&paths.key, key).map_err(|e| format!("{}: {e}", paths.key.display()))?;
+    write(&paths.metrics, (json + "\n").as_bytes())?;
+    write(&paths.key, key.as_bytes())?;
     Ok(RunResult { metrics: Some(m), coupling: file.coupling, skipped: false })
 }
 

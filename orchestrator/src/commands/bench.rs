@@ -1,17 +1,20 @@
 //! `orchestrator bench`: the EN 13802-style damper bench (SPEC §1.3).
 
 use crate::cli::BenchArgs;
-use crate::commands::{bad_input, stop_flag};
+use crate::commands::{bad_input, preflight, stop_flag};
 use damper_proc::bench::{BenchFile, default_bench};
 use orchestrator::runner::RunOptions;
 use std::process::ExitCode;
 
 pub fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
+    if let Err(e) = preflight::check_process_args(&a.process.ipc, !a.process.in_process) {
+        return Ok(bad_input(e));
+    }
     let file = match &a.file {
         Some(p) => {
-            let text = match std::fs::read_to_string(p) {
+            let text = match preflight::read_input(p, "bench file") {
                 Ok(t) => t,
-                Err(e) => return Ok(bad_input(format!("{}: cannot read: {e}", p.display()))),
+                Err(e) => return Ok(bad_input(e)),
             };
             match BenchFile::from_toml(&text) {
                 Ok(f) => f,
@@ -19,6 +22,16 @@ pub fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
             }
         }
         None => default_bench(),
+    };
+    // Outputs distinct from each other and from the bench file; the directory this bench's until
+    // it ends (a second bench or study on it is refused). Exit 2, nothing started.
+    let inputs: Vec<(String, std::path::PathBuf)> = a.file.iter().map(|p| ("the bench file".to_string(), p.clone())).collect();
+    if let Err(e) = preflight::check_distinct(&orchestrator::bench::bench_outputs(&file, &a.out), &inputs) {
+        return Ok(bad_input(e));
+    }
+    let _lock = match orchestrator::outfile::lock_dir(&a.out) {
+        Ok(l) => l,
+        Err(e) => return Ok(bad_input(format!("--out {e}"))),
     };
     let opts = RunOptions {
         in_process: a.process.in_process,

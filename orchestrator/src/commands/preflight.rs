@@ -3,17 +3,14 @@
 //! from the inputs. Every failure here is bad input (exit 2).
 
 use crate::cli::IpcArgs;
+pub use orchestrator::input::read_input;
+#[cfg(test)]
+use orchestrator::input::MAX_INPUT_BYTES;
 use orchestrator::outfile::same_file;
 use orchestrator::scenario::Scenario;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 use vehicle_proc::VehicleConfig;
 use vehicle_proc::wheelrail::track::IrregularitySource;
-
-/// Largest input file read (scenario, irregularity CSV), bytes: 16 MiB. ASSUMED: the largest
-/// shipped input is a few hundred kB; a measured irregularity of 100 km at 0.25 m spacing with
-/// five columns is about 12 MB of CSV.
-pub const MAX_INPUT_BYTES: u64 = 16 << 20;
 
 /// Longest `--run-id`, characters. ASSUMED: iceoryx2 node and service names (which embed the
 /// run id with a role and a position, under the prefix) must fit in 255-byte file names; 64
@@ -21,27 +18,6 @@ pub const MAX_INPUT_BYTES: u64 = 16 << 20;
 pub const MAX_RUN_ID_CHARS: usize = 64;
 /// Longest `--iox-prefix`, characters (ASSUMED, same reason as [`MAX_RUN_ID_CHARS`]).
 pub const MAX_IOX_PREFIX_CHARS: usize = 32;
-
-/// Reads a whole input file: it must be a regular file (not a FIFO, a device such as
-/// `/dev/zero`, or a directory) of at most [`MAX_INPUT_BYTES`], in UTF-8. The read itself is
-/// bounded too (`take`), in case the file grows after the check.
-pub fn read_input(path: &Path, what: &str) -> Result<String, String> {
-    let p = path.display();
-    let m = std::fs::metadata(path).map_err(|e| format!("{p}: cannot read the {what}: {e}"))?;
-    if !m.is_file() {
-        return Err(format!("{p}: the {what} is not a regular file (a FIFO, a device or a directory is not read)"));
-    }
-    if m.len() > MAX_INPUT_BYTES {
-        return Err(format!("{p}: the {what} has {} bytes, more than the limit of {MAX_INPUT_BYTES} bytes (16 MiB)", m.len()));
-    }
-    let f = std::fs::File::open(path).map_err(|e| format!("{p}: cannot read the {what}: {e}"))?;
-    let mut bytes = Vec::with_capacity(m.len() as usize);
-    f.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes).map_err(|e| format!("{p}: cannot read the {what}: {e}"))?;
-    if bytes.len() as u64 > MAX_INPUT_BYTES {
-        return Err(format!("{p}: the {what} grew beyond the limit of {MAX_INPUT_BYTES} bytes while being read"));
-    }
-    String::from_utf8(bytes).map_err(|e| format!("{p}: the {what} is not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()))
-}
 
 /// Reads and validates a scenario file ([`read_input`], then [`Scenario::parse`]).
 pub fn load_scenario(path: &Path) -> Result<Scenario, String> {

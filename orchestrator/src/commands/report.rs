@@ -1,11 +1,15 @@
 //! `orchestrator report RUN.mcap`: one run's metrics and plots, computed only from its log.
 
 use crate::cli::ReportArgs;
-use crate::commands::bad_input;
+use crate::commands::{bad_input, preflight};
 use orchestrator::report::{read_run, write_report};
 use std::process::ExitCode;
 
 pub fn run(a: ReportArgs) -> anyhow::Result<ExitCode> {
+    // No output may be the input log (exit 2, nothing written).
+    if let Err(e) = preflight::check_distinct(&orchestrator::report::report_outputs(&a.out), &[("the input log".to_string(), a.mcap.clone())]) {
+        return Ok(bad_input(e));
+    }
     let log = match read_run(&a.mcap) {
         Ok(l) => l,
         Err(e) => return Ok(bad_input(e)),

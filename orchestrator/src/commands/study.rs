@@ -4,7 +4,9 @@
 //! alone does this from the finished runs of `DIR/plan.json`).
 
 use crate::cli::StudyArgs;
-use crate::commands::{bad_input, stop_flag};
+use crate::commands::{bad_input, preflight, stop_flag};
+use orchestrator::outfile::{lock_dir, partial_path, write_atomic};
+use orchestrator::study::{EMBEDDED_SCENARIOS, WRITE_FAILED};
 use orchestrator::report::{RunLog, read_run, thin, up_to};
 use orchestrator::runner::RunOptions;
 use orchestrator::scenario::Scenario;
@@ -54,6 +56,9 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
         },
         None => (StudyFile::default_study(), PathBuf::from("."), "<embedded default study>".to_string()),
     };
+    if let Err(e) = preflight::check_process_args(&a.process.ipc, !a.process.in_process) {
+        return Ok(bad_input(e));
+    }
     let mode = if a.process.in_process { Mode::InProcess } else { Mode::MultiProcess };
     let binaries = match binaries_for(mode, a.process.ipc.bin_dir.as_deref()) {
         Ok(s) => s,
@@ -61,25 +66,45 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
     };
     // Plan: every run resolved; a run whose scenario does not resolve is a failed run, the others go on.
     let plan = Plan::build(&file, &base, &source, mode, &binaries);
+    // The study's inputs, checked before anything runs (exit 2): every scenario file a run
+    // names that exists is a regular file within the size bound (a missing one leaves its run
+    // unresolved: a failed run), and the files the resolved scenarios read (irregularity CSVs)
+    // are bounded and parse.
+    let inputs = match study_inputs(a.file.as_deref(), &base, &plan) {
+        Ok(i) => i,
+        Err(e) => return Ok(bad_input(e)),
+    };
     if let Some(p) = &a.plan {
-        if let Some(d) = p.parent().filter(|d| !d.as_os_str().is_empty())
-            && let Err(e) = std::fs::create_dir_all(d)
-        {
-            return Ok(bad_input(format!("--plan {}: {e}", p.display())));
+        if let Err(e) = preflight::check_distinct(&[("--plan".into(), p.clone()), ("--plan (its temporary name)".into(), partial_path(p))], &inputs) {
+            return Ok(bad_input(e));
         }
-        if let Err(e) = std::fs::write(p, plan.to_json()) {
-            return Ok(bad_input(format!("--plan {}: {e}", p.display())));
+        if let Err(e) = write_atomic(p, plan.to_json().as_bytes()) {
+            return Ok(bad_input(format!("--plan {e}")));
         }
         let unresolved = plan.entries.iter().filter(|e| e.error.is_some()).count();
         eprintln!("plan: {} entries ({unresolved} unresolved), {}{} -> {}", plan.entries.len(), mode.name(), if plan.bench { "; the bench is not a plan entry (the local study and yawdamp_dask run it into bench/)" } else { "" }, p.display());
         return Ok(ExitCode::SUCCESS);
     }
     let out = a.out.clone();
+    if let Err(e) = preflight::check_distinct(&study_outputs(&out, &plan), &inputs) {
+        return Ok(bad_input(e));
+    }
+    // The directory is this study's until it ends: a second study (or bench) on it is refused.
+    let _lock = match lock_dir(&out) {
+        Ok(l) => l,
+        Err(e) => return Ok(bad_input(format!("--out {e}"))),
+    };
+    let _bench_lock = match plan.bench.then(|| lock_dir(&out.join("bench"))).transpose() {
+        Ok(l) => l,
+        Err(e) => return Ok(bad_input(format!("--out {e}"))),
+    };
     if let Err(e) = std::fs::create_dir_all(out.join("runs")) {
         return Ok(bad_input(format!("--out {}: {e}", out.display())));
     }
     let plan_path = plan_in(&out);
-    std::fs::write(&plan_path, plan.to_json()).map_err(|e| anyhow::anyhow!("{}: {e}", plan_path.display()))?;
+    if let Err(e) = write_atomic(&plan_path, plan.to_json().as_bytes()) {
+        return Ok(bad_input(format!("--out {e}")));
+    }
     let opts = RunOptions {
         in_process: a.process.in_process,
         bin_dir: a.process.ipc.bin_dir.clone(),
@@ -107,6 +132,13 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
         }
     }
     eprintln!("runs: {done} done ({skipped} skipped, unchanged), {} failed, {runs_wall:.1} s", run_errors.len());
+    // A write error (full disk, …) stopped the study at once (the runs share the stop flag):
+    // no bench, no tables; what each run wrote is kept.
+    if let Some(e) = run_errors.values().find(|e| e.starts_with(WRITE_FAILED)) {
+        eprintln!("error: the study was stopped at once: {}", crate::output::clean(e));
+        eprintln!("study stopped after {:.1} s: no bench, no tables or report written", t0.elapsed().as_secs_f64());
+        return Ok(ExitCode::FAILURE);
+    }
 
     let mut bench_failure = None;
     if plan.bench {
@@ -125,6 +157,10 @@ pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
 /// `orchestrator study --collect DIR`: tables, figures and report.md from the finished runs of
 /// the plan kept in DIR (`DIR/plan.json`).
 fn collect_only(dir: &Path, t0: std::time::Instant) -> anyhow::Result<ExitCode> {
+    let _lock = match lock_dir(dir) {
+        Ok(l) => l,
+        Err(e) => return Ok(bad_input(format!("--collect {e}"))),
+    };
     let plan = match Plan::load(&plan_in(dir)) {
         Ok(p) => p,
         Err(e) => return Ok(bad_input(format!("--collect {}: {e} (the study's plan; `orchestrator study --plan` writes one, copy it there)", dir.display()))),
@@ -241,8 +277,7 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)], unconverged: &[String]) ->
     let mut markdown = Vec::new();
     let mut write = |name: &str, header: &[&str], rows: Vec<Vec<String>>| -> anyhow::Result<()> {
         let (csv, md) = csv_and_md(header, &rows);
-        let p = out.join(name);
-        std::fs::write(&p, csv).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+        write_atomic(&out.join(name), csv.as_bytes()).map_err(anyhow::Error::msg)?;
         markdown.push((name.to_string(), md));
         Ok(())
     };
@@ -518,9 +553,56 @@ fn write_report_md(out: &Path, plan: &Plan, how: &How, tables: &Tables, figs: &[
             writeln!(s, "Other loops: {}.\n", others.iter().map(|o| format!("[{o}](bench/{o})")).collect::<Vec<_>>().join(", "))?;
         }
     }
-    let p = out.join("report.md");
-    std::fs::write(&p, s).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+    write_atomic(&out.join("report.md"), s.as_bytes()).map_err(anyhow::Error::msg)?;
     Ok(())
+}
+
+/// The files a study reads besides the embedded ones, named: the study file, the scenario files
+/// its runs name, and the files the resolved scenarios read. Each existing one must be a
+/// regular file within [`orchestrator::input::MAX_INPUT_BYTES`]; each referenced file's content parses.
+fn study_inputs(file: Option<&Path>, base: &Path, plan: &Plan) -> Result<Vec<(String, PathBuf)>, String> {
+    let mut inputs = Vec::new();
+    if let Some(f) = file {
+        inputs.push(("the study file".to_string(), f.to_path_buf()));
+    }
+    for e in &plan.entries {
+        if !EMBEDDED_SCENARIOS.iter().any(|(n, _)| *n == e.run.scenario) {
+            let p = base.join(&e.run.scenario);
+            orchestrator::input::check_existing_input(&p, &format!("scenario file of run `{}`", e.name))?;
+            inputs.push((format!("the scenario file of run `{}`", e.name), p));
+        }
+        if let Ok(sc) = e.scenario() {
+            for (what, p) in preflight::check_referenced_files(&sc).map_err(|err| format!("run `{}`: {err}", e.name))? {
+                inputs.push((format!("{what} of run `{}`", e.name), p));
+            }
+        }
+    }
+    Ok(inputs)
+}
+
+/// Every file a study writes into `out` that can be named before it runs (the figures' names
+/// are fixed too), with the temporary names of those written through `.partial`.
+fn study_outputs(out: &Path, plan: &Plan) -> Vec<(String, PathBuf)> {
+    let mut v: Vec<(String, PathBuf)> = Vec::new();
+    let add = |v: &mut Vec<(String, PathBuf)>, what: String, p: PathBuf| {
+        v.push((format!("{what} (its temporary name)"), partial_path(&p)));
+        v.push((what, p));
+    };
+    add(&mut v, "the study's plan".into(), plan_in(out));
+    for f in ["straight.csv", "boss_height.csv", "s_curve.csv", "report.md", "bench/results.csv"] {
+        add(&mut v, format!("the study's {f}"), out.join(f));
+    }
+    for f in ["carbody_low_conicity.png", "frame_high_conicity.png", "s_curve_wheelsets.png", "boss_height.png"] {
+        v.push((format!("the study's {f}"), out.join(f)));
+    }
+    v.push(("the study's lock".into(), out.join(orchestrator::outfile::DIR_LOCK)));
+    for e in &plan.entries {
+        let p = e.paths(out);
+        add(&mut v, format!("the log of run `{}`", e.name), p.mcap);
+        add(&mut v, format!("the metrics of run `{}`", e.name), p.metrics);
+        add(&mut v, format!("the key of run `{}`", e.name), p.key);
+    }
+    v
 }
 
 fn machine() -> String {

@@ -28,7 +28,7 @@
 //! step of the full series before). The agreement with the batch definition is tested on a
 //! broadband record (`stream_matches_the_batch_definition`).
 
-use super::{Direction, Metrics, MetricsError, MetricsOptions, band_pass, fsd_open, sperling_window, yq_wheel};
+use super::{Direction, Metrics, MetricsError, MetricsOptions, fsd_open, sperling_window, yq_wheel};
 use crate::VehicleSignals;
 use rustfft::FftPlanner;
 use rustfft::num_complex::Complex;
@@ -58,8 +58,11 @@ struct Decimator<const C: usize> {
     /// The last `taps.len()` inputs (input i at i mod len).
     ring: Vec<[f64; C]>,
     pushed: usize,
-    /// Outputs centred on inputs h, …, n − 1 − h (those not wrapping), in order.
-    mid: Vec<[f64; C]>,
+    /// Per signal, the outputs in order: first [`Self::wrapped_start`] places for the centres
+    /// whose taps wrap at the record's start (filled by [`Self::finish`]), then those centred on
+    /// inputs h, …, n − 1 − h (not wrapping). One `Vec<f64>` per signal, so that the end of the
+    /// run can process (and drop) one signal at a time.
+    mid: [Vec<f64>; C],
 }
 
 /// Modified Bessel function of the first kind, order 0 (power series; converges for any x).
@@ -109,7 +112,15 @@ impl<const C: usize> Decimator<C> {
         } else {
             vec![1.0]
         };
-        Self { q, ring: vec![[0.0; C]; taps.len()], head: Vec::with_capacity(taps.len()), taps, pushed: 0, mid: Vec::new() }
+        let h = (taps.len() - 1) / 2;
+        let start = h.div_ceil(q);
+        Self { q, ring: vec![[0.0; C]; taps.len()], head: Vec::with_capacity(taps.len()), taps, pushed: 0, mid: std::array::from_fn(|_| vec![0.0; start]) }
+    }
+
+    /// The number of outputs at the record's start whose taps wrap (centres 0, q, … below h),
+    /// for a record long enough to have them all.
+    fn wrapped_start(&self) -> usize {
+        self.half().div_ceil(self.q)
     }
 
     fn half(&self) -> usize {
@@ -140,30 +151,39 @@ impl<const C: usize> Decimator<C> {
         let h = self.half();
         if i >= 2 * h && (i - h).is_multiple_of(self.q) {
             let y = self.output(i - h, |j| self.ring[j as usize % l]);
-            self.mid.push(y);
+            for (m, v) in self.mid.iter_mut().zip(y) {
+                m.push(v);
+            }
         }
     }
 
-    /// The decimated record (every `q`-th input from the first), the record ending here.
-    fn finish(self) -> Vec<[f64; C]> {
+    /// The decimated record (every `q`-th input from the first) of each signal, the record
+    /// ending here.
+    fn finish(self) -> [Vec<f64>; C] {
         let (n, l, h, q) = (self.pushed, self.taps.len(), self.half(), self.q);
         if n == 0 {
-            return Vec::new();
+            return std::array::from_fn(|_| Vec::new());
         }
         let at = |j: i64| -> [f64; C] {
             let j = j.rem_euclid(n as i64) as usize;
             if j < self.head.len() { self.head[j] } else { self.ring[j % l] }
         };
         // The centres whose taps wrap: before the first and after the last of `mid`'s (those
-        // with h ≤ c < n − h), computed here; `mid` is reused as the result (no copy of it).
-        let (start, end): (Vec<[f64; C]>, Vec<[f64; C]>) = {
-            let wrapped = |c: usize| self.output(c, at);
-            ((0..n).step_by(q).take_while(|&c| c < h).map(wrapped).collect(), (0..n).step_by(q).filter(|&c| c >= h && c + h >= n).map(wrapped).collect())
-        };
+        // with h ≤ c < n − h), computed here into the places reserved at the start and appended
+        // at the end; `mid` is the result (no copy of it).
+        let start: Vec<[f64; C]> = (0..n).step_by(q).take_while(|&c| c < h).map(|c| self.output(c, at)).collect();
+        let end: Vec<[f64; C]> = (0..n).step_by(q).filter(|&c| c >= h && c + h >= n).map(|c| self.output(c, at)).collect();
+        let reserved = self.wrapped_start();
         let mut out = self.mid;
-        out.splice(0..0, start);
-        out.extend(end);
-        debug_assert_eq!(out.len(), n.div_ceil(q));
+        for (k, o) in out.iter_mut().enumerate() {
+            // A record shorter than h has fewer wrapped centres at its start than reserved.
+            o.drain(..reserved - start.len());
+            for (slot, v) in o.iter_mut().zip(&start) {
+                *slot = v[k];
+            }
+            o.extend(end.iter().map(|v| v[k]));
+            debug_assert_eq!(o.len(), n.div_ceil(q));
+        }
         out
     }
 }
@@ -416,17 +436,15 @@ impl MetricsStream {
         };
         let (peak, peak_hz, df) = self.welch.peak(1.0 / dt)?;
         let q = self.record.q;
-        let dec = self.record.finish();
-        let ride = if self.fixed.is_some() {
-            ride
-        } else {
-            let acc: Vec<f64> = dec.iter().map(|r| r[0]).collect();
-            sperling_window(&acc, dt * q as f64, Direction::Lateral)
-        };
-        let frame: [f64; 2] = std::array::from_fn(|j| {
-            let x: Vec<f64> = dec.iter().map(|r| r[1 + j]).collect();
-            band_limited_max(&x, dt * q as f64, q, n, self.opts.band_low_hz, self.opts.band_high_hz)
-        });
+        // One decimated signal at a time, each dropped once used (with its FFT buffers and
+        // planner, local to the functions), so that at most one transform is alive.
+        let [acc, frame1, frame2] = self.record.finish();
+        let ride = if self.fixed.is_some() { ride } else { sperling_window(&acc, dt * q as f64, Direction::Lateral) };
+        drop(acc);
+        let (lo, hi) = (self.opts.band_low_hz, self.opts.band_high_hz);
+        let f1 = band_limited_max(frame1, dt * q as f64, q, n, lo, hi);
+        let f2 = band_limited_max(frame2, dt * q as f64, q, n, lo, hi);
+        let frame = [f1, f2];
         let w = self.yq_w;
         let yq: [f64; 4] = std::array::from_fn(|k| {
             let v = self.yq[2 * k].max(w).max(self.yq[2 * k + 1].max(w));
@@ -452,18 +470,38 @@ impl MetricsStream {
 /// Largest absolute value of the brick-wall band-pass of a record of `n` full-rate samples
 /// given decimated by `q` (`x`, interval `dt_s`): the decimated band-passed samples, refined at
 /// the full-rate instants around the largest decimated peaks by the trigonometric interpolant of
-/// the kept lines. `q` = 1: the batch [`super::band_pass_max`].
-fn band_limited_max(x: &[f64], dt_s: f64, q: usize, n: usize, low_hz: f64, high_hz: f64) -> f64 {
-    let y = band_pass(x, dt_s, low_hz, high_hz);
-    let sampled = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+/// the kept lines. `q` = 1: the batch [`super::band_pass_max`], bit for bit.
+///
+/// One forward transform serves both the band-pass and the interpolant (the kept lines are
+/// copied before the inverse transform, done in place); `x` is consumed (dropped once
+/// transformed), so one signal's buffer and one planner are alive at a time.
+fn band_limited_max(x: Vec<f64>, dt_s: f64, q: usize, n: usize, low_hz: f64, high_hz: f64) -> f64 {
     let m = x.len();
+    if m == 0 {
+        return 0.0;
+    }
+    let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
+    drop(x);
+    let mut planner = FftPlanner::new();
+    planner.plan_fft_forward(m).process(&mut buf);
+    // The band-pass of `super::band_pass`: every line outside [low, high] zeroed.
+    let df = 1.0 / (m as f64 * dt_s);
+    for (k, b) in buf.iter_mut().enumerate() {
+        let f = k.min(m - k) as f64 * df;
+        if f < low_hz || f > high_hz {
+            *b = Complex::new(0.0, 0.0);
+        }
+    }
+    // The interpolant's lines: the kept positive-frequency lines below Nyquist.
+    let lines: Vec<(f64, Complex<f64>)> = if q == 1 || m < 3 { Vec::new() } else { (1..m.div_ceil(2)).filter(|&k| (low_hz..=high_hz).contains(&(k as f64 * df))).map(|k| (k as f64, buf[k])).collect() };
+    planner.plan_fft_inverse(m).process(&mut buf);
+    drop(planner);
+    let y: Vec<f64> = buf.iter().map(|c| c.re / m as f64).collect();
+    drop(buf);
+    let sampled = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
     if q == 1 || m < 3 || sampled == 0.0 {
         return sampled;
     }
-    let mut spec: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
-    FftPlanner::new().plan_fft_forward(m).process(&mut spec);
-    let df = 1.0 / (m as f64 * dt_s);
-    let lines: Vec<(f64, Complex<f64>)> = (1..m.div_ceil(2)).filter(|&k| (low_hz..=high_hz).contains(&(k as f64 * df))).map(|k| (k as f64, spec[k])).collect();
     // Candidates: local maxima of |y| within the bound of what sampling can miss.
     let bound = sampled * (PI * high_hz * dt_s).cos().powi(2);
     let mut cand: Vec<usize> = (0..m).filter(|&i| y[i].abs() >= bound && (i == 0 || y[i].abs() >= y[i - 1].abs()) && (i + 1 == m || y[i].abs() >= y[i + 1].abs())).collect();
@@ -655,6 +693,95 @@ mod tests {
         assert_relative_eq!(m.frame_lateral_accel_max_mps2[0], batch, max_relative = 1e-4);
         let sampled: f64 = x.iter().step_by(40).fold(0.0, |a, v| a.max(v.abs()));
         assert!(sampled < 1.0 - 1e-3, "the decimated samples miss the crest: {sampled}");
+    }
+
+    /// The band-limited maximum before issue 20's memory work: `super::band_pass` (one forward
+    /// and one inverse transform) and a second forward transform of the same record for the
+    /// interpolant. Kept as the reference of [`band_limited_max`].
+    fn band_limited_max_two_ffts(x: &[f64], dt_s: f64, q: usize, n: usize, low_hz: f64, high_hz: f64) -> f64 {
+        let y = super::super::band_pass(x, dt_s, low_hz, high_hz);
+        let sampled = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let m = x.len();
+        if q == 1 || m < 3 || sampled == 0.0 {
+            return sampled;
+        }
+        let mut spec: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
+        FftPlanner::new().plan_fft_forward(m).process(&mut spec);
+        let df = 1.0 / (m as f64 * dt_s);
+        let lines: Vec<(f64, Complex<f64>)> = (1..m.div_ceil(2)).filter(|&k| (low_hz..=high_hz).contains(&(k as f64 * df))).map(|k| (k as f64, spec[k])).collect();
+        let bound = sampled * (PI * high_hz * dt_s).cos().powi(2);
+        let mut cand: Vec<usize> = (0..m).filter(|&i| y[i].abs() >= bound && (i == 0 || y[i].abs() >= y[i - 1].abs()) && (i + 1 == m || y[i].abs() >= y[i + 1].abs())).collect();
+        cand.sort_by(|a, b| y[*b].abs().total_cmp(&y[*a].abs()));
+        cand.truncate(PEAK_CANDIDATES);
+        let eval = |tau: f64| -> f64 { 2.0 * lines.iter().map(|(k, c)| (c * Complex::from_polar(1.0, 2.0 * PI * k * tau / m as f64)).re).sum::<f64>() / m as f64 };
+        let mut best = sampled;
+        for c in cand {
+            for j in 1..q {
+                for full in [(c * q + j) as i64, (c * q) as i64 - j as i64] {
+                    if full >= 0 && (full as usize) < n {
+                        best = best.max(eval(full as f64 / q as f64).abs());
+                    }
+                }
+            }
+        }
+        best
+    }
+
+    /// One transform instead of two gives the same maximum bit for bit (the same forward
+    /// transform of the same record, the same kept lines, the same inverse), against the
+    /// two-transform implementation it replaced: the broadband frame signals decimated by 40
+    /// and 38 (even and odd decimated lengths), undecimated (q = 1, the batch band-pass
+    /// maximum), a band holding no line, and records of 0 to 3 samples.
+    #[test]
+    fn one_transform_gives_the_band_limited_maximum_of_two_bit_for_bit() {
+        let dt = 1e-4;
+        let (sig, _) = broadband(dt, 40_000, 7);
+        let mut checked = 0;
+        for q in [40usize, 38, 1] {
+            for j in 0..2 {
+                let x: Vec<f64> = sig.iter().step_by(q).map(|s| s.frame_lateral_accel_m_per_s2[j]).collect();
+                for (lo, hi) in [(0.5, 10.0), (0.5, 40.0), (1000.0, 2000.0)] {
+                    let (a, b) = (band_limited_max(x.clone(), dt * q as f64, q, sig.len(), lo, hi), band_limited_max_two_ffts(&x, dt * q as f64, q, sig.len(), lo, hi));
+                    assert_eq!(a.to_bits(), b.to_bits(), "q {q}, frame {j}, band {lo}-{hi} Hz: {a} against {b}");
+                    checked += 1;
+                }
+            }
+            assert_eq!(super::super::band_pass_max(&sig.iter().map(|s| s.frame_lateral_accel_m_per_s2[0]).collect::<Vec<_>>(), dt, 0.5, 10.0).to_bits(), band_limited_max(sig.iter().map(|s| s.frame_lateral_accel_m_per_s2[0]).collect(), dt, 1, sig.len(), 0.5, 10.0).to_bits());
+        }
+        for len in 0..4 {
+            let x: Vec<f64> = (0..len).map(|i| (i as f64 * 0.7).sin()).collect();
+            assert_eq!(band_limited_max(x.clone(), 4e-3, 40, len * 40, 0.5, 10.0).to_bits(), band_limited_max_two_ffts(&x, 4e-3, 40, len * 40, 0.5, 10.0).to_bits(), "{len} samples");
+        }
+        assert!(checked == 18);
+    }
+
+    /// The per-signal decimated records are those of the interleaved record they replaced: a
+    /// three-signal decimator gives, per signal, exactly the outputs of a one-signal decimator
+    /// of that signal alone, for records shorter than the filter (fewer wrapped centres than
+    /// reserved), of its length and long, aligned and not.
+    #[test]
+    fn per_signal_records_equal_single_signal_decimation() {
+        let dt = 1e-4;
+        let (sig, _) = broadband(dt, 20_000, 9);
+        let probe = Decimator::<1>::new(40, dt, 40.0);
+        let l = probe.taps.len();
+        for n in [1usize, 39, 40, l / 2, l, l + 1, 3 * l + 17, 20_000] {
+            let mut three = Decimator::<3>::new(40, dt, 40.0);
+            let mut one: [Decimator<1>; 3] = std::array::from_fn(|_| Decimator::<1>::new(40, dt, 40.0));
+            for s in &sig[..n] {
+                let v = [s.carbody_lateral_accel_m_per_s2[0], s.frame_lateral_accel_m_per_s2[0], s.frame_lateral_accel_m_per_s2[1]];
+                three.push(v);
+                for k in 0..3 {
+                    one[k].push([v[k]]);
+                }
+            }
+            let out = three.finish();
+            for (k, d) in one.into_iter().enumerate() {
+                let [single] = d.finish();
+                assert_eq!(single.len(), n.div_ceil(40), "n {n}");
+                assert!(out[k].iter().zip(&single).all(|(a, b)| a.to_bits() == b.to_bits()) && out[k].len() == single.len(), "n {n}, signal {k}");
+            }
+        }
     }
 
     /// The skip leaves a record the stream treats as if cut by hand (zero history), and a record

@@ -567,8 +567,8 @@ mod tests {
                 s.wheel_lateral_force_n[w] = 20e3 * (2.0 * PI * 1.8 * t + w as f64).sin() + 2e3 * rng.random_range(-1.0..1.0);
             }
             s.wheelset_lateral_force_n = [15e3 * (2.0 * PI * 1.8 * t).cos(); 4];
-            for k in 0..4 {
-                d[i][k] = DamperSignals {
+            for (k, dk) in d[i].iter_mut().enumerate() {
+                *dk = DamperSignals {
                     force_n: 8e3 * (2.0 * PI * 1.8 * t + k as f64).sin(),
                     aux_travel_rebound_m: 1e-3 * (2.0 * PI * 1.8 * t).sin().abs(),
                     fsd_flow_rebound_m3_per_s: if (2.0 * PI * 1.8 * t).sin() > 0.9 { 1e-6 } else { 0.0 },

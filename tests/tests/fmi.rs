@@ -283,3 +283,75 @@ fn fmu_crashing_mid_run_exits_1_naming_position_and_step_with_a_valid_log() {
     println!("{}", err.trim());
     run.assert_clean();
 }
+
+/// A third-party FMU as a damper (issue 17): a linear dashpot F = c·v written as a pythonfmu
+/// slave (`tests/fmu/LinearDashpot.py`) and built into an FMI 2.0 co-simulation FMU by pythonfmu
+/// (PyPI `pythonfmu`, another project's exporter and C wrapper), imported at front-left with its
+/// damping set through `parameters`. Checked two ways: against the closed form at every step
+/// (the logged force is c times the logged stroke velocity, exactly: under Jacobi the damper is
+/// sent a constant velocity over the step), and against an independent run with this project's
+/// native `linear` damper of the same c at that position: every force at every position and step
+/// bit-identical (both compute the one product c·v in f64).
+///
+/// pythonfmu's wrapper needs the Python runtime in the host process: `LD_PRELOAD` of the venv
+/// interpreter's `libpython` (pythonfmu's documented way for a non-Python host) and its
+/// `site-packages` on `PYTHONPATH`; a Python built without a shared libpython skips the test.
+#[test]
+fn a_third_party_pythonfmu_damper_runs_in_the_cosimulation_and_matches_the_closed_form() {
+    let Some(py) = python() else { return };
+    let run = TestRun::new("fmi-3rdparty");
+    let q = |code: &str| {
+        let o = output_within(
+            {
+                let mut c = Command::new(&py);
+                c.args(["-c", code]);
+                c
+            },
+            Duration::from_secs(30),
+        );
+        String::from_utf8_lossy(&o.stdout).trim().to_string()
+    };
+    let libpython = q("import sysconfig, os; print(os.path.join(sysconfig.get_config_var('LIBDIR'), sysconfig.get_config_var('LDLIBRARY')) if sysconfig.get_config_var('Py_ENABLE_SHARED') else '')");
+    if libpython.is_empty() || !Path::new(&libpython).is_file() {
+        println!("SKIP: {} has no shared libpython, which pythonfmu's FMUs need in a non-Python host", py.display());
+        return;
+    }
+    let site = q("import site; print(site.getsitepackages()[0])");
+    let dir = run.path("pythonfmu");
+    let mut build = Command::new(&py);
+    build.args(["-m", "pythonfmu", "build", "-f", repo().join("tests/fmu/LinearDashpot.py").to_str().unwrap(), "-d", dir.to_str().unwrap()]);
+    let o = output_within(build, Duration::from_secs(60));
+    assert!(o.status.success(), "pythonfmu build: {}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let fmu = dir.join("LinearDashpot.fmu");
+    let c = 2.0e5;
+    let mut p = FmuParams::new(&fmu);
+    p.parameters.insert("damping_ns_per_m".into(), damper_proc::fmu_import::FmuStart::Real(c));
+    let env = [("LD_PRELOAD", libpython.as_str()), ("PYTHONPATH", site.as_str())];
+    let (code, err, fmu_out) = run_scenario(&run, "pythonfmu", &scenario(Some((Position::FrontLeft, DamperConfig::Fmu(p)))), &["--algorithm", "jacobi"], &env);
+    assert_eq!(code, Some(0), "{err}");
+    let native = DamperConfig::Linear(damper_proc::maxwell::LinearParams { damping_ns_per_m: c });
+    let (code, err, native_out) = run_scenario(&run, "native-linear", &scenario(Some((Position::FrontLeft, native))), &["--algorithm", "jacobi"], &[]);
+    assert_eq!(code, Some(0), "{err}");
+    // Closed form at front-left.
+    let m = read_mcap(&fmu_out);
+    let rows = m.json("/damper/front_left");
+    assert_eq!(rows.len(), RUN_STEPS);
+    let mut peak = 0.0f64;
+    for (k, r) in rows.iter().enumerate() {
+        let (f, v) = (r["force_n"].as_f64().unwrap(), r["velocity_m_per_s"].as_f64().unwrap());
+        assert_eq!(f.to_bits(), (c * v).to_bits(), "step {k}: F = {f} N, c·v = {} N", c * v);
+        peak = peak.max(f.abs());
+    }
+    assert!(peak > 10.0, "the run loads the damper (peak {peak} N)");
+    assert_eq!(m.metadata["participant/front-left"]["implementation"], "fmu");
+    // The independent native run, every position.
+    let (a, b) = (forces(&fmu_out), forces(&native_out));
+    for (p, (x, y)) in a.iter().zip(&b).enumerate() {
+        assert_eq!(x.len(), RUN_STEPS);
+        for (k, (fx, fy)) in x.iter().zip(y).enumerate() {
+            assert_eq!(fx.to_bits(), fy.to_bits(), "position {p} step {k}: pythonfmu run {fx} N, native linear {fy} N");
+        }
+    }
+    println!("pythonfmu LinearDashpot FMU at front-left: {RUN_STEPS} steps, F = c·v exactly (peak {peak:.1} N), all 4 positions bit-identical to the native linear damper");
+    run.assert_clean();
+}

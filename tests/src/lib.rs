@@ -318,3 +318,32 @@ pub fn with_step(text: &str, step_s: f64) -> String {
     assert!(done, "the scenario has no step_s line");
     out.join("\n") + "\n"
 }
+
+/// A small filesystem (tmpfs) mounted for a test, unmounted on drop.
+pub struct SmallFs(pub PathBuf);
+
+impl SmallFs {
+    /// Mounts a tmpfs of `size` (e.g. "2m") at `dir`; `None` (with the reason printed: the
+    /// test then skips) when mounting is not permitted.
+    pub fn mount(dir: PathBuf, size: &str) -> Option<Self> {
+        std::fs::create_dir_all(&dir).unwrap();
+        let o = Command::new("mount").args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"]).arg(&dir).output();
+        match o {
+            Ok(o) if o.status.success() => Some(Self(dir)),
+            Ok(o) => {
+                println!("SKIP: cannot mount a tmpfs (needs root): {}", String::from_utf8_lossy(&o.stderr).trim());
+                None
+            }
+            Err(e) => {
+                println!("SKIP: cannot run mount: {e}");
+                None
+            }
+        }
+    }
+}
+
+impl Drop for SmallFs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg("-l").arg(&self.0).status();
+    }
+}

@@ -14,7 +14,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use tests::{TestRun, kill, output_within, python, read_mcap, repo, wait_for_participant, wait_output};
+use tests::{TestRun, kill, output_within, python, read_mcap, repo, wait_for_participant, wait_output, SmallFs};
 
 /// The test bogie, simulated 600 s at 1 ms: always mid-run when a test acts on it.
 const LONG: &str = "[run]\nname = \"long\"\nduration_s = 600.0\nstep_s = 0.001\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"c800\"\n";
@@ -203,35 +203,6 @@ fn a_killed_rerun_keeps_the_earlier_log_and_recover_rebuilds_its_own() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("nothing is readable") && !run.path("j.mcap").exists(), "{}", stderr(&o));
     run.assert_clean();
-}
-
-/// A small filesystem (tmpfs) mounted for a test, unmounted on drop.
-struct SmallFs(PathBuf);
-
-impl SmallFs {
-    /// Mounts a tmpfs of `size` (e.g. "2m") at `dir`; `None` (with the reason printed: the
-    /// test then skips) when mounting is not permitted.
-    fn mount(dir: PathBuf, size: &str) -> Option<Self> {
-        std::fs::create_dir_all(&dir).unwrap();
-        let o = Command::new("mount").args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"]).arg(&dir).output();
-        match o {
-            Ok(o) if o.status.success() => Some(Self(dir)),
-            Ok(o) => {
-                println!("SKIP: cannot mount a tmpfs (needs root): {}", String::from_utf8_lossy(&o.stderr).trim());
-                None
-            }
-            Err(e) => {
-                println!("SKIP: cannot run mount: {e}");
-                None
-            }
-        }
-    }
-}
-
-impl Drop for SmallFs {
-    fn drop(&mut self) {
-        let _ = Command::new("umount").arg("-l").arg(&self.0).status();
-    }
 }
 
 /// Issue 20 item 3: with a 2 MB filesystem for the log, a run computed to the end and then

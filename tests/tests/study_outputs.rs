@@ -14,7 +14,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-use tests::{TestRun, kill, output_within, wait_for_participant, wait_output};
+use tests::{TestRun, kill, output_within, wait_for_participant, wait_output, SmallFs};
 
 /// The test bogie, simulated 600 s at 1 ms: always mid-run when a test acts on it.
 const LONG: &str = "[run]\nname = \"long\"\nduration_s = 600.0\nstep_s = 0.001\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"c800\"\n";
@@ -187,34 +187,6 @@ fn a_second_study_on_the_same_directory_is_refused_while_the_first_runs() {
     let o = wait_output(first, Duration::from_secs(30));
     assert!(stderr(&o).contains("interrupted"), "{}", stderr(&o));
     run.assert_clean();
-}
-
-/// A small filesystem (tmpfs) mounted for a test, unmounted on drop (as in `outputs.rs`).
-struct SmallFs(PathBuf);
-
-impl SmallFs {
-    /// Mounts a tmpfs of `size` at `dir`; `None` (the reason printed: the test then skips) when
-    /// mounting is not permitted.
-    fn mount(dir: PathBuf, size: &str) -> Option<Self> {
-        std::fs::create_dir_all(&dir).unwrap();
-        match Command::new("mount").args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"]).arg(&dir).output() {
-            Ok(o) if o.status.success() => Some(Self(dir)),
-            Ok(o) => {
-                println!("SKIP: cannot mount a tmpfs (needs root): {}", String::from_utf8_lossy(&o.stderr).trim());
-                None
-            }
-            Err(e) => {
-                println!("SKIP: cannot run mount: {e}");
-                None
-            }
-        }
-    }
-}
-
-impl Drop for SmallFs {
-    fn drop(&mut self) {
-        let _ = Command::new("umount").arg("-l").arg(&self.0).status();
-    }
 }
 
 /// A study on a 2 MB filesystem: the first run's log fills it; the study ends at once (exit 1)

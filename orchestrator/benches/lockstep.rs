@@ -3,7 +3,7 @@
 //!
 //! 1. **floor**: a raw iceoryx2 publish/receive round trip between this process and one echo
 //!    child (this bench binary re-executed with `--echo`), over `transport::Link` with the same
-//!    wait strategy and wake events as the real run: the cost of one exchange and nothing else.
+//!    wait strategy and wake segments as the real run: the cost of one exchange and nothing else.
 //! 2. **null**: per-step exchange time with all five participants as processes and (almost) no
 //!    model work: the bench rig and four linear dashpots. p50 / p99 / mean of the step wall time,
 //!    and the same in-process (the cost of the loop without transport).
@@ -232,7 +232,7 @@ fn main() {
     println!("machine: {cpus} cores; {}", std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.to_string())).unwrap_or_default());
     if want("floor") {
         let (p50, p99, mean) = floor(20_000);
-        println!("       floor: raw iceoryx2 round trip (Link send + receive + wake event, 2 processes, default Backoff): p50 {p50:.1} us, p99 {p99:.1} us, mean {mean:.1} us (20000 round trips)");
+        println!("       floor: raw iceoryx2 round trip (Link send + receive + futex wake, 2 processes, default Backoff): p50 {p50:.1} us, p99 {p99:.1} us, mean {mean:.1} us (20000 round trips)");
     }
     if want("null") {
         let null = Scenario::parse(

@@ -433,7 +433,7 @@ fn env_spins(name: &str) -> Option<(u32, Duration)> {
 
 impl Default for Backoff {
     /// The orchestrator's: 200 yield-polls (≈ 20–60 µs on this machine when the other core is
-    /// busy), then park on the wake event (or, without one, sleep from 20 µs doubling to 10 ms).
+    /// busy), then park on the wake segment (or, without one, sleep from 20 µs doubling to 10 ms).
     fn default() -> Self {
         let (n, t) = env_spins("SPINS").unwrap_or((200, Duration::from_secs(1)));
         Self::new(n, Duration::from_micros(20), Duration::from_millis(10)).spin_for(t)

@@ -65,7 +65,7 @@ pub struct Coupled {
     /// Expected parameter digest of the vehicle (checked at hello), if known.
     pub vehicle_digest: Option<u64>,
     pub dampers: Vec<(Position, DamperParticipant, Option<u64>)>,
-    /// Where the orchestrator blocks between polls (its wake event); `None` in-process.
+    /// Where the orchestrator blocks between polls (its wake segment); `None` in-process.
     pub parker: Option<transport::Parker>,
 }
 

@@ -80,7 +80,9 @@ impl TestRun {
     /// processes that are exiting).
     pub fn assert_clean(&self) {
         let t0 = Instant::now();
-        while !self.processes().is_empty() && t0.elapsed() < Duration::from_secs(3) {
+        // Also processes of derived prefixes (a Dask entry's `<prefix>e1_`), whose run ids differ:
+        // a participant whose orchestrator was killed sweeps the files when it exits.
+        while (!self.processes().is_empty() || !processes_mentioning(&self.prefix).is_empty()) && t0.elapsed() < Duration::from_secs(3) {
             std::thread::sleep(Duration::from_millis(20));
         }
         assert!(self.processes().is_empty(), "processes left behind: {:?}", self.processes());

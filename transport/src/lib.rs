@@ -582,6 +582,25 @@ where
     }
 }
 
+/// The sweep of a participant whose orchestrator is gone. Its siblings see the orchestrator gone
+/// at about the same moment, and each one's sweep keeps the run's shared files while another's
+/// node is still there (alive or being dropped): "the last one out" can then be nobody. So it
+/// sweeps again, every 20 ms for at most 2 s, until nothing of the prefix is left; siblings exit
+/// within milliseconds of noticing. While a node of another run is alive under the prefix (a
+/// retry already running), what is left is that run's own sweeps' to remove.
+fn sweep_after_siblings(ipc: &Ipc) {
+    let t0 = Instant::now();
+    let siblings = format!("yawdamp-{}-", ipc.run_id);
+    loop {
+        ipc.sweep();
+        let another_run = ipc.live_nodes_named("") > ipc.live_nodes_named(&siblings);
+        if leftover_files(&ipc.prefix).is_empty() || another_run || t0.elapsed() > Duration::from_secs(2) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
 /// The node type of every yawdamp process.
 pub type IpcNode = Node<ipc::Service>;
 /// A message type the transport carries: shared-memory safe (`ZeroCopySend`) and sealed with a
@@ -612,7 +631,7 @@ where
     // sweeps after its own node is gone, so the last one out finds no node alive and removes
     // the rest (iceoryx2's own cleanup on node drop is off, see `Ipc::new`).
     if matches!(result, Err(TransportError::OrchestratorGone(_) | TransportError::Idle(_))) {
-        ipc.sweep();
+        sweep_after_siblings(&ipc);
     }
     result
 }

@@ -32,6 +32,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 /// What a sweep of one prefix did: every path it removed, every path it kept and why, every
 /// removal that failed.
@@ -87,6 +88,51 @@ pub fn node_pid(id: u128) -> u32 {
 
 fn pid_alive(pid: u32) -> bool {
     pid != 0 && Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// How much later than its node's creation a process may seem to have started and still be the
+/// node's creator: `/proc/<pid>/stat` counts start times in clock ticks (10 ms), the node id in
+/// nanoseconds.
+const START_TIME_SLACK: Duration = Duration::from_millis(100);
+
+/// The creation time of node `id` on `CLOCK_MONOTONIC` (iceoryx2 0.10's `UniqueSystemId`:
+/// seconds in bits 0..32, nanoseconds in bits 32..64).
+pub fn node_created(id: u128) -> Duration {
+    Duration::new(u64::from(id as u32), ((id >> 32) as u32).min(999_999_999))
+}
+
+/// When process `pid` started, on `CLOCK_MONOTONIC`; `None` when it is gone or unreadable.
+/// `/proc/<pid>/stat` gives the start in clock ticks since boot (`CLOCK_BOOTTIME`); the two
+/// clocks differ by the time the machine was suspended, taken as it is now (a suspend after the
+/// process started makes it look older, never younger: the safe side, see [`node_alive`]).
+fn process_started(pid: u32) -> Option<Duration> {
+    use nix::time::{ClockId, clock_gettime};
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Field 22 (starttime); the command name (field 2) may hold spaces and parentheses.
+    let ticks: u64 = stat.rsplit_once(')')?.1.split_whitespace().nth(19)?.parse().ok()?;
+    let hz = nix::unistd::sysconf(nix::unistd::SysconfVar::CLK_TCK).ok().flatten().filter(|&h| h > 0)? as u64;
+    let d = |c: ClockId| clock_gettime(c).ok().map(Duration::from);
+    let suspended = d(ClockId::CLOCK_BOOTTIME)?.saturating_sub(d(ClockId::CLOCK_MONOTONIC)?);
+    let started_boot = Duration::from_secs(ticks / hz) + Duration::from_nanos((ticks % hz) * 1_000_000_000 / hz);
+    Some(started_boot.saturating_sub(suspended))
+}
+
+/// True when the process that created node `id` is still running. The pid alone is not enough:
+/// pids are reused (`pid_max` is 32768 on many machines, and a busy test run wraps it in
+/// minutes), and a node whose creator died while a new process took its pid would be kept, and
+/// with it every file of its prefix (found as a flaky test: a half-created node of an
+/// orchestrator SIGKILLed at start-up kept a whole retried run's files). A process that started
+/// after the node was created cannot have created it.
+pub fn node_alive(id: u128) -> bool {
+    let pid = node_pid(id);
+    if !pid_alive(pid) {
+        return false;
+    }
+    match process_started(pid) {
+        Some(started) => started <= node_created(id) + START_TIME_SLACK,
+        // Alive but its start unreadable (e.g. it exits right now): keep its files.
+        None => pid_alive(pid),
+    }
 }
 
 /// True when this process is in a nested pid namespace (its `NSpid` line has more than one
@@ -203,7 +249,7 @@ pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> S
         return out;
     }
     let nodes: BTreeSet<u128> = files.iter().filter_map(|(_, o)| if let Owner::Node(id) = o { Some(*id) } else { None }).collect();
-    let live: BTreeSet<u128> = nodes.iter().copied().filter(|&id| pid_alive(node_pid(id))).collect();
+    let live: BTreeSet<u128> = nodes.iter().copied().filter(|&id| node_alive(id)).collect();
     for (p, owner) in &files {
         match owner {
             Owner::Node(id) if live.contains(id) => out.kept.push((p.clone(), format!("node of live pid {}", node_pid(*id)))),
@@ -212,7 +258,7 @@ pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> S
         }
     }
     for (id, dir) in &dirs {
-        if !live.contains(id) && !pid_alive(node_pid(*id)) {
+        if !live.contains(id) && !node_alive(*id) {
             remove(dir, &mut out);
         }
     }
@@ -221,8 +267,9 @@ pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> S
     let live_now: BTreeSet<u32> = collect(prefix, &mut vec![])
         .0
         .iter()
-        .filter_map(|(_, o)| if let Owner::Node(id) = o { Some(node_pid(*id)) } else { None })
-        .filter(|&pid| pid_alive(pid))
+        .filter_map(|(_, o)| if let Owner::Node(id) = o { Some(*id) } else { None })
+        .filter(|&id| node_alive(id))
+        .map(node_pid)
         .collect();
     for (p, owner) in &files {
         if *owner == Owner::Prefix {
@@ -266,7 +313,7 @@ pub(crate) fn remove_unfinished_segments(prefix: &str) -> Vec<PathBuf> {
         return vec![];
     }
     let nobody_alive = !nested_pid_namespace()
-        && !collect(prefix, &mut vec![]).0.iter().any(|(_, o)| matches!(o, Owner::Node(id) if pid_alive(node_pid(*id))));
+        && !collect(prefix, &mut vec![]).0.iter().any(|(_, o)| matches!(o, Owner::Node(id) if node_alive(*id)));
     let mut out = Sweep::default();
     for (p, m) in zero {
         let old = m.modified().ok().and_then(|t| t.elapsed().ok()).is_some_and(|a| a >= UNFINISHED_SEGMENT_AGE);
@@ -288,7 +335,7 @@ pub fn remove_empty_dead_node_dirs() -> Vec<PathBuf> {
     for e in std::fs::read_dir(&nodes).into_iter().flatten().flatten() {
         let Ok(id) = e.file_name().to_string_lossy().parse::<u128>() else { continue };
         let p = e.path();
-        if p.is_dir() && !pid_alive(node_pid(id)) && std::fs::read_dir(&p).is_ok_and(|mut rd| rd.next().is_none()) {
+        if p.is_dir() && !node_alive(id) && std::fs::read_dir(&p).is_ok_and(|mut rd| rd.next().is_none()) {
             remove(&p, &mut out);
         }
     }
@@ -381,9 +428,63 @@ mod partial_states {
         std::fs::remove_dir(nodes.join(live.to_string())).unwrap();
     }
 
-    /// A node id as iceoryx2 0.10 makes it, for `pid`.
+    /// A node id as iceoryx2 0.10 makes it, for `pid`, created now.
     fn node_id(pid: u32, counter: u32) -> u128 {
-        (u128::from(counter) << 96) | (u128::from(pid) << 64) | 12345
+        node_id_at(pid, counter, monotonic_now())
+    }
+
+    /// A node id for `pid` created at `created` (on `CLOCK_MONOTONIC`).
+    fn node_id_at(pid: u32, counter: u32, created: Duration) -> u128 {
+        (u128::from(counter) << 96) | (u128::from(pid) << 64) | (u128::from(created.subsec_nanos()) << 32) | u128::from(created.as_secs() as u32)
+    }
+
+    fn monotonic_now() -> Duration {
+        nix::time::clock_gettime(nix::time::ClockId::CLOCK_MONOTONIC).unwrap().into()
+    }
+
+    /// The node id layout read back: iceoryx2's own `UniqueSystemId` of a node made here carries
+    /// this process's pid and a creation time between the two clock readings around it.
+    #[test]
+    fn a_node_id_of_iceoryx2_carries_its_pid_and_monotonic_creation_time() {
+        let ipc = crate::Ipc::new("sweepid", &format!("ydid{}_", std::process::id())).unwrap();
+        let before = monotonic_now();
+        let node = ipc.node("sweep-id").unwrap();
+        let after = monotonic_now();
+        let id = node.id().value();
+        assert_eq!(node_pid(id), std::process::id());
+        let created = node_created(id);
+        assert!(before <= created && created <= after, "{before:?} <= {created:?} <= {after:?}");
+        assert!(node_alive(id));
+        drop(node);
+        ipc.sweep();
+    }
+
+    /// Pid reuse: a node whose id carries the pid of a live process that started after the node
+    /// was created (here: this test process, and a creation time 60 s before it started) belongs
+    /// to a dead process; the same pid with a creation time after this process started is alive.
+    /// Validated against the fact it guards: a process cannot create a node before it exists.
+    #[test]
+    fn a_node_whose_pid_was_reused_by_a_younger_process_is_dead() {
+        let me = std::process::id();
+        let started = process_started(me).expect("this process's start time");
+        assert!(started <= monotonic_now());
+        let reused = node_id_at(me, 7, started.saturating_sub(Duration::from_secs(60)));
+        let mine = node_id_at(me, 8, started + Duration::from_millis(5));
+        assert!(!node_alive(reused), "a node created 60 s before its pid's process started counts as alive");
+        assert!(node_alive(mine));
+        assert!(!node_alive(node_id(dead_pid(), 9)));
+
+        // And the sweep removes such a node's files, and then the prefix-wide ones.
+        let prefix = format!("ydsw{me}r_");
+        let (root, _) = roots();
+        let nodes = root.join("nodes");
+        write(&nodes.join(reused.to_string()).join(format!("{prefix}node.details")), 0o400);
+        let service = root.join("services").join(format!("{prefix}{}.service", "cd".repeat(20)));
+        write(&service, 0o600);
+        let s = sweep(&prefix, || 0);
+        assert!(s.failed.is_empty(), "{:?}", s.failed);
+        assert!(crate::leftover_files(&prefix).is_empty(), "{:?}", crate::leftover_files(&prefix));
+        assert!(!nodes.join(reused.to_string()).exists());
     }
 
     fn dead_pid() -> u32 {

@@ -20,56 +20,9 @@ pub mod participant;
 pub use config::DamperConfig;
 pub use schemas::wire::DamperSignals;
 
-/// The stroke imposed on a damper over one coupling step `[t_n, t_n + dt]`.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct StrokeInput {
-    pub stroke_start_m: f64,
-    pub stroke_end_m: f64,
-    pub velocity_start_m_per_s: f64,
-    pub velocity_end_m_per_s: f64,
-}
-
-impl StrokeInput {
-    /// Stroke and stroke velocity at fraction `s ∈ [0, 1]` of a step of `dt_s`, by cubic
-    /// Hermite interpolation of the end values (exact for a cubic stroke, C¹ across steps).
-    pub fn at(&self, s: f64, dt_s: f64) -> (f64, f64) {
-        let (x0, x1) = (self.stroke_start_m, self.stroke_end_m);
-        let (m0, m1) = (self.velocity_start_m_per_s * dt_s, self.velocity_end_m_per_s * dt_s);
-        let s2 = s * s;
-        let s3 = s2 * s;
-        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-        let h10 = s3 - 2.0 * s2 + s;
-        let h01 = -2.0 * s3 + 3.0 * s2;
-        let h11 = s3 - s2;
-        let x = h00 * x0 + h10 * m0 + h01 * x1 + h11 * m1;
-        let dh00 = 6.0 * s2 - 6.0 * s;
-        let dh10 = 3.0 * s2 - 4.0 * s + 1.0;
-        let dh01 = -6.0 * s2 + 6.0 * s;
-        let dh11 = 3.0 * s2 - 2.0 * s;
-        let v = if dt_s > 0.0 { (dh00 * x0 + dh10 * m0 + dh01 * x1 + dh11 * m1) / dt_s } else { self.velocity_end_m_per_s };
-        (x, v)
-    }
-
-    /// The stroke of a damper command.
-    pub fn from_command(cmd: &schemas::wire::DamperCommand) -> Self {
-        Self {
-            stroke_start_m: cmd.stroke_start_m,
-            stroke_end_m: cmd.stroke_end_m,
-            velocity_start_m_per_s: cmd.velocity_start_m_per_s,
-            velocity_end_m_per_s: cmd.velocity_end_m_per_s,
-        }
-    }
-
-    /// A constant-velocity step from `(x, v)` over `dt_s` (Jacobi extrapolation).
-    pub fn extrapolated(stroke_m: f64, velocity_m_per_s: f64, dt_s: f64) -> Self {
-        Self {
-            stroke_start_m: stroke_m,
-            stroke_end_m: stroke_m + velocity_m_per_s * dt_s,
-            velocity_start_m_per_s: velocity_m_per_s,
-            velocity_end_m_per_s: velocity_m_per_s,
-        }
-    }
-}
+/// The stroke imposed on a damper over one coupling step: the wire type itself (the damper
+/// command's `stroke`), so a command's input reaches the model without a copy.
+pub use schemas::wire::StrokeInput;
 
 /// A yaw-damper model.
 pub trait Damper: Send {

@@ -1,82 +1,42 @@
-//! The damper side of the protocol, without transport: turns a [`DamperCommand`] into a
-//! [`DamperReply`] by calling the model. The `damper-proc` binary runs it behind iceoryx2; the
-//! orchestrator's in-process mode calls the very same function, which is why both modes give
-//! bit-identical results.
+//! The damper side of the protocol, without transport: a damper model behind the one protocol
+//! state machine of every participant ([`schemas::protocol::Handler`]). The `damper-proc`
+//! binary runs it behind iceoryx2; the orchestrator's in-process mode calls the very same
+//! function, which is why both modes give bit-identical results.
 
-use crate::{Damper, DamperConfig, ModelError, StrokeInput};
-use schemas::wire::{DamperCommand, DamperReply, DamperSignals, flags, kind};
+use crate::{Damper, DamperConfig, ModelError};
+use schemas::protocol::{Handler, Model};
+use schemas::wire::{DamperCommand, DamperReply, DamperSignals, flags};
 
-/// A damper model behind the protocol state machine.
-pub struct DamperHandler {
-    model: Box<dyn Damper>,
-    digest: u64,
-    implementation: String,
-    next_step: Option<u64>,
-    /// Test hook: report a non-finite force from this step on (fault-injection tests).
-    pub inject_nan_at_step: Option<u64>,
-}
+/// A damper model as a protocol participant: [`Handler<DamperModel>`].
+pub type DamperHandler = Handler<DamperModel>;
 
-impl std::fmt::Debug for DamperHandler {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "DamperHandler({})", self.implementation)
+/// A [`Damper`] as the protocol's [`Model`]: INITIALIZE at the command's start stroke and
+/// velocity, STEP with the command's stroke, with the interface Jacobian when the command's
+/// [`flags::JACOBIAN`] asks for it.
+pub struct DamperModel(Box<dyn Damper>);
+
+impl Model for DamperModel {
+    type Config = DamperConfig;
+    type Error = ModelError;
+    type Command = DamperCommand;
+    type Reply = DamperReply;
+
+    fn build(config: &DamperConfig) -> Result<Self, ModelError> {
+        Ok(Self(config.build()?))
     }
-}
-
-fn ns_to_s(ns: i64) -> f64 {
-    ns as f64 * 1e-9
-}
-
-impl DamperHandler {
-    pub fn new(config: &DamperConfig) -> Result<Self, ModelError> {
-        let model = config.build()?;
-        let implementation = model.implementation().to_string();
-        Ok(Self { model, digest: config.digest(), implementation, next_step: None, inject_nan_at_step: None })
+    fn digest(config: &DamperConfig) -> u64 {
+        config.digest()
     }
-
-    pub fn implementation(&self) -> &str {
-        &self.implementation
+    fn implementation(&self) -> &str {
+        self.0.implementation()
     }
-
-    fn ok(&self, cmd: &DamperCommand, t_ns: i64, s: DamperSignals) -> DamperReply {
-        DamperReply::ok(cmd.kind, cmd.step, t_ns, self.digest, &self.implementation, s)
+    fn initialize(&mut self, cmd: &DamperCommand) -> DamperSignals {
+        self.0.initialize(cmd.stroke.stroke_start_m, cmd.stroke.velocity_start_m_per_s)
     }
-
-    fn err(&self, cmd: &DamperCommand, msg: &str) -> DamperReply {
-        DamperReply::error(cmd.kind, cmd.step, cmd.t_ns, &self.implementation, msg)
+    fn step(&mut self, cmd: &DamperCommand, dt_s: f64) -> DamperSignals {
+        if cmd.flags & flags::JACOBIAN != 0 { self.0.step_with_jacobian(&cmd.stroke, dt_s) } else { self.0.step(&cmd.stroke, dt_s) }
     }
-
-    /// Handles one command; the flag is true when the participant must stop after replying.
-    pub fn handle(&mut self, cmd: &DamperCommand) -> (DamperReply, bool) {
-        if cmd.schema_version != schemas::SCHEMA_VERSION {
-            let m = format!("schema version {} received, {} spoken here", cmd.schema_version, schemas::SCHEMA_VERSION);
-            return (self.err(cmd, &m), true);
-        }
-        match cmd.kind {
-            kind::HELLO => (self.ok(cmd, cmd.t_ns, DamperSignals::default()), false),
-            kind::INITIALIZE => {
-                let s = self.model.initialize(cmd.stroke_start_m, cmd.velocity_start_m_per_s);
-                self.next_step = Some(cmd.step);
-                (self.ok(cmd, cmd.t_ns, s), false)
-            }
-            kind::STEP => {
-                if self.next_step != Some(cmd.step) {
-                    let m = format!("step {} received, expected {:?}", cmd.step, self.next_step);
-                    return (self.err(cmd, &m), true);
-                }
-                if cmd.dt_ns <= 0 {
-                    return (self.err(cmd, &format!("dt_ns = {} must be > 0", cmd.dt_ns)), true);
-                }
-                let input = StrokeInput::from_command(cmd);
-                let dt_s = ns_to_s(cmd.dt_ns);
-                let mut s = if cmd.flags & flags::JACOBIAN != 0 { self.model.step_with_jacobian(&input, dt_s) } else { self.model.step(&input, dt_s) };
-                if self.inject_nan_at_step.is_some_and(|n| cmd.step >= n) {
-                    s.force_n = f64::NAN;
-                }
-                self.next_step = Some(cmd.step + 1);
-                (self.ok(cmd, cmd.t_ns + cmd.dt_ns, s), false)
-            }
-            kind::STOP => (self.ok(cmd, cmd.t_ns, DamperSignals::default()), true),
-            other => (self.err(cmd, &format!("unknown command kind {other}")), true),
-        }
+    fn poison(s: &mut DamperSignals) {
+        s.force_n = f64::NAN;
     }
 }

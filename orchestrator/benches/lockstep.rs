@@ -78,8 +78,8 @@ fn echo_main(run_id: &str, prefix: &str, name: &str, work: &str) {
     let link = Link::<DamperReply, DamperCommand>::open(&node, &ipc, name, Direction::Reply).expect("link");
     let mut fsd = (work == "fsd").then(|| damper_proc::participant::DamperHandler::new(&damper_proc::DamperConfig::from_name("fsd").unwrap()).expect("fsd"));
     transport::serve(&link, &ServeOptions::default(), |c| match fsd.as_mut() {
-        Some(h) if c.kind != kind::STOP => h.handle(c),
-        _ => (DamperReply::ok(c.kind, c.step, c.t_ns, 0, name, DamperSignals::default()), c.kind == kind::STOP),
+        Some(h) if c.header.kind != kind::STOP => h.handle(c),
+        _ => (DamperReply::ok(c.header.kind, c.header.step, c.header.t_ns, 0, name, DamperSignals::default()), c.header.kind == kind::STOP),
     })
     .expect("serve");
 }
@@ -125,7 +125,7 @@ fn scaling(n: usize, work: &str, steps: usize) -> (f64, f64, f64) {
         for l in &links {
             let mut c = DamperCommand::new(k, step, step as i64 * dt_ns, dt_ns);
             let x = 0.005 * (step as f64 * 1e-4 * std::f64::consts::TAU).sin();
-            (c.stroke_start_m, c.stroke_end_m) = (x, x);
+            (c.stroke.stroke_start_m, c.stroke.stroke_end_m) = (x, x);
             l.send(c).expect("send");
         }
         let mut got = vec![false; links.len()];
@@ -134,7 +134,7 @@ fn scaling(n: usize, work: &str, steps: usize) -> (f64, f64, f64) {
             let mut any = false;
             for (l, g) in links.iter().zip(got.iter_mut()) {
                 if !*g && let Some(r) = l.try_recv().expect("recv") {
-                    assert_eq!(r.step, step);
+                    assert_eq!(r.header.step, step);
                     *g = true;
                     any = true;
                 }
@@ -188,7 +188,7 @@ fn floor(n: usize) -> (f64, f64, f64) {
         loop {
             if let Some(r) = link.try_recv().expect("recv") {
                 parker.disarm();
-                assert_eq!(r.step, step);
+                assert_eq!(r.header.step, step);
                 return t.elapsed().as_nanos() as u64;
             }
             b.snooze_on(Some(&parker));

@@ -20,14 +20,14 @@ fn main() {
         let t0 = Instant::now();
         let mut ok = 0u64;
         for n in 0..steps {
-            vc.damper_force_start_n[0] = n as f64;
+            vc.forces.damper_force_start_n[0] = n as f64;
             black_box(&mut vc).seal(n);
             ok += u64::from(black_box(&vc).intact());
             vr.signals.distance_m = n as f64;
             black_box(&mut vr).seal(n);
             ok += u64::from(black_box(&vr).intact());
             for k in 0..4 {
-                dc.stroke_start_m = (n + k) as f64;
+                dc.stroke.stroke_start_m = (n + k) as f64;
                 black_box(&mut dc).seal(n);
                 ok += u64::from(black_box(&dc).intact());
                 dr.signals.force_n = (n + k) as f64;

@@ -8,6 +8,7 @@
 //!   dissipative damper has `force_n * stroke_velocity > 0`;
 //! * vehicle lateral `y` is positive to the left looking in the running direction, `z` up.
 
+pub mod protocol;
 pub mod validate;
 pub mod wire;
 

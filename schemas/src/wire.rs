@@ -68,11 +68,11 @@ pub fn get_str<const N: usize>(src: &[u8; N]) -> String {
     String::from_utf8_lossy(&src[..end]).into_owned()
 }
 
-/// Orchestrator → damper.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, Immutable)]
+/// The first 32 bytes of every command: what to do, for which step, over which time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, IntoBytes, Immutable)]
 #[repr(C)]
-#[type_name("yawdamp::DamperCommand")]
-pub struct DamperCommand {
+pub struct CommandHeader {
+    /// One of [`kind`].
     pub kind: u32,
     pub schema_version: u32,
     /// Step index n (0-based); for HELLO/INITIALIZE/STOP the index of the next step.
@@ -81,19 +81,102 @@ pub struct DamperCommand {
     pub t_ns: i64,
     /// Step length, ns.
     pub dt_ns: i64,
+}
+
+impl CommandHeader {
+    /// A header of `kind` for `step` at `t_ns` over `dt_ns`, in this schema version.
+    pub fn new(kind: u32, step: u64, t_ns: i64, dt_ns: i64) -> Self {
+        Self { kind, schema_version: crate::SCHEMA_VERSION, step, t_ns, dt_ns }
+    }
+}
+
+/// The first 104 bytes of every reply: which command it answers, how it went, who answered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, IntoBytes, Immutable)]
+#[repr(C)]
+pub struct ReplyHeader {
+    /// The kind of the command answered ([`kind`]).
+    pub kind: u32,
+    /// One of [`status`].
+    pub status: u32,
+    /// The step index of the command answered.
+    pub step: u64,
+    /// Simulation time of the outputs (end of the step for STEP), ns.
+    pub t_ns: i64,
+    pub schema_version: u32,
+    pub _reserved: u32,
+    /// Digest of the parameters the participant runs with (FNV-1a 64 of its JSON config).
+    pub param_digest: u64,
+    /// Implementation name, NUL-padded UTF-8.
+    pub implementation: [u8; NAME_LEN],
+}
+
+/// The last 16 bytes of every message, set by the sender's transport ([`Sealed::seal`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, IntoBytes, Immutable)]
+#[repr(C)]
+pub struct Seal {
+    /// Per-link message counter (0, 1, … in each direction).
+    pub seq: u64,
+    /// [`checksum`] of every byte of the message before this field.
+    pub checksum: u64,
+}
+
+/// The stroke imposed on a damper over one coupling step `[t_n, t_n + dt]`: the damper
+/// command's input, and the very value a damper model is stepped with (`damper_proc::Damper`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, IntoBytes, Immutable)]
+#[repr(C)]
+pub struct StrokeInput {
     /// Stroke at t_n and at t_n + dt (Jacobi: extrapolated by the orchestrator), m.
     pub stroke_start_m: f64,
     pub stroke_end_m: f64,
     /// Stroke velocity at t_n and at t_n + dt, m/s.
     pub velocity_start_m_per_s: f64,
     pub velocity_end_m_per_s: f64,
+}
+
+impl StrokeInput {
+    /// Stroke and stroke velocity at fraction `s ∈ [0, 1]` of a step of `dt_s`, by cubic
+    /// Hermite interpolation of the end values (exact for a cubic stroke, C¹ across steps).
+    pub fn at(&self, s: f64, dt_s: f64) -> (f64, f64) {
+        let (x0, x1) = (self.stroke_start_m, self.stroke_end_m);
+        let (m0, m1) = (self.velocity_start_m_per_s * dt_s, self.velocity_end_m_per_s * dt_s);
+        let s2 = s * s;
+        let s3 = s2 * s;
+        let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+        let h10 = s3 - 2.0 * s2 + s;
+        let h01 = -2.0 * s3 + 3.0 * s2;
+        let h11 = s3 - s2;
+        let x = h00 * x0 + h10 * m0 + h01 * x1 + h11 * m1;
+        let dh00 = 6.0 * s2 - 6.0 * s;
+        let dh10 = 3.0 * s2 - 4.0 * s + 1.0;
+        let dh01 = -6.0 * s2 + 6.0 * s;
+        let dh11 = 3.0 * s2 - 2.0 * s;
+        let v = if dt_s > 0.0 { (dh00 * x0 + dh10 * m0 + dh01 * x1 + dh11 * m1) / dt_s } else { self.velocity_end_m_per_s };
+        (x, v)
+    }
+
+    /// A constant-velocity step from `(x, v)` over `dt_s` (Jacobi extrapolation).
+    pub fn extrapolated(stroke_m: f64, velocity_m_per_s: f64, dt_s: f64) -> Self {
+        Self {
+            stroke_start_m: stroke_m,
+            stroke_end_m: stroke_m + velocity_m_per_s * dt_s,
+            velocity_start_m_per_s: velocity_m_per_s,
+            velocity_end_m_per_s: velocity_m_per_s,
+        }
+    }
+}
+
+/// Orchestrator → damper.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, Immutable)]
+#[repr(C)]
+#[type_name("yawdamp::DamperCommand")]
+pub struct DamperCommand {
+    pub header: CommandHeader,
+    /// The stroke over the step (STEP; INITIALIZE uses the start values).
+    pub stroke: StrokeInput,
     /// Bit set of [`flags`]: what the orchestrator asks for besides the force (STEP only).
     pub flags: u32,
     pub _reserved: u32,
-    /// Per-link message counter (0, 1, … in each direction), set by the sender's transport.
-    pub seq: u64,
-    /// [`checksum`] of every byte before this field, set by the sender's transport.
-    pub checksum: u64,
+    pub seal: Seal,
 }
 
 /// Bits of [`DamperCommand::flags`].
@@ -140,24 +223,58 @@ pub struct DamperSignals {
 #[repr(C)]
 #[type_name("yawdamp::DamperReply")]
 pub struct DamperReply {
-    pub kind: u32,
-    pub status: u32,
-    pub step: u64,
-    /// Simulation time of the outputs (end of the step), ns.
-    pub t_ns: i64,
-    pub schema_version: u32,
-    pub _reserved: u32,
-    /// Digest of the parameters the participant runs with (FNV-1a 64 of its JSON config).
-    pub param_digest: u64,
-    /// Implementation name, NUL-padded UTF-8.
-    pub implementation: [u8; NAME_LEN],
+    pub header: ReplyHeader,
     pub signals: DamperSignals,
-    /// Error text when `status == ERROR`, NUL-padded UTF-8.
+    /// Error text when `header.status == ERROR`, NUL-padded UTF-8.
     pub message: [u8; MESSAGE_LEN],
-    /// Per-link message counter (0, 1, … in each direction), set by the sender's transport.
-    pub seq: u64,
-    /// [`checksum`] of every byte before this field, set by the sender's transport.
-    pub checksum: u64,
+    pub seal: Seal,
+}
+
+/// The four damper forces over one coupling step (index = [`crate::Position`]), N, tension
+/// positive: a line in time between start and end, plus, for interface-Jacobian coupling, a
+/// linear correction from the vehicle's own damper stroke and velocity ([`ForceInput::applied`]).
+/// The vehicle command's input, and the very value a vehicle model is stepped with.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, IntoBytes, Immutable)]
+#[repr(C)]
+pub struct ForceInput {
+    /// Damper forces at t_n and t_n + dt, N. Jacobi and vehicle-first Gauss-Seidel pass F_n in
+    /// both.
+    pub damper_force_start_n: [f64; 4],
+    pub damper_force_end_n: [f64; 4],
+    /// Interface-Jacobian coupling: the force the vehicle applies at damper `i` over the step is
+    /// `F_i(t) + K_i (s_i(t) − s_ref_i) + C_i (v_i(t) − v_ref_i)` with `F_i(t)` the line between
+    /// the two force fields above, `s_i, v_i` the vehicle's own damper stroke and velocity, K
+    /// (N/m) and C (N·s/m) the damper's reported derivatives and `s_ref, v_ref` (m, m/s) the
+    /// stroke and velocity the damper was driven to when it computed F. All zero for Jacobi and
+    /// Gauss-Seidel (force held).
+    pub damper_stiffness_n_per_m: [f64; 4],
+    pub damper_damping_ns_per_m: [f64; 4],
+    pub damper_stroke_ref_m: [f64; 4],
+    pub damper_velocity_ref_m_per_s: [f64; 4],
+}
+
+impl ForceInput {
+    /// Forces at fraction `s ∈ [0, 1]` of the step, before the Jacobian correction.
+    pub fn at(&self, s: f64) -> [f64; 4] {
+        core::array::from_fn(|i| self.damper_force_start_n[i] + s * (self.damper_force_end_n[i] - self.damper_force_start_n[i]))
+    }
+
+    /// The force to apply at damper `i` at fraction `s` of the step when the vehicle's own damper
+    /// stroke and velocity there are `stroke_m`, `velocity_m_per_s`:
+    /// `F_i(s) + K_i (stroke − s_ref_i) + C_i (velocity − v_ref_i)` (the correction is 0 for
+    /// Jacobi and Gauss-Seidel, whose K and C are 0).
+    #[inline]
+    pub fn applied(&self, i: usize, s: f64, stroke_m: f64, velocity_m_per_s: f64) -> f64 {
+        self.damper_force_start_n[i]
+            + s * (self.damper_force_end_n[i] - self.damper_force_start_n[i])
+            + self.damper_stiffness_n_per_m[i] * (stroke_m - self.damper_stroke_ref_m[i])
+            + self.damper_damping_ns_per_m[i] * (velocity_m_per_s - self.damper_velocity_ref_m_per_s[i])
+    }
+
+    /// Forces held constant over the step.
+    pub fn held(f: [f64; 4]) -> Self {
+        Self { damper_force_start_n: f, damper_force_end_n: f, ..Self::default() }
+    }
 }
 
 /// Orchestrator → vehicle.
@@ -165,28 +282,10 @@ pub struct DamperReply {
 #[repr(C)]
 #[type_name("yawdamp::VehicleCommand")]
 pub struct VehicleCommand {
-    pub kind: u32,
-    pub schema_version: u32,
-    pub step: u64,
-    pub t_ns: i64,
-    pub dt_ns: i64,
-    /// Damper forces at t_n and t_n + dt (index = position), N, positive in tension. Jacobi and
-    /// vehicle-first Gauss-Seidel pass F_n in both.
-    pub damper_force_start_n: [f64; 4],
-    pub damper_force_end_n: [f64; 4],
-    /// Interface-Jacobian coupling: the force the vehicle applies at damper `i` over the step is
-    /// `F_i(t) + K_i (s_i(t) − s_ref_i) + C_i (v_i(t) − v_ref_i)` with `F_i(t)` the line between
-    /// the two force fields above, `s_i, v_i` the vehicle's own damper stroke and velocity, K and
-    /// C the damper's reported derivatives and `s_ref, v_ref` the stroke and velocity the damper
-    /// was driven to when it computed F. All zero for Jacobi and Gauss-Seidel (force held).
-    pub damper_stiffness_n_per_m: [f64; 4],
-    pub damper_damping_ns_per_m: [f64; 4],
-    pub damper_stroke_ref_m: [f64; 4],
-    pub damper_velocity_ref_m_per_s: [f64; 4],
-    /// Per-link message counter (0, 1, … in each direction), set by the sender's transport.
-    pub seq: u64,
-    /// [`checksum`] of every byte before this field, set by the sender's transport.
-    pub checksum: u64,
+    pub header: CommandHeader,
+    /// The damper forces over the step (STEP).
+    pub forces: ForceInput,
+    pub seal: Seal,
 }
 
 /// Outputs of a vehicle (or bench rig) at the end of a step.
@@ -228,96 +327,117 @@ pub struct VehicleSignals {
 #[repr(C)]
 #[type_name("yawdamp::VehicleReply")]
 pub struct VehicleReply {
-    pub kind: u32,
-    pub status: u32,
-    pub step: u64,
-    pub t_ns: i64,
-    pub schema_version: u32,
-    pub _reserved: u32,
-    pub param_digest: u64,
-    pub implementation: [u8; NAME_LEN],
+    pub header: ReplyHeader,
     pub signals: VehicleSignals,
+    /// Error text when `header.status == ERROR`, NUL-padded UTF-8.
     pub message: [u8; MESSAGE_LEN],
-    /// Per-link message counter (0, 1, … in each direction), set by the sender's transport.
-    pub seq: u64,
-    /// [`checksum`] of every byte before this field, set by the sender's transport.
-    pub checksum: u64,
+    pub seal: Seal,
 }
 
-macro_rules! impl_reply_ctor {
-    ($t:ty, $sig:ty) => {
-        impl $t {
-            /// A reply of `kind` for `step` carrying `signals`, with status OK.
-            pub fn ok(kind: u32, step: u64, t_ns: i64, digest: u64, implementation: &str, signals: $sig) -> Self {
-                let mut r = Self {
-                    kind,
-                    status: status::OK,
-                    step,
-                    t_ns,
-                    schema_version: crate::SCHEMA_VERSION,
-                    _reserved: 0,
-                    param_digest: digest,
-                    implementation: [0; NAME_LEN],
-                    signals,
-                    message: [0; MESSAGE_LEN],
-                    seq: 0,
-                    checksum: 0,
-                };
-                put_str(&mut r.implementation, implementation);
-                r
-            }
+/// A command message: its header (the protocol state machine reads nothing else,
+/// [`crate::protocol::Handler`]).
+pub trait Command {
+    fn header(&self) -> &CommandHeader;
+}
 
-            /// An error reply naming what went wrong.
-            pub fn error(kind: u32, step: u64, t_ns: i64, implementation: &str, message: &str) -> Self {
-                let mut r = Self::ok(kind, step, t_ns, 0, implementation, <$sig>::default());
-                r.status = status::ERROR;
-                put_str(&mut r.message, message);
-                r
+/// A reply message: a [`ReplyHeader`], the participant's signals, an error text, a seal.
+pub trait Reply: Sized {
+    /// What the participant reports at the end of a step.
+    type Signals: Default;
+    /// A reply with this header and these signals, no error text, unsealed.
+    fn new(header: ReplyHeader, signals: Self::Signals) -> Self;
+    fn header(&self) -> &ReplyHeader;
+    fn header_mut(&mut self) -> &mut ReplyHeader;
+    fn message(&self) -> &[u8; MESSAGE_LEN];
+    fn message_mut(&mut self) -> &mut [u8; MESSAGE_LEN];
+
+    /// A reply of `kind` for `step` carrying `signals`, with status OK.
+    fn ok(kind: u32, step: u64, t_ns: i64, digest: u64, implementation: &str, signals: Self::Signals) -> Self {
+        let mut h = ReplyHeader {
+            kind,
+            status: status::OK,
+            step,
+            t_ns,
+            schema_version: crate::SCHEMA_VERSION,
+            _reserved: 0,
+            param_digest: digest,
+            implementation: [0; NAME_LEN],
+        };
+        put_str(&mut h.implementation, implementation);
+        Self::new(h, signals)
+    }
+
+    /// An error reply naming what went wrong.
+    fn error(kind: u32, step: u64, t_ns: i64, implementation: &str, message: &str) -> Self {
+        let mut r = Self::ok(kind, step, t_ns, 0, implementation, Self::Signals::default());
+        r.header_mut().status = status::ERROR;
+        put_str(r.message_mut(), message);
+        r
+    }
+}
+
+macro_rules! impl_messages {
+    (commands: $($c:ty),*; replies: $($r:ty => $sig:ty),*) => {
+        $(impl Command for $c {
+            fn header(&self) -> &CommandHeader {
+                &self.header
+            }
+        })*
+        $(impl Reply for $r {
+            type Signals = $sig;
+            fn new(header: ReplyHeader, signals: $sig) -> Self {
+                Self { header, signals, message: [0; MESSAGE_LEN], seal: Seal::default() }
+            }
+            fn header(&self) -> &ReplyHeader {
+                &self.header
+            }
+            fn header_mut(&mut self) -> &mut ReplyHeader {
+                &mut self.header
+            }
+            fn message(&self) -> &[u8; MESSAGE_LEN] {
+                &self.message
+            }
+            fn message_mut(&mut self) -> &mut [u8; MESSAGE_LEN] {
+                &mut self.message
             }
         }
+
+        impl $r {
+            /// [`Reply::ok`], callable without the trait in scope.
+            pub fn ok(kind: u32, step: u64, t_ns: i64, digest: u64, implementation: &str, signals: $sig) -> Self {
+                <Self as Reply>::ok(kind, step, t_ns, digest, implementation, signals)
+            }
+            /// [`Reply::error`], callable without the trait in scope.
+            pub fn error(kind: u32, step: u64, t_ns: i64, implementation: &str, message: &str) -> Self {
+                <Self as Reply>::error(kind, step, t_ns, implementation, message)
+            }
+        })*
+        $(impl Sealed for $c {
+            fn seal(&mut self, seq: u64) { seal_message(self, seq) }
+            fn seq(&self) -> u64 { self.seal.seq }
+            fn intact(&self) -> bool { intact_message(self) }
+            fn step_index(&self) -> u64 { self.header.step }
+        })*
+        $(impl Sealed for $r {
+            fn seal(&mut self, seq: u64) { seal_message(self, seq) }
+            fn seq(&self) -> u64 { self.seal.seq }
+            fn intact(&self) -> bool { intact_message(self) }
+            fn step_index(&self) -> u64 { self.header.step }
+        })*
     };
 }
 
-impl_reply_ctor!(DamperReply, DamperSignals);
-impl_reply_ctor!(VehicleReply, VehicleSignals);
+impl_messages!(commands: DamperCommand, VehicleCommand; replies: DamperReply => DamperSignals, VehicleReply => VehicleSignals);
 
 impl DamperCommand {
     pub fn new(kind: u32, step: u64, t_ns: i64, dt_ns: i64) -> Self {
-        Self {
-            kind,
-            schema_version: crate::SCHEMA_VERSION,
-            step,
-            t_ns,
-            dt_ns,
-            stroke_start_m: 0.0,
-            stroke_end_m: 0.0,
-            velocity_start_m_per_s: 0.0,
-            velocity_end_m_per_s: 0.0,
-            flags: 0,
-            _reserved: 0,
-            seq: 0,
-            checksum: 0,
-        }
+        Self { header: CommandHeader::new(kind, step, t_ns, dt_ns), stroke: StrokeInput::default(), flags: 0, _reserved: 0, seal: Seal::default() }
     }
 }
 
 impl VehicleCommand {
     pub fn new(kind: u32, step: u64, t_ns: i64, dt_ns: i64) -> Self {
-        Self {
-            kind,
-            schema_version: crate::SCHEMA_VERSION,
-            step,
-            t_ns,
-            dt_ns,
-            damper_force_start_n: [0.0; 4],
-            damper_force_end_n: [0.0; 4],
-            damper_stiffness_n_per_m: [0.0; 4],
-            damper_damping_ns_per_m: [0.0; 4],
-            damper_stroke_ref_m: [0.0; 4],
-            damper_velocity_ref_m_per_s: [0.0; 4],
-            seq: 0,
-            checksum: 0,
-        }
+        Self { header: CommandHeader::new(kind, step, t_ns, dt_ns), forces: ForceInput::default(), seal: Seal::default() }
     }
 }
 
@@ -359,29 +479,34 @@ pub trait Sealed {
     fn step_index(&self) -> u64;
 }
 
-macro_rules! impl_sealed {
+/// Every message ends in its [`Seal`]: the checksum is the last 8 bytes, the sequence number the 8
+/// before.
+trait SealAccess: IntoBytes + Immutable {
+    fn seal_mut(&mut self) -> &mut Seal;
+    fn seal_ref(&self) -> &Seal;
+}
+
+macro_rules! impl_seal_access {
     ($($t:ty),*) => {$(
-        impl Sealed for $t {
-            fn seal(&mut self, seq: u64) {
-                self.seq = seq;
-                let b = self.as_bytes();
-                self.checksum = checksum(&b[..b.len() - 8]);
-            }
-            fn seq(&self) -> u64 {
-                self.seq
-            }
-            fn intact(&self) -> bool {
-                let b = self.as_bytes();
-                checksum(&b[..b.len() - 8]) == self.checksum
-            }
-            fn step_index(&self) -> u64 {
-                self.step
-            }
+        impl SealAccess for $t {
+            fn seal_mut(&mut self) -> &mut Seal { &mut self.seal }
+            fn seal_ref(&self) -> &Seal { &self.seal }
         }
     )*};
 }
+impl_seal_access!(DamperCommand, DamperReply, VehicleCommand, VehicleReply);
 
-impl_sealed!(DamperCommand, DamperReply, VehicleCommand, VehicleReply);
+fn seal_message<M: SealAccess>(m: &mut M, seq: u64) {
+    m.seal_mut().seq = seq;
+    let b = m.as_bytes();
+    let sum = checksum(&b[..b.len() - 8]);
+    m.seal_mut().checksum = sum;
+}
+
+fn intact_message<M: SealAccess>(m: &M) -> bool {
+    let b = m.as_bytes();
+    checksum(&b[..b.len() - 8]) == m.seal_ref().checksum
+}
 
 #[cfg(test)]
 mod tests {
@@ -392,10 +517,11 @@ mod tests {
     #[test]
     fn wire_layouts_are_the_documented_ones() {
         assert_eq!(size_of::<DamperCommand>(), 88);
-        assert_eq!(offset_of!(DamperCommand, stroke_start_m), 32);
+        assert_eq!(offset_of!(DamperCommand, stroke.stroke_start_m), 32);
         assert_eq!(offset_of!(DamperCommand, flags), 64);
         assert_eq!(size_of::<DamperSignals>(), 96);
-        assert_eq!(offset_of!(DamperReply, implementation), 40);
+        assert_eq!(offset_of!(DamperReply, header.implementation), 40);
+        assert_eq!((size_of::<CommandHeader>(), size_of::<ReplyHeader>(), size_of::<Seal>()), (32, 104, 16));
         assert_eq!(offset_of!(DamperReply, signals), 104);
         assert_eq!(size_of::<DamperReply>(), 104 + 96 + MESSAGE_LEN + 16);
         assert_eq!(size_of::<VehicleCommand>(), 32 + 6 * 32 + 16);
@@ -404,10 +530,14 @@ mod tests {
 
     /// `(field, offset, size, Rust type)` of every field in declaration order; the closure makes
     /// the compiler check that each listed type is the field's type.
+    /// `(field, offset, size, Rust type)` of every field in declaration order (a nested field
+    /// `header.kind` is listed by its own name, `kind`: the documented layout is flat); the
+    /// closure makes the compiler check that each listed type is the field's type.
     macro_rules! fields {
-        ($t:ty { $($f:ident : $ft:ty),* $(,)? }) => {{
-            let _type_check = |v: &$t| { $( let _: &$ft = &v.$f; )* };
-            vec![$( (stringify!($f), offset_of!($t, $f), size_of::<$ft>(), stringify!($ft).to_string()) ),*]
+        ($t:ty { $($($f:ident).+ : $ft:ty),* $(,)? }) => {{
+            let _type_check = |v: &$t| { $( let _: &$ft = &v.$($f).+; )* };
+            let last = |p: &'static str| p.rsplit('.').next().unwrap().trim();
+            vec![$( (last(stringify!($($f).+)), offset_of!($t, $($f).+), size_of::<$ft>(), stringify!($ft).to_string()) ),*]
         }};
     }
 
@@ -477,9 +607,9 @@ mod tests {
     fn protocol_md_tables_are_the_wire_layouts() {
         let doc = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/protocol.md"));
         check_doc::<DamperCommand>(doc, fields!(DamperCommand {
-            kind: u32, schema_version: u32, step: u64, t_ns: i64, dt_ns: i64,
-            stroke_start_m: f64, stroke_end_m: f64, velocity_start_m_per_s: f64, velocity_end_m_per_s: f64,
-            flags: u32, _reserved: u32, seq: u64, checksum: u64,
+            header.kind: u32, header.schema_version: u32, header.step: u64, header.t_ns: i64, header.dt_ns: i64,
+            stroke.stroke_start_m: f64, stroke.stroke_end_m: f64, stroke.velocity_start_m_per_s: f64,
+            stroke.velocity_end_m_per_s: f64, flags: u32, _reserved: u32, seal.seq: u64, seal.checksum: u64,
         }));
         check_doc::<DamperSignals>(doc, fields!(DamperSignals {
             force_n: f64, pressure_rebound_pa: f64, pressure_compression_pa: f64, pressure_reservoir_pa: f64,
@@ -488,14 +618,16 @@ mod tests {
             dforce_dvelocity_ns_per_m: f64, oil_temperature_c: f64,
         }));
         check_doc::<DamperReply>(doc, fields!(DamperReply {
-            kind: u32, status: u32, step: u64, t_ns: i64, schema_version: u32, _reserved: u32, param_digest: u64,
-            implementation: [u8; 64], signals: DamperSignals, message: [u8; 192], seq: u64, checksum: u64,
+            header.kind: u32, header.status: u32, header.step: u64, header.t_ns: i64, header.schema_version: u32,
+            header._reserved: u32, header.param_digest: u64, header.implementation: [u8; 64],
+            signals: DamperSignals, message: [u8; 192], seal.seq: u64, seal.checksum: u64,
         }));
         check_doc::<VehicleCommand>(doc, fields!(VehicleCommand {
-            kind: u32, schema_version: u32, step: u64, t_ns: i64, dt_ns: i64,
-            damper_force_start_n: [f64; 4], damper_force_end_n: [f64; 4],
-            damper_stiffness_n_per_m: [f64; 4], damper_damping_ns_per_m: [f64; 4],
-            damper_stroke_ref_m: [f64; 4], damper_velocity_ref_m_per_s: [f64; 4], seq: u64, checksum: u64,
+            header.kind: u32, header.schema_version: u32, header.step: u64, header.t_ns: i64, header.dt_ns: i64,
+            forces.damper_force_start_n: [f64; 4], forces.damper_force_end_n: [f64; 4],
+            forces.damper_stiffness_n_per_m: [f64; 4], forces.damper_damping_ns_per_m: [f64; 4],
+            forces.damper_stroke_ref_m: [f64; 4], forces.damper_velocity_ref_m_per_s: [f64; 4],
+            seal.seq: u64, seal.checksum: u64,
         }));
         check_doc::<VehicleSignals>(doc, fields!(VehicleSignals {
             damper_stroke_m: [f64; 4], damper_velocity_m_per_s: [f64; 4], distance_m: f64, speed_m_per_s: f64,
@@ -506,8 +638,9 @@ mod tests {
             wheel_lateral_force_n: [f64; 8],
         }));
         check_doc::<VehicleReply>(doc, fields!(VehicleReply {
-            kind: u32, status: u32, step: u64, t_ns: i64, schema_version: u32, _reserved: u32, param_digest: u64,
-            implementation: [u8; 64], signals: VehicleSignals, message: [u8; 192], seq: u64, checksum: u64,
+            header.kind: u32, header.status: u32, header.step: u64, header.t_ns: i64, header.schema_version: u32,
+            header._reserved: u32, header.param_digest: u64, header.implementation: [u8; 64],
+            signals: VehicleSignals, message: [u8; 192], seal.seq: u64, seal.checksum: u64,
         }));
         assert!(doc.contains(&format!("`schemas::SCHEMA_VERSION` is **{}**", crate::SCHEMA_VERSION)), "docs/protocol.md states another schema version");
         for (k, v) in [("HELLO", kind::HELLO), ("INITIALIZE", kind::INITIALIZE), ("STEP", kind::STEP), ("STOP", kind::STOP)] {

@@ -161,21 +161,22 @@ fn python_ctypes_layouts_match_the_rust_wire_types() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let l: serde_json::Value = serde_json::from_slice(&o.stdout).expect("layout JSON");
     macro_rules! check {
-        ($t:ty, $name:literal, [$($f:ident),* $(,)?]) => {{
+        // A nested Rust field (`header.kind`) is the flat field `kind` of the C layout.
+        ($t:ty, $name:literal, [$($($f:ident).+),* $(,)?]) => {{
             let e = &l[$name];
             assert_eq!(e["size"], size_of::<$t>(), "{} size", $name);
             assert_eq!(e["align"], align_of::<$t>(), "{} alignment", $name);
             let fields = e["fields"].as_object().expect("fields");
-            let rust: Vec<(&str, usize)> = vec![$((stringify!($f), offset_of!($t, $f))),*];
+            let rust: Vec<(&str, usize)> = vec![$((stringify!($($f).+).rsplit('.').next().unwrap().trim(), offset_of!($t, $($f).+))),*];
             assert_eq!(fields.len(), rust.len(), "{} field count", $name);
             for (f, off) in rust {
                 assert_eq!(fields[f], off, "{}.{} offset", $name, f);
             }
         }};
     }
-    check!(DamperCommand, "yawdamp::DamperCommand", [kind, schema_version, step, t_ns, dt_ns, stroke_start_m, stroke_end_m, velocity_start_m_per_s, velocity_end_m_per_s, flags, _reserved, seq, checksum]);
+    check!(DamperCommand, "yawdamp::DamperCommand", [header.kind, header.schema_version, header.step, header.t_ns, header.dt_ns, stroke.stroke_start_m, stroke.stroke_end_m, stroke.velocity_start_m_per_s, stroke.velocity_end_m_per_s, flags, _reserved, seal.seq, seal.checksum]);
     check!(DamperSignals, "yawdamp::DamperSignals", [force_n, pressure_rebound_pa, pressure_compression_pa, pressure_reservoir_pa, aux_travel_rebound_m, aux_travel_compression_m, fsd_flow_rebound_m3_per_s, fsd_flow_compression_m3_per_s, piston_stroke_m, dforce_dstroke_n_per_m, dforce_dvelocity_ns_per_m, oil_temperature_c]);
-    check!(DamperReply, "yawdamp::DamperReply", [kind, status, step, t_ns, schema_version, _reserved, param_digest, implementation, signals, message, seq, checksum]);
+    check!(DamperReply, "yawdamp::DamperReply", [header.kind, header.status, header.step, header.t_ns, header.schema_version, header._reserved, header.param_digest, header.implementation, signals, message, seal.seq, seal.checksum]);
 }
 
 /// One failing external damper: the run ends with exit status 1, a message naming the position

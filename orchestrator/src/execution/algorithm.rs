@@ -22,7 +22,7 @@
 //!   at 1 ms).
 
 use schemas::Algorithm;
-use schemas::wire::{DamperCommand, DamperSignals, VehicleCommand, VehicleSignals, flags, kind};
+use schemas::wire::{DamperCommand, DamperSignals, StrokeInput, VehicleCommand, VehicleSignals, flags, kind};
 
 /// The order in which the participants of a step run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -82,16 +82,17 @@ impl Interface {
 /// The vehicle's command for step n.
 pub(crate) fn vehicle_command(a: Algorithm, at: &Interface, n: u64, t_ns: i64, dt_ns: i64) -> VehicleCommand {
     let mut c = VehicleCommand::new(kind::STEP, n, t_ns, dt_ns);
-    c.damper_force_start_n = at.forces();
-    c.damper_force_end_n = c.damper_force_start_n;
+    let f = &mut c.forces;
+    f.damper_force_start_n = at.forces();
+    f.damper_force_end_n = f.damper_force_start_n;
     if a == Algorithm::InterfaceJacobian {
         let h = dt_ns as f64 * 1e-9;
         for (i, d) in at.dampers.iter().enumerate() {
-            c.damper_force_end_n[i] = d.signals.force_n + d.free_rate_n_per_s * h;
-            c.damper_stiffness_n_per_m[i] = d.signals.dforce_dstroke_n_per_m;
-            c.damper_damping_ns_per_m[i] = d.signals.dforce_dvelocity_ns_per_m;
-            c.damper_stroke_ref_m[i] = d.stroke_m;
-            c.damper_velocity_ref_m_per_s[i] = d.velocity_m_per_s;
+            f.damper_force_end_n[i] = d.signals.force_n + d.free_rate_n_per_s * h;
+            f.damper_stiffness_n_per_m[i] = d.signals.dforce_dstroke_n_per_m;
+            f.damper_damping_ns_per_m[i] = d.signals.dforce_dvelocity_ns_per_m;
+            f.damper_stroke_ref_m[i] = d.stroke_m;
+            f.damper_velocity_ref_m_per_s[i] = d.velocity_m_per_s;
         }
     }
     c
@@ -101,19 +102,13 @@ pub(crate) fn vehicle_command(a: Algorithm, at: &Interface, n: u64, t_ns: i64, d
 /// t_{n+1} output under [`Schedule::VehicleFirst`].
 pub(crate) fn damper_command(a: Algorithm, at: &Interface, k: usize, n: u64, t_ns: i64, dt_ns: i64, vehicle_end: Option<&VehicleSignals>) -> DamperCommand {
     let mut c = DamperCommand::new(kind::STEP, n, t_ns, dt_ns);
-    c.stroke_start_m = at.vehicle.damper_stroke_m[k];
-    c.velocity_start_m_per_s = at.vehicle.damper_velocity_m_per_s[k];
-    match (schedule(a), vehicle_end) {
-        (Schedule::VehicleFirst, Some(v)) => {
-            c.stroke_end_m = v.damper_stroke_m[k];
-            c.velocity_end_m_per_s = v.damper_velocity_m_per_s[k];
+    let (x, v) = (at.vehicle.damper_stroke_m[k], at.vehicle.damper_velocity_m_per_s[k]);
+    c.stroke = match (schedule(a), vehicle_end) {
+        (Schedule::VehicleFirst, Some(e)) => {
+            StrokeInput { stroke_start_m: x, stroke_end_m: e.damper_stroke_m[k], velocity_start_m_per_s: v, velocity_end_m_per_s: e.damper_velocity_m_per_s[k] }
         }
-        _ => {
-            let x = damper_proc::StrokeInput::extrapolated(c.stroke_start_m, c.velocity_start_m_per_s, dt_ns as f64 * 1e-9);
-            c.stroke_end_m = x.stroke_end_m;
-            c.velocity_end_m_per_s = x.velocity_end_m_per_s;
-        }
-    }
+        _ => StrokeInput::extrapolated(x, v, dt_ns as f64 * 1e-9),
+    };
     if a == Algorithm::InterfaceJacobian {
         c.flags |= flags::JACOBIAN;
     }
@@ -124,7 +119,7 @@ pub(crate) fn damper_command(a: Algorithm, at: &Interface, k: usize, n: u64, t_n
 /// where its own damper strokes and velocities were those of `at` (the same rule the vehicle
 /// uses, [`vehicle_proc::ForceInput::applied`]).
 pub(crate) fn applied_forces(cmd: &VehicleCommand, frac: f64, at: &VehicleSignals) -> [f64; 4] {
-    let f = vehicle_proc::ForceInput::from_command(cmd);
+    let f = &cmd.forces;
     std::array::from_fn(|k| f.applied(k, frac, at.damper_stroke_m[k], at.damper_velocity_m_per_s[k]))
 }
 
@@ -150,12 +145,12 @@ mod tests {
     fn jacobi_holds_the_force_and_extrapolates_the_stroke() {
         let at = iface();
         let v = vehicle_command(Algorithm::Jacobi, &at, 3, 3_000_000, 1_000_000);
-        assert_eq!(v.damper_force_start_n, [100.0, 200.0, 300.0, 400.0]);
-        assert_eq!(v.damper_force_end_n, v.damper_force_start_n);
-        assert_eq!(v.damper_stiffness_n_per_m, [0.0; 4]);
+        assert_eq!(v.forces.damper_force_start_n, [100.0, 200.0, 300.0, 400.0]);
+        assert_eq!(v.forces.damper_force_end_n, v.forces.damper_force_start_n);
+        assert_eq!(v.forces.damper_stiffness_n_per_m, [0.0; 4]);
         let d = damper_command(Algorithm::Jacobi, &at, 1, 3, 3_000_000, 1_000_000, None);
-        assert_eq!((d.stroke_start_m, d.velocity_start_m_per_s), (2e-3, -0.02));
-        assert!((d.stroke_end_m - (2e-3 - 0.02e-3)).abs() < 1e-18);
+        assert_eq!((d.stroke.stroke_start_m, d.stroke.velocity_start_m_per_s), (2e-3, -0.02));
+        assert!((d.stroke.stroke_end_m - (2e-3 - 0.02e-3)).abs() < 1e-18);
         assert_eq!(d.flags, 0);
         // The vehicle applies exactly F_n whatever its stroke.
         assert_eq!(applied_forces(&v, 0.7, &at.vehicle)[2], 300.0);
@@ -168,7 +163,7 @@ mod tests {
         end.damper_stroke_m[0] = 9e-3;
         end.damper_velocity_m_per_s[0] = 0.5;
         let d = damper_command(Algorithm::GaussSeidel, &at, 0, 0, 0, 1_000_000, Some(&end));
-        assert_eq!((d.stroke_end_m, d.velocity_end_m_per_s), (9e-3, 0.5));
+        assert_eq!((d.stroke.stroke_end_m, d.stroke.velocity_end_m_per_s), (9e-3, 0.5));
     }
 
     #[test]

@@ -4,21 +4,13 @@
 use super::{Clock, RunError, WheelLift};
 use crate::observer::Identity;
 use schemas::Position;
-use schemas::wire::{DamperReply, MESSAGE_LEN, NAME_LEN, VehicleReply, VehicleSignals, get_str, kind, status};
+use schemas::wire::{DamperReply, MESSAGE_LEN, Reply, ReplyHeader, VehicleReply, VehicleSignals, get_str, kind, status};
 
-/// The header fields of a reply that every check looks at.
-struct Header<'a> {
-    kind: u32,
-    status: u32,
-    step: u64,
-    message: &'a [u8; MESSAGE_LEN],
-}
-
-fn check_header(clock: &Clock, name: &str, h: Header<'_>, want_kind: u32, step: u64) -> Result<(), RunError> {
+fn check_header(clock: &Clock, name: &str, h: &ReplyHeader, message: &[u8; MESSAGE_LEN], want_kind: u32, step: u64) -> Result<(), RunError> {
     let proto = |m: String| RunError::Protocol { participant: name.to_string(), t_s: clock.t_s(step), step, message: m };
     let (kind_, rstep) = (h.kind, h.step);
     if h.status != status::OK {
-        return Err(proto(format!("reported an error: {}", get_str(h.message))));
+        return Err(proto(format!("reported an error: {}", get_str(message))));
     }
     if kind_ != want_kind {
         return Err(proto(format!("answered with message kind {kind_}, expected {want_kind}")));
@@ -31,7 +23,7 @@ fn check_header(clock: &Clock, name: &str, h: Header<'_>, want_kind: u32, step: 
 
 /// A vehicle reply: header, finite strokes, velocities and wheel loads.
 pub(crate) fn vehicle(clock: &Clock, name: &str, r: &VehicleReply, want_kind: u32, step: u64) -> Result<(), RunError> {
-    check_header(clock, name, Header { kind: r.kind, status: r.status, step: r.step, message: &r.message }, want_kind, step)?;
+    check_header(clock, name, &r.header, &r.message, want_kind, step)?;
     let s = &r.signals;
     let non_finite = |field: String| RunError::NonFinite { participant: name.into(), t_s: clock.t_s(step + 1), step, field };
     for i in 0..4 {
@@ -49,7 +41,7 @@ pub(crate) fn vehicle(clock: &Clock, name: &str, r: &VehicleReply, want_kind: u3
 
 /// A damper reply: header, a finite force within the structural limit, finite derivatives.
 pub(crate) fn damper(clock: &Clock, name: &str, r: &DamperReply, want_kind: u32, step: u64, max_force_n: f64) -> Result<(), RunError> {
-    check_header(clock, name, Header { kind: r.kind, status: r.status, step: r.step, message: &r.message }, want_kind, step)?;
+    check_header(clock, name, &r.header, &r.message, want_kind, step)?;
     let s = &r.signals;
     for (field, v) in [("force_n", s.force_n), ("dforce_dstroke_n_per_m", s.dforce_dstroke_n_per_m), ("dforce_dvelocity_ns_per_m", s.dforce_dvelocity_ns_per_m)] {
         if !v.is_finite() {
@@ -102,34 +94,25 @@ impl LiftGuard {
     }
 }
 
-/// The fields of a HELLO reply that identify a participant.
+/// A HELLO reply as [`identity`] reads it: its header and error text.
 pub(crate) struct Hello<'a> {
-    pub kind: u32,
-    pub status: u32,
-    pub schema_version: u32,
-    pub param_digest: u64,
-    pub implementation: &'a [u8; NAME_LEN],
+    pub header: &'a ReplyHeader,
     pub message: &'a [u8; MESSAGE_LEN],
 }
 
-impl<'a> From<&'a VehicleReply> for Hello<'a> {
-    fn from(r: &'a VehicleReply) -> Self {
-        Hello { kind: r.kind, status: r.status, schema_version: r.schema_version, param_digest: r.param_digest, implementation: &r.implementation, message: &r.message }
-    }
-}
-
-impl<'a> From<&'a DamperReply> for Hello<'a> {
-    fn from(r: &'a DamperReply) -> Self {
-        Hello { kind: r.kind, status: r.status, schema_version: r.schema_version, param_digest: r.param_digest, implementation: &r.implementation, message: &r.message }
+impl<'a, R: Reply> From<&'a R> for Hello<'a> {
+    fn from(r: &'a R) -> Self {
+        Hello { header: r.header(), message: r.message() }
     }
 }
 
 /// Checks a HELLO reply (status, kind, schema version, expected digest) and returns the
 /// participant's identity.
-pub(crate) fn identity(role: String, name: &str, mode: String, h: Hello<'_>, expected: Option<u64>) -> Result<Identity, RunError> {
+pub(crate) fn identity(role: String, name: &str, mode: String, hello: Hello<'_>, expected: Option<u64>) -> Result<Identity, RunError> {
+    let h = hello.header;
     let proto = |m: String| RunError::Protocol { participant: name.to_string(), t_s: 0.0, step: 0, message: m };
     if h.status != status::OK {
-        return Err(proto(format!("refused hello: {}", get_str(h.message))));
+        return Err(proto(format!("refused hello: {}", get_str(hello.message))));
     }
     if h.kind != kind::HELLO {
         return Err(proto(format!("answered hello with message kind {}", h.kind)));
@@ -142,5 +125,5 @@ pub(crate) fn identity(role: String, name: &str, mode: String, h: Hello<'_>, exp
     {
         return Err(proto(format!("runs parameters with digest {:016x}, the scenario's digest is {e:016x}", h.param_digest)));
     }
-    Ok(Identity { role, participant: name.into(), implementation: get_str(h.implementation), schema_version: h.schema_version, param_digest: format!("{:016x}", h.param_digest), mode })
+    Ok(Identity { role, participant: name.into(), implementation: get_str(&h.implementation), schema_version: h.schema_version, param_digest: format!("{:016x}", h.param_digest), mode })
 }

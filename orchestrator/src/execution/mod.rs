@@ -16,7 +16,7 @@ use crate::observer::{DamperSample, Identity, Observer, Outcome, RunInfo, StepRe
 use crate::participant::{Fault, Participant};
 use algorithm::{DamperState, Interface, Schedule};
 use schemas::Position;
-use schemas::wire::{DamperCommand, DamperReply, VehicleCommand, VehicleReply, kind};
+use schemas::wire::{DamperCommand, DamperReply, StrokeInput, VehicleCommand, VehicleReply, kind};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -186,12 +186,12 @@ fn post_fault(clock: &Clock, step: u64) -> impl Fn(&str, Fault) -> RunError + '_
 }
 
 fn post_vehicle(c: &mut Coupled, cmd: &VehicleCommand, clock: &Clock) -> Result<(), RunError> {
-    c.vehicle.post(cmd).map_err(|f| post_fault(clock, cmd.step)(c.vehicle.name(), f))
+    c.vehicle.post(cmd).map_err(|f| post_fault(clock, cmd.header.step)(c.vehicle.name(), f))
 }
 
 fn post_dampers(c: &mut Coupled, cmds: &[DamperCommand], clock: &Clock) -> Result<(), RunError> {
     for ((_, d, _), cmd) in c.dampers.iter_mut().zip(cmds) {
-        d.post(cmd).map_err(|f| post_fault(clock, cmd.step)(d.name(), f))?;
+        d.post(cmd).map_err(|f| post_fault(clock, cmd.header.step)(d.name(), f))?;
     }
     Ok(())
 }
@@ -227,10 +227,8 @@ fn initialize(c: &mut Coupled, opts: &ExecOptions, clock: &Clock) -> Result<Inte
         .map(|(p, _, _)| {
             let k = p.index();
             let mut cmd = DamperCommand::new(kind::INITIALIZE, 0, 0, dt_ns);
-            cmd.stroke_start_m = at.vehicle.damper_stroke_m[k];
-            cmd.stroke_end_m = cmd.stroke_start_m;
-            cmd.velocity_start_m_per_s = at.vehicle.damper_velocity_m_per_s[k];
-            cmd.velocity_end_m_per_s = cmd.velocity_start_m_per_s;
+            let (x, v) = (at.vehicle.damper_stroke_m[k], at.vehicle.damper_velocity_m_per_s[k]);
+            cmd.stroke = StrokeInput { stroke_start_m: x, stroke_end_m: x, velocity_start_m_per_s: v, velocity_end_m_per_s: v };
             cmd
         })
         .collect();
@@ -238,7 +236,7 @@ fn initialize(c: &mut Coupled, opts: &ExecOptions, clock: &Clock) -> Result<Inte
     let r = collect(c, Want::Dampers, 0, 0.0, opts.step_timeout, &opts.backoff)?;
     for (((p, d, _), reply), cmd) in c.dampers.iter().zip(&r.dampers).zip(&cmds) {
         checks::damper(clock, d.name(), reply, kind::INITIALIZE, 0, opts.max_damper_force_n)?;
-        at.dampers[p.index()] = DamperState { signals: reply.signals, stroke_m: cmd.stroke_end_m, velocity_m_per_s: cmd.velocity_end_m_per_s, free_rate_n_per_s: 0.0 };
+        at.dampers[p.index()] = DamperState { signals: reply.signals, stroke_m: cmd.stroke.stroke_end_m, velocity_m_per_s: cmd.stroke.velocity_end_m_per_s, free_rate_n_per_s: 0.0 };
     }
     Ok(at)
 }
@@ -309,7 +307,7 @@ fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: 
         for (((p, d, _), reply), cmd) in c.dampers.iter().zip(&replies).zip(&dcmds) {
             checks::damper(&clock, d.name(), reply, kind::STEP, n, opts.max_damper_force_n)?;
             let prev = at.dampers[p.index()];
-            at.dampers[p.index()] = DamperState::after(&prev, reply.signals, cmd.stroke_end_m, cmd.velocity_end_m_per_s, dt_ns as f64 * 1e-9);
+            at.dampers[p.index()] = DamperState::after(&prev, reply.signals, cmd.stroke.stroke_end_m, cmd.stroke.velocity_end_m_per_s, dt_ns as f64 * 1e-9);
         }
         summary.completed_steps = n + 1;
         let rec = record(n, t_ns + dt_ns, &at, &present, [applied_start, applied_end]);

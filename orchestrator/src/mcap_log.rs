@@ -87,7 +87,28 @@ const QUEUE: usize = 16;
 /// (≈ 40 MB) with the 256 KiB chunks before. The cost: one chunk buffer (4 MiB plus its
 /// compressed copy) for every run, and a killed run's log loses up to one chunk
 /// (`orchestrator recover` keeps the whole chunks before it).
-const CHUNK_SIZE: u64 = 4 << 20;
+pub const CHUNK_SIZE: u64 = 4 << 20;
+
+/// How the log's chunks are compressed and cut ([`McapLogger::open_with`]; the default is what
+/// every run writes, the others are for the `log_writer` bench that measured the choice).
+#[derive(Debug, Clone, Copy)]
+pub struct LogOptions {
+    /// Chunk compression (`None`: uncompressed chunks).
+    pub compression: Option<mcap::Compression>,
+    /// Compression level (0: the compressor's default). Default [`ZSTD_LEVEL`].
+    pub compression_level: u32,
+    /// zstd worker threads (0: compressed on the writer thread itself). The `mcap` crate's own
+    /// default is one per physical core.
+    pub compression_threads: u32,
+    /// Uncompressed chunk size, bytes. Default [`CHUNK_SIZE`].
+    pub chunk_size_bytes: u64,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        Self { compression: Some(mcap::Compression::Zstd), compression_level: ZSTD_LEVEL, compression_threads: ZSTD_THREADS, chunk_size_bytes: CHUNK_SIZE }
+    }
+}
 
 enum Msg {
     Start(Box<RunInfo>),
@@ -163,6 +184,16 @@ impl McapLogger {
 
     /// Writes to an already reserved output.
     pub fn open(reserved: Reserved) -> Result<Self, ReserveError> {
+        Self::open_with(reserved, LogOptions::default())
+    }
+
+    /// As [`Self::create`], with other compression or chunk options (the bench).
+    pub fn create_with(path: &Path, options: LogOptions) -> Result<Self, ReserveError> {
+        Self::open_with(Reserved::reserve(path, true)?, options)
+    }
+
+    /// Writes to an already reserved output, with `options`.
+    pub fn open_with(reserved: Reserved, options: LogOptions) -> Result<Self, ReserveError> {
         let io = |e| ReserveError::Io { path: reserved.partial.display().to_string(), source: e };
         let file = reserved.file().try_clone().map_err(io)?;
         let (tx, rx) = sync_channel::<Msg>(QUEUE);
@@ -174,7 +205,7 @@ impl McapLogger {
         let handle = std::thread::Builder::new()
             .name("mcap-writer".into())
             .spawn(move || {
-                let r = writer_thread(file, rx, spare_tx, m);
+                let r = writer_thread(file, options, rx, spare_tx, m);
                 if r.is_err()
                     && let Ok(g) = s.lock()
                     && let Some(flag) = g.as_ref()
@@ -342,24 +373,28 @@ fn mcap_error_text(x: mcap::McapError) -> String {
 }
 
 /// The zstd level of the log's chunks (see `write_log`).
-const ZSTD_LEVEL: u32 = 1;
+pub const ZSTD_LEVEL: u32 = 1;
 
-fn writer_thread(file: File, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
+/// zstd worker threads of the log's chunks (see [`LogOptions::compression_threads`]).
+pub const ZSTD_THREADS: u32 = 2;
+
+fn writer_thread(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
     let mut ctx = Ctx { step: None, t_s: None, what: "the file header" };
-    write_log(file, rx, spare, metrics, &mut ctx).map_err(|error| WriteFailure { step: ctx.step, t_s: ctx.t_s, what: ctx.what.into(), error })
+    write_log(file, options, rx, spare, metrics, &mut ctx).map_err(|error| WriteFailure { step: ctx.step, t_s: ctx.t_s, what: ctx.what.into(), error })
 }
 
-fn write_log(file: File, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot, ctx: &mut Ctx) -> Result<(), String> {
+fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot, ctx: &mut Ctx) -> Result<(), String> {
     let e = mcap_error_text;
     let opts = mcap::WriteOptions::new()
         .library(format!("yawdamp-orchestrator {}", env!("CARGO_PKG_VERSION")))
-        .compression(Some(mcap::Compression::Zstd))
+        .compression(options.compression)
         // zstd level 1, not the default 3: on the FSD straight run (4 s simulated, 40 000 steps,
         // in-process) the process used 1.62–1.77 s of CPU against 1.91–2.26 s, and the log is
         // 36.1 MB against 40.9 MB (lz4: 1.60–1.66 s, 65.2 MB; none: 1.40 s, 175 MB). The writer
         // thread's CPU is taken from the participants in a multi-process run (BENCHMARKS.md).
-        .compression_level(ZSTD_LEVEL)
-        .chunk_size(Some(CHUNK_SIZE));
+        .compression_level(options.compression_level)
+        .compression_threads(options.compression_threads)
+        .chunk_size(Some(options.chunk_size_bytes));
     let mut w = opts.create(BufWriter::new(file)).map_err(e)?;
     let mut ch: Option<Channels> = None;
     let mut seq: u32 = 0;
@@ -431,20 +466,19 @@ fn write_log(file: File, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, 
                     ctx.t_s = Some(r.t_ns as f64 * 1e-9);
                     let t = r.t_ns.max(0) as u64;
                     last_t = t;
-                    let t_s = r.t_ns as f64 * 1e-9;
                     buf.clear();
-                    serde_json::to_writer(&mut buf, &VehicleRecord { step: r.step, t_s, damper_force_applied_n: r.damper_force_applied_n, damper_force_applied_end_n: r.damper_force_applied_end_n, signals: r.vehicle }).map_err(|x| x.to_string())?;
+                    json::vehicle(&mut buf, &r);
                     w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c.vehicle, sequence: seq, log_time: t, publish_time: t }, &buf).map_err(e)?;
                     for p in Position::ALL {
-                        if let Some(d) = r.dampers[p.index()] {
+                        if let Some(d) = &r.dampers[p.index()] {
                             buf.clear();
-                            serde_json::to_writer(&mut buf, &DamperRecord { step: r.step, t_s, stroke_m: d.stroke_m, velocity_m_per_s: d.velocity_m_per_s, signals: d.signals }).map_err(|x| x.to_string())?;
+                            json::damper(&mut buf, r.step, r.t_ns, d);
                             w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c.dampers[p.index()], sequence: seq, log_time: t, publish_time: t }, &buf).map_err(e)?;
                         }
                     }
                     if let Some(m) = monitor.as_mut() {
                         buf.clear();
-                        serde_json::to_writer(&mut buf, &m.update(&r)).map_err(|x| x.to_string())?;
+                        json::coupling(&mut buf, &m.update(&r));
                         w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c.coupling, sequence: seq, log_time: t, publish_time: t }, &buf).map_err(e)?;
                     }
                     seq = seq.wrapping_add(1);
@@ -496,4 +530,263 @@ fn write_log(file: File, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, 
     let file = inner.into_inner().map_err(|x| x.error().to_string())?;
     file.sync_all().map_err(|x| x.to_string())?;
     Ok(())
+}
+
+/// The JSON of the per-step messages (`/vehicle`, `/damper/<position>`, `/coupling`), written
+/// straight into a reused buffer: byte for byte what `serde_json` writes for [`VehicleRecord`],
+/// [`DamperRecord`] and [`crate::coupling::CouplingSample`] (keys in declaration order, numbers
+/// by the same shortest round-trip formatter, `zmij`, non-finite numbers as `null`), without its
+/// per-key escaping and per-value writer calls (issue 15: the writer thread's CPU competes with
+/// the participants in a multi-process run). The keys are the struct fields' own identifiers and
+/// each struct is destructured without `..`, so a field added to a record does not compile here
+/// until it is written; the tests compare the bytes with `serde_json`'s for every field.
+pub mod json {
+    use crate::coupling::CouplingSample;
+    use crate::observer::{DamperSample, StepRecord};
+    use schemas::wire::{DamperSignals, VehicleSignals};
+
+    /// A value of a record: a number or a fixed-size array of numbers.
+    trait Put {
+        fn put(&self, out: &mut Vec<u8>);
+    }
+
+    impl Put for f64 {
+        #[inline]
+        fn put(&self, out: &mut Vec<u8>) {
+            if self.is_finite() {
+                out.extend_from_slice(zmij::Buffer::new().format_finite(*self).as_bytes());
+            } else {
+                out.extend_from_slice(b"null");
+            }
+        }
+    }
+
+    impl Put for u64 {
+        #[inline]
+        fn put(&self, out: &mut Vec<u8>) {
+            out.extend_from_slice(itoa::Buffer::new().format(*self).as_bytes());
+        }
+    }
+
+    impl<const N: usize> Put for [f64; N] {
+        #[inline]
+        fn put(&self, out: &mut Vec<u8>) {
+            out.push(b'[');
+            for (i, x) in self.iter().enumerate() {
+                if i > 0 {
+                    out.push(b',');
+                }
+                x.put(out);
+            }
+            out.push(b']');
+        }
+    }
+
+    /// `,"name":value` for each named local.
+    macro_rules! put {
+        ($out:expr; $($name:ident),* $(,)?) => {
+            $(
+                $out.extend_from_slice(concat!(",\"", stringify!($name), "\":").as_bytes());
+                Put::put($name, $out);
+            )*
+        };
+    }
+
+    /// `{"step":…,"t_s":…` of every per-step record (`t_s` = `t_ns` · 1e-9, as logged before).
+    #[inline]
+    fn head(out: &mut Vec<u8>, step: u64, t_s: f64) {
+        out.extend_from_slice(b"{\"step\":");
+        step.put(out);
+        out.extend_from_slice(b",\"t_s\":");
+        t_s.put(out);
+    }
+
+    /// Appends the `/vehicle` message of `r` ([`super::VehicleRecord`]).
+    pub fn vehicle(out: &mut Vec<u8>, r: &StepRecord) {
+        head(out, r.step, r.t_ns as f64 * 1e-9);
+        let (damper_force_applied_n, damper_force_applied_end_n) = (&r.damper_force_applied_n, &r.damper_force_applied_end_n);
+        put!(out; damper_force_applied_n, damper_force_applied_end_n);
+        let VehicleSignals {
+            damper_stroke_m,
+            damper_velocity_m_per_s,
+            distance_m,
+            speed_m_per_s,
+            carbody_lateral_accel_m_per_s2,
+            carbody_vertical_accel_m_per_s2,
+            carbody_lateral_m,
+            carbody_yaw_rad,
+            frame_lateral_accel_m_per_s2,
+            frame_lateral_m,
+            frame_yaw_rad,
+            wheelset_lateral_m,
+            wheelset_yaw_rad,
+            wheelset_lateral_force_n,
+            wheel_vertical_force_n,
+            wheel_lateral_force_n,
+        } = &r.vehicle;
+        put!(out; damper_stroke_m, damper_velocity_m_per_s, distance_m, speed_m_per_s, carbody_lateral_accel_m_per_s2,
+            carbody_vertical_accel_m_per_s2, carbody_lateral_m, carbody_yaw_rad, frame_lateral_accel_m_per_s2, frame_lateral_m,
+            frame_yaw_rad, wheelset_lateral_m, wheelset_yaw_rad, wheelset_lateral_force_n, wheel_vertical_force_n, wheel_lateral_force_n);
+        out.push(b'}');
+    }
+
+    /// Appends the `/damper/<position>` message of the damper sample `d` of step `step`, ending at
+    /// `t_ns` ([`super::DamperRecord`]).
+    pub fn damper(out: &mut Vec<u8>, step: u64, t_ns: i64, d: &DamperSample) {
+        head(out, step, t_ns as f64 * 1e-9);
+        let DamperSample { stroke_m, velocity_m_per_s, signals } = d;
+        put!(out; stroke_m, velocity_m_per_s);
+        let DamperSignals {
+            force_n,
+            pressure_rebound_pa,
+            pressure_compression_pa,
+            pressure_reservoir_pa,
+            aux_travel_rebound_m,
+            aux_travel_compression_m,
+            fsd_flow_rebound_m3_per_s,
+            fsd_flow_compression_m3_per_s,
+            piston_stroke_m,
+            dforce_dstroke_n_per_m,
+            dforce_dvelocity_ns_per_m,
+            oil_temperature_c,
+        } = signals;
+        put!(out; force_n, pressure_rebound_pa, pressure_compression_pa, pressure_reservoir_pa, aux_travel_rebound_m,
+            aux_travel_compression_m, fsd_flow_rebound_m3_per_s, fsd_flow_compression_m3_per_s, piston_stroke_m,
+            dforce_dstroke_n_per_m, dforce_dvelocity_ns_per_m, oil_temperature_c);
+        out.push(b'}');
+    }
+
+    /// Appends the `/coupling` message `s`.
+    pub fn coupling(out: &mut Vec<u8>, s: &CouplingSample) {
+        let CouplingSample { step, t_s, power_residual_w, energy_residual } = s;
+        head(out, *step, *t_s);
+        put!(out; power_residual_w, energy_residual);
+        out.push(b'}');
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::coupling::CouplingSample;
+    use crate::observer::DamperSample;
+
+    /// xorshift64*: a reproducible stream of bit patterns.
+    struct Bits(u64);
+    impl Bits {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+        }
+        /// A finite f64: random bits (every exponent, subnormals, both zeros) or, one time in
+        /// four, a value of the kinds a run logs (0, integers, decimals, 1e21 and 1e22 where the
+        /// formatter switches to exponents).
+        fn f64(&mut self) -> f64 {
+            const SPECIAL: [f64; 12] = [0.0, -0.0, 1.0, -2.0, 0.1, 1e-7, 1e21, 1e22, 123456789.125, f64::MIN_POSITIVE, 5e-324, f64::MAX];
+            let b = self.next();
+            if b % 4 == 0 {
+                return SPECIAL[(b >> 8) as usize % SPECIAL.len()];
+            }
+            let x = f64::from_bits(self.next());
+            if x.is_finite() { x } else { 1.5 }
+        }
+    }
+
+    /// `T` with every number field set to its own value from `bits`, whatever fields `T` has
+    /// (through its serde representation, so a field added later is filled too).
+    fn filled<T: Serialize + serde::de::DeserializeOwned + Default>(bits: &mut Bits) -> T {
+        fn fill(v: &mut serde_json::Value, bits: &mut Bits) {
+            match v {
+                serde_json::Value::Number(_) => *v = serde_json::json!(bits.f64()),
+                serde_json::Value::Array(a) => a.iter_mut().for_each(|x| fill(x, bits)),
+                serde_json::Value::Object(o) => o.values_mut().for_each(|x| fill(x, bits)),
+                _ => {}
+            }
+        }
+        let mut v = serde_json::to_value(T::default()).unwrap();
+        fill(&mut v, bits);
+        serde_json::from_value(v).unwrap()
+    }
+
+    fn record(bits: &mut Bits) -> StepRecord {
+        let mut dampers = [None; 4];
+        for (k, d) in dampers.iter_mut().enumerate() {
+            if k != 2 || bits.next() % 2 == 0 {
+                *d = Some(DamperSample { stroke_m: bits.f64(), velocity_m_per_s: bits.f64(), signals: filled(bits) });
+            }
+        }
+        StepRecord {
+            step: bits.next(),
+            t_ns: (bits.next() >> 1) as i64 * if bits.next() % 8 == 0 { -1 } else { 1 },
+            vehicle: filled(bits),
+            damper_force_applied_n: std::array::from_fn(|_| bits.f64()),
+            damper_force_applied_end_n: std::array::from_fn(|_| bits.f64()),
+            dampers,
+        }
+    }
+
+    /// The three per-step messages of `r` by serde_json (the encoding of the log before issue
+    /// 15, and the reference) and by [`json`].
+    fn both(r: &StepRecord, c: &CouplingSample) -> Vec<(Vec<u8>, Vec<u8>)> {
+        let t_s = r.t_ns as f64 * 1e-9;
+        let mut out = Vec::new();
+        let mut mine = Vec::new();
+        json::vehicle(&mut mine, r);
+        let v = VehicleRecord { step: r.step, t_s, damper_force_applied_n: r.damper_force_applied_n, damper_force_applied_end_n: r.damper_force_applied_end_n, signals: r.vehicle };
+        out.push((serde_json::to_vec(&v).unwrap(), mine));
+        for d in r.dampers.iter().flatten() {
+            let mut mine = Vec::new();
+            json::damper(&mut mine, r.step, r.t_ns, d);
+            let rec = DamperRecord { step: r.step, t_s, stroke_m: d.stroke_m, velocity_m_per_s: d.velocity_m_per_s, signals: d.signals };
+            out.push((serde_json::to_vec(&rec).unwrap(), mine));
+        }
+        let mut mine = Vec::new();
+        json::coupling(&mut mine, c);
+        out.push((serde_json::to_vec(c).unwrap(), mine));
+        out
+    }
+
+    /// Validated against serde_json (what the log was written with before, and what its readers
+    /// parse it with): for 3000 records with every field its own random value (random bit
+    /// patterns: every exponent, subnormals, ±0, and the formatter's decimal/exponent switch at
+    /// 1e21), the hand-written JSON is the same bytes, and reads back to the same bits.
+    #[test]
+    fn the_hand_written_json_is_serde_jsons_byte_for_byte() {
+        let mut bits = Bits(0x9E37_79B9_7F4A_7C15);
+        for _ in 0..3000 {
+            let r = record(&mut bits);
+            let c = CouplingSample { step: r.step, t_s: r.t_ns as f64 * 1e-9, power_residual_w: std::array::from_fn(|_| bits.f64()), energy_residual: std::array::from_fn(|_| bits.f64()) };
+            for (reference, mine) in both(&r, &c) {
+                assert_eq!(String::from_utf8_lossy(&mine), String::from_utf8_lossy(&reference));
+            }
+            let mut mine = Vec::new();
+            json::vehicle(&mut mine, &r);
+            let back: VehicleRecord = serde_json::from_slice(&mine).unwrap();
+            assert_eq!(back.signals.wheel_lateral_force_n.map(f64::to_bits), r.vehicle.wheel_lateral_force_n.map(f64::to_bits));
+            assert_eq!(back.damper_force_applied_end_n.map(f64::to_bits), r.damper_force_applied_end_n.map(f64::to_bits));
+        }
+    }
+
+    /// Validated against serde_json: a non-finite number (a diverging run's last step) is
+    /// written as `null`, as serde_json writes it.
+    #[test]
+    fn non_finite_numbers_are_null_as_serde_json_writes_them() {
+        let mut bits = Bits(7);
+        let mut r = record(&mut bits);
+        r.vehicle.distance_m = f64::NAN;
+        r.vehicle.wheel_vertical_force_n[3] = f64::INFINITY;
+        r.damper_force_applied_n[0] = f64::NEG_INFINITY;
+        if let Some(d) = r.dampers[0].as_mut() {
+            d.signals.force_n = f64::NAN;
+        }
+        let c = CouplingSample { step: 1, t_s: 0.5, power_residual_w: [f64::NAN, 1.0, 2.0, 3.0], energy_residual: [0.0, f64::INFINITY, 0.0, 0.0] };
+        for (reference, mine) in both(&r, &c) {
+            assert_eq!(String::from_utf8_lossy(&mine), String::from_utf8_lossy(&reference));
+        }
+        let mut mine = Vec::new();
+        json::vehicle(&mut mine, &r);
+        assert!(String::from_utf8_lossy(&mine).contains("\"distance_m\":null"));
+    }
 }

@@ -112,59 +112,8 @@ impl Default for LogOptions {
 
 enum Msg {
     Start(Box<RunInfo>),
-    Steps(Batch),
-    /// The outcome, and the coupling monitor's verdict (`None`: the run never started).
-    Finish(Outcome, Option<crate::coupling::CouplingSummary>),
-}
-
-/// Up to [`BATCH`] steps on their way to the writer: the records, the coupling monitor's sample
-/// of each, and the JSON of the first `encoded` of them, already written in the lockstep loop's
-/// waits ([`Observer::idle`]); the writer encodes the rest itself.
-struct Batch {
-    records: Vec<StepRecord>,
-    samples: Vec<crate::coupling::CouplingSample>,
-    /// The messages of the encoded records, back to back, in the order they are written
-    /// (`/vehicle`, each present `/damper/<position>`, `/coupling`), and where each one ends.
-    json: Vec<u8>,
-    ends: Vec<usize>,
-    encoded: usize,
-}
-
-impl Batch {
-    fn new() -> Self {
-        Self { records: Vec::with_capacity(BATCH), samples: Vec::with_capacity(BATCH), json: Vec::with_capacity(BATCH * 4608), ends: Vec::with_capacity(BATCH * 6), encoded: 0 }
-    }
-
-    fn clear(&mut self) {
-        self.records.clear();
-        self.samples.clear();
-        self.json.clear();
-        self.ends.clear();
-        self.encoded = 0;
-    }
-
-    fn len(&self) -> usize {
-        self.records.len()
-    }
-
-    fn is_empty(&self) -> bool {
-        self.records.is_empty()
-    }
-
-    /// Encodes the next record not yet encoded; false when there is none.
-    fn encode_one(&mut self) -> bool {
-        let Some(r) = self.records.get(self.encoded) else { return false };
-        json::vehicle(&mut self.json, r);
-        self.ends.push(self.json.len());
-        for d in r.dampers.iter().flatten() {
-            json::damper(&mut self.json, r.step, r.t_ns, d);
-            self.ends.push(self.json.len());
-        }
-        json::coupling(&mut self.json, &self.samples[self.encoded]);
-        self.ends.push(self.json.len());
-        self.encoded += 1;
-        true
-    }
+    Steps(Vec<StepRecord>),
+    Finish(Outcome),
 }
 
 /// Writes the run to an MCAP file (see the module docs). The file is written as
@@ -176,13 +125,9 @@ pub struct McapLogger {
     path: PathBuf,
     tx: Option<SyncSender<Msg>>,
     /// The records not yet sent (capacity [`BATCH`]).
-    batch: Batch,
+    batch: Vec<StepRecord>,
     /// Emptied batches coming back from the writer.
-    spare: Receiver<Batch>,
-    /// The coupling-error monitor (`/coupling`, `/coupling/summary`), from the run's start.
-    monitor: Option<crate::coupling::CouplingMonitor>,
-    /// Encode records in the loop's waits ([`Observer::idle`]).
-    idle_encode: bool,
+    spare: Receiver<Vec<StepRecord>>,
     handle: Option<JoinHandle<Result<(), WriteFailure>>>,
     result: Option<Result<(), String>>,
     failure: Option<WriteFailure>,
@@ -239,11 +184,7 @@ impl McapLogger {
 
     /// Writes to an already reserved output.
     pub fn open(reserved: Reserved) -> Result<Self, ReserveError> {
-        let mut o = LogOptions::default();
-        if let Some(t) = std::env::var("YAWDAMP_ZSTD_THREADS").ok().and_then(|v| v.parse().ok()) {
-            o.compression_threads = t; // TEMPORARY experiment knob
-        }
-        Self::open_with(reserved, o)
+        Self::open_with(reserved, LogOptions::default())
     }
 
     /// As [`Self::create`], with other compression or chunk options (the bench).
@@ -256,7 +197,7 @@ impl McapLogger {
         let io = |e| ReserveError::Io { path: reserved.partial.display().to_string(), source: e };
         let file = reserved.file().try_clone().map_err(io)?;
         let (tx, rx) = sync_channel::<Msg>(QUEUE);
-        let (spare_tx, spare) = sync_channel::<Batch>(4);
+        let (spare_tx, spare) = sync_channel::<Vec<StepRecord>>(4);
         let metrics: crate::metrics_obs::MetricsSlot = Default::default();
         let m = metrics.clone();
         let stop: Arc<Mutex<Option<Arc<AtomicBool>>>> = Default::default();
@@ -277,10 +218,8 @@ impl McapLogger {
         Ok(Self {
             path: reserved.path.clone(),
             tx: Some(tx),
-            batch: Batch::new(),
+            batch: Vec::with_capacity(BATCH),
             spare,
-            monitor: None,
-            idle_encode: std::env::var("YAWDAMP_IDLE_ENCODE").map_or(true, |v| v != "0"),
             handle: Some(handle),
             result: None,
             failure: None,
@@ -345,11 +284,11 @@ impl McapLogger {
             return;
         }
         let next = match self.spare.try_recv() {
-            Ok(mut b) => {
-                b.clear();
-                b
+            Ok(mut v) => {
+                v.clear();
+                v
             }
-            Err(_) => Batch::new(),
+            Err(_) => Vec::with_capacity(BATCH),
         };
         let full = std::mem::replace(&mut self.batch, next);
         self.send(Msg::Steps(full));
@@ -360,8 +299,7 @@ impl McapLogger {
             return;
         }
         self.flush();
-        let summary = self.monitor.as_ref().map(|m| m.summary());
-        self.send(Msg::Finish(outcome, summary));
+        self.send(Msg::Finish(outcome));
         self.tx = None;
         let r = match self.handle.take().map(|h| h.join()) {
             Some(Ok(r)) => r,
@@ -388,23 +326,13 @@ impl McapLogger {
 impl Observer for McapLogger {
     fn start(&mut self, info: &RunInfo) {
         self.started = true;
-        self.monitor = Some(crate::coupling::CouplingMonitor::new(info.coupling, info));
         self.send(Msg::Start(Box::new(info.clone())));
     }
     fn step(&mut self, record: &StepRecord) {
-        let Some(m) = self.monitor.as_mut() else { return };
-        self.batch.samples.push(m.update(record));
-        self.batch.records.push(*record);
+        self.batch.push(*record);
         if self.batch.len() >= BATCH {
             self.flush();
         }
-    }
-    /// Encodes one waiting record (about 2.4 µs for the locomotive's six messages): the loop
-    /// calls this while it waits for replies, so in a multi-process run the JSON is written in
-    /// time the orchestrator would spin away, not by the writer thread competing with the
-    /// participants for the cores. (In-process nothing waits: the writer encodes.)
-    fn idle(&mut self) -> bool {
-        self.idle_encode && self.batch.encode_one()
     }
     fn finish(&mut self, outcome: &Outcome) {
         self.close(outcome.clone());
@@ -447,15 +375,20 @@ fn mcap_error_text(x: mcap::McapError) -> String {
 /// The zstd level of the log's chunks (see `write_log`).
 pub const ZSTD_LEVEL: u32 = 1;
 
-/// zstd worker threads of the log's chunks (see [`LogOptions::compression_threads`]).
-pub const ZSTD_THREADS: u32 = 2;
+/// zstd worker threads of the log's chunks (see [`LogOptions::compression_threads`]): none, the
+/// writer thread compresses. The `mcap` crate's default (one worker per physical core, 2 here)
+/// costs the same CPU in the `log_writer` bench (0.54 against 0.51 s for 40 000 steps) but adds
+/// two threads that each hold a core for a whole zstd job: in a multi-process run they stall
+/// the lockstep (`orchestrator run`, default scenario, FIFO: 7.65–7.71 s with them against
+/// 7.43–7.44 s without, BENCHMARKS.md).
+pub const ZSTD_THREADS: u32 = 0;
 
-fn writer_thread(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Batch>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
+fn writer_thread(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
     let mut ctx = Ctx { step: None, t_s: None, what: "the file header" };
     write_log(file, options, rx, spare, metrics, &mut ctx).map_err(|error| WriteFailure { step: ctx.step, t_s: ctx.t_s, what: ctx.what.into(), error })
 }
 
-fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Batch>, metrics: crate::metrics_obs::MetricsSlot, ctx: &mut Ctx) -> Result<(), String> {
+fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot, ctx: &mut Ctx) -> Result<(), String> {
     let e = mcap_error_text;
     let opts = mcap::WriteOptions::new()
         .library(format!("yawdamp-orchestrator {}", env!("CARGO_PKG_VERSION")))
@@ -473,8 +406,7 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
     let mut buf: Vec<u8> = Vec::with_capacity(4096);
     let mut outcome = None;
     let mut last_t: u64 = 0;
-    let mut summary: Option<crate::coupling::CouplingSummary> = None;
-    let yield_every: usize = std::env::var("YAWDAMP_WRITER_YIELD").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
+    let mut monitor: Option<crate::coupling::CouplingMonitor> = None;
     for m in rx.iter() {
         match m {
             Msg::Start(info) => {
@@ -483,6 +415,7 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                 let ds = w.add_schema("yawdamp.DamperRecord", "jsonschema", &schema_json::<DamperRecord>()).map_err(e)?;
                 let ss = w.add_schema("yawdamp.StatusRecord", "jsonschema", &schema_json::<StatusRecord>()).map_err(e)?;
                 let cs = w.add_schema("yawdamp.CouplingSample", "jsonschema", &schema_json::<crate::coupling::CouplingSample>()).map_err(e)?;
+                monitor = Some(crate::coupling::CouplingMonitor::new(info.coupling, &info));
                 let mut md = BTreeMap::new();
                 let vehicle_id = info.participants.iter().find(|p| p.role == "vehicle");
                 if let Some(v) = vehicle_id {
@@ -530,51 +463,43 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                 })
                 .map_err(e)?;
             }
-            Msg::Steps(batch) => {
+            Msg::Steps(mut batch) => {
                 let Some(c) = &ch else { continue };
                 ctx.what = "the records";
-                let mut ends = batch.ends.iter();
-                let mut from = 0;
-                // The next message of record `i`: encoded in the loop's wait (the next of the
-                // batch's bytes), or encoded here by `$encode` into `buf`.
-                macro_rules! body {
-                    ($i:expr, $encode:expr) => {
-                        if $i < batch.encoded {
-                            let end = *ends.next().expect("one end per encoded message");
-                            let b = &batch.json[from..end];
-                            from = end;
-                            b
-                        } else {
-                            buf.clear();
-                            $encode;
-                            &buf[..]
-                        }
-                    };
-                }
-                for (i, (r, sample)) in batch.records.iter().zip(&batch.samples).enumerate() {
+                for r in batch.drain(..) {
                     ctx.step = Some(r.step);
                     ctx.t_s = Some(r.t_ns as f64 * 1e-9);
                     let t = r.t_ns.max(0) as u64;
                     last_t = t;
-                    let header = |channel_id| mcap::records::MessageHeader { channel_id, sequence: seq, log_time: t, publish_time: t };
-                    w.write_to_known_channel(&header(c.vehicle), body!(i, json::vehicle(&mut buf, r))).map_err(e)?;
+                    buf.clear();
+                    json::vehicle(&mut buf, &r);
+                    w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c.vehicle, sequence: seq, log_time: t, publish_time: t }, &buf).map_err(e)?;
                     for p in Position::ALL {
                         if let Some(d) = &r.dampers[p.index()] {
-                            w.write_to_known_channel(&header(c.dampers[p.index()]), body!(i, json::damper(&mut buf, r.step, r.t_ns, d))).map_err(e)?;
+                            buf.clear();
+                            json::damper(&mut buf, r.step, r.t_ns, d);
+                            w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c.dampers[p.index()], sequence: seq, log_time: t, publish_time: t }, &buf).map_err(e)?;
                         }
                     }
-                    w.write_to_known_channel(&header(c.coupling), body!(i, json::coupling(&mut buf, sample))).map_err(e)?;
-                    seq = seq.wrapping_add(1);
-                    if yield_every > 0 && (i + 1) % yield_every == 0 {
-                        std::thread::yield_now(); // TEMPORARY experiment
+                    if let Some(m) = monitor.as_mut() {
+                        buf.clear();
+                        json::coupling(&mut buf, &m.update(&r));
+                        w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c.coupling, sequence: seq, log_time: t, publish_time: t }, &buf).map_err(e)?;
                     }
+                    seq = seq.wrapping_add(1);
+                    // Give the CPU to whatever else is runnable on it after each step's
+                    // messages: in a multi-process run that is a participant or the lockstep
+                    // loop, which would otherwise wait for the whole batch (256 steps, ≈ 3 ms)
+                    // under SCHED_FIFO, or for the writer's time slice. `orchestrator run`,
+                    // default scenario, FIFO: 8.31–8.42 s without, 7.43–7.44 s with (one yield
+                    // per 8 steps 7.79–7.91 s); in-process (the writer on its own core) the same.
+                    std::thread::yield_now();
                 }
                 // Back to the logger for reuse (dropped if it has enough spares).
                 let _ = spare.try_send(batch);
             }
-            Msg::Finish(o, s) => {
+            Msg::Finish(o) => {
                 outcome = Some(o);
-                summary = s;
                 break;
             }
         }
@@ -596,10 +521,10 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
         m.insert("completed_steps".to_string(), o.steps().to_string());
         m.insert("message".to_string(), msg);
         w.write_metadata(&mcap::records::Metadata { name: "outcome".into(), metadata: m }).map_err(e)?;
-        if let Some(m) = &summary {
+        if let Some(m) = &monitor {
             let sid = w.add_schema("yawdamp.CouplingSummary", "jsonschema", &schema_json::<crate::coupling::CouplingSummary>()).map_err(e)?;
             let cid = w.add_channel(sid, COUPLING_SUMMARY_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
-            let body = serde_json::to_vec(m).map_err(|x| x.to_string())?;
+            let body = serde_json::to_vec(&m.summary()).map_err(|x| x.to_string())?;
             w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: 0, log_time: last_t, publish_time: last_t }, &body).map_err(e)?;
         }
         let computed = metrics.lock().ok().and_then(|g| *g);
@@ -607,7 +532,7 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
             let sid = w.add_schema("yawdamp.Metrics", "jsonschema", &schema_json::<crate::metrics_obs::MetricsFile>()).map_err(e)?;
             let cid = w.add_channel(sid, METRICS_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
             // The same record as the run's metrics JSON: the metrics and the coupling verdict.
-            let file = crate::metrics_obs::MetricsFile { metrics: mt, coupling: summary.clone() };
+            let file = crate::metrics_obs::MetricsFile { metrics: mt, coupling: monitor.as_ref().map(|m| m.summary()) };
             let body = serde_json::to_vec(&file).map_err(|x| x.to_string())?;
             w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: 0, log_time: last_t, publish_time: last_t }, &body).map_err(e)?;
         }
@@ -875,59 +800,5 @@ mod tests {
         let mut mine = Vec::new();
         json::vehicle(&mut mine, &r);
         assert!(String::from_utf8_lossy(&mine).contains("\"distance_m\":null"));
-    }
-
-    /// The messages of the MCAP file at `path`: topic, sequence, log time, bytes.
-    fn messages(path: &Path) -> Vec<(String, u32, u64, Vec<u8>)> {
-        let bytes = std::fs::read(path).unwrap();
-        mcap::MessageStream::new(&bytes).unwrap().map(|m| m.unwrap()).map(|m| (m.channel.topic.clone(), m.sequence, m.log_time, m.data.into_owned())).collect()
-    }
-
-    /// Validated against the writer encoding everything itself (the log before issue 15):
-    /// records encoded in the loop's waits ([`Observer::idle`] — after some steps until it has
-    /// no more, after some once, after some not at all, so batches mix both) give a file with
-    /// the same messages, byte for byte, in the same order, with the same sequence numbers and
-    /// times; the idle work ends when every record is encoded.
-    #[test]
-    fn records_encoded_in_the_loops_waits_log_the_same_messages() {
-        let dir = std::env::temp_dir();
-        let (a, b) = (dir.join(format!("yawdamp-idle-{}-a.mcap", std::process::id())), dir.join(format!("yawdamp-idle-{}-b.mcap", std::process::id())));
-        let info = RunInfo { run_id: "t".into(), dt_ns: 100_000, steps: 700, ..Default::default() };
-        let mut bits = Bits(42);
-        let records: Vec<StepRecord> = (0..700u64)
-            .map(|n| StepRecord { step: n, t_ns: (n as i64 + 1) * 100_000, ..record(&mut bits) })
-            .collect();
-        let mut with_idle = McapLogger::create_with(&a, LogOptions::default()).unwrap();
-        let mut without = McapLogger::create_with(&b, LogOptions::default()).unwrap();
-        with_idle.start(&info);
-        without.start(&info);
-        let mut encoded_in_waits = 0;
-        for (n, r) in records.iter().enumerate() {
-            with_idle.step(r);
-            without.step(r);
-            match n % 3 {
-                0 => {
-                    while with_idle.idle() {
-                        encoded_in_waits += 1;
-                    }
-                    assert!(!with_idle.idle(), "nothing left once idle said so");
-                }
-                1 => encoded_in_waits += usize::from(with_idle.idle()),
-                _ => {}
-            }
-        }
-        let done = Outcome::Completed { steps: 700 };
-        with_idle.finish(&done);
-        without.finish(&done);
-        assert!(with_idle.written() && without.written(), "{:?} {:?}", with_idle.result(), without.result());
-        assert!(encoded_in_waits > 300, "{encoded_in_waits} records encoded in waits");
-        let (ma, mb) = (messages(&a), messages(&b));
-        assert_eq!(ma.len(), mb.len());
-        assert!(ma.len() > 700 * 5, "{} messages", ma.len());
-        for (x, y) in ma.iter().zip(&mb) {
-            assert_eq!(x, y);
-        }
-        let _ = std::fs::remove_file(&a);
-        let _ = std::fs::remove_file(&b);
     }
 }

@@ -90,12 +90,6 @@ impl Outcome {
 pub trait Observer {
     fn start(&mut self, info: &RunInfo);
     fn step(&mut self, record: &StepRecord);
-    /// Spare time: the loop is waiting for participants' replies (multi-process runs). Do one
-    /// small piece of deferred work (a few µs at most: a reply may be waiting) and return
-    /// whether there is more; the default has none.
-    fn idle(&mut self) -> bool {
-        false
-    }
     /// Called exactly once, on every exit path.
     fn finish(&mut self, outcome: &Outcome);
 }

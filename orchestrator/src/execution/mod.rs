@@ -20,7 +20,7 @@ use schemas::wire::{DamperCommand, DamperReply, VehicleCommand, VehicleReply, ki
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
-use supervision::{Want, collect, collect_idle};
+use supervision::{Want, collect};
 use transport::Backoff;
 
 use schemas::Algorithm;
@@ -253,15 +253,6 @@ fn record(step: u64, t_ns: i64, at: &Interface, present: &[Position], applied: [
     StepRecord { step, t_ns, vehicle: at.vehicle, damper_force_applied_n: applied[0], damper_force_applied_end_n: applied[1], dampers }
 }
 
-/// One piece of every observer's deferred work (while the loop waits); whether any has more.
-fn idle(observers: &mut [&mut dyn Observer]) -> bool {
-    let mut more = false;
-    for o in observers.iter_mut() {
-        more |= o.idle();
-    }
-    more
-}
-
 fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: &mut [&mut dyn Observer], summary: &mut Summary, begun: &mut bool) -> Result<(), RunError> {
     let clock = Clock { dt_ns: opts.dt_ns };
     let dt_ns = opts.dt_ns;
@@ -294,20 +285,20 @@ fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: 
                 }
                 post_vehicle(c, &vcmd, &clock)?;
                 post_dampers(c, &dcmds, &clock)?;
-                let mut r = collect_idle(c, Want::All, n, clock.t_s(n), opts.step_timeout, &opts.backoff, &mut || idle(observers))?;
+                let mut r = collect(c, Want::All, n, clock.t_s(n), opts.step_timeout, &opts.backoff)?;
                 let v = r.vehicle();
                 checks::vehicle(&clock, c.vehicle.name(), &v, kind::STEP, n)?;
                 (v, r.dampers)
             }
             Schedule::VehicleFirst => {
                 post_vehicle(c, &vcmd, &clock)?;
-                let v = collect_idle(c, Want::Vehicle, n, clock.t_s(n), opts.step_timeout, &opts.backoff, &mut || idle(observers))?.vehicle();
+                let v = collect(c, Want::Vehicle, n, clock.t_s(n), opts.step_timeout, &opts.backoff)?.vehicle();
                 checks::vehicle(&clock, c.vehicle.name(), &v, kind::STEP, n)?;
                 for (cmd, (p, _, _)) in dcmds.iter_mut().zip(&c.dampers) {
                     *cmd = algorithm::damper_command(alg, &at, p.index(), n, t_ns, dt_ns, Some(&v.signals));
                 }
                 post_dampers(c, &dcmds, &clock)?;
-                (v, collect_idle(c, Want::Dampers, n, clock.t_s(n), opts.step_timeout, &opts.backoff, &mut || idle(observers))?.dampers)
+                (v, collect(c, Want::Dampers, n, clock.t_s(n), opts.step_timeout, &opts.backoff)?.dampers)
             }
         };
         // (The vehicle's reply is checked in each schedule, before anything uses it.)

@@ -40,13 +40,6 @@ impl Replies {
 
 /// Waits for the replies `want` names, for step `step`, supervising the participants.
 pub(crate) fn collect(c: &mut Coupled, want: Want, step: u64, t_s: f64, timeout: Duration, backoff: &transport::Backoff) -> Result<Replies, RunError> {
-    collect_idle(c, want, step, t_s, timeout, backoff, &mut || false)
-}
-
-/// As [`collect`], calling `idle` between polls while replies are missing (the observers'
-/// deferred work, [`crate::observer::Observer::idle`]); the wait strategy's snooze is skipped
-/// while `idle` has work.
-pub(crate) fn collect_idle(c: &mut Coupled, want: Want, step: u64, t_s: f64, timeout: Duration, backoff: &transport::Backoff, idle: &mut dyn FnMut() -> bool) -> Result<Replies, RunError> {
     let mut backoff = backoff.clone();
     let t0 = Instant::now();
     let fault = |p: &str, f: Fault| RunError::Fault { participant: p.to_string(), t_s, step, fault: f };
@@ -77,9 +70,7 @@ pub(crate) fn collect_idle(c: &mut Coupled, want: Want, step: u64, t_s: f64, tim
             }
             return Ok(Replies { vehicle, dampers: dampers.into_iter().flatten().collect() });
         }
-        if !idle() {
-            backoff.snooze_on(c.parker.as_ref());
-        }
+        backoff.snooze_on(c.parker.as_ref());
         polls = polls.wrapping_add(1);
         if backoff.is_sleeping() || polls.is_multiple_of(256) {
             if want.vehicle() && vehicle.is_none() {

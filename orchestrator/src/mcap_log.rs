@@ -698,7 +698,7 @@ mod tests {
         fn f64(&mut self) -> f64 {
             const SPECIAL: [f64; 12] = [0.0, -0.0, 1.0, -2.0, 0.1, 1e-7, 1e21, 1e22, 123456789.125, f64::MIN_POSITIVE, 5e-324, f64::MAX];
             let b = self.next();
-            if b % 4 == 0 {
+            if b.is_multiple_of(4) {
                 return SPECIAL[(b >> 8) as usize % SPECIAL.len()];
             }
             let x = f64::from_bits(self.next());
@@ -725,13 +725,13 @@ mod tests {
     fn record(bits: &mut Bits) -> StepRecord {
         let mut dampers = [None; 4];
         for (k, d) in dampers.iter_mut().enumerate() {
-            if k != 2 || bits.next() % 2 == 0 {
+            if k != 2 || bits.next().is_multiple_of(2) {
                 *d = Some(DamperSample { stroke_m: bits.f64(), velocity_m_per_s: bits.f64(), signals: filled(bits) });
             }
         }
         StepRecord {
             step: bits.next(),
-            t_ns: (bits.next() >> 1) as i64 * if bits.next() % 8 == 0 { -1 } else { 1 },
+            t_ns: (bits.next() >> 1) as i64 * if bits.next().is_multiple_of(8) { -1 } else { 1 },
             vehicle: filled(bits),
             damper_force_applied_n: std::array::from_fn(|_| bits.f64()),
             damper_force_applied_end_n: std::array::from_fn(|_| bits.f64()),

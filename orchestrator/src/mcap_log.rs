@@ -4,7 +4,10 @@
 //! `finish()` on every exit path. Serialisation and writing run on their own thread, off the
 //! lockstep loop's critical path: the loop copies each step's record into a preallocated batch
 //! of [`BATCH`] records, and hands a full batch to the writer (one channel send per batch, the
-//! writer returns the emptied vector for reuse: no allocation per step).
+//! writer returns the emptied vector for reuse: no allocation per step). The writer encodes the
+//! JSON by hand ([`json`], the bytes serde_json writes), compresses on its own thread (no zstd
+//! workers) and yields the CPU after each step's messages, so that in a multi-process run it
+//! does not hold a core the lockstep needs for a whole batch (issue 15, BENCHMARKS.md).
 //!
 //! Topics: `/vehicle` ([`VehicleRecord`]), `/damper/<position>` ([`DamperRecord`], position in
 //! snake case), `/coupling` (the coupling monitor's [`crate::coupling::CouplingSample`] per step),
@@ -377,10 +380,11 @@ pub const ZSTD_LEVEL: u32 = 1;
 
 /// zstd worker threads of the log's chunks (see [`LogOptions::compression_threads`]): none, the
 /// writer thread compresses. The `mcap` crate's default (one worker per physical core, 2 here)
-/// costs the same CPU in the `log_writer` bench (0.54 against 0.51 s for 40 000 steps) but adds
+/// costs the same CPU in the `log_writer` bench (0.54–0.55 against 0.51–0.52 s for 40 000 steps,
+/// within the 10 ms ticks) but adds
 /// two threads that each hold a core for a whole zstd job: in a multi-process run they stall
-/// the lockstep (`orchestrator run`, default scenario, FIFO: 7.65–7.71 s with them against
-/// 7.43–7.44 s without, BENCHMARKS.md).
+/// the lockstep (`orchestrator run`, default scenario, multi-process, FIFO, the writer yielding
+/// after each step: 7.65–7.71 s with them against 7.30–7.64 s without, BENCHMARKS.md).
 pub const ZSTD_THREADS: u32 = 0;
 
 fn writer_thread(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
@@ -491,8 +495,9 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                     // messages: in a multi-process run that is a participant or the lockstep
                     // loop, which would otherwise wait for the whole batch (256 steps, ≈ 3 ms)
                     // under SCHED_FIFO, or for the writer's time slice. `orchestrator run`,
-                    // default scenario, FIFO: 8.31–8.42 s without, 7.43–7.44 s with (one yield
-                    // per 8 steps 7.79–7.91 s); in-process (the writer on its own core) the same.
+                    // default scenario, multi-process, FIFO, zstd on this thread: 8.49–8.63 s
+                    // without, 7.30–7.64 s with (one yield per 8 steps 7.79–7.91 s); in-process
+                    // (the writer on its own core) 4.87 s both (BENCHMARKS.md).
                     std::thread::yield_now();
                 }
                 // Back to the logger for reuse (dropped if it has enough spares).

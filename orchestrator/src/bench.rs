@@ -1,8 +1,10 @@
 //! The EN 13802-style damper bench as co-simulation: every test point runs the damper as its
 //! own process (or in-process) against the `vehicle-proc` bench rig, which imposes the
-//! sinusoidal stroke; the recorded trace goes to `damper_proc::bench` for analysis and outputs.
-//! The coupling is Gauss-Seidel (rig first), so the damper sees the exact sine's end values
-//! each step, as on a servo-hydraulic bench.
+//! sinusoidal stroke; the recorded trace goes to `damper_proc::bench` for analysis, and the
+//! results to [`output`] for the files and plots. The coupling is Gauss-Seidel (rig first), so
+//! the damper sees the exact sine's end values each step, as on a servo-hydraulic bench.
+
+pub mod output;
 
 use crate::jobs::run_parallel;
 use crate::mcap_log::McapLogger;
@@ -88,9 +90,15 @@ pub fn run_point(p: &BenchPoint, coupling_step_s: f64, opts: &RunOptions, mcap: 
 /// The files [`run_bench`] writes into `out` that can be named before it runs: `results.csv`,
 /// each point's loop CSV and log (with their temporary names where written through `.partial`).
 pub fn bench_outputs(file: &BenchFile, out: &Path) -> Vec<(String, std::path::PathBuf)> {
-    let mut v = vec![("the bench's results.csv".to_string(), out.join("results.csv"))];
+    let results = out.join("results.csv");
+    let mut v = vec![
+        ("the bench's results.csv (its temporary name)".to_string(), crate::outfile::partial_path(&results)),
+        ("the bench's results.csv".to_string(), results),
+    ];
     for p in &file.points {
-        v.push((format!("the loop CSV of point `{}`", p.label), out.join("loops").join(format!("{}.csv", p.label))));
+        let csv = out.join("loops").join(format!("{}.csv", p.label));
+        v.push((format!("the loop CSV of point `{}` (its temporary name)", p.label), crate::outfile::partial_path(&csv)));
+        v.push((format!("the loop CSV of point `{}`", p.label), csv));
         let log = out.join("runs").join(format!("{}.mcap", p.label));
         v.push((format!("the log of point `{}` (its temporary name)", p.label), crate::outfile::partial_path(&log)));
         v.push((format!("the log of point `{}`", p.label), log));
@@ -136,6 +144,6 @@ pub fn run_bench(file: &BenchFile, opts: &RunOptions, jobs: usize, out: &Path) -
         let want = p.conventional_reference()?;
         extra.iter().find(|(q, _)| q.label == want.label).map(|(_, t)| t.clone())
     });
-    damper_proc::bench::write_outputs(out, &rows).map_err(|e| e.to_string())?;
+    output::write_outputs(out, &rows)?;
     Ok(rows)
 }

@@ -20,6 +20,7 @@ pub mod report;
 pub mod runner;
 pub mod scenario;
 pub mod study;
+pub mod wheelrail_report;
 
 pub use execution::RunError;
 pub use scenario::Scenario;

@@ -140,6 +140,50 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
     })
 }
 
+/// `DIR/NAME.EXT` → `DIR/NAME.partial.EXT`: the temporary name of an output whose writer picks
+/// the format from the extension (the plot backend), so the extension must stay last.
+pub fn partial_keeping_extension(path: &Path) -> PathBuf {
+    match (path.file_stem(), path.extension()) {
+        (Some(stem), Some(ext)) => {
+            let mut name = stem.to_os_string();
+            name.push(".partial.");
+            name.push(ext);
+            path.with_file_name(name)
+        }
+        _ => partial_path(path),
+    }
+}
+
+/// Writes an output through a temporary name: `write` is given
+/// [`partial_keeping_extension`]`(path)` to write to; on success that file is synced and renamed
+/// to `path` (replacing an earlier file there), on failure it is removed and the earlier file,
+/// if any, is untouched. A reader never sees a half-written file. The error names the file.
+pub fn write_through_partial<E: std::fmt::Display>(path: &Path, write: impl FnOnce(&Path) -> Result<(), E>) -> Result<(), String> {
+    let partial = partial_keeping_extension(path);
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot write here: {e}", dir.display()))?;
+    }
+    if let Ok(m) = std::fs::metadata(path)
+        && !m.is_file()
+    {
+        return Err(format!("{}: exists and is not a regular file", path.display()));
+    }
+    let fail = |e: &dyn std::fmt::Display| {
+        let _ = std::fs::remove_file(&partial);
+        format!("{}: writing failed: {e}; {} not written", partial.display(), path.display())
+    };
+    write(&partial).map_err(|e| fail(&e))?;
+    File::open(&partial).and_then(|f| f.sync_all()).map_err(|e| fail(&e))?;
+    std::fs::rename(&partial, path).map_err(|e| fail(&e))?;
+    if let Some(dir) = path.parent() {
+        let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+    }
+    Ok(())
+}
+
 /// The lock file of an output directory (see [`lock_dir`]).
 pub const DIR_LOCK: &str = ".yawdamp.lock";
 
@@ -250,6 +294,34 @@ mod tests {
         assert_eq!(std::fs::read(&f).unwrap(), b"two");
         assert!(!partial_path(&f).exists());
         assert!(write_atomic(&d, b"x").is_err(), "a directory is not overwritten");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// `write_through_partial` hands the writer `NAME.partial.EXT` (the extension kept last),
+    /// renames it on success and leaves neither it nor a changed earlier file on failure.
+    /// Validated against rename(2): the final name holds either the earlier or the new content.
+    #[test]
+    fn write_through_partial_renames_on_success_and_cleans_up_on_failure() {
+        let d = tmp("through");
+        let f = d.join("plot.png");
+        assert_eq!(partial_keeping_extension(&f), d.join("plot.partial.png"));
+        assert_eq!(partial_keeping_extension(&d.join("noext")), d.join("noext.partial"));
+        write_through_partial(&f, |p| {
+            assert_eq!(p, d.join("plot.partial.png"));
+            std::fs::write(p, b"first")
+        })
+        .unwrap();
+        assert_eq!(std::fs::read(&f).unwrap(), b"first");
+        assert!(!d.join("plot.partial.png").exists());
+        let e = write_through_partial(&f, |p| {
+            std::fs::write(p, b"half").unwrap();
+            Err("disk full")
+        })
+        .unwrap_err();
+        assert!(e.contains("plot.partial.png") && e.contains("disk full") && e.contains("plot.png not written"), "{e}");
+        assert_eq!(std::fs::read(&f).unwrap(), b"first", "the earlier file is untouched");
+        assert!(!d.join("plot.partial.png").exists(), "a failed write leaves no temporary file");
+        assert!(write_through_partial(&d, |p| std::fs::write(p, b"x")).is_err(), "a directory is not overwritten");
         let _ = std::fs::remove_dir_all(&d);
     }
 

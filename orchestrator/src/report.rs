@@ -236,7 +236,7 @@ pub fn report_outputs(out: &Path) -> Vec<(String, PathBuf)> {
 pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
     let werr = |f: &Path, e: &dyn std::fmt::Display| ReportError::Write { file: f.display().to_string(), message: e.to_string() };
     std::fs::create_dir_all(out).map_err(|e| werr(out, &e))?;
-    let is_loco = matches!(log.scenario.vehicle, vehicle_proc::config::VehicleConfig::Locomotive(_));
+    let is_loco = log.scenario.vehicle.has_ride_metrics();
     let metrics = is_loco.then(|| log.metrics());
     let mut files = Vec::new();
     if let Some(Ok(m)) = &metrics {

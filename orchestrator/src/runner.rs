@@ -113,8 +113,7 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
         time_steps: opts.time_steps,
         max_damper_force_n: sc.run.max_damper_force_n,
         // Only the locomotive reports wheel–rail forces (the other vehicles report Q = 0).
-        wheel_lift: matches!(sc.vehicle, vehicle_proc::VehicleConfig::Locomotive(_))
-            .then(|| WheelLift { q_n: sc.run.wheel_lift_q_n, max_steps: (sc.run.max_wheel_lift_s * 1e9 / sc.step_ns() as f64).round() as u64 }),
+        wheel_lift: sc.vehicle.has_wheel_lift().then(|| WheelLift { q_n: sc.run.wheel_lift_q_n, max_steps: (sc.run.max_wheel_lift_s * 1e9 / sc.step_ns() as f64).round() as u64 }),
     };
     if opts.in_process {
         let mut c = in_process(sc, opts)?;

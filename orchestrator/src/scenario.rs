@@ -211,8 +211,8 @@ impl Validate for Scenario {
         self.vehicle.validate("vehicle")?;
         // A measured irregularity file must exist before any process starts (the vehicle
         // process resolves it from the working directory).
-        if let VehicleConfig::Locomotive(l) = &self.vehicle
-            && let Some(vehicle_proc::wheelrail::track::IrregularitySource::File { path, .. }) = &l.track.irregularity
+        if let Some(track) = self.vehicle.track()
+            && let Some(vehicle_proc::wheelrail::track::IrregularitySource::File { path, .. }) = &track.irregularity
             && !Path::new(path).is_file()
         {
             return Err(ConfigError::new("vehicle.track.irregularity.path", path, "no such file (a relative path is resolved from the working directory)"));
@@ -231,7 +231,7 @@ impl Validate for Scenario {
         if self.positions().is_empty() {
             return Err(ConfigError::new("dampers", "{}", "at least one damper is needed ([dampers.all] or a position)"));
         }
-        if !matches!(self.vehicle, VehicleConfig::BenchRig(_))
+        if self.vehicle.needs_every_damper()
             && let Some(p) = Position::ALL.into_iter().find(|p| self.damper(*p).is_none())
         {
             return Err(ConfigError::new(

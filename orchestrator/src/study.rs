@@ -30,7 +30,6 @@ use damper_proc::DamperConfig;
 use schemas::validate::Validate;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use vehicle_proc::VehicleConfig;
 use vehicle_proc::metrics::Metrics;
 use vehicle_proc::wheelrail::states::WheelRailState;
 
@@ -173,9 +172,9 @@ impl StudyRun {
             sc.override_damper(&format!("all={d}")).map_err(|e| format!("{}: {e}", field("damper")))?;
         }
         if let Some(w) = self.wheel_rail {
-            match &mut sc.vehicle {
-                VehicleConfig::Locomotive(l) => l.wheel_rail = w,
-                v => return Err(format!("{} = {w:?}: the {} vehicle has no wheel–rail state", field("wheel_rail"), v.model_name())),
+            match sc.vehicle.wheel_rail_mut() {
+                Some(state) => *state = w,
+                None => return Err(format!("{} = {w:?}: the {} vehicle has no wheel–rail state", field("wheel_rail"), sc.vehicle.model_name())),
             }
         }
         if let Some(h) = self.boss_height_mm {
@@ -260,7 +259,7 @@ pub struct RunResult {
 
 /// The scenario's vehicle has ride and safety metrics (the locomotive).
 pub fn has_metrics(sc: &Scenario) -> bool {
-    matches!(sc.vehicle, VehicleConfig::Locomotive(_))
+    sc.vehicle.has_ride_metrics()
 }
 
 /// The finished outputs of a run with this key, if there are: the key file matches, the MCAP is

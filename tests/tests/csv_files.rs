@@ -126,7 +126,7 @@ fn every_csv_reads_with_typed_columns_in_pandas() {
     println!("{stdout}");
     assert!(
         check.status.success(),
-        "{}{}\n(shipped files: regenerate them with `cargo run --release -p vehicle-proc --example design_wheel_states -- curves`)",
+        "{}{}\n(shipped files: regenerate them with `cargo run --release -p orchestrator --example design_wheel_states -- curves`)",
         stdout,
         String::from_utf8_lossy(&check.stderr)
     );

@@ -97,6 +97,65 @@ impl VehicleConfig {
         }
     }
 
+    // Capabilities: what a vehicle model has, asked of the configuration so that its users (the
+    // orchestrator) never match on the model's kind. A new vehicle says here what it has.
+
+    /// The track the vehicle runs on, if it runs on one (the locomotive; the bench rig and the
+    /// test bogie have none).
+    pub fn track(&self) -> Option<&TrackSpec> {
+        match self {
+            VehicleConfig::Locomotive(l) => Some(&l.track),
+            VehicleConfig::BenchRig(_) | VehicleConfig::TestBogie(_) => None,
+        }
+    }
+
+    /// The wheel–rail state of a vehicle with wheel–rail contact (the locomotive).
+    pub fn wheel_rail(&self) -> Option<WheelRailState> {
+        match self {
+            VehicleConfig::Locomotive(l) => Some(l.wheel_rail),
+            VehicleConfig::BenchRig(_) | VehicleConfig::TestBogie(_) => None,
+        }
+    }
+
+    /// The wheel–rail state, to change it (a study's `wheel_rail` override); `None` for a
+    /// vehicle without wheel–rail contact.
+    pub fn wheel_rail_mut(&mut self) -> Option<&mut WheelRailState> {
+        match self {
+            VehicleConfig::Locomotive(l) => Some(&mut l.wheel_rail),
+            VehicleConfig::BenchRig(_) | VehicleConfig::TestBogie(_) => None,
+        }
+    }
+
+    /// Whether the vehicle reports wheel–rail forces (vertical wheel loads Q, so that wheel
+    /// lift can be watched); the others report Q = 0.
+    pub fn has_wheel_lift(&self) -> bool {
+        self.wheel_rail().is_some()
+    }
+
+    /// Whether the vehicle has the ride and safety metrics of `crate::metrics` (carbody and
+    /// frame accelerations, Y/Q, wheel forces): a vehicle with wheel–rail contact.
+    pub fn has_ride_metrics(&self) -> bool {
+        self.wheel_rail().is_some()
+    }
+
+    /// Whether the vehicle needs a damper at every position (the locomotive and the test bogie
+    /// carry four; the bench rig drives whichever dampers it is given).
+    pub fn needs_every_damper(&self) -> bool {
+        match self {
+            VehicleConfig::BenchRig(_) => false,
+            VehicleConfig::TestBogie(_) | VehicleConfig::Locomotive(_) => true,
+        }
+    }
+
+    /// Simulated time at which the leading wheelset reaches the end of the track, s
+    /// ([`LocomotiveConfig::track_end_time_s`]); `None` without a track.
+    pub fn track_end_time_s(&self) -> Option<f64> {
+        match self {
+            VehicleConfig::Locomotive(l) => Some(l.track_end_time_s()),
+            VehicleConfig::BenchRig(_) | VehicleConfig::TestBogie(_) => None,
+        }
+    }
+
     pub fn build(&self) -> Result<Box<dyn Vehicle>, ModelError> {
         self.validate("")?;
         Ok(match self {
@@ -121,6 +180,40 @@ impl Validate for VehicleConfig {
             VehicleConfig::BenchRig(p) => p.validate(path),
             VehicleConfig::TestBogie(p) => p.validate(path),
             VehicleConfig::Locomotive(c) => c.validate(path),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The capabilities follow the model: only the locomotive has a track, a wheel–rail state
+    /// (readable and settable), wheel-lift reporting and the ride metrics, and its track end
+    /// time is the one of its configuration; every vehicle but the bench rig needs four dampers. Validated against the models' documented outputs
+    /// (the bench rig and the test bogie report no wheel–rail forces).
+    #[test]
+    fn capabilities_follow_the_vehicle_model() {
+        let mut loco = VehicleConfig::Locomotive(Box::new(LocomotiveConfig {
+            speed_km_per_h: 100.0,
+            wheel_rail: WheelRailState::Normal,
+            track: TrackSpec::default(),
+            params: Default::default(),
+            contact: Default::default(),
+            creep: Default::default(),
+        }));
+        assert!(loco.has_wheel_lift() && loco.has_ride_metrics() && loco.needs_every_damper());
+        assert_eq!(loco.wheel_rail(), Some(WheelRailState::Normal));
+        assert!(loco.track().is_some());
+        let VehicleConfig::Locomotive(l) = &loco else { unreachable!() };
+        assert_eq!(loco.track_end_time_s(), Some(l.track_end_time_s()));
+        *loco.wheel_rail_mut().unwrap() = WheelRailState::High;
+        assert_eq!(loco.wheel_rail(), Some(WheelRailState::High));
+        assert!(!VehicleConfig::BenchRig(BenchRigParams::default()).needs_every_damper());
+        assert!(VehicleConfig::TestBogie(TestBogieParams::default()).needs_every_damper());
+        for mut other in [VehicleConfig::BenchRig(BenchRigParams::default()), VehicleConfig::TestBogie(TestBogieParams::default())] {
+            assert!(!other.has_wheel_lift() && !other.has_ride_metrics(), "{}", other.model_name());
+            assert!(other.wheel_rail().is_none() && other.wheel_rail_mut().is_none() && other.track().is_none() && other.track_end_time_s().is_none());
         }
     }
 }

@@ -9,7 +9,6 @@ use orchestrator::input::MAX_INPUT_BYTES;
 use orchestrator::outfile::same_file;
 use orchestrator::scenario::Scenario;
 use std::path::{Path, PathBuf};
-use vehicle_proc::VehicleConfig;
 use vehicle_proc::wheelrail::track::IrregularitySource;
 
 /// Longest `--run-id`, characters. ASSUMED: iceoryx2 node and service names (which embed the
@@ -56,8 +55,8 @@ pub fn check_process_args(p: &IpcArgs, spawns: bool) -> Result<(), String> {
 /// parsed here, before any process starts, with the parser the participant uses.
 pub fn check_referenced_files(sc: &Scenario) -> Result<Vec<(String, PathBuf)>, String> {
     let mut files = Vec::new();
-    if let VehicleConfig::Locomotive(l) = &sc.vehicle
-        && let Some(IrregularitySource::File { path, .. }) = &l.track.irregularity
+    if let Some(track) = sc.vehicle.track()
+        && let Some(IrregularitySource::File { path, .. }) = &track.irregularity
     {
         let p = PathBuf::from(path);
         let text = read_input(&p, "irregularity file (vehicle.track.irregularity.path)")?;

@@ -115,8 +115,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         placement: a.process.placement,
         ..RunOptions::default()
     };
-    let is_loco = matches!(sc.vehicle, vehicle_proc::VehicleConfig::Locomotive(_));
-    let mut metrics = (is_loco || a.metrics.is_some()).then(|| MetricsObserver::new(sc.metrics, Some(logger.metrics_slot())));
+    let mut metrics = (sc.vehicle.has_ride_metrics() || a.metrics.is_some()).then(|| MetricsObserver::new(sc.metrics, Some(logger.metrics_slot())));
     let mode = if opts.in_process { "in-process" } else { "multi-process" };
     eprintln!(
         "running `{}`: {} steps of {} s ({}, {mode}) -> {}",
@@ -126,8 +125,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         sc.run.algorithm.name(),
         a.out.display()
     );
-    if let vehicle_proc::VehicleConfig::Locomotive(l) = &sc.vehicle
-        && let Some(vehicle_proc::wheelrail::track::IrregularitySource::Synthesised(p)) = &l.track.irregularity
+    if let Some(track) = sc.vehicle.track()
+        && let Some(vehicle_proc::wheelrail::track::IrregularitySource::Synthesised(p)) = &track.irregularity
         && let Ok(irr) = vehicle_proc::wheelrail::irregularity::Irregularity::synthesize(p)
     {
         let r = irr.scaled(p.scale).rms_m();
@@ -136,8 +135,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             p.spectrum, p.scale, p.seed, p.min_wavelength_m, p.max_wavelength_m, r[0] * 1e3, r[1] * 1e3, r[2] * 1e3, r[3] * 1e3
         );
     }
-    if let vehicle_proc::VehicleConfig::Locomotive(l) = &sc.vehicle {
-        let end_s = l.track_end_time_s();
+    if let Some(end_s) = sc.vehicle.track_end_time_s() {
         if sc.run.duration_s > end_s + 1e-9 {
             eprintln!(
                 "warning: the leading wheelset reaches the end of the track at t = {end_s:.3} s, before run.duration_s = {} s ends: the last {:.3} s run on the last track point's geometry (shorten the run or lengthen the track)",

@@ -17,7 +17,6 @@ use plot::{Figure, Series};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use vehicle_proc::VehicleConfig;
 use vehicle_proc::metrics::Metrics;
 
 struct Job {
@@ -31,10 +30,7 @@ impl Job {
         self.run.damper.clone().unwrap_or_else(|| self.scenario.damper(schemas::Position::FrontLeft).map_or("-", |d| d.model_name()).to_string())
     }
     fn conicity(&self) -> Option<f64> {
-        match &self.scenario.vehicle {
-            VehicleConfig::Locomotive(l) => Some(l.wheel_rail.target_conicity()),
-            _ => None,
-        }
+        self.scenario.vehicle.wheel_rail().map(|w| w.target_conicity())
     }
     fn boss_height_mm(&self) -> Option<f64> {
         self.run.boss_height_mm.or_else(|| match self.scenario.damper(schemas::Position::FrontLeft) {

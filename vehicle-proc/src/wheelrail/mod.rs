@@ -7,7 +7,8 @@
 //! Modules: [`profile`] (SIMPACK/CSV profiles), [`contact`] (contact lookup table),
 //! [`conicity`] (EN 15302), [`creep`] (Kalker + Shen–Hedrick–Elkins), [`track`] (design line,
 //! S-curve, frame), [`irregularity`] (spectra, synthesis, measured files), [`states`] (the
-//! three shipped wheel–rail states), [`report`] (CSV/PNG writers for the CLI).
+//! three shipped wheel–rail states). Nothing here writes a file: the CSV/PNG reports of the CLI
+//! are `orchestrator::wheelrail_report`'s.
 
 // `!(x > 0.0)` is used on purpose: it is true for NaN, so bad input falls on the safe branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -19,7 +20,6 @@ pub mod geometry;
 pub mod hertz;
 pub mod irregularity;
 pub mod profile;
-pub mod report;
 pub mod states;
 pub mod track;
 

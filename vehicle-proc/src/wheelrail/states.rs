@@ -1,7 +1,7 @@
 //! The three wheel–rail states of SPEC §3, shipped as profile files in `vehicle-proc/data/`
 //! and embedded in the binary.
 //!
-//! All derive from the Manchester-benchmark S1002 (`examples/design_wheel_states.rs`):
+//! All derive from the Manchester-benchmark S1002 (`orchestrator/examples/design_wheel_states.rs`):
 //! low and normal keep the S1002 flange and flange root and replace the tread, beyond the point
 //! where the S1002 slope equals the taper t (a C¹ joint), by a cone (t = 0.03813 and 0.09125).
 //! High is a hollow-worn S1002 (ASSUMED construction, issue 13): a wear band is removed from

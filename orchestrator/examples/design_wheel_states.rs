@@ -24,7 +24,7 @@
 //! `… -- scan band <y1_mm,…> <yp_mm,…> <y2_mm,…> <depth_mm,…>` (grid, best 15 printed);
 //! `… -- curves` rewrites only the CSV curves; `… -- table` prints λe at 1–5 mm of the shipped
 //! files and draws `docs/wheel_rail_states_conicity.png`.
-//! Run: `cargo run --release -p vehicle-proc --example design_wheel_states [scan]`.
+//! Run: `cargo run --release -p orchestrator --example design_wheel_states [scan]`.
 use vehicle_proc::wheelrail::{conicity::equivalent_conicity, contact::*, profile::*};
 
 fn shape(s1002: &Profile, taper: f64, hollow_curv_1_per_m: f64) -> Profile {
@@ -234,7 +234,10 @@ fn write_prw(path: &std::path::Path, p: &Profile, comment: &str) {
 }
 
 fn main() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    // The shipped data live in the vehicle-proc crate (this example is the orchestrator's because
+    // it draws with `plot` and writes with the orchestrator's report writers).
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../vehicle-proc");
+    let dir = dir.as_path();
     let data = dir.join("data");
     let s1002 = Profile::read_simpack(data.join("MBench_S1002_v3.prw")).unwrap();
     let rail = Profile::read_simpack(data.join("MBench_UIC60_v3.prr")).unwrap();
@@ -334,7 +337,8 @@ fn main() {
 /// Writes `<stem>_contact.csv`, `<stem>_conicity.csv` and their `.meta.json` sidecars for the
 /// shipped files (re-read).
 fn write_curves(out: &std::path::Path, rail: &Profile) {
-    use vehicle_proc::wheelrail::{conicity::standard_amplitudes_m, report::*};
+    use orchestrator::wheelrail_report::*;
+    use vehicle_proc::wheelrail::conicity::standard_amplitudes_m;
     for name in ["wheel_low_0p04.prw", "wheel_normal_0p10.prw", "wheel_high_0p70.prw"] {
         let mut w = Profile::read_simpack(out.join(name)).unwrap();
         w.name = name.to_string();

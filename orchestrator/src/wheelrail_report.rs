@@ -1,25 +1,40 @@
-//! Output writers for the `orchestrator conicity` and `orchestrator irregularity` commands.
+//! Output writers for the `orchestrator conicity` and `orchestrator irregularity` commands: the
+//! CSV files, their JSON sidecars and the plots of the wheel–rail tools, computed by
+//! `vehicle_proc::wheelrail` (which writes nothing itself). Every file is written under a
+//! temporary name and renamed when complete (`outfile::write_atomic` for the text files,
+//! `outfile::write_through_partial` for the PNGs), so a reader never sees a half-written file.
 
-use super::conicity::{DeltaR, conicity_curve};
-use super::contact::ContactTable;
-use super::irregularity::{Component, Irregularity, IrregularityError, IrregularityParams, Spectrum, welch_psd};
+use crate::outfile::{write_atomic, write_through_partial};
 use plot::{Figure, Series, draw_grid};
 use std::fmt::Write as _;
 use std::path::Path;
+use vehicle_proc::wheelrail::conicity::{DeltaR, conicity_curve};
+use vehicle_proc::wheelrail::contact::{ContactRow, ContactTable};
+use vehicle_proc::wheelrail::irregularity::{Component, Irregularity, IrregularityError, IrregularityParams, Spectrum, welch_psd};
 
 /// Errors of writing a report.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
-    #[error("cannot write {path}: {source}")]
-    Io { path: String, source: std::io::Error },
-    #[error(transparent)]
-    Plot(#[from] plot::PlotError),
+    /// A file could not be written (the message names it and gives the cause).
+    #[error("{0}")]
+    Write(String),
     #[error(transparent)]
     Irregularity(#[from] IrregularityError),
 }
 
+impl From<String> for ReportError {
+    fn from(message: String) -> Self {
+        ReportError::Write(message)
+    }
+}
+
 fn write(path: &Path, text: &str) -> Result<(), ReportError> {
-    std::fs::write(path, text).map_err(|source| ReportError::Io { path: path.display().to_string(), source })
+    Ok(write_atomic(path, text.as_bytes())?)
+}
+
+/// Draws `panels` into the PNG `path` through its temporary name.
+fn draw_png(path: &Path, width: u32, height: u32, columns: usize, panels: &[(Figure, Vec<Series>)]) -> Result<(), ReportError> {
+    Ok(write_through_partial(path, |p| draw_grid(p, width, height, columns, panels))?)
 }
 
 /// The sidecar of a CSV file: `<stem>.meta.json` beside `csv` (`conicity.csv` →
@@ -40,7 +55,7 @@ fn write_csv(csv: &Path, text: &str, meta: &serde_json::Value) -> Result<(), Rep
 }
 
 fn mkdir(dir: &Path) -> Result<(), ReportError> {
-    std::fs::create_dir_all(dir).map_err(|source| ReportError::Io { path: dir.display().to_string(), source })
+    std::fs::create_dir_all(dir).map_err(|e| ReportError::Write(format!("cannot write {}: {e}", dir.display())))
 }
 
 /// What the conicity report is computed from.
@@ -152,12 +167,12 @@ pub fn write_conicity(dir: &Path, source: ConicitySource<'_>, amplitudes_m: &[f6
     if !con_pts.is_empty() {
         panels.push((Figure::new("Equivalent conicity (EN 15302)", "wheelset amplitude (mm)", "tan γe (–)"), vec![Series::line_points("tan γe", con_pts)]));
     }
-    draw_grid(dir.join("delta_r_conicity.png"), 1400, 600, 2, &panels)?;
+    draw_png(&dir.join("delta_r_conicity.png"), 1400, 600, 2, &panels)?;
     if let ConicitySource::Table(t) = source {
         // wheel and rail profiles (left side, track frame at y = 0) with contact points
         let (ylo, yhi) = t.y_range_m();
         let rows = t.rows();
-        let pick: Vec<&super::contact::ContactRow> = rows.iter().filter(|r| ((r.y_m * 1e3).round() - r.y_m * 1e3).abs() < 1e-6 && r.y_m >= ylo && r.y_m <= yhi).collect();
+        let pick: Vec<&ContactRow> = rows.iter().filter(|r| ((r.y_m * 1e3).round() - r.y_m * 1e3).abs() < 1e-6 && r.y_m >= ylo && r.y_m <= yhi).collect();
         let w = &t.profiles[0];
         let r = &t.profiles[2];
         let wheel: Vec<(f64, f64)> = w.y_m.iter().zip(&w.z_m).map(|(y, z)| (y * 1e3, z * 1e3)).collect();
@@ -174,7 +189,7 @@ pub fn write_conicity(dir: &Path, source: ConicitySource<'_>, amplitudes_m: &[f6
                 vec![Series::line(r.name.clone(), rail), Series::points("contact points", rc)],
             ),
         ];
-        draw_grid(dir.join("profiles.png"), 1400, 600, 2, &panels)?;
+        draw_png(&dir.join("profiles.png"), 1400, 600, 2, &panels)?;
     }
     Ok(curve)
 }
@@ -253,14 +268,14 @@ pub fn write_irregularity_of(dir: &Path, irr: &Irregularity, p: &IrregularityPar
             )
         })
         .collect();
-    draw_grid(dir.join("psd.png"), 1400, 1000, 2, &panels)?;
+    draw_png(&dir.join("psd.png"), 1400, 1000, 2, &panels)?;
     Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::wheelrail::conicity::standard_amplitudes_m;
+    use vehicle_proc::wheelrail::conicity::standard_amplitudes_m;
 
     fn meta(csv: &Path) -> serde_json::Value {
         let p = meta_path(csv);
@@ -270,7 +285,8 @@ mod tests {
     /// The writers produce the documented files with the documented columns: plain CSV (one
     /// header line, units in the names, numbers only) and the metadata in `<stem>.meta.json`.
     /// Validated against the writers' documented layout; the Δr input is a cone of conicity 0.1
-    /// (closed form: tan γe = 0.1 at every amplitude inside the table).
+    /// (closed form: tan γe = 0.1 at every amplitude inside the table). No temporary
+    /// (`.partial`) file is left behind.
     #[test]
     fn writes_conicity_and_irregularity_reports() {
         let dir = std::env::temp_dir().join(format!("wheelrail-report-{}", std::process::id()));
@@ -286,7 +302,7 @@ mod tests {
         let omitted: Vec<f64> = m["omitted_amplitudes_mm"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
         assert_eq!(omitted.len(), curve.iter().filter(|(_, v)| v.is_none()).count());
         assert!(omitted.contains(&7.5), "{omitted:?}");
-        let t = crate::wheelrail::states::contact_table(crate::wheelrail::states::WheelRailState::Normal);
+        let t = vehicle_proc::wheelrail::states::contact_table(vehicle_proc::wheelrail::states::WheelRailState::Normal);
         write_conicity(&dir.join("t"), ConicitySource::Table(&t), &standard_amplitudes_m()).unwrap();
         let contact = std::fs::read_to_string(dir.join("t/contact.csv")).unwrap();
         assert_eq!(meta(&dir.join("t/contact.csv"))["wheel_profile"], "wheel_normal_0p10.prw");
@@ -314,6 +330,12 @@ mod tests {
             }
         }
         assert!(std::fs::metadata(dir.join("i/psd.png")).unwrap().len() > 1000);
+        for sub in ["c", "t", "i"] {
+            for e in std::fs::read_dir(dir.join(sub)).unwrap() {
+                let name = e.unwrap().file_name().to_string_lossy().into_owned();
+                assert!(!name.contains(".partial"), "{sub}/{name} left behind");
+            }
+        }
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,8 +1,9 @@
 //! Writes example wheel–rail reports into a directory (default `target/wheelrail-reports`):
 //! conicity of plain S1002/UIC60 1:40 (flange back 1353 and 1360 mm), of the three shipped
 //! states, and TB/T 3352 / German irregularities with their PSDs.
-//! Run: `cargo run --release -p vehicle-proc --example wheelrail_reports [DIR]`.
-use vehicle_proc::wheelrail::{conicity::standard_amplitudes_m, contact::*, irregularity::Spectrum, report::*, states};
+//! Run: `cargo run --release -p orchestrator --example wheelrail_reports [DIR]`.
+use orchestrator::wheelrail_report::*;
+use vehicle_proc::wheelrail::{conicity::standard_amplitudes_m, contact::*, irregularity::Spectrum, states};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::path::PathBuf::from(std::env::args().nth(1).unwrap_or_else(|| "target/wheelrail-reports".into()));

@@ -135,14 +135,14 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             p.spectrum, p.scale, p.seed, p.min_wavelength_m, p.max_wavelength_m, r[0] * 1e3, r[1] * 1e3, r[2] * 1e3, r[3] * 1e3
         );
     }
-    if let Some(end_s) = sc.vehicle.track_end_time_s() {
-        if sc.run.duration_s > end_s + 1e-9 {
-            eprintln!(
-                "warning: the leading wheelset reaches the end of the track at t = {end_s:.3} s, before run.duration_s = {} s ends: the last {:.3} s run on the last track point's geometry (shorten the run or lengthen the track)",
-                sc.run.duration_s,
-                sc.run.duration_s - end_s
-            );
-        }
+    if let Some(end_s) = sc.vehicle.track_end_time_s()
+        && sc.run.duration_s > end_s + 1e-9
+    {
+        eprintln!(
+            "warning: the leading wheelset reaches the end of the track at t = {end_s:.3} s, before run.duration_s = {} s ends: the last {:.3} s run on the last track point's geometry (shorten the run or lengthen the track)",
+            sc.run.duration_s,
+            sc.run.duration_s - end_s
+        );
     }
     let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {

@@ -8,6 +8,7 @@
 //! The protocol: `HELLO` → `INITIALIZE` → `STEP` (n = 0, 1, …) → `STOP`. Every command is
 //! answered by exactly one reply of the same kind and step index.
 
+#[cfg(feature = "iceoryx2")]
 use iceoryx2::prelude::ZeroCopySend;
 use zerocopy::{Immutable, IntoBytes};
 use schemars::JsonSchema;
@@ -69,7 +70,8 @@ pub fn get_str<const N: usize>(src: &[u8; N]) -> String {
 }
 
 /// The first 32 bytes of every command: what to do, for which step, over which time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct CommandHeader {
     /// One of [`kind`].
@@ -91,7 +93,8 @@ impl CommandHeader {
 }
 
 /// The first 104 bytes of every reply: which command it answers, how it went, who answered.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct ReplyHeader {
     /// The kind of the command answered ([`kind`]).
@@ -111,7 +114,8 @@ pub struct ReplyHeader {
 }
 
 /// The last 16 bytes of every message, set by the sender's transport ([`Sealed::seal`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct Seal {
     /// Per-link message counter (0, 1, … in each direction).
@@ -122,7 +126,8 @@ pub struct Seal {
 
 /// The stroke imposed on a damper over one coupling step `[t_n, t_n + dt]`: the damper
 /// command's input, and the very value a damper model is stepped with (`damper_proc::Damper`).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct StrokeInput {
     /// Stroke at t_n and at t_n + dt (Jacobi: extrapolated by the orchestrator), m.
@@ -166,9 +171,10 @@ impl StrokeInput {
 }
 
 /// Orchestrator → damper.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
-#[type_name("yawdamp::DamperCommand")]
+#[cfg_attr(feature = "iceoryx2", type_name("yawdamp::DamperCommand"))]
 pub struct DamperCommand {
     pub header: CommandHeader,
     /// The stroke over the step (STEP; INITIALIZE uses the start values).
@@ -188,9 +194,10 @@ pub mod flags {
 }
 
 /// Outputs of a damper at the end of a step (also the in-process model output).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
-#[type_name("yawdamp::DamperSignals")]
+#[cfg_attr(feature = "iceoryx2", type_name("yawdamp::DamperSignals"))]
 pub struct DamperSignals {
     /// Axial force, N, positive in tension.
     pub force_n: f64,
@@ -219,9 +226,10 @@ pub struct DamperSignals {
 }
 
 /// Damper → orchestrator.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
-#[type_name("yawdamp::DamperReply")]
+#[cfg_attr(feature = "iceoryx2", type_name("yawdamp::DamperReply"))]
 pub struct DamperReply {
     pub header: ReplyHeader,
     pub signals: DamperSignals,
@@ -234,7 +242,8 @@ pub struct DamperReply {
 /// positive: a line in time between start and end, plus, for interface-Jacobian coupling, a
 /// linear correction from the vehicle's own damper stroke and velocity ([`ForceInput::applied`]).
 /// The vehicle command's input, and the very value a vehicle model is stepped with.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
 pub struct ForceInput {
     /// Damper forces at t_n and t_n + dt, N. Jacobi and vehicle-first Gauss-Seidel pass F_n in
@@ -278,9 +287,10 @@ impl ForceInput {
 }
 
 /// Orchestrator → vehicle.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
-#[type_name("yawdamp::VehicleCommand")]
+#[cfg_attr(feature = "iceoryx2", type_name("yawdamp::VehicleCommand"))]
 pub struct VehicleCommand {
     pub header: CommandHeader,
     /// The damper forces over the step (STEP).
@@ -289,9 +299,10 @@ pub struct VehicleCommand {
 }
 
 /// Outputs of a vehicle (or bench rig) at the end of a step.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize, JsonSchema, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
-#[type_name("yawdamp::VehicleSignals")]
+#[cfg_attr(feature = "iceoryx2", type_name("yawdamp::VehicleSignals"))]
 pub struct VehicleSignals {
     /// Damper stroke (length change) and its rate at each position, m and m/s.
     pub damper_stroke_m: [f64; 4],
@@ -323,9 +334,10 @@ pub struct VehicleSignals {
 }
 
 /// Vehicle → orchestrator.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, IntoBytes, Immutable)]
+#[derive(Debug, Clone, Copy, PartialEq, IntoBytes, Immutable)]
+#[cfg_attr(feature = "iceoryx2", derive(ZeroCopySend))]
 #[repr(C)]
-#[type_name("yawdamp::VehicleReply")]
+#[cfg_attr(feature = "iceoryx2", type_name("yawdamp::VehicleReply"))]
 pub struct VehicleReply {
     pub header: ReplyHeader,
     pub signals: VehicleSignals,
@@ -508,7 +520,7 @@ fn intact_message<M: SealAccess>(m: &M) -> bool {
     checksum(&b[..b.len() - 8]) == m.seal_ref().checksum
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "iceoryx2"))]
 mod tests {
     use super::*;
     use core::mem::{align_of, offset_of, size_of};

@@ -4,10 +4,16 @@
 //! accelerations of a few sines plus pseudo-random noise, zero damper outputs — computes the
 //! metrics and prints them with the process's peak RSS (`VmHWM` of /proc/self/status). Nothing
 //! else runs in the process, so the difference between two durations is the metrics' own.
+//! An optional second argument sets `skip_initial_s` (default 2 s, the `[metrics]` default):
+//! the shipped default scenario (`scenarios/straight_low_conicity.toml`) skips 3.386 s, which
+//! makes its decimated record a prime number of samples at some durations (298 307 at 600 s),
+//! and the whole-record FFTs then take rustfft's Bluestein path (far more memory than the
+//! mixed-radix path of the 2 s default's lengths).
 //!
 //! ```text
 //! cargo run --release -p vehicle-proc --example metrics_memory -- 600
 //! /usr/bin/time -f %M target/release/examples/metrics_memory 600
+//! /usr/bin/time -f %M target/release/examples/metrics_memory 600 3.386
 //! ```
 
 use schemas::wire::DamperSignals;
@@ -24,7 +30,10 @@ fn main() {
     let duration_s: f64 = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(14.0);
     let dt = 1e-4;
     let n = (duration_s / dt).round() as usize;
-    let opts = MetricsOptions::default();
+    let mut opts = MetricsOptions::default();
+    if let Some(skip) = std::env::args().nth(2).and_then(|a| a.parse().ok()) {
+        opts.skip_initial_s = skip;
+    }
     let mut s = MetricsStream::with_length(&opts, dt, Some(n)).expect("default metrics options are valid");
     let d = [DamperSignals::default(); 4];
     let mut v = VehicleSignals { speed_m_per_s: 55.6, wheel_vertical_force_n: [100e3; 8], ..VehicleSignals::default() };
@@ -42,6 +51,6 @@ fn main() {
     }
     let q = s.decimation();
     let m = s.finish().expect("the record is long enough for the metrics");
-    println!("duration {duration_s} s, {n} samples, decimation {q}: ride index {:.12}, frame max {:?}", m.ride_index_lateral, m.frame_lateral_accel_max_mps2);
+    println!("duration {duration_s} s, {n} samples, skip {} s, decimation {q}: ride index {:.12}, frame max {:?}", opts.skip_initial_s, m.ride_index_lateral, m.frame_lateral_accel_max_mps2);
     println!("peak RSS (VmHWM) {} kB", vm_hwm_kb().map_or("unknown".to_string(), |k| k.to_string()));
 }

@@ -474,7 +474,16 @@ impl MetricsStream {
 ///
 /// One forward transform serves both the band-pass and the interpolant (the kept lines are
 /// copied before the inverse transform, done in place); `x` is consumed (dropped once
-/// transformed), so one signal's buffer and one planner are alive at a time.
+/// transformed), so one signal's buffer is alive at a time.
+///
+/// The forward and the inverse plan are never alive together: each comes from its own planner
+/// and is dropped once used (one planner for both keeps the forward plan cached while the
+/// inverse one is built). For a record length with a large prime factor rustfft plans
+/// Bluestein's algorithm, whose plan holds an inner transform of ≥ 2m − 1 points and its
+/// multiplier: ≈ 25 MB at m = 298 307 (the default scenario's 600 s record), so two plans at
+/// once were ≈ 50 MB (issue 20, `docs/reliability.md`). The plans are built deterministically
+/// from the length and direction alone, so a fresh planner gives the same plan and the same
+/// result bit for bit.
 fn band_limited_max(x: Vec<f64>, dt_s: f64, q: usize, n: usize, low_hz: f64, high_hz: f64) -> f64 {
     let m = x.len();
     if m == 0 {
@@ -482,8 +491,9 @@ fn band_limited_max(x: Vec<f64>, dt_s: f64, q: usize, n: usize, low_hz: f64, hig
     }
     let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
     drop(x);
-    let mut planner = FftPlanner::new();
-    planner.plan_fft_forward(m).process(&mut buf);
+    let forward = FftPlanner::new().plan_fft_forward(m);
+    forward.process(&mut buf);
+    drop(forward);
     // The band-pass of `super::band_pass`: every line outside [low, high] zeroed.
     let df = 1.0 / (m as f64 * dt_s);
     for (k, b) in buf.iter_mut().enumerate() {
@@ -494,8 +504,9 @@ fn band_limited_max(x: Vec<f64>, dt_s: f64, q: usize, n: usize, low_hz: f64, hig
     }
     // The interpolant's lines: the kept positive-frequency lines below Nyquist.
     let lines: Vec<(f64, Complex<f64>)> = if q == 1 || m < 3 { Vec::new() } else { (1..m.div_ceil(2)).filter(|&k| (low_hz..=high_hz).contains(&(k as f64 * df))).map(|k| (k as f64, buf[k])).collect() };
-    planner.plan_fft_inverse(m).process(&mut buf);
-    drop(planner);
+    let inverse = FftPlanner::new().plan_fft_inverse(m);
+    inverse.process(&mut buf);
+    drop(inverse);
     let y: Vec<f64> = buf.iter().map(|c| c.re / m as f64).collect();
     drop(buf);
     let sampled = y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -753,6 +764,87 @@ mod tests {
             assert_eq!(band_limited_max(x.clone(), 4e-3, 40, len * 40, 0.5, 10.0).to_bits(), band_limited_max_two_ffts(&x, 4e-3, 40, len * 40, 0.5, 10.0).to_bits(), "{len} samples");
         }
         assert!(checked == 18);
+    }
+
+    /// At record lengths with large prime factors (the primes 1009 and 1019 = 2 · 509 + 1, and
+    /// the default scenario's 120 s record of 58 307 = 199 · 293 decimated samples, which
+    /// rustfft's planner transforms with Bluestein's algorithm: seen in an allocation trace of
+    /// that run), where the forward and inverse plans are large and are now built by separate
+    /// planners, the band-limited maximum is bit for bit the reference two-transform
+    /// implementation's (its band-pass builds its own plans as well). Synthetic record: two
+    /// in-band lines, one out of band and LCG noise.
+    #[test]
+    fn separate_plans_give_the_band_limited_maximum_bit_for_bit_at_bluestein_lengths() {
+        let dt = 1e-4;
+        let q = 20;
+        let mut lcg: u64 = 3;
+        for m in [1009usize, 1019, 58_307] {
+            let x: Vec<f64> = (0..m)
+                .map(|i| {
+                    lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    let t = (i * q) as f64 * dt;
+                    0.8 * (2.0 * PI * 4.0 * t).sin() + 0.5 * (2.0 * PI * 9.0 * t + 1.0).sin() + 0.4 * (2.0 * PI * 60.0 * t).sin() + 0.3 * ((lcg >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+                })
+                .collect();
+            let a = band_limited_max(x.clone(), dt * q as f64, q, m * q, 0.5, 10.0);
+            let b = band_limited_max_two_ffts(&x, dt * q as f64, q, m * q, 0.5, 10.0);
+            assert_eq!(a.to_bits(), b.to_bits(), "m = {m}: {a} against {b}");
+            assert!(a > 0.5, "m = {m}: the in-band lines are in the maximum ({a})");
+        }
+    }
+
+    /// Heap bytes the stream holds (the capacity of every vector in it), except the decimated
+    /// whole-record signals; the FFT plans (fixed by the segment length) are not counted.
+    fn heap_bytes_except_record(s: &MetricsStream) -> usize {
+        let f = std::mem::size_of::<f64>();
+        let d = &s.record;
+        let w = &s.welch;
+        d.taps.capacity() * f
+            + (d.head.capacity() + d.ring.capacity()) * std::mem::size_of::<[f64; 3]>()
+            + (w.window.capacity() + w.ring.capacity() + w.psd.capacity()) * f
+            + w.buf.capacity() * std::mem::size_of::<Complex<f64>>()
+            + s.yq.iter().map(|y| y.ring.capacity() * f).sum::<usize>()
+            + s.fixed.as_ref().map_or(0, |(_, win, _)| win.capacity() * f)
+    }
+
+    /// Issue 20 (memory independent of the run's length): after 1, 4 and 16 simulated seconds at
+    /// the shipped 0.1 ms step, the stream's heap except the decimated record is the same to the
+    /// byte (Welch ring and segment, Y/Q rings, fixed Sperling window, FIR state), for the
+    /// whole-record Sperling index and for fixed windows; the decimated record holds one sample
+    /// per `q` measured samples per signal (counted from the stream's own decimation factor) in
+    /// at most twice that capacity. Fails if anything in the stream keeps a value per step.
+    #[test]
+    fn only_the_decimated_record_grows_with_the_run() {
+        let dt = 1e-4;
+        for window_s in [0.0, 0.5] {
+            let opts = MetricsOptions { sperling_window_s: window_s, welch_segment_s: 0.5, skip_initial_s: 0.2, ..MetricsOptions::default() };
+            let mut fixed_part = Vec::new();
+            for n in [10_000usize, 40_000, 160_000] {
+                let mut s = MetricsStream::with_length(&opts, dt, Some(n)).unwrap();
+                let d = [DamperSignals::default(); 4];
+                let mut v = VehicleSignals { speed_m_per_s: 55.6, wheel_vertical_force_n: [100e3; 8], ..VehicleSignals::default() };
+                for i in 0..n {
+                    let t = i as f64 * dt;
+                    v.carbody_lateral_accel_m_per_s2 = [0.3 * (2.0 * PI * 1.8 * t).sin(), 0.0];
+                    v.frame_lateral_accel_m_per_s2 = [0.8 * (2.0 * PI * 4.0 * t).sin(), 0.6 * (2.0 * PI * 7.3 * t).sin()];
+                    v.wheel_lateral_force_n = [20e3 * (2.0 * PI * 1.8 * t).sin(); 8];
+                    s.push(&v, &d);
+                }
+                let q = s.decimation();
+                let measured = n - (opts.skip_initial_s / dt).round() as usize;
+                let expected = measured.div_ceil(q);
+                // The records' samples computed when the record ends (wrapped centres) are not
+                // in them yet: at most one filter length's worth of decimated samples.
+                let pending = s.record.taps.len().div_ceil(q);
+                for (k, r) in s.record.mid.iter().enumerate() {
+                    assert!(r.len() <= expected && r.len() + pending >= expected, "window {window_s} s, {n} samples, signal {k}: {} decimated samples held, {expected} expected (q = {q})", r.len());
+                    assert!(r.capacity() <= 2 * expected.max(4), "window {window_s} s, {n} samples, signal {k}: capacity {} for {expected} samples", r.capacity());
+                }
+                fixed_part.push(heap_bytes_except_record(&s));
+                s.finish().unwrap();
+            }
+            assert!(fixed_part.iter().all(|b| *b == fixed_part[0]), "window {window_s} s: the stream's heap besides the record changed with the length: {fixed_part:?} bytes after 1, 4, 16 s");
+        }
     }
 
     /// The per-signal decimated records are those of the interleaved record they replaced: a

@@ -140,6 +140,18 @@ impl<const C: usize> Decimator<C> {
         y
     }
 
+    /// Reserves each signal's whole decimated record, `inputs` inputs long, at once: the record
+    /// then never moves. Grown by doubling, each reallocation copied it into a new block, and
+    /// the freed ones stayed resident in the allocator's heap (in the 600 s run the
+    /// orchestrator's RSS rose in steps of 1–3 MB; issue 20). Only address space is reserved
+    /// (pages count once written); a reservation that fails leaves the growth by doubling.
+    fn reserve_for(&mut self, inputs: usize) {
+        let outputs = inputs.div_ceil(self.q);
+        for m in &mut self.mid {
+            let _ = m.try_reserve_exact(outputs.saturating_sub(m.len()));
+        }
+    }
+
     fn push(&mut self, x: [f64; C]) {
         let l = self.taps.len();
         let i = self.pushed;
@@ -360,6 +372,10 @@ impl MetricsStream {
         let skip = (opts.skip_initial_s / dt_s).round() as usize;
         let q = aligned_decimation(decimation(dt_s, pass_hz), total_samples.map(|t| t.saturating_sub(skip)));
         let fixed = (opts.sperling_window_s != 0.0).then(|| ((opts.sperling_window_s / dt_s).round() as usize, Vec::new(), 0.0));
+        let mut record = Decimator::new(q, dt_s, pass_hz);
+        if let Some(t) = total_samples {
+            record.reserve_for(t.saturating_sub(skip));
+        }
         Ok(Self {
             opts: *opts,
             dt_s,
@@ -375,7 +391,7 @@ impl MetricsStream {
             yq: Default::default(),
             welch: WelchStream::new(dt_s, opts.welch_segment_s),
             fixed,
-            record: Decimator::new(q, dt_s, pass_hz),
+            record,
         })
     }
 
@@ -812,7 +828,8 @@ mod tests {
     /// byte (Welch ring and segment, Y/Q rings, fixed Sperling window, FIR state), for the
     /// whole-record Sperling index and for fixed windows; the decimated record holds one sample
     /// per `q` measured samples per signal (counted from the stream's own decimation factor) in
-    /// at most twice that capacity. Fails if anything in the stream keeps a value per step.
+    /// exactly that capacity, reserved at the start from the known length. Fails if anything in
+    /// the stream keeps a value per step, or if the record is grown by reallocation.
     #[test]
     fn only_the_decimated_record_grows_with_the_run() {
         let dt = 1e-4;
@@ -838,7 +855,9 @@ mod tests {
                 let pending = s.record.taps.len().div_ceil(q);
                 for (k, r) in s.record.mid.iter().enumerate() {
                     assert!(r.len() <= expected && r.len() + pending >= expected, "window {window_s} s, {n} samples, signal {k}: {} decimated samples held, {expected} expected (q = {q})", r.len());
-                    assert!(r.capacity() <= 2 * expected.max(4), "window {window_s} s, {n} samples, signal {k}: capacity {} for {expected} samples", r.capacity());
+                    // Reserved once from the known length: never reallocated (a grown record
+                    // leaves its old blocks resident in the allocator's heap).
+                    assert_eq!(r.capacity(), expected, "window {window_s} s, {n} samples, signal {k}: capacity {} for {expected} samples", r.capacity());
                 }
                 fixed_part.push(heap_bytes_except_record(&s));
                 s.finish().unwrap();

@@ -222,11 +222,11 @@ fn a_full_disk_ends_the_run_at_once_with_the_os_error_and_the_step() {
     assert!(err.contains("No space left on device"), "{err}");
     assert!(!err.contains("done:"), "{err}");
     let step: u64 = err.split("of step ").nth(1).and_then(|s| s.split_whitespace().next()).and_then(|s| s.parse().ok()).unwrap_or_else(|| panic!("no step in: {err}"));
-    // The run stops when the writer fails: the lockstep loop is at most the channel's 64 batches,
+    // The run stops when the writer fails: the lockstep loop is at most the channel's 16 batches (QUEUE),
     // the batch being written and the batch being filled (256 steps each, mcap_log.rs) ahead of
     // the step being written — not at the end of its 600 000 steps.
     let stopped: u64 = err.split("stopped after step ").nth(1).and_then(|s| s.split(';').next()).and_then(|s| s.parse().ok()).unwrap_or_else(|| panic!("no stop step in: {err}"));
-    assert!(stopped >= step && stopped <= step + (64 + 2) * 256, "the write failed at step {step}, the run stopped after step {stopped}");
+    assert!(stopped >= step && stopped <= step + (16 + 2) * 256, "the write failed at step {step}, the run stopped after step {stopped}");
     assert!(!out.exists());
     let kept = std::fs::metadata(partial(&out)).map(|m| m.len()).unwrap_or(0);
     assert!(kept > 1 << 20, "what was written is kept ({kept} bytes)");

@@ -2,6 +2,9 @@
 //! the importer are turned into Rust values here, every function body runs under
 //! `catch_unwind` (a panic becomes `fmi2Fatal`, never an unwind across C), and everything else
 //! is delegated to [`crate::Instance`] / [`damper_proc::fmi::Slave`].
+// The FMI entry points are the shared library's C ABI (exported by `#[no_mangle]`, whatever
+// the module path): they stay `pub`, as the C declarations they implement.
+#![allow(unreachable_pub)]
 
 use crate::{Instance, load_config};
 use std::ffi::{CStr, CString, c_char, c_double, c_int, c_uint, c_void};

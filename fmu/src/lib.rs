@@ -75,7 +75,7 @@ pub(crate) struct Instance {
 }
 
 impl Instance {
-    pub fn new(config: &DamperConfig, name: &str, logging_on: bool) -> Self {
+    pub(crate) fn new(config: &DamperConfig, name: &str, logging_on: bool) -> Self {
         let abort_at_s = std::env::var(ABORT_AT_ENV).ok().and_then(|v| v.parse().ok());
         Self { slave: Slave::new(config), name: name.to_string(), logging_on, abort_at_s, time_s: 0.0 }
     }

@@ -15,6 +15,7 @@
 //!    of this binary, replying at once or after one FSD damper step each), p50 / p99 per step and
 //!    the growth per added participant; then the same with two CPU hogs running (child busy
 //!    loops started and killed by the bench).
+#![allow(clippy::unwrap_used)] // a bench/example program: a failure ends it with its location
 
 use orchestrator::mcap_log::McapLogger;
 use orchestrator::observer::Observer;

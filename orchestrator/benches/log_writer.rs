@@ -11,6 +11,7 @@
 //!    records), its wall time, and the file size.
 //!
 //! Wall times are only meaningful on a quiet CPU: run it under `chrt -f 10` on a shared machine.
+#![allow(clippy::unwrap_used)] // a bench/example program: a failure ends it with its location
 
 use orchestrator::coupling::CouplingMonitor;
 use orchestrator::mcap_log::{DamperRecord, LogOptions, McapLogger, VehicleRecord, json};

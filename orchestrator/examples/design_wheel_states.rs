@@ -25,6 +25,7 @@
 //! `… -- curves` rewrites only the CSV curves; `… -- table` prints λe at 1–5 mm of the shipped
 //! files and draws `docs/wheel_rail_states_conicity.png`.
 //! Run: `cargo run --release -p orchestrator --example design_wheel_states [scan]`.
+#![allow(clippy::unwrap_used)] // a bench/example program: a failure ends it with its location
 use vehicle_proc::wheelrail::{conicity::equivalent_conicity, contact::*, profile::*};
 
 fn shape(s1002: &Profile, taper: f64, hollow_curv_1_per_m: f64) -> Profile {

@@ -4,17 +4,17 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
 /// `--version`: the crate version and the git commit it was built from (build.rs).
-pub const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (git ", env!("YAWDAMP_GIT_COMMIT"), ")");
+pub(crate) const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (git ", env!("YAWDAMP_GIT_COMMIT"), ")");
 
 #[derive(Parser, Debug)]
 #[command(name = "orchestrator", version = VERSION, about = "yawdamp: co-simulation of railway yaw dampers and a Bo'-Bo' locomotive over iceoryx2")]
-pub struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     pub command: Command,
 }
 
 #[derive(Subcommand, Debug)]
-pub enum Command {
+pub(crate) enum Command {
     /// Run one coupled scenario (four damper processes + one vehicle process) and log it to MCAP.
     Run(RunArgs),
     /// Run the EN 13802-style damper bench: static and dynamic tests, DVR, loops and plots.
@@ -59,7 +59,7 @@ impl From<AlgorithmArg> for schemas::Algorithm {
 
 /// Options shared by every command that starts participant processes.
 #[derive(Args, Debug, Clone)]
-pub struct ProcessArgs {
+pub(crate) struct ProcessArgs {
     /// Run every model inside the orchestrator process (the baseline; same results bit for bit).
     #[arg(long)]
     pub in_process: bool,
@@ -76,7 +76,7 @@ pub struct ProcessArgs {
 /// Where the participant binaries are and how a run's shared memory is named (also `run-plan`,
 /// whose plan fixes the mode).
 #[derive(Args, Debug, Clone)]
-pub struct IpcArgs {
+pub(crate) struct IpcArgs {
     /// Directory of the `damper-proc` and `vehicle-proc` binaries (default: next to this one).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
@@ -89,7 +89,7 @@ pub struct IpcArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct RunArgs {
+pub(crate) struct RunArgs {
     /// Scenario file (TOML). Without it the embedded default scenario runs.
     pub scenario: Option<PathBuf>,
     /// Output MCAP file.
@@ -124,7 +124,7 @@ pub struct RunArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct BenchArgs {
+pub(crate) struct BenchArgs {
     /// Bench file (TOML, a list of test points). Without it the embedded default runs (the SPEC
     /// §1.3 static and dynamic example points for the `fsd` and `hydraulic` dampers). The
     /// parameter study is `damper-proc/bench/parameter_study.toml`.
@@ -140,7 +140,7 @@ pub struct BenchArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct ConicityArgs {
+pub(crate) struct ConicityArgs {
     /// Wheel profile (SIMPACK .prw or y–z CSV with `y_mm, z_mm`).
     #[arg(long, conflicts_with = "delta_r", requires = "rail")]
     pub wheel: Option<PathBuf>,
@@ -169,7 +169,7 @@ pub struct ConicityArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct IrregularityArgs {
+pub(crate) struct IrregularityArgs {
     /// Spectrum: `tbt3352` (Chinese ballastless high-speed), `german-low`, `german-high`.
     #[arg(long, default_value = "tbt3352")]
     pub spectrum: String,
@@ -190,7 +190,7 @@ pub struct IrregularityArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct StudyArgs {
+pub(crate) struct StudyArgs {
     /// Study file (TOML, a list of runs). Without it the embedded default study runs
     /// (`studies/default.toml`: every SPEC §3 row and the SPEC §1.3 bench).
     pub file: Option<PathBuf>,
@@ -214,7 +214,7 @@ pub struct StudyArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct RunPlanArgs {
+pub(crate) struct RunPlanArgs {
     /// The run plan (`orchestrator study --plan FILE.json`).
     pub plan: PathBuf,
     /// The entry to run (0-based).
@@ -232,7 +232,7 @@ pub struct RunPlanArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct ReportArgs {
+pub(crate) struct ReportArgs {
     /// The run's MCAP log.
     pub mcap: PathBuf,
     /// Output directory: metrics.json and the plots.
@@ -241,7 +241,7 @@ pub struct ReportArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct RecoverArgs {
+pub(crate) struct RecoverArgs {
     /// The broken log (typically `RUN.mcap.partial`, left by a killed orchestrator).
     pub mcap: PathBuf,
     /// The rebuilt log (default: the input's name without `.partial` and `.mcap`, plus
@@ -251,7 +251,7 @@ pub struct RecoverArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct ExportFmuArgs {
+pub(crate) struct ExportFmuArgs {
     /// Damper model, as for `--damper` (c200, c400, c600, c800, maxwell, fsd, hydraulic).
     #[arg(long)]
     pub model: String,
@@ -264,7 +264,7 @@ pub struct ExportFmuArgs {
 }
 
 #[derive(Args, Debug)]
-pub struct CleanArgs {
+pub(crate) struct CleanArgs {
     #[arg(long, default_value = transport::DEFAULT_PREFIX)]
     pub iox_prefix: String,
 }

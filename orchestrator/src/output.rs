@@ -14,7 +14,7 @@ static CLOSED: AtomicBool = AtomicBool::new(false);
 static FAILED: AtomicBool = AtomicBool::new(false);
 
 /// Writes `args` to standard output and flushes, so that a closed pipe is seen here.
-pub fn write(args: std::fmt::Arguments<'_>) {
+pub(crate) fn write(args: std::fmt::Arguments<'_>) {
     if CLOSED.load(Ordering::Relaxed) {
         return;
     }
@@ -29,7 +29,7 @@ pub fn write(args: std::fmt::Arguments<'_>) {
 }
 
 /// Whether writing to standard output failed for a reason other than a closed pipe.
-pub fn failed() -> bool {
+pub(crate) fn failed() -> bool {
     FAILED.load(Ordering::Relaxed)
 }
 
@@ -52,13 +52,13 @@ macro_rules! out_raw {
 
 /// Longest line of a message printed on the terminal, characters; a longer one (a huge value
 /// echoed in an error) is cut with "…" and the count of characters left out.
-pub const MAX_LINE_CHARS: usize = 2000;
+pub(crate) const MAX_LINE_CHARS: usize = 2000;
 
 /// A user-supplied string (a run name, a value echoed in an error) made safe for one terminal
 /// line: control characters (newline, carriage return, escape sequences, …) written as escapes
 /// (`\n`, `\u{1b}`), so that a name cannot forge an `error:` line or recolour the terminal, and
 /// the whole cut to [`MAX_LINE_CHARS`] characters.
-pub fn clean(s: &str) -> String {
+pub(crate) fn clean(s: &str) -> String {
     let mut out = String::new();
     for (n, c) in s.chars().enumerate() {
         if n >= MAX_LINE_CHARS {
@@ -77,7 +77,7 @@ pub fn clean(s: &str) -> String {
 /// A multi-line message (a parse error with its source excerpt) for the terminal: every line
 /// through [`clean`], the lines after the first indented by two spaces (so that no line of the
 /// message can pass for an `error:` line of its own).
-pub fn clean_message(s: &str) -> String {
+pub(crate) fn clean_message(s: &str) -> String {
     s.lines().map(clean).enumerate().map(|(i, l)| if i == 0 { l } else { format!("  {l}") }).collect::<Vec<_>>().join("\n")
 }
 

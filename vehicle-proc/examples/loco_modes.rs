@@ -12,6 +12,7 @@
 //! (`LinearCreep::from_params`), tangent track, as in `loco::tests`.
 //!
 //! Run: `nice -n 10 cargo run --release -p vehicle-proc --example loco_modes`.
+#![allow(clippy::unwrap_used)] // a bench/example program: a failure ends it with its location
 use std::sync::Arc;
 use vehicle_proc::loco::creep_linear::LinearCreep;
 use vehicle_proc::loco::linear::{jacobian, modal_analysis, LinearMaxwell, ModeKind};

@@ -6,7 +6,7 @@ use damper_proc::bench::{BenchFile, default_bench};
 use orchestrator::runner::RunOptions;
 use std::process::ExitCode;
 
-pub fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
     if let Err(e) = preflight::check_process_args(&a.process.ipc, !a.process.in_process) {
         return Ok(bad_input(e));
     }

@@ -4,7 +4,7 @@
 use crate::cli::CleanArgs;
 use std::process::ExitCode;
 
-pub fn run(a: CleanArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: CleanArgs) -> anyhow::Result<ExitCode> {
     let ipc = transport::Ipc::new("clean", &a.iox_prefix)?;
     let s = ipc.sweep();
     let prefix = &a.iox_prefix;

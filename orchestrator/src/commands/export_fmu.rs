@@ -7,7 +7,7 @@ use damper_proc::{DamperConfig, fmi::export_config};
 use orchestrator::fmu::{FMU_LIBRARY, write_fmu};
 use std::process::ExitCode;
 
-pub fn run(a: ExportFmuArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: ExportFmuArgs) -> anyhow::Result<ExitCode> {
     let Some(config) = export_config(&a.model) else {
         return Ok(bad_input(format!("--model `{}`: unknown damper model (one of {})", a.model, DamperConfig::NAMES.join(", "))));
     };

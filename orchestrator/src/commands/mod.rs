@@ -1,15 +1,15 @@
 //! One module per subcommand, each exposing `run(args)`.
 
-pub mod bench;
-pub mod clean;
-pub mod export_fmu;
-pub mod preflight;
-pub mod recover;
-pub mod report;
-pub mod run;
-pub mod run_plan;
-pub mod study;
-pub mod wheelrail;
+pub(crate) mod bench;
+pub(crate) mod clean;
+pub(crate) mod export_fmu;
+pub(crate) mod preflight;
+pub(crate) mod recover;
+pub(crate) mod report;
+pub(crate) mod run;
+pub(crate) mod run_plan;
+pub(crate) mod study;
+pub(crate) mod wheelrail;
 
 use crate::cli::{Cli, Command};
 use std::process::ExitCode;
@@ -17,11 +17,11 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Exit status for bad input: nothing was started.
-pub const EXIT_BAD_INPUT: u8 = 2;
+pub(crate) const EXIT_BAD_INPUT: u8 = 2;
 /// Exit status after Ctrl-C / SIGTERM.
-pub const EXIT_INTERRUPTED: u8 = 130;
+pub(crate) const EXIT_INTERRUPTED: u8 = 130;
 
-pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
+pub(crate) fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(a) => run::run(a),
         Command::Bench(a) => bench::run(a),
@@ -37,7 +37,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
 }
 
 /// Installs the Ctrl-C / SIGTERM handler: the run stops cleanly at the next step.
-pub fn stop_flag() -> Arc<AtomicBool> {
+pub(crate) fn stop_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
     let f = flag.clone();
     let _ = ctrlc::set_handler(move || f.store(true, Ordering::SeqCst));
@@ -46,7 +46,7 @@ pub fn stop_flag() -> Arc<AtomicBool> {
 
 /// Prints a bad-input error (through [`crate::output::clean_message`]: control characters
 /// escaped, huge values cut) and returns exit status 2.
-pub fn bad_input(e: impl std::fmt::Display) -> ExitCode {
+pub(crate) fn bad_input(e: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {}", crate::output::clean_message(&e.to_string()));
     ExitCode::from(EXIT_BAD_INPUT)
 }

@@ -3,7 +3,7 @@
 //! from the inputs. Every failure here is bad input (exit 2).
 
 use crate::cli::IpcArgs;
-pub use orchestrator::input::read_input;
+pub(crate) use orchestrator::input::read_input;
 #[cfg(test)]
 use orchestrator::input::MAX_INPUT_BYTES;
 use orchestrator::outfile::same_file;
@@ -14,12 +14,12 @@ use vehicle_proc::wheelrail::track::IrregularitySource;
 /// Longest `--run-id`, characters. ASSUMED: iceoryx2 node and service names (which embed the
 /// run id with a role and a position, under the prefix) must fit in 255-byte file names; 64
 /// leaves room for the rest.
-pub const MAX_RUN_ID_CHARS: usize = 64;
+pub(crate) const MAX_RUN_ID_CHARS: usize = 64;
 /// Longest `--iox-prefix`, characters (ASSUMED, same reason as [`MAX_RUN_ID_CHARS`]).
-pub const MAX_IOX_PREFIX_CHARS: usize = 32;
+pub(crate) const MAX_IOX_PREFIX_CHARS: usize = 32;
 
 /// Reads and validates a scenario file ([`read_input`], then [`Scenario::parse`]).
-pub fn load_scenario(path: &Path) -> Result<Scenario, String> {
+pub(crate) fn load_scenario(path: &Path) -> Result<Scenario, String> {
     let text = read_input(path, "scenario file")?;
     Scenario::parse(&text, &path.display().to_string()).map_err(|e| e.to_string())
 }
@@ -39,7 +39,7 @@ fn check_name(option: &str, value: &str, max: usize) -> Result<(), String> {
 
 /// The CLI's process options: run id and iceoryx2 prefix valid, and (for a multi-process run)
 /// the participant binaries present.
-pub fn check_process_args(p: &IpcArgs, spawns: bool) -> Result<(), String> {
+pub(crate) fn check_process_args(p: &IpcArgs, spawns: bool) -> Result<(), String> {
     if let Some(id) = &p.run_id {
         check_name("--run-id", id, MAX_RUN_ID_CHARS)?;
     }
@@ -53,7 +53,7 @@ pub fn check_process_args(p: &IpcArgs, spawns: bool) -> Result<(), String> {
 
 /// The files a scenario reads (besides itself), with what they are; each one's content is
 /// parsed here, before any process starts, with the parser the participant uses.
-pub fn check_referenced_files(sc: &Scenario) -> Result<Vec<(String, PathBuf)>, String> {
+pub(crate) fn check_referenced_files(sc: &Scenario) -> Result<Vec<(String, PathBuf)>, String> {
     let mut files = Vec::new();
     if let Some(track) = sc.vehicle.track()
         && let Some(IrregularitySource::File { path, .. }) = &track.irregularity
@@ -73,7 +73,7 @@ pub fn check_referenced_files(sc: &Scenario) -> Result<Vec<(String, PathBuf)>, S
 /// `max(8, round(welch_segment_s / step))` — the same counts as `vehicle_proc::metrics`
 /// (`skipped_samples`, `sperling`, `welch_psd`; the streamed computation on main counts alike).
 /// A shortfall only the end can see still fails the run with exit 1 and the reason.
-pub fn check_metrics_feasible(sc: &Scenario, path: &Path) -> Result<(), String> {
+pub(crate) fn check_metrics_feasible(sc: &Scenario, path: &Path) -> Result<(), String> {
     let o = &sc.metrics;
     let dt = sc.step_ns() as f64 * 1e-9;
     let n = sc.steps() as usize;
@@ -100,7 +100,7 @@ pub fn check_metrics_feasible(sc: &Scenario, path: &Path) -> Result<(), String> 
 
 /// Every output distinct from every other output and from every input (the same file by
 /// canonical path or inode).
-pub fn check_distinct(outputs: &[(String, PathBuf)], inputs: &[(String, PathBuf)]) -> Result<(), String> {
+pub(crate) fn check_distinct(outputs: &[(String, PathBuf)], inputs: &[(String, PathBuf)]) -> Result<(), String> {
     for (i, (oa, pa)) in outputs.iter().enumerate() {
         for (ob, pb) in &outputs[i + 1..] {
             if same_file(pa, pb) {

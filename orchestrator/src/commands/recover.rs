@@ -27,7 +27,7 @@ use std::process::ExitCode;
 
 /// What was recovered.
 #[derive(Debug, Default, Clone, PartialEq)]
-pub struct Recovered {
+pub(crate) struct Recovered {
     /// Messages written, per topic.
     pub messages: BTreeMap<String, usize>,
     /// Messages read but left out because their step was incomplete, per topic.
@@ -85,7 +85,7 @@ fn scan(bytes: &[u8], mut f: impl FnMut(mcap::records::Record<'_>) -> Result<(),
 
 /// Rebuilds `bytes` (a possibly truncated MCAP) into `out`; `source` names it in the added
 /// status. `Err` when not even the header is readable.
-pub fn recover<W: Write + Seek>(bytes: &[u8], source: &str, out: W) -> Result<(Recovered, W), String> {
+pub(crate) fn recover<W: Write + Seek>(bytes: &[u8], source: &str, out: W) -> Result<(Recovered, W), String> {
     let e = mcap_text;
     // Pass 1: how far the file reads, and how many messages each channel has.
     let mut rec = Recovered::default();
@@ -214,7 +214,7 @@ fn default_out(p: &Path) -> PathBuf {
     p.with_file_name(format!("{stem}.recovered.mcap"))
 }
 
-pub fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
     let out = a.out.clone().unwrap_or_else(|| default_out(&a.mcap));
     if same_file(&a.mcap, &out) {
         return Ok(bad_input(format!("-o {}: the same file as the input; the rebuilt log needs its own path", out.display())));

@@ -16,7 +16,7 @@ use orchestrator::scenario::Scenario;
 use schemas::validate::Validate;
 use std::process::ExitCode;
 
-pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // Everything up to the `running` line is checked before anything is created or started;
     // each failure is bad input (exit 2).
     if let Err(e) = preflight::check_process_args(&a.process.ipc, !a.process.in_process && !a.print_scenario) {

@@ -12,7 +12,7 @@ use orchestrator::runner::RunOptions;
 use std::process::ExitCode;
 use std::sync::atomic::Ordering;
 
-pub fn run(a: RunPlanArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: RunPlanArgs) -> anyhow::Result<ExitCode> {
     let t0 = std::time::Instant::now();
     let plan = match Plan::load(&a.plan) {
         Ok(p) => p,

@@ -40,7 +40,7 @@ impl Job {
     }
 }
 
-pub fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
     let t0 = std::time::Instant::now();
     if let Some(dir) = &a.collect {
         return collect_only(dir, t0);

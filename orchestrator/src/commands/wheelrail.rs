@@ -9,7 +9,7 @@ use vehicle_proc::wheelrail::contact::{ContactTable, WheelsetParams};
 use vehicle_proc::wheelrail::profile::{Profile, ProfileKind};
 use orchestrator::wheelrail_report::{ConicitySource, write_conicity, write_irregularity};
 
-pub fn conicity(a: ConicityArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn conicity(a: ConicityArgs) -> anyhow::Result<ExitCode> {
     let amps = standard_amplitudes_m();
     let curve = if let Some(dr) = &a.delta_r {
         let text = match std::fs::read_to_string(dr) {
@@ -69,7 +69,7 @@ pub fn conicity(a: ConicityArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-pub fn irregularity(a: IrregularityArgs) -> anyhow::Result<ExitCode> {
+pub(crate) fn irregularity(a: IrregularityArgs) -> anyhow::Result<ExitCode> {
     let spectrum = match a.spectrum.parse() {
         Ok(s) => s,
         Err(e) => return Ok(bad_input(format!("--spectrum {}: {e}", a.spectrum))),

@@ -54,7 +54,7 @@ pub(crate) struct DamperState {
 impl DamperState {
     /// The state after a step of `dt_s` that drove the damper from `prev`'s stroke to
     /// `stroke_m` and returned `signals`.
-    pub fn after(prev: &DamperState, signals: DamperSignals, stroke_m: f64, velocity_m_per_s: f64, dt_s: f64) -> Self {
+    pub(super) fn after(prev: &DamperState, signals: DamperSignals, stroke_m: f64, velocity_m_per_s: f64, dt_s: f64) -> Self {
         let k = signals.dforce_dstroke_n_per_m;
         let free_rate_n_per_s = if k != 0.0 || signals.dforce_dvelocity_ns_per_m != 0.0 {
             (signals.force_n - prev.signals.force_n - k * (stroke_m - prev.stroke_m) - signals.dforce_dvelocity_ns_per_m * (velocity_m_per_s - prev.velocity_m_per_s)) / dt_s
@@ -74,7 +74,7 @@ pub(crate) struct Interface {
 
 impl Interface {
     /// The damper forces at t_n by position (0 where no damper is).
-    pub fn forces(&self) -> [f64; 4] {
+    pub(super) fn forces(&self) -> [f64; 4] {
         std::array::from_fn(|i| self.dampers[i].signals.force_n)
     }
 }

@@ -69,7 +69,7 @@ pub(crate) struct LiftGuard {
 }
 
 impl LiftGuard {
-    pub fn check(&mut self, guard: Option<WheelLift>, clock: &Clock, name: &str, s: &VehicleSignals, step: u64) -> Result<(), RunError> {
+    pub(super) fn check(&mut self, guard: Option<WheelLift>, clock: &Clock, name: &str, s: &VehicleSignals, step: u64) -> Result<(), RunError> {
         let Some(w) = guard else { return Ok(()) };
         for (i, q) in s.wheel_vertical_force_n.iter().enumerate() {
             if *q >= w.q_n {

@@ -123,15 +123,15 @@ pub(crate) struct Clock {
 
 impl Clock {
     /// Start time of step `step`, ns.
-    pub fn t_ns(&self, step: u64) -> i64 {
+    pub(crate) fn t_ns(&self, step: u64) -> i64 {
         step as i64 * self.dt_ns
     }
     /// Start time of step `step`, s.
-    pub fn t_s(&self, step: u64) -> f64 {
+    pub(crate) fn t_s(&self, step: u64) -> f64 {
         self.t_ns(step) as f64 * 1e-9
     }
     /// Length of `steps` steps, s.
-    pub fn duration_s(&self, steps: u64) -> f64 {
+    pub(crate) fn duration_s(&self, steps: u64) -> f64 {
         self.t_s(steps)
     }
 }

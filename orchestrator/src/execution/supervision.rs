@@ -33,7 +33,7 @@ pub(crate) struct Replies {
 
 impl Replies {
     /// The vehicle's reply (only call when the exchange waited for it).
-    pub fn vehicle(&mut self) -> VehicleReply {
+    pub(super) fn vehicle(&mut self) -> VehicleReply {
         self.vehicle.take().unwrap_or_else(|| unreachable!("collect waited for the vehicle"))
     }
 }

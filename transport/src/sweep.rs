@@ -86,8 +86,22 @@ pub fn node_pid(id: u128) -> u32 {
     (id >> 64) as u32
 }
 
+/// True when process `pid` exists and is not a zombie. A zombie (`Z`, or `X` while being reaped)
+/// has ended: it holds no file, lock or mapping any more and never will again, but its
+/// `/proc/<pid>` stays until its parent reaps it, and an orphan's new parent may take its time:
+/// here pid 1 is a process manager that reaps late, so a SIGKILLed orchestrator stayed a zombie
+/// for the whole of its retried run, and every sweep of that run kept its node and, with it,
+/// every file of the prefix (found as the flaky Dask cleanliness check, reproduced with a cold
+/// page cache).
 fn pid_alive(pid: u32) -> bool {
-    pid != 0 && Path::new(&format!("/proc/{pid}")).exists()
+    if pid == 0 {
+        return false;
+    }
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        // The state is the first field after the command name, which may hold spaces and ')'.
+        Ok(stat) => !matches!(stat.rsplit_once(')').and_then(|(_, r)| r.split_whitespace().next()), Some("Z" | "X")),
+        Err(_) => Path::new(&format!("/proc/{pid}")).exists(),
+    }
 }
 
 /// How much later than its node's creation a process may seem to have started and still be the
@@ -457,6 +471,36 @@ mod partial_states {
         assert!(node_alive(id));
         drop(node);
         ipc.sweep();
+    }
+
+    /// A zombie has ended: a node whose process is a zombie (a child of this test that exited
+    /// and is not reaped yet) is dead, and the sweep removes its files; once the same pid was a
+    /// running process, its node was alive. Validated against the kernel's own state (`Z` in
+    /// `/proc/<pid>/stat`).
+    #[test]
+    fn a_node_of_a_zombie_process_is_dead() {
+        let mut child = std::process::Command::new("sleep").arg("30").spawn().expect("spawn sleep");
+        let pid = child.id();
+        let id = node_id(pid, 11);
+        assert!(node_alive(id), "a node of a running process");
+        nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), nix::sys::signal::Signal::SIGKILL).expect("kill");
+        // Not reaped: the child stays a zombie until `wait`.
+        let t0 = std::time::Instant::now();
+        while !std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|s| s.rsplit_once(')').is_some_and(|(_, r)| r.trim_start().starts_with('Z'))) {
+            assert!(t0.elapsed() < Duration::from_secs(5), "the killed child never became a zombie");
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert!(Path::new(&format!("/proc/{pid}")).exists(), "a zombie keeps its /proc entry");
+        assert!(!node_alive(id), "a zombie's node counts as alive");
+        let prefix = format!("ydsw{}z_", std::process::id());
+        let (root, _) = roots();
+        let nodes = root.join("nodes");
+        write(&nodes.join(format!("{prefix}{id}.node_monitor")), 0o600);
+        write(&nodes.join(id.to_string()).join(format!("{prefix}node.details")), 0o400);
+        let s = sweep(&prefix, || 0);
+        assert!(s.failed.is_empty(), "{:?}", s.failed);
+        assert!(crate::leftover_files(&prefix).is_empty(), "{:?}", crate::leftover_files(&prefix));
+        child.wait().expect("reap");
     }
 
     /// Pid reuse: a node whose id carries the pid of a live process that started after the node

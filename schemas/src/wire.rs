@@ -388,9 +388,24 @@ pub trait Reply: Sized {
     }
 }
 
+/// [`Sealed`] for every message: each ends in its `seal` and carries its step in its `header`.
+macro_rules! impl_sealed {
+    ($($m:ty),*) => {$(
+        impl Sealed for $m {
+            fn seal(&mut self, seq: u64) {
+                self.seal.seq = seq;
+                self.seal.checksum = checksum_before_seal(self.as_bytes());
+            }
+            fn seq(&self) -> u64 { self.seal.seq }
+            fn intact(&self) -> bool { checksum_before_seal(self.as_bytes()) == self.seal.checksum }
+            fn step_index(&self) -> u64 { self.header.step }
+        }
+    )*};
+}
+
 macro_rules! impl_messages {
-    (commands: $($c:ty),*; replies: $($r:ty => $sig:ty),*) => {
-        $(impl Command for $c {
+    (commands: $($cmd:ty),*; replies: $($r:ty => $sig:ty),*) => {
+        $(impl Command for $cmd {
             fn header(&self) -> &CommandHeader {
                 &self.header
             }
@@ -424,18 +439,7 @@ macro_rules! impl_messages {
                 <Self as Reply>::error(kind, step, t_ns, implementation, message)
             }
         })*
-        $(impl Sealed for $c {
-            fn seal(&mut self, seq: u64) { seal_message(self, seq) }
-            fn seq(&self) -> u64 { self.seal.seq }
-            fn intact(&self) -> bool { intact_message(self) }
-            fn step_index(&self) -> u64 { self.header.step }
-        })*
-        $(impl Sealed for $r {
-            fn seal(&mut self, seq: u64) { seal_message(self, seq) }
-            fn seq(&self) -> u64 { self.seal.seq }
-            fn intact(&self) -> bool { intact_message(self) }
-            fn step_index(&self) -> u64 { self.header.step }
-        })*
+        impl_sealed!($($cmd,)* $($r),*);
     };
 }
 
@@ -491,33 +495,10 @@ pub trait Sealed {
     fn step_index(&self) -> u64;
 }
 
-/// Every message ends in its [`Seal`]: the checksum is the last 8 bytes, the sequence number the 8
-/// before.
-trait SealAccess: IntoBytes + Immutable {
-    fn seal_mut(&mut self) -> &mut Seal;
-    fn seal_ref(&self) -> &Seal;
-}
-
-macro_rules! impl_seal_access {
-    ($($t:ty),*) => {$(
-        impl SealAccess for $t {
-            fn seal_mut(&mut self) -> &mut Seal { &mut self.seal }
-            fn seal_ref(&self) -> &Seal { &self.seal }
-        }
-    )*};
-}
-impl_seal_access!(DamperCommand, DamperReply, VehicleCommand, VehicleReply);
-
-fn seal_message<M: SealAccess>(m: &mut M, seq: u64) {
-    m.seal_mut().seq = seq;
-    let b = m.as_bytes();
-    let sum = checksum(&b[..b.len() - 8]);
-    m.seal_mut().checksum = sum;
-}
-
-fn intact_message<M: SealAccess>(m: &M) -> bool {
-    let b = m.as_bytes();
-    checksum(&b[..b.len() - 8]) == m.seal_ref().checksum
+/// The [`checksum`] of every byte of a message before its last 8: every message ends in its
+/// [`Seal`], whose checksum is those last 8 bytes (the sequence number the 8 before, included).
+fn checksum_before_seal(bytes: &[u8]) -> u64 {
+    checksum(&bytes[..bytes.len() - 8])
 }
 
 #[cfg(all(test, feature = "iceoryx2"))]

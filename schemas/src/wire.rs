@@ -141,6 +141,7 @@ pub struct StrokeInput {
 impl StrokeInput {
     /// Stroke and stroke velocity at fraction `s ∈ [0, 1]` of a step of `dt_s`, by cubic
     /// Hermite interpolation of the end values (exact for a cubic stroke, C¹ across steps).
+    #[inline]
     pub fn at(&self, s: f64, dt_s: f64) -> (f64, f64) {
         let (x0, x1) = (self.stroke_start_m, self.stroke_end_m);
         let (m0, m1) = (self.velocity_start_m_per_s * dt_s, self.velocity_end_m_per_s * dt_s);
@@ -160,6 +161,7 @@ impl StrokeInput {
     }
 
     /// A constant-velocity step from `(x, v)` over `dt_s` (Jacobi extrapolation).
+    #[inline]
     pub fn extrapolated(stroke_m: f64, velocity_m_per_s: f64, dt_s: f64) -> Self {
         Self {
             stroke_start_m: stroke_m,
@@ -264,6 +266,7 @@ pub struct ForceInput {
 
 impl ForceInput {
     /// Forces at fraction `s ∈ [0, 1]` of the step, before the Jacobian correction.
+    #[inline]
     pub fn at(&self, s: f64) -> [f64; 4] {
         core::array::from_fn(|i| self.damper_force_start_n[i] + s * (self.damper_force_end_n[i] - self.damper_force_start_n[i]))
     }
@@ -281,6 +284,7 @@ impl ForceInput {
     }
 
     /// Forces held constant over the step.
+    #[inline]
     pub fn held(f: [f64; 4]) -> Self {
         Self { damper_force_start_n: f, damper_force_end_n: f, ..Self::default() }
     }

@@ -6,7 +6,7 @@
 //! `bench` command drives it through the co-simulation against the `vehicle-proc` bench rig
 //! and records the same [`Trace`]. [`analyze`] reduces the measured (steady-state) cycles of a
 //! trace to a [`PointResult`]. Pure: nothing here writes a file; `results.csv`, the loop CSVs
-//! and the plots are the orchestrator's (`orchestrator::bench::output`).
+//! and the plots are the orchestrator's (`orchestrator::studies::bench::output`).
 //!
 //! Analysis. The measured cycles are resampled (linear interpolation) onto a uniform grid of
 //! [`SAMPLES_PER_CYCLE`] points per cycle, so that results do not depend on the coupling step

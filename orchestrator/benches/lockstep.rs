@@ -17,10 +17,10 @@
 //!    loops started and killed by the bench).
 #![allow(clippy::unwrap_used)] // a bench/example program: a failure ends it with its location
 
-use orchestrator::mcap_log::McapLogger;
-use orchestrator::observer::Observer;
-use orchestrator::placement::Placement;
-use orchestrator::runner::{RunOptions, run_scenario};
+use orchestrator::observers::mcap_log::McapLogger;
+use orchestrator::observers::Observer;
+use orchestrator::participant::placement::Placement;
+use orchestrator::participant::runner::{RunOptions, run_scenario};
 use orchestrator::scenario::Scenario;
 use schemas::wire::{DamperCommand, DamperReply, DamperSignals, Direction, kind};
 use std::path::PathBuf;

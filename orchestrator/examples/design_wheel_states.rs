@@ -338,7 +338,7 @@ fn main() {
 /// Writes `<stem>_contact.csv`, `<stem>_conicity.csv` and their `.meta.json` sidecars for the
 /// shipped files (re-read).
 fn write_curves(out: &std::path::Path, rail: &Profile) {
-    use orchestrator::wheelrail_report::*;
+    use orchestrator::studies::wheelrail_report::*;
     use vehicle_proc::wheelrail::conicity::standard_amplitudes_m;
     for name in ["wheel_low_0p04.prw", "wheel_normal_0p10.prw", "wheel_high_0p70.prw"] {
         let mut w = Profile::read_simpack(out.join(name)).unwrap();

@@ -68,7 +68,7 @@ pub(crate) struct ProcessArgs {
     /// (default: measured faster on the 2-core machine, BENCHMARKS.md) leaves it to the
     /// scheduler. A study with more than one job always runs unplaced.
     #[arg(long, value_enum, default_value = "off")]
-    pub placement: orchestrator::placement::Placement,
+    pub placement: orchestrator::participant::placement::Placement,
     #[command(flatten)]
     pub ipc: IpcArgs,
 }

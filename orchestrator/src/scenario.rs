@@ -69,10 +69,10 @@ pub struct RunSpec {
     pub wheel_lift_q_n: f64,
     /// What an unconverged coupling does: `warn` (default) or `fail` (exit 1, valid MCAP).
     #[serde(default)]
-    pub on_unconverged_coupling: crate::coupling::OnUnconverged,
+    pub on_unconverged_coupling: crate::observers::coupling::OnUnconverged,
     /// Thresholds of the coupling-error monitor (`[run.coupling]`).
     #[serde(default)]
-    pub coupling: crate::coupling::CouplingLimits,
+    pub coupling: crate::observers::coupling::CouplingLimits,
 }
 
 fn default_name() -> String {

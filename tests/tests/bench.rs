@@ -1,7 +1,7 @@
 //! The damper bench through the co-simulation.
 
 use damper_proc::bench::{BenchFile, run_in_process};
-use orchestrator::runner::RunOptions;
+use orchestrator::participant::runner::RunOptions;
 use std::time::Duration;
 use tests::{TestRun, bin_dir, output_within, read_mcap};
 
@@ -38,7 +38,7 @@ fn co_simulated_bench_equals_driving_the_model_directly() {
     for p in &file.points {
         let direct = run_in_process(p, file.coupling_step_s).unwrap();
         let mcap = run.path(&format!("{}.mcap", p.label));
-        let co = orchestrator::bench::run_point(p, file.coupling_step_s, &opts, Some(&mcap)).unwrap();
+        let co = orchestrator::studies::bench::run_point(p, file.coupling_step_s, &opts, Some(&mcap)).unwrap();
         assert_eq!(co.len(), direct.len(), "{}", p.label);
         for i in 0..co.len() {
             assert_eq!(co.signals[i].force_n.to_bits(), direct.signals[i].force_n.to_bits(), "{} sample {i}", p.label);

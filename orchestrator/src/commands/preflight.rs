@@ -46,7 +46,7 @@ pub(crate) fn check_process_args(p: &IpcArgs, spawns: bool) -> Result<(), String
     check_name("--iox-prefix", &p.iox_prefix, MAX_IOX_PREFIX_CHARS)?;
     transport::Ipc::new(p.run_id.as_deref().unwrap_or("check"), &p.iox_prefix).map_err(|e| format!("--iox-prefix {:?}: {e}", p.iox_prefix))?;
     if spawns {
-        orchestrator::runner::find_bin_dir(p.bin_dir.as_deref())?;
+        orchestrator::participant::runner::find_bin_dir(p.bin_dir.as_deref())?;
     }
     Ok(())
 }

@@ -18,7 +18,7 @@
 
 use crate::cli::RecoverArgs;
 use crate::commands::bad_input;
-use orchestrator::mcap_log::{COUPLING_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC};
+use orchestrator::observers::mcap_log::{COUPLING_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC};
 use orchestrator::outfile::{Reserved, same_file};
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::io::{BufWriter, Seek, Write};

@@ -7,8 +7,8 @@
 
 use crate::cli::RunPlanArgs;
 use crate::commands::{EXIT_INTERRUPTED, bad_input, preflight, stop_flag};
-use orchestrator::plan::{Plan, binaries_for, run_entry};
-use orchestrator::runner::RunOptions;
+use orchestrator::studies::plan::{Plan, binaries_for, run_entry};
+use orchestrator::participant::runner::RunOptions;
 use std::process::ExitCode;
 use std::sync::atomic::Ordering;
 

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use vehicle_proc::wheelrail::conicity::{DeltaR, standard_amplitudes_m};
 use vehicle_proc::wheelrail::contact::{ContactTable, WheelsetParams};
 use vehicle_proc::wheelrail::profile::{Profile, ProfileKind};
-use orchestrator::wheelrail_report::{ConicitySource, write_conicity, write_irregularity};
+use orchestrator::studies::wheelrail_report::{ConicitySource, write_conicity, write_irregularity};
 
 pub(crate) fn conicity(a: ConicityArgs) -> anyhow::Result<ExitCode> {
     let amps = standard_amplitudes_m();

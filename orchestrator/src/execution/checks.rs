@@ -2,7 +2,7 @@
 //! the step and the simulation time.
 
 use super::{Clock, RunError, WheelLift};
-use crate::observer::Identity;
+use crate::observers::Identity;
 use schemas::Position;
 use schemas::wire::{DamperReply, MESSAGE_LEN, Reply, ReplyHeader, VehicleReply, VehicleSignals, get_str, kind, status};
 

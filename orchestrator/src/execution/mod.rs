@@ -12,7 +12,7 @@ mod algorithm;
 mod checks;
 mod supervision;
 
-use crate::observer::{DamperSample, Identity, Observer, Outcome, RunInfo, StepRecord};
+use crate::observers::{DamperSample, Identity, Observer, Outcome, RunInfo, StepRecord};
 use crate::participant::{Fault, Participant};
 use algorithm::{DamperState, Interface, Schedule};
 use schemas::Position;

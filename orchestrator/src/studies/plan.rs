@@ -8,9 +8,9 @@
 //! resolved scenario, the mode and the binaries). An entry whose scenario does not resolve keeps
 //! the error instead: it is a failed run of the study.
 
-use crate::runner::RunOptions;
+use crate::participant::runner::RunOptions;
 use crate::scenario::Scenario;
-use crate::study::{RunPaths, RunResult, StudyFile, StudyRun, binaries_signature, run_key, run_one};
+use crate::studies::study::{RunPaths, RunResult, StudyFile, StudyRun, binaries_signature, run_key, run_one};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

@@ -2,9 +2,9 @@
 //! runs the execution with the observers.
 
 use crate::execution::{Coupled, DamperParticipant, ExecOptions, RunError, Summary, VehicleParticipant, WheelLift, execute};
-use crate::observer::{Observer, Outcome, RunInfo};
+use crate::observers::{Observer, Outcome, RunInfo};
 use crate::participant::{Fault, InProcess, Remote};
-use crate::placement::{self, Placement};
+use crate::participant::placement::{self, Placement};
 use crate::scenario::Scenario;
 use damper_proc::DamperConfig;
 use damper_proc::participant::DamperHandler;

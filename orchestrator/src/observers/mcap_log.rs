@@ -10,11 +10,11 @@
 //! does not hold a core the lockstep needs for a whole batch (issue 15, BENCHMARKS.md).
 //!
 //! Topics: `/vehicle` ([`VehicleRecord`]), `/damper/<position>` ([`DamperRecord`], position in
-//! snake case), `/coupling` (the coupling monitor's [`crate::coupling::CouplingSample`] per step),
+//! snake case), `/coupling` (the coupling monitor's [`crate::observers::coupling::CouplingSample`] per step),
 //! `/run/status` (one [`StatusRecord`] at the end), `/coupling/summary` (the monitor's verdict,
-//! [`crate::coupling::CouplingSummary`], at the end).
+//! [`crate::observers::coupling::CouplingSummary`], at the end).
 
-use crate::observer::{Observer, Outcome, RunInfo, StepRecord};
+use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
 use schemars::JsonSchema;
 use schemas::Position;
 use schemas::wire::{DamperSignals, VehicleSignals};
@@ -134,7 +134,7 @@ pub struct McapLogger {
     handle: Option<JoinHandle<Result<(), WriteFailure>>>,
     result: Option<Result<(), String>>,
     failure: Option<WriteFailure>,
-    metrics: crate::metrics_obs::MetricsSlot,
+    metrics: crate::observers::metrics_obs::MetricsSlot,
     reserved: Option<Reserved>,
     stop: Arc<Mutex<Option<Arc<AtomicBool>>>>,
     /// The run started (`Observer::start`): a log with a run in it is written. A logger
@@ -201,7 +201,7 @@ impl McapLogger {
         let file = reserved.file().try_clone().map_err(io)?;
         let (tx, rx) = sync_channel::<Msg>(QUEUE);
         let (spare_tx, spare) = sync_channel::<Vec<StepRecord>>(4);
-        let metrics: crate::metrics_obs::MetricsSlot = Default::default();
+        let metrics: crate::observers::metrics_obs::MetricsSlot = Default::default();
         let m = metrics.clone();
         let stop: Arc<Mutex<Option<Arc<AtomicBool>>>> = Default::default();
         let s = stop.clone();
@@ -261,9 +261,9 @@ impl McapLogger {
         &self.path
     }
 
-    /// The slot a [`crate::metrics_obs::MetricsObserver`] placed before this logger fills; its
+    /// The slot a [`crate::observers::metrics_obs::MetricsObserver`] placed before this logger fills; its
     /// content is written to `/metrics` and the `metrics` metadata when the log finishes.
-    pub fn metrics_slot(&self) -> crate::metrics_obs::MetricsSlot {
+    pub fn metrics_slot(&self) -> crate::observers::metrics_obs::MetricsSlot {
         self.metrics.clone()
     }
 
@@ -387,12 +387,12 @@ pub const ZSTD_LEVEL: u32 = 1;
 /// after each step: 7.65–7.71 s with them against 7.30–7.64 s without, BENCHMARKS.md).
 pub const ZSTD_THREADS: u32 = 0;
 
-fn writer_thread(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
+fn writer_thread(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::observers::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
     let mut ctx = Ctx { step: None, t_s: None, what: "the file header" };
     write_log(file, options, rx, spare, metrics, &mut ctx).map_err(|error| WriteFailure { step: ctx.step, t_s: ctx.t_s, what: ctx.what.into(), error })
 }
 
-fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot, ctx: &mut Ctx) -> Result<(), String> {
+fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::observers::metrics_obs::MetricsSlot, ctx: &mut Ctx) -> Result<(), String> {
     let e = mcap_error_text;
     let opts = mcap::WriteOptions::new()
         .library(format!("yawdamp-orchestrator {}", env!("CARGO_PKG_VERSION")))
@@ -410,7 +410,7 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
     let mut buf: Vec<u8> = Vec::with_capacity(4096);
     let mut outcome = None;
     let mut last_t: u64 = 0;
-    let mut monitor: Option<crate::coupling::CouplingMonitor> = None;
+    let mut monitor: Option<crate::observers::coupling::CouplingMonitor> = None;
     for m in rx.iter() {
         match m {
             Msg::Start(info) => {
@@ -418,8 +418,8 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                 let vs = w.add_schema("yawdamp.VehicleRecord", "jsonschema", &schema_json::<VehicleRecord>()).map_err(e)?;
                 let ds = w.add_schema("yawdamp.DamperRecord", "jsonschema", &schema_json::<DamperRecord>()).map_err(e)?;
                 let ss = w.add_schema("yawdamp.StatusRecord", "jsonschema", &schema_json::<StatusRecord>()).map_err(e)?;
-                let cs = w.add_schema("yawdamp.CouplingSample", "jsonschema", &schema_json::<crate::coupling::CouplingSample>()).map_err(e)?;
-                monitor = Some(crate::coupling::CouplingMonitor::new(info.coupling, &info));
+                let cs = w.add_schema("yawdamp.CouplingSample", "jsonschema", &schema_json::<crate::observers::coupling::CouplingSample>()).map_err(e)?;
+                monitor = Some(crate::observers::coupling::CouplingMonitor::new(info.coupling, &info));
                 let mut md = BTreeMap::new();
                 let vehicle_id = info.participants.iter().find(|p| p.role == "vehicle");
                 if let Some(v) = vehicle_id {
@@ -527,17 +527,17 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
         m.insert("message".to_string(), msg);
         w.write_metadata(&mcap::records::Metadata { name: "outcome".into(), metadata: m }).map_err(e)?;
         if let Some(m) = &monitor {
-            let sid = w.add_schema("yawdamp.CouplingSummary", "jsonschema", &schema_json::<crate::coupling::CouplingSummary>()).map_err(e)?;
+            let sid = w.add_schema("yawdamp.CouplingSummary", "jsonschema", &schema_json::<crate::observers::coupling::CouplingSummary>()).map_err(e)?;
             let cid = w.add_channel(sid, COUPLING_SUMMARY_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
             let body = serde_json::to_vec(&m.summary()).map_err(|x| x.to_string())?;
             w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: 0, log_time: last_t, publish_time: last_t }, &body).map_err(e)?;
         }
         let computed = metrics.lock().ok().and_then(|g| *g);
         if let Some(mt) = computed {
-            let sid = w.add_schema("yawdamp.Metrics", "jsonschema", &schema_json::<crate::metrics_obs::MetricsFile>()).map_err(e)?;
+            let sid = w.add_schema("yawdamp.Metrics", "jsonschema", &schema_json::<crate::observers::metrics_obs::MetricsFile>()).map_err(e)?;
             let cid = w.add_channel(sid, METRICS_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
             // The same record as the run's metrics JSON: the metrics and the coupling verdict.
-            let file = crate::metrics_obs::MetricsFile { metrics: mt, coupling: monitor.as_ref().map(|m| m.summary()) };
+            let file = crate::observers::metrics_obs::MetricsFile { metrics: mt, coupling: monitor.as_ref().map(|m| m.summary()) };
             let body = serde_json::to_vec(&file).map_err(|x| x.to_string())?;
             w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: 0, log_time: last_t, publish_time: last_t }, &body).map_err(e)?;
         }
@@ -551,15 +551,15 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
 
 /// The JSON of the per-step messages (`/vehicle`, `/damper/<position>`, `/coupling`), written
 /// straight into a reused buffer: byte for byte what `serde_json` writes for [`VehicleRecord`],
-/// [`DamperRecord`] and [`crate::coupling::CouplingSample`] (keys in declaration order, numbers
+/// [`DamperRecord`] and [`crate::observers::coupling::CouplingSample`] (keys in declaration order, numbers
 /// by the same shortest round-trip formatter, `zmij`, non-finite numbers as `null`), without its
 /// per-key escaping and per-value writer calls (issue 15: the writer thread's CPU competes with
 /// the participants in a multi-process run). The keys are the struct fields' own identifiers and
 /// each struct is destructured without `..`, so a field added to a record does not compile here
 /// until it is written; the tests compare the bytes with `serde_json`'s for every field.
 pub mod json {
-    use crate::coupling::CouplingSample;
-    use crate::observer::{DamperSample, StepRecord};
+    use crate::observers::coupling::CouplingSample;
+    use crate::observers::{DamperSample, StepRecord};
     use schemas::wire::{DamperSignals, VehicleSignals};
 
     /// A value of a record: a number or a fixed-size array of numbers.
@@ -685,8 +685,8 @@ pub mod json {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::coupling::CouplingSample;
-    use crate::observer::DamperSample;
+    use crate::observers::coupling::CouplingSample;
+    use crate::observers::DamperSample;
 
     /// xorshift64*: a reproducible stream of bit patterns.
     struct Bits(u64);

@@ -1,5 +1,14 @@
 //! Observers see every completed step read-only: the MCAP logger is one, the in-memory
 //! [`Recorder`] (metrics, bench analysis, tests) another.
+//!
+//! The observers of a run: [`mcap_log`] (the MCAP log), [`metrics_obs`] (ride and safety
+//! metrics), [`coupling`] (the coupling-error monitor), [`progress`] (the progress bar) and
+//! [`Recorder`] here.
+
+pub mod coupling;
+pub mod mcap_log;
+pub mod metrics_obs;
+pub mod progress;
 
 use schemas::Position;
 use schemas::wire::{DamperSignals, VehicleSignals};
@@ -34,7 +43,7 @@ pub struct RunInfo {
     /// The outputs at t = 0 after initialisation (`step` = 0, `t_ns` = 0).
     pub initial: Option<StepRecord>,
     /// Thresholds of the coupling-error monitor.
-    pub coupling: crate::coupling::CouplingLimits,
+    pub coupling: crate::observers::coupling::CouplingLimits,
 }
 
 /// One damper's input and output in a step.

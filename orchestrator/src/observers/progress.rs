@@ -1,7 +1,7 @@
 //! A progress bar observer (stderr, only when it is a terminal): steps done, simulated time,
 //! estimated time left.
 
-use crate::observer::{Observer, Outcome, RunInfo, StepRecord};
+use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 

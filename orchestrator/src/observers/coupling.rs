@@ -26,7 +26,7 @@
 //! [`CouplingLimits::max_hf_fraction`]; the thresholds are measured, not guessed
 //! (`docs/validation.md`, convergence table).
 
-use crate::observer::{Observer, Outcome, RunInfo, StepRecord};
+use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
 use schemars::JsonSchema;
 use schemas::Position;
 use schemas::validate::{self, ConfigError, Validate};
@@ -290,7 +290,7 @@ impl Observer for CouplingObserver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::observer::DamperSample;
+    use crate::observers::DamperSample;
     use schemas::wire::{DamperSignals, VehicleSignals};
 
     fn rec(step: u64, x: f64, f_applied: [f64; 2], f_damper: f64, s_end: f64) -> StepRecord {

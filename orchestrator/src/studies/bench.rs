@@ -6,10 +6,10 @@
 
 pub mod output;
 
-use crate::jobs::run_parallel;
-use crate::mcap_log::McapLogger;
-use crate::observer::{Observer, Recorder};
-use crate::runner::{RunOptions, run_scenario};
+use crate::studies::jobs::run_parallel;
+use crate::observers::mcap_log::McapLogger;
+use crate::observers::{Observer, Recorder};
+use crate::participant::runner::{RunOptions, run_scenario};
 use crate::scenario::{RunSpec, Scenario};
 use damper_proc::bench::{BenchFile, BenchPoint, PointResult, Trace, analyze_all};
 use schemas::{Algorithm, Position};
@@ -67,7 +67,7 @@ pub fn run_point(p: &BenchPoint, coupling_step_s: f64, opts: &RunOptions, mcap: 
         l.stop_run_on_error(opts.stop.clone());
     }
     let mut opts = opts.clone();
-    opts.run_id = Some(format!("{}-{}", crate::runner::new_run_id(), p.label.replace('.', "_")));
+    opts.run_id = Some(format!("{}-{}", crate::participant::runner::new_run_id(), p.label.replace('.', "_")));
     let result = {
         let mut obs: Vec<&mut dyn Observer> = vec![&mut rec];
         if let Some(l) = logger.as_mut() {
@@ -78,11 +78,11 @@ pub fn run_point(p: &BenchPoint, coupling_step_s: f64, opts: &RunOptions, mcap: 
     if let Some(l) = logger.as_ref()
         && let Some(f) = l.failure()
     {
-        return Err(format!("{}MCAP log {}: {f}; what was written is kept there", crate::study::WRITE_FAILED, l.partial_path().display()));
+        return Err(format!("{}MCAP log {}: {f}; what was written is kept there", crate::studies::study::WRITE_FAILED, l.partial_path().display()));
     }
     result.map_err(|e| e.to_string())?;
     if let Some(Err(e)) = logger.as_ref().and_then(|l| l.result()) {
-        return Err(format!("{}MCAP log: {e}", crate::study::WRITE_FAILED));
+        return Err(format!("{}MCAP log: {e}", crate::studies::study::WRITE_FAILED));
     }
     Ok(trace_of(&rec))
 }

@@ -3,7 +3,7 @@
 //! end, gives the ride and safety metrics. `orchestrator report` feeds the same stream from a
 //! run's MCAP, so the log alone reproduces them exactly.
 
-use crate::observer::{Observer, Outcome, RunInfo, StepRecord};
+use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
 use schemas::wire::DamperSignals;
 use std::sync::{Arc, Mutex};
 use vehicle_proc::metrics::{Metrics, MetricsOptions, MetricsStream};
@@ -61,5 +61,5 @@ impl Observer for MetricsObserver {
 pub struct MetricsFile {
     #[serde(flatten)]
     pub metrics: Metrics,
-    pub coupling: Option<crate::coupling::CouplingSummary>,
+    pub coupling: Option<crate::observers::coupling::CouplingSummary>,
 }

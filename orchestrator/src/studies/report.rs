@@ -1,9 +1,9 @@
 //! One run's metrics and plots computed only from its MCAP log (`orchestrator report`): the
 //! `/vehicle` and `/damper/*` records, the `run` metadata (step) and the attached
-//! `scenario.toml` (metrics options). The computation is the [`crate::metrics_obs`] one on the
+//! `scenario.toml` (metrics options). The computation is the [`crate::observers::metrics_obs`] one on the
 //! same series, so a complete log reproduces the run's own metrics exactly.
 
-use crate::mcap_log::{DamperRecord, METRICS_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC, VehicleRecord};
+use crate::observers::mcap_log::{DamperRecord, METRICS_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC, VehicleRecord};
 use crate::scenario::Scenario;
 use plot::{Figure, Series};
 use schemas::Position;
@@ -81,7 +81,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
         return Err(log_err(path, format!("no {VEHICLE_TOPIC} channel: not the log of a coupled run")));
     }
 
-    let topic_pos: BTreeMap<String, Position> = Position::ALL.into_iter().map(|p| (crate::mcap_log::damper_topic(p), p)).collect();
+    let topic_pos: BTreeMap<String, Position> = Position::ALL.into_iter().map(|p| (crate::observers::mcap_log::damper_topic(p), p)).collect();
     let mut vehicle: Vec<VehicleRecord> = Vec::new();
     let mut dampers: BTreeMap<u64, [DamperSignals; 4]> = BTreeMap::new();
     let mut strokes: BTreeMap<u64, [f64; 4]> = BTreeMap::new();

@@ -20,11 +20,11 @@
 //! damper_params = { "fsd_rebound.spring_preload_n" = 80.0 }
 //! ```
 
-use crate::mcap_log::McapLogger;
-use crate::coupling::CouplingObserver;
-use crate::metrics_obs::{MetricsFile, MetricsObserver};
-use crate::observer::Observer;
-use crate::runner::{RunOptions, run_scenario};
+use crate::observers::mcap_log::McapLogger;
+use crate::observers::coupling::CouplingObserver;
+use crate::observers::metrics_obs::{MetricsFile, MetricsObserver};
+use crate::observers::Observer;
+use crate::participant::runner::{RunOptions, run_scenario};
 use crate::scenario::Scenario;
 use damper_proc::DamperConfig;
 use schemas::validate::Validate;
@@ -34,15 +34,15 @@ use vehicle_proc::metrics::Metrics;
 use vehicle_proc::wheelrail::states::WheelRailState;
 
 /// The embedded default study (`orchestrator study` with no file).
-pub const DEFAULT_STUDY: &str = include_str!("../../studies/default.toml");
+pub const DEFAULT_STUDY: &str = include_str!("../../../studies/default.toml");
 
 /// The scenarios a study can name without a file.
 pub const EMBEDDED_SCENARIOS: &[(&str, &str)] = &[
-    ("straight_low_conicity", include_str!("../../scenarios/straight_low_conicity.toml")),
-    ("straight_normal_conicity", include_str!("../../scenarios/straight_normal_conicity.toml")),
-    ("straight_high_conicity", include_str!("../../scenarios/straight_high_conicity.toml")),
-    ("s_curve", include_str!("../../scenarios/s_curve.toml")),
-    ("test_bogie", include_str!("../../scenarios/test_bogie.toml")),
+    ("straight_low_conicity", include_str!("../../../scenarios/straight_low_conicity.toml")),
+    ("straight_normal_conicity", include_str!("../../../scenarios/straight_normal_conicity.toml")),
+    ("straight_high_conicity", include_str!("../../../scenarios/straight_high_conicity.toml")),
+    ("s_curve", include_str!("../../../scenarios/s_curve.toml")),
+    ("test_bogie", include_str!("../../../scenarios/test_bogie.toml")),
 ];
 
 /// A study file.
@@ -213,7 +213,7 @@ pub use schemas::fnv1a64 as fnv1a;
 /// Size and modification time of the orchestrator, damper-proc and vehicle-proc executables.
 pub fn binaries_signature(bin_dir: Option<&Path>) -> Result<String, String> {
     let exe = std::env::current_exe().map_err(|e| format!("current executable: {e}"))?;
-    let dir = crate::runner::find_bin_dir(bin_dir)?;
+    let dir = crate::participant::runner::find_bin_dir(bin_dir)?;
     let mut s = String::new();
     for p in [exe, dir.join("damper-proc"), dir.join("vehicle-proc")] {
         let md = std::fs::metadata(&p).map_err(|e| format!("{}: {e}", p.display()))?;
@@ -252,7 +252,7 @@ pub struct RunResult {
     pub metrics: Option<Metrics>,
     /// The coupling monitor's verdict (`None` for a skipped run whose file predates it, or
     /// without metrics JSON).
-    pub coupling: Option<crate::coupling::CouplingSummary>,
+    pub coupling: Option<crate::observers::coupling::CouplingSummary>,
     /// The run was skipped: its key matched and its outputs were present.
     pub skipped: bool,
 }
@@ -306,7 +306,7 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     let name = sc.run.name.replace('.', "_");
     opts.run_id = Some(match &opts.run_id {
         Some(base) => format!("{base}-{name}"),
-        None => format!("{}-{name}", crate::runner::new_run_id()),
+        None => format!("{}-{name}", crate::participant::runner::new_run_id()),
     });
     let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
@@ -316,7 +316,7 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     if let Some(f) = logger.failure() {
         let stopped = match &result {
             Ok(s) => format!("after its last step ({})", s.completed_steps),
-            Err(crate::runner::RunnerError::Run(crate::RunError::Interrupted { steps, .. })) => format!("after step {steps}"),
+            Err(crate::participant::runner::RunnerError::Run(crate::RunError::Interrupted { steps, .. })) => format!("after step {steps}"),
             Err(e) => format!("({e})"),
         };
         return Err(format!("{WRITE_FAILED}MCAP log {}: {f}; the run was stopped {stopped}; what was written is kept in {}", logger.partial_path().display(), logger.partial_path().display()));

@@ -1,0 +1,459 @@
+//! Collecting a study (`orchestrator study`, `orchestrator study --collect DIR`): every finished
+//! run of its plan read back ([`read_finished`]), then the tables `straight.csv`,
+//! `boss_height.csv`, `s_curve.csv`, the figures and `report.md` written ([`write_outputs`]), each
+//! through a temporary name. [`study_outputs`] names every file a study writes, so that the CLI
+//! can check them against the inputs before anything runs.
+
+use crate::outfile::{partial_path, write_atomic};
+use crate::studies::plan::{Plan, plan_in};
+use crate::studies::report::{RunLog, read_run, thin, up_to};
+use crate::scenario::Scenario;
+use crate::studies::study::{RunPaths, RunResult, StudyRun, Table, finished_run};
+use plot::{Figure, Series};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use vehicle_proc::metrics::Metrics;
+
+/// Why the tables, figures or report could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum CollectError {
+    /// An output file could not be written (the message names it).
+    #[error("{0}")]
+    Write(String),
+    /// Formatting the report failed.
+    #[error(transparent)]
+    Format(#[from] std::fmt::Error),
+}
+
+/// One entry of the plan, resolved, with where its outputs are.
+pub struct Job {
+    pub run: StudyRun,
+    pub scenario: Scenario,
+    pub paths: RunPaths,
+}
+
+impl Job {
+    fn damper(&self) -> String {
+        self.run.damper.clone().unwrap_or_else(|| self.scenario.damper(schemas::Position::FrontLeft).map_or("-", |d| d.model_name()).to_string())
+    }
+    fn conicity(&self) -> Option<f64> {
+        self.scenario.vehicle.wheel_rail().map(|w| w.target_conicity())
+    }
+    fn boss_height_mm(&self) -> Option<f64> {
+        self.run.boss_height_mm.or_else(|| match self.scenario.damper(schemas::Position::FrontLeft) {
+            Some(damper_proc::DamperConfig::Fsd(p)) => Some(p.fsd_rebound.boss_height_m * 1e3),
+            _ => None,
+        })
+    }
+}
+
+/// How the study directory was made, for the report's first line.
+pub struct How {
+    /// Parallel jobs of the local runner (`None` when only collected).
+    pub jobs: Option<usize>,
+    /// Runs skipped as unchanged (`None` when only collected).
+    pub skipped: Option<usize>,
+    pub collected_only: bool,
+    pub t0: std::time::Instant,
+    /// The command line, as the report quotes it.
+    pub command: String,
+}
+
+/// The finished runs of a plan, read back from the study directory.
+pub struct Finished {
+    /// Every resolved entry, with its result when it finished.
+    pub runs: Vec<(Job, Option<RunResult>)>,
+    /// Unresolved, failed (by the runner's errors) or unfinished runs: `<name>: <why>`.
+    pub failures: Vec<String>,
+    /// The coupling monitor's warning of each run it judged not converged: `<name>: <warning>`
+    /// (marked in the tables and the report).
+    pub unconverged: Vec<String>,
+}
+
+/// Reads every finished run of `plan` in `out`; `run_errors` are the runner's errors by entry
+/// index (those runs are failures without being read).
+pub fn read_finished(out: &Path, plan: &Plan, run_errors: &BTreeMap<usize, String>) -> Finished {
+    let mut failures: Vec<String> = Vec::new();
+    let mut runs: Vec<(Job, Option<RunResult>)> = Vec::new();
+    for e in &plan.entries {
+        if let Some(err) = run_errors.get(&e.index) {
+            failures.push(format!("{}: {err}", e.name));
+            continue;
+        }
+        let sc = match e.scenario() {
+            Ok(sc) => sc,
+            Err(err) => {
+                failures.push(format!("{}: {err}", e.name));
+                continue;
+            }
+        };
+        let paths = e.paths(out);
+        let rr = finished_run(&sc, e.key.as_deref().unwrap_or_default(), &paths);
+        if rr.is_none() {
+            failures.push(format!("{}: not finished ({} missing or not of this plan's key, or its MCAP or metrics missing)", e.name, paths.key.display()));
+        }
+        runs.push((Job { run: e.run.clone(), scenario: sc, paths }, rr));
+    }
+    let unconverged = runs.iter().filter_map(|(j, rr)| rr.as_ref()?.coupling.as_ref()?.warning().map(|w| format!("{}: {w}", j.run.name))).collect();
+    Finished { runs, failures, unconverged }
+}
+
+/// Writes the tables, figures and report.md of the finished runs into `out`; returns every
+/// failure: those of `finished`, then `bench_failure`, then the figures' (a figure that cannot
+/// be drawn is a failure, not an error: the tables and the report are still written).
+pub fn write_outputs(out: &Path, plan: &Plan, finished: Finished, bench_failure: Option<String>, how: &How) -> Result<Vec<String>, CollectError> {
+    let Finished { runs, mut failures, unconverged } = finished;
+    let done: Vec<(&Job, Metrics)> = runs.iter().filter_map(|(j, rr)| Some((j, rr.as_ref()?.metrics?))).collect();
+    let bench_ok = plan.bench && bench_failure.is_none();
+    failures.extend(bench_failure);
+
+    let tables = write_tables(out, &done, &unconverged)?;
+    let mut notes = Vec::new();
+    if unconverged.is_empty() {
+        notes.push("Coupling: the monitor (energy residual and spectral check, `orchestrator/src/observers/coupling.rs`) judged every run converged (`coupling_converged` = yes in the tables).".to_string());
+    } else {
+        notes.push(format!("Coupling NOT converged in {} run(s) (`coupling_converged` = NO; their figures are coupling artefacts until re-run with a smaller step): {}", unconverged.len(), unconverged.join("; ")));
+    }
+    let figures = match figures(out, &done, &mut notes) {
+        Ok(f) => f,
+        Err(e) => {
+            failures.push(format!("plots: {e}"));
+            Vec::new()
+        }
+    };
+    write_report_md(out, plan, how, &tables, &figures, &notes, bench_ok, &failures)?;
+    Ok(failures)
+}
+
+/// The three tables as CSV text and as Markdown.
+struct Tables {
+    markdown: Vec<(String, String)>,
+}
+
+fn csv_and_md(header: &[&str], rows: &[Vec<String>]) -> (String, String) {
+    let mut csv = header.join(",") + "\n";
+    let mut md = format!("| {} |\n|{}\n", header.join(" | "), " --- |".repeat(header.len()));
+    for r in rows {
+        csv += &(r.join(",") + "\n");
+        md += &format!("| {} |\n", r.join(" | "));
+    }
+    (csv, md)
+}
+
+fn write_tables(out: &Path, done: &[(&Job, Metrics)], unconverged: &[String]) -> Result<Tables, CollectError> {
+    let g = |x: f64| format!("{x:.6}");
+    // "yes" when the coupling monitor judged the run converged, "NO" otherwise.
+    let conv = |j: &Job| if unconverged.iter().any(|u| u.starts_with(&format!("{}: ", j.run.name))) { "NO".to_string() } else { "yes".to_string() };
+    let mut markdown = Vec::new();
+    let mut write = |name: &str, header: &[&str], rows: Vec<Vec<String>>| -> Result<(), CollectError> {
+        let (csv, md) = csv_and_md(header, &rows);
+        write_atomic(&out.join(name), csv.as_bytes()).map_err(CollectError::Write)?;
+        markdown.push((name.to_string(), md));
+        Ok(())
+    };
+    let of = |t: Table| done.iter().filter(move |(j, _)| j.run.table == t);
+    let cone = |j: &Job| j.conicity().map_or("-".to_string(), |c| format!("{c}"));
+    // FSD activity over the four dampers: the largest auxiliary-piston travel (mm) and the
+    // largest bypass-open fraction.
+    let travel_mm = |m: &Metrics| format!("{:.4}", m.fsd_aux_travel_max_m.iter().fold(0.0f64, |a, b| a.max(*b)) * 1e3);
+    let open = |m: &Metrics| format!("{:.4}", m.fsd_bypass_open_fraction.iter().fold(0.0f64, |a, b| a.max(*b)));
+    write(
+        "straight.csv",
+        &[
+            "damper",
+            "conicity",
+            "ride_index_lateral",
+            "carbody_lateral_accel_rms_mps2",
+            "carbody_lateral_accel_psd_peak",
+            "frame_lateral_accel_max_mps2",
+            "fsd_aux_travel_max_mm",
+            "fsd_bypass_open_fraction",
+            "coupling_converged",
+        ],
+        of(Table::Straight)
+            .map(|(j, m)| {
+                vec![
+                    j.damper(),
+                    cone(j),
+                    g(m.ride_index_lateral),
+                    g(m.carbody_lateral_accel_rms_mps2),
+                    format!("{:.6e}", m.carbody_lateral_accel_psd_peak),
+                    g(m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])),
+                    travel_mm(m),
+                    open(m),
+                    conv(j),
+                ]
+            })
+            .collect(),
+    )?;
+    write(
+        "boss_height.csv",
+        &["boss_height_mm", "conicity", "ride_index_lateral", "frame_lateral_accel_max_mps2", "fsd_aux_travel_max_mm", "fsd_bypass_open_fraction", "coupling_converged"],
+        of(Table::BossHeight)
+            .map(|(j, m)| {
+                vec![
+                    j.boss_height_mm().map_or("-".into(), |h| format!("{h:.1}")),
+                    cone(j),
+                    g(m.ride_index_lateral),
+                    g(m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])),
+                    travel_mm(m),
+                    open(m),
+                    conv(j),
+                ]
+            })
+            .collect(),
+    )?;
+    let front = |m: &Metrics| m.yaw_damper_force_max_n[0].max(m.yaw_damper_force_max_n[1]);
+    let rear = |m: &Metrics| m.yaw_damper_force_max_n[2].max(m.yaw_damper_force_max_n[3]);
+    write(
+        "s_curve.csv",
+        &["damper", "front_yaw_damper_force_max_n", "rear_yaw_damper_force_max_n", "wheelset1_lateral_force_max_n", "wheelset3_lateral_force_max_n", "wheelset1_yq_max", "wheelset3_yq_max", "coupling_converged"],
+        of(Table::SCurve)
+            .map(|(j, m)| {
+                vec![
+                    j.damper(),
+                    format!("{:.1}", front(m)),
+                    format!("{:.1}", rear(m)),
+                    format!("{:.1}", m.wheelset_lateral_force_max_n[0]),
+                    format!("{:.1}", m.wheelset_lateral_force_max_n[2]),
+                    format!("{:.4}", m.yq_max[0]),
+                    format!("{:.4}", m.yq_max[2]),
+                    conv(j),
+                ]
+            })
+            .collect(),
+    )?;
+    Ok(Tables { markdown })
+}
+
+/// A figure of the report: file name (relative to the study directory) and caption.
+struct Fig {
+    file: String,
+    caption: String,
+}
+
+fn load(done: &[(&Job, Metrics)], pick: impl Fn(&Job) -> bool) -> Result<Vec<(String, RunLog)>, String> {
+    done.iter().filter(|(j, _)| pick(j)).map(|(j, _)| read_run(&j.paths.mcap).map(|l| (j.damper(), l)).map_err(|e| e.to_string())).collect()
+}
+
+fn grid(path: &Path, w: u32, h: u32, cols: usize, panels: &[(Figure, Vec<Series>)]) -> Result<(), String> {
+    plot::draw_grid(path, w, h, cols, panels).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+const TIME_POINTS: usize = 3000;
+const PSD_MAX_HZ: f64 = 10.0;
+
+fn figures(out: &Path, done: &[(&Job, Metrics)], notes: &mut Vec<String>) -> Result<Vec<Fig>, String> {
+    let mut figs = Vec::new();
+    let is_state = |j: &Job, c: f64| j.run.table == Table::Straight && j.conicity() == Some(c);
+
+    let low = load(done, |j| is_state(j, 0.04))?;
+    if !low.is_empty() {
+        let b = (low[0].1.scenario.metrics.carbody_point_bogie - 1) as usize;
+        let mut time = Vec::new();
+        let mut psd = Vec::new();
+        for (i, (d, l)) in low.iter().enumerate() {
+            time.push(Series::line(d.clone(), thin(l.series(|s| s.carbody_lateral_accel_m_per_s2[b]), TIME_POINTS)).with_color(i));
+            psd.push(Series::line(d.clone(), up_to(l.psd(|s| s.carbody_lateral_accel_m_per_s2[b])?, PSD_MAX_HZ)).with_color(i));
+        }
+        let f = "carbody_low_conicity.png";
+        grid(
+            &out.join(f),
+            1400,
+            1100,
+            1,
+            &[
+                (Figure::new(format!("Straight track, λe 0.04, 200 km/h: carbody floor lateral acceleration above bogie {}", b + 1), "time (s)", "acceleration (m/s²)"), time),
+                (Figure::new("Its power spectral density (Welch, Hann, 50 % overlap)", "frequency (Hz)", "PSD ((m/s²)²/Hz)").log_y(), psd),
+            ],
+        )?;
+        figs.push(Fig { file: f.into(), caption: "Carbody lateral acceleration in time and its PSD per damper, low conicity (λe 0.04).".into() });
+    }
+
+    let high = load(done, |j| is_state(j, 0.70))?;
+    if !high.is_empty() {
+        let mut time = Vec::new();
+        let mut psd = Vec::new();
+        for (i, (d, l)) in high.iter().enumerate() {
+            time.push(Series::line(d.clone(), thin(l.series(|s| s.frame_lateral_accel_m_per_s2[0]), TIME_POINTS)).with_color(i));
+            psd.push(Series::line(d.clone(), up_to(l.psd(|s| s.frame_lateral_accel_m_per_s2[0])?, PSD_MAX_HZ * 2.0)).with_color(i));
+        }
+        let f = "frame_high_conicity.png";
+        grid(
+            &out.join(f),
+            1400,
+            1100,
+            1,
+            &[
+                (Figure::new("Straight track, λe 0.70, 200 km/h: bogie frame 1 lateral acceleration", "time (s)", "acceleration (m/s²)"), time),
+                (Figure::new("Its power spectral density (Welch, Hann, 50 % overlap)", "frequency (Hz)", "PSD ((m/s²)²/Hz)").log_y(), psd),
+            ],
+        )?;
+        figs.push(Fig { file: f.into(), caption: "Frame 1 lateral acceleration in time and its PSD per damper, high conicity (λe 0.70).".into() });
+    }
+
+    let sc = load(done, |j| j.run.table == Table::SCurve)?;
+    if !sc.is_empty() {
+        let mut panels = Vec::new();
+        for k in [0usize, 2] {
+            panels.push((
+                Figure::new(format!("S-curve, 43 km/h: wheelset {} lateral (axle-box H) force", k + 1), "time (s)", "force (kN)"),
+                sc.iter().enumerate().map(|(i, (d, l))| Series::line(d.clone(), thin(l.series(|s| s.wheelset_lateral_force_n[k] * 1e-3), TIME_POINTS)).with_color(i)).collect(),
+            ));
+        }
+        for k in [0usize, 2] {
+            let series: Vec<Series> = sc.iter().enumerate().map(|(i, (d, l))| Series::line(d.clone(), thin(l.yq_series(k), TIME_POINTS)).with_color(i)).collect();
+            let mut fig = Figure::new(format!("S-curve, 43 km/h: wheelset {} derailment coefficient Y/Q (worse wheel)", k + 1), "time (s)", "Y/Q (-)");
+            if let Some((lo, hi)) = crate::studies::report::y_extent(&series) {
+                fig = fig.y_range(lo, hi);
+            }
+            panels.push((fig, series));
+        }
+        let f = "s_curve_wheelsets.png";
+        grid(&out.join(f), 2000, 1300, 2, &panels)?;
+        figs.push(Fig { file: f.into(), caption: "S-curve: lateral force and Y/Q of wheelsets 1 and 3 in time per damper.".into() });
+    }
+
+    let boss: Vec<&(&Job, Metrics)> = done.iter().filter(|(j, _)| j.run.table == Table::BossHeight).collect();
+    if !boss.is_empty() {
+        let max = boss.iter().flat_map(|(_, m)| m.fsd_aux_travel_max_m).fold(0.0f64, f64::max);
+        let open = boss.iter().flat_map(|(_, m)| m.fsd_bypass_open_fraction).fold(0.0f64, f64::max);
+        notes.push(format!(
+            "Boss-height runs: over the measured records the largest FSD auxiliary-piston travel of any damper and valve is {:.4} mm and the largest bypass-open fraction of any damper {:.4}; the bypass opens only past the boss height h_c.",
+            max * 1e3,
+            open
+        ));
+    }
+    if !boss.is_empty() {
+        let mut cones: Vec<f64> = boss.iter().filter_map(|(j, _)| j.conicity()).collect();
+        cones.sort_by(f64::total_cmp);
+        cones.dedup();
+        let series = |f: &dyn Fn(&Metrics) -> f64| -> Vec<Series> {
+            cones
+                .iter()
+                .enumerate()
+                .map(|(i, c)| {
+                    let mut pts: Vec<(f64, f64)> = boss.iter().filter(|(j, _)| j.conicity() == Some(*c)).filter_map(|(j, m)| j.boss_height_mm().map(|h| (h, f(m)))).collect();
+                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    Series::line_points(format!("λe {c}"), pts).with_color(i)
+                })
+                .collect()
+        };
+        let f = "boss_height.png";
+        grid(
+            &out.join(f),
+            2000,
+            700,
+            2,
+            &[
+                (Figure::new("FSD boss height study, 200 km/h: lateral ride index", "boss height h_c (mm)", "Sperling W_z lateral (-)"), series(&|m| m.ride_index_lateral)),
+                (
+                    Figure::new("FSD boss height study: max. frame lateral acceleration (0.5–10 Hz)", "boss height h_c (mm)", "acceleration (m/s²)"),
+                    series(&|m| m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])),
+                ),
+            ],
+        )?;
+        figs.push(Fig { file: f.into(), caption: "Boss-height study: ride index and frame lateral acceleration against h_c at both conicities.".into() });
+    }
+    Ok(figs)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn write_report_md(out: &Path, plan: &Plan, how: &How, tables: &Tables, figs: &[Fig], notes: &[String], bench_ok: bool, failures: &[String]) -> Result<(), CollectError> {
+    let mut s = String::new();
+    writeln!(s, "# Yaw damper study\n")?;
+    let cmd = &how.command;
+    let wall = how.t0.elapsed().as_secs_f64();
+    let mode = if plan.mode.in_process() { "in-process" } else { "four damper processes and one vehicle process per run" };
+    let bench = if plan.bench { " and the SPEC §1.3 bench" } else { "" };
+    match (how.collected_only, how.jobs, how.skipped) {
+        (false, Some(jobs), Some(skipped)) => writeln!(
+            s,
+            "Command: `{cmd}`. {} co-simulation runs ({skipped} skipped as unchanged){bench}, {jobs} parallel job(s), {mode}; wall time {wall:.1} s on {}.\n",
+            plan.entries.len(),
+            machine()
+        )?,
+        _ => writeln!(
+            s,
+            "Command: `{cmd}`: collected from the finished runs of the plan `plan.json` ({}): {} co-simulation runs{bench}, {mode}, run by another runner (e.g. `python -m yawdamp_dask`); collecting took {wall:.1} s on {}.\n",
+            plan.study,
+            plan.entries.len(),
+            machine()
+        )?,
+    }
+    if !failures.is_empty() {
+        writeln!(s, "## Failures\n")?;
+        for f in failures {
+            writeln!(s, "- {f}")?;
+        }
+        writeln!(s)?;
+    }
+    writeln!(s, "## Tables\n")?;
+    for (name, md) in &tables.markdown {
+        writeln!(s, "### `{name}`\n\n{md}")?;
+    }
+    writeln!(
+        s,
+        "Every metric is over the measured record of a run, after its `[metrics] skip_initial_s` (the start transient and, on the straight track, the run-in before the 800 m section); the ride index is the Sperling index over that whole record, the PSD uses the scenario's `welch_segment_s` Hann segments. Maxima of the frame acceleration are over both frames after the 0.5–10 Hz band-pass; the front/rear yaw damper force is the larger of the two dampers of a bogie; `fsd_aux_travel_max_mm` is the largest FSD auxiliary-piston travel of the four dampers (both valves) and `fsd_bypass_open_fraction` the largest fraction of the measured samples with an open bypass of the four dampers (0 for dampers without FSD valves). Every run's MCAP, metrics JSON and input key are in `runs/`.\n"
+    )?;
+    for n in notes {
+        writeln!(s, "{n}\n")?;
+    }
+    writeln!(s, "## Figures\n")?;
+    for f in figs {
+        writeln!(s, "![{}]({})\n\n*{}*\n", f.caption, f.file, f.caption)?;
+    }
+    if bench_ok {
+        writeln!(s, "## Bench (SPEC §1.3)\n\nResults: [`bench/results.csv`](bench/results.csv).\n")?;
+        // The DVR plot and a few loops (FSD open at low frequency / large stroke, closed at
+        // high frequency); every other loop plot is listed.
+        const SHOWN: &[&str] = &["dvr_vs_frequency.png", "loops_4.000mm_0.500Hz.png", "loops_25.000mm_0.637Hz.png", "loops_1.000mm_10.000Hz.png"];
+        let mut others: Vec<String> = std::fs::read_dir(out.join("bench"))
+            .map(|d| d.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().to_string()).filter(|n| n.starts_with("loops_") && n.ends_with(".png") && !SHOWN.contains(&n.as_str())).collect())
+            .unwrap_or_default();
+        others.sort();
+        for p in SHOWN {
+            if !out.join("bench").join(p).is_file() {
+                continue;
+            }
+            let cap = if p.starts_with("loops_") { "FSD against the conventional hydraulic damper: force–displacement loop" } else { "Damping variation rate DVR of the FSD damper against frequency" };
+            writeln!(s, "![{cap}](bench/{p})\n\n*{cap} (`{p}`).*\n")?;
+        }
+        if !others.is_empty() {
+            writeln!(s, "Other loops: {}.\n", others.iter().map(|o| format!("[{o}](bench/{o})")).collect::<Vec<_>>().join(", "))?;
+        }
+    }
+    write_atomic(&out.join("report.md"), s.as_bytes()).map_err(CollectError::Write)?;
+    Ok(())
+}
+
+/// Every file a study writes into `out` that can be named before it runs (the figures' names
+/// are fixed too), with the temporary names of those written through `.partial`.
+pub fn study_outputs(out: &Path, plan: &Plan) -> Vec<(String, PathBuf)> {
+    let mut v: Vec<(String, PathBuf)> = Vec::new();
+    let add = |v: &mut Vec<(String, PathBuf)>, what: String, p: PathBuf| {
+        v.push((format!("{what} (its temporary name)"), partial_path(&p)));
+        v.push((what, p));
+    };
+    add(&mut v, "the study's plan".into(), plan_in(out));
+    for f in ["straight.csv", "boss_height.csv", "s_curve.csv", "report.md", "bench/results.csv"] {
+        add(&mut v, format!("the study's {f}"), out.join(f));
+    }
+    for f in ["carbody_low_conicity.png", "frame_high_conicity.png", "s_curve_wheelsets.png", "boss_height.png"] {
+        v.push((format!("the study's {f}"), out.join(f)));
+    }
+    v.push(("the study's lock".into(), out.join(crate::outfile::DIR_LOCK)));
+    for e in &plan.entries {
+        let p = e.paths(out);
+        add(&mut v, format!("the log of run `{}`", e.name), p.mcap);
+        add(&mut v, format!("the metrics of run `{}`", e.name), p.metrics);
+        add(&mut v, format!("the key of run `{}`", e.name), p.key);
+    }
+    v
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|t| t.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|s| s.trim().to_string())).unwrap_or_else(|| "unknown CPU".into());
+    format!("{} core(s), {cpu}", crate::studies::jobs::default_jobs())
+}

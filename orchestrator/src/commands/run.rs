@@ -9,7 +9,7 @@ use orchestrator::RunError;
 use orchestrator::observers::coupling::{CouplingObserver, OnUnconverged};
 use orchestrator::observers::mcap_log::McapLogger;
 use orchestrator::observers::Observer;
-use orchestrator::observers::metrics_obs::{MetricsFile, MetricsObserver};
+use orchestrator::observers::metrics_obs::{MetricsAndLog, MetricsFile, MetricsObserver};
 use orchestrator::observers::progress::Progress;
 use orchestrator::participant::runner::{RunOptions, RunnerError, run_scenario};
 use orchestrator::scenario::Scenario;
@@ -115,7 +115,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         placement: a.process.placement,
         ..RunOptions::default()
     };
-    let mut metrics = (sc.vehicle.has_ride_metrics() || a.metrics.is_some()).then(|| MetricsObserver::new(sc.metrics, Some(logger.metrics_slot())));
+    let mut metrics = (sc.vehicle.has_ride_metrics() || a.metrics.is_some()).then(|| MetricsObserver::new(sc.metrics));
     let mode = if opts.in_process { "in-process" } else { "multi-process" };
     eprintln!(
         "running `{}`: {} steps of {} s ({}, {mode}) -> {}",
@@ -147,12 +147,8 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
         let mut progress = Progress::new();
-        let mut observers: Vec<&mut dyn Observer> = vec![&mut coupling];
-        if let Some(m) = metrics.as_mut() {
-            observers.push(m);
-        }
-        observers.push(&mut logger);
-        observers.push(&mut progress);
+        let mut log = MetricsAndLog { metrics: metrics.as_mut(), log: &mut logger };
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut coupling, &mut log, &mut progress];
         run_scenario(&sc, &opts, &mut observers)
     };
     // A write error of the log ends the run at once (the writer set the stop flag): exit 1 with

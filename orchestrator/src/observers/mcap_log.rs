@@ -28,6 +28,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
+use vehicle_proc::metrics::Metrics;
 
 /// `/vehicle`: the vehicle's outputs at the end of a step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -116,7 +117,8 @@ impl Default for LogOptions {
 enum Msg {
     Start(Box<RunInfo>),
     Steps(Vec<StepRecord>),
-    Finish(Outcome),
+    /// The outcome, and the run's metrics for `/metrics` (computed before the log closes).
+    Finish(Outcome, Option<Box<Metrics>>),
 }
 
 /// Writes the run to an MCAP file (see the module docs). The file is written as
@@ -134,7 +136,6 @@ pub struct McapLogger {
     handle: Option<JoinHandle<Result<(), WriteFailure>>>,
     result: Option<Result<(), String>>,
     failure: Option<WriteFailure>,
-    metrics: crate::observers::metrics_obs::MetricsSlot,
     reserved: Option<Reserved>,
     stop: Arc<Mutex<Option<Arc<AtomicBool>>>>,
     /// The run started (`Observer::start`): a log with a run in it is written. A logger
@@ -201,14 +202,12 @@ impl McapLogger {
         let file = reserved.file().try_clone().map_err(io)?;
         let (tx, rx) = sync_channel::<Msg>(QUEUE);
         let (spare_tx, spare) = sync_channel::<Vec<StepRecord>>(4);
-        let metrics: crate::observers::metrics_obs::MetricsSlot = Default::default();
-        let m = metrics.clone();
         let stop: Arc<Mutex<Option<Arc<AtomicBool>>>> = Default::default();
         let s = stop.clone();
         let handle = std::thread::Builder::new()
             .name("mcap-writer".into())
             .spawn(move || {
-                let r = writer_thread(file, options, rx, spare_tx, m);
+                let r = writer_thread(file, options, rx, spare_tx);
                 if r.is_err()
                     && let Ok(g) = s.lock()
                     && let Some(flag) = g.as_ref()
@@ -226,7 +225,6 @@ impl McapLogger {
             handle: Some(handle),
             result: None,
             failure: None,
-            metrics,
             reserved: Some(reserved),
             stop,
             started: false,
@@ -261,12 +259,6 @@ impl McapLogger {
         &self.path
     }
 
-    /// The slot a [`crate::observers::metrics_obs::MetricsObserver`] placed before this logger fills; its
-    /// content is written to `/metrics` and the `metrics` metadata when the log finishes.
-    pub fn metrics_slot(&self) -> crate::observers::metrics_obs::MetricsSlot {
-        self.metrics.clone()
-    }
-
     /// The writer's result, once `finish` ran: `Err` names what failed (disk full, …).
     pub fn result(&self) -> Option<&Result<(), String>> {
         self.result.as_ref()
@@ -297,12 +289,17 @@ impl McapLogger {
         self.send(Msg::Steps(full));
     }
 
-    fn close(&mut self, outcome: Outcome) {
+    /// Finishes the log with the run's `outcome` and, for a run that computed them, its
+    /// `metrics` (written to [`METRICS_TOPIC`] with the coupling monitor's verdict); the log is
+    /// then renamed to its final name. [`Observer::finish`] is this without metrics; a logger
+    /// finished once ignores further calls. [`MetricsAndLog`](crate::observers::metrics_obs::MetricsAndLog)
+    /// finishes the metrics observer first and then calls this.
+    pub fn close(&mut self, outcome: &Outcome, metrics: Option<&Metrics>) {
         if self.result.is_some() {
             return;
         }
         self.flush();
-        self.send(Msg::Finish(outcome));
+        self.send(Msg::Finish(outcome.clone(), metrics.copied().map(Box::new)));
         self.tx = None;
         let r = match self.handle.take().map(|h| h.join()) {
             Some(Ok(r)) => r,
@@ -338,13 +335,13 @@ impl Observer for McapLogger {
         }
     }
     fn finish(&mut self, outcome: &Outcome) {
-        self.close(outcome.clone());
+        self.close(outcome, None);
     }
 }
 
 impl Drop for McapLogger {
     fn drop(&mut self) {
-        self.close(Outcome::Failed { steps: 0, message: "the orchestrator ended without finishing the log".into(), participant: None });
+        self.close(&Outcome::Failed { steps: 0, message: "the orchestrator ended without finishing the log".into(), participant: None }, None);
     }
 }
 
@@ -387,12 +384,12 @@ pub const ZSTD_LEVEL: u32 = 1;
 /// after each step: 7.65–7.71 s with them against 7.30–7.64 s without, BENCHMARKS.md).
 pub const ZSTD_THREADS: u32 = 0;
 
-fn writer_thread(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::observers::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
+fn writer_thread(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>) -> Result<(), WriteFailure> {
     let mut ctx = Ctx { step: None, t_s: None, what: "the file header" };
-    write_log(file, options, rx, spare, metrics, &mut ctx).map_err(|error| WriteFailure { step: ctx.step, t_s: ctx.t_s, what: ctx.what.into(), error })
+    write_log(file, options, rx, spare, &mut ctx).map_err(|error| WriteFailure { step: ctx.step, t_s: ctx.t_s, what: ctx.what.into(), error })
 }
 
-fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::observers::metrics_obs::MetricsSlot, ctx: &mut Ctx) -> Result<(), String> {
+fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, ctx: &mut Ctx) -> Result<(), String> {
     let e = mcap_error_text;
     let opts = mcap::WriteOptions::new()
         .library(format!("yawdamp-orchestrator {}", env!("CARGO_PKG_VERSION")))
@@ -409,6 +406,7 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
     let mut seq: u32 = 0;
     let mut buf: Vec<u8> = Vec::with_capacity(4096);
     let mut outcome = None;
+    let mut metrics: Option<Metrics> = None;
     let mut last_t: u64 = 0;
     let mut monitor: Option<crate::observers::coupling::CouplingMonitor> = None;
     for m in rx.iter() {
@@ -503,8 +501,9 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                 // Back to the logger for reuse (dropped if it has enough spares).
                 let _ = spare.try_send(batch);
             }
-            Msg::Finish(o) => {
+            Msg::Finish(o, m) => {
                 outcome = Some(o);
+                metrics = m.map(|b| *b);
                 break;
             }
         }
@@ -532,8 +531,7 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
             let body = serde_json::to_vec(&m.summary()).map_err(|x| x.to_string())?;
             w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: 0, log_time: last_t, publish_time: last_t }, &body).map_err(e)?;
         }
-        let computed = metrics.lock().ok().and_then(|g| *g);
-        if let Some(mt) = computed {
+        if let Some(mt) = metrics {
             let sid = w.add_schema("yawdamp.Metrics", "jsonschema", &schema_json::<crate::observers::metrics_obs::MetricsFile>()).map_err(e)?;
             let cid = w.add_channel(sid, METRICS_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
             // The same record as the run's metrics JSON: the metrics and the coupling verdict.

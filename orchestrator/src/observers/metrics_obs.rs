@@ -1,15 +1,13 @@
 //! The metrics observer: feeds the vehicle signals and damper outputs of every step to a
 //! [`MetricsStream`] (memory bounded by the metric windows, not by the run's length) and, at the
 //! end, gives the ride and safety metrics. `orchestrator report` feeds the same stream from a
-//! run's MCAP, so the log alone reproduces them exactly.
+//! run's MCAP, so the log alone reproduces them exactly. [`MetricsAndLog`] puts it in front of
+//! the MCAP logger, which records the metrics in `/metrics` when it closes.
 
+use crate::observers::mcap_log::McapLogger;
 use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
 use schemas::wire::DamperSignals;
-use std::sync::{Arc, Mutex};
 use vehicle_proc::metrics::{Metrics, MetricsOptions, MetricsStream};
-
-/// Where the metrics go once computed (the MCAP logger reads it when it finishes).
-pub type MetricsSlot = Arc<Mutex<Option<Metrics>>>;
 
 /// Streams the series and gives the metrics at `finish` (completed runs only).
 #[derive(Debug)]
@@ -17,12 +15,17 @@ pub struct MetricsObserver {
     opts: MetricsOptions,
     stream: Option<Result<MetricsStream, String>>,
     pub result: Option<Result<Metrics, String>>,
-    slot: Option<MetricsSlot>,
 }
 
 impl MetricsObserver {
-    pub fn new(opts: MetricsOptions, slot: Option<MetricsSlot>) -> Self {
-        Self { opts, stream: None, result: None, slot }
+    pub fn new(opts: MetricsOptions) -> Self {
+        Self { opts, stream: None, result: None }
+    }
+
+    /// The metrics, once `finish` computed them (a completed run whose metrics could be
+    /// computed).
+    pub fn metrics(&self) -> Option<&Metrics> {
+        self.result.as_ref().and_then(|r| r.as_ref().ok())
     }
 }
 
@@ -45,13 +48,39 @@ impl Observer for MetricsObserver {
             return;
         }
         let Some(stream) = self.stream.take() else { return };
-        let r = stream.and_then(|s| s.finish().map_err(|e| e.to_string()));
-        if let (Ok(m), Some(slot)) = (&r, &self.slot)
-            && let Ok(mut s) = slot.lock()
-        {
-            *s = Some(*m);
+        self.result = Some(stream.and_then(|s| s.finish().map_err(|e| e.to_string())));
+    }
+}
+
+/// The MCAP logger with, when the run computes them, the metrics observer in front of it: one
+/// observer whose order is fixed here. Each step goes to the metrics observer, then to the
+/// logger; at the end the metrics observer finishes first (computing the metrics of a completed
+/// run), then the logger closes with the outcome and those metrics
+/// ([`McapLogger::close`], written to `/metrics`).
+#[derive(Debug)]
+pub struct MetricsAndLog<'a> {
+    pub metrics: Option<&'a mut MetricsObserver>,
+    pub log: &'a mut McapLogger,
+}
+
+impl Observer for MetricsAndLog<'_> {
+    fn start(&mut self, info: &RunInfo) {
+        if let Some(m) = self.metrics.as_deref_mut() {
+            m.start(info);
         }
-        self.result = Some(r);
+        self.log.start(info);
+    }
+    fn step(&mut self, r: &StepRecord) {
+        if let Some(m) = self.metrics.as_deref_mut() {
+            m.step(r);
+        }
+        self.log.step(r);
+    }
+    fn finish(&mut self, outcome: &Outcome) {
+        if let Some(m) = self.metrics.as_deref_mut() {
+            m.finish(outcome);
+        }
+        self.log.close(outcome, self.metrics.as_deref().and_then(MetricsObserver::metrics));
     }
 }
 

@@ -22,7 +22,7 @@
 
 use crate::observers::mcap_log::McapLogger;
 use crate::observers::coupling::CouplingObserver;
-use crate::observers::metrics_obs::{MetricsFile, MetricsObserver};
+use crate::observers::metrics_obs::{MetricsAndLog, MetricsFile, MetricsObserver};
 use crate::observers::Observer;
 use crate::participant::runner::{RunOptions, run_scenario};
 use crate::scenario::Scenario;
@@ -300,7 +300,7 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     // the study's) every other run of the study.
     logger.stop_run_on_error(opts.stop.clone());
     let with_metrics = has_metrics(sc);
-    let mut metrics = MetricsObserver::new(sc.metrics, with_metrics.then(|| logger.metrics_slot()));
+    let mut metrics = MetricsObserver::new(sc.metrics);
     let mut opts = opts.clone();
     // Each run its own id: the given id (or a generated one) followed by the run's name.
     let name = sc.run.name.replace('.', "_");
@@ -310,7 +310,8 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     });
     let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
-        let mut obs: Vec<&mut dyn Observer> = if with_metrics { vec![&mut coupling, &mut metrics, &mut logger] } else { vec![&mut coupling, &mut logger] };
+        let mut log = MetricsAndLog { metrics: with_metrics.then_some(&mut metrics), log: &mut logger };
+        let mut obs: Vec<&mut dyn Observer> = vec![&mut coupling, &mut log];
         run_scenario(sc, &opts, &mut obs)
     };
     if let Some(f) = logger.failure() {

@@ -14,7 +14,9 @@ fn main() -> ExitCode {
     let code = match commands::dispatch(cli) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {}", output::clean_message(&format!("{e:#}")));
+            // `{e}`, not `{e:#}`: the library errors name their source in their own message (and keep
+            // it as `source()`), so the chain would repeat it.
+            eprintln!("error: {}", output::clean_message(&e.to_string()));
             ExitCode::FAILURE
         }
     };

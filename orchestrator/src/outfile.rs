@@ -123,20 +123,45 @@ impl Reserved {
     }
 }
 
+/// Why an output could not be written ([`write_atomic`], [`write_through_partial`]) or its
+/// directory not taken ([`lock_dir`]). Each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// The output could not be reserved.
+    #[error(transparent)]
+    Reserve(#[from] ReserveError),
+    /// Writing, syncing or renaming the temporary file failed; it is removed.
+    #[error("{}: writing failed: {source}; {} not written", partial.display(), path.display())]
+    Write { partial: PathBuf, path: PathBuf, source: Box<dyn std::error::Error + Send + Sync> },
+    /// The directory (or the lock file) cannot be created.
+    #[error("{}: cannot write here: {source}", path.display())]
+    CannotWriteHere { path: PathBuf, source: io::Error },
+    /// Something other than a regular file is in the output's place.
+    #[error("{}: exists and is not a regular file", path.display())]
+    NotRegular { path: PathBuf },
+    /// Another study or bench holds the directory.
+    #[error("{} is in use by another study or bench (it holds {}); wait for it to end or choose another output directory", dir.display(), lock.display())]
+    InUse { dir: PathBuf, lock: PathBuf },
+    /// The lock could not be taken for another reason.
+    #[error("{}: cannot lock: {source}", path.display())]
+    CannotLock { path: PathBuf, source: io::Error },
+}
+
 /// Writes `bytes` to `path` as [`Reserved`] does (under `path.partial`, locked, synced, then
 /// renamed): a reader never sees a half-written file, a full disk leaves the earlier file (if
 /// any) and no `.partial`. The error names the file and gives the OS error.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     use std::io::Write;
-    let r = Reserved::reserve(path, true).map_err(|e| e.to_string())?;
+    let r = Reserved::reserve(path, true)?;
     let partial = r.partial.clone();
+    let failed = |e: io::Error| WriteError::Write { partial: partial.clone(), path: path.to_path_buf(), source: Box::new(e) };
     if let Err(e) = { r.file() }.write_all(bytes) {
         r.abandon();
-        return Err(format!("{}: writing failed: {e}; {} not written", partial.display(), path.display()));
+        return Err(failed(e));
     }
     r.commit().map_err(|e| {
         let _ = std::fs::remove_file(&partial);
-        format!("{}: writing failed: {e}; {} not written", partial.display(), path.display())
+        failed(e)
     })
 }
 
@@ -158,23 +183,23 @@ pub fn partial_keeping_extension(path: &Path) -> PathBuf {
 /// [`partial_keeping_extension`]`(path)` to write to; on success that file is synced and renamed
 /// to `path` (replacing an earlier file there), on failure it is removed and the earlier file,
 /// if any, is untouched. A reader never sees a half-written file. The error names the file.
-pub fn write_through_partial<E: std::fmt::Display>(path: &Path, write: impl FnOnce(&Path) -> Result<(), E>) -> Result<(), String> {
+pub fn write_through_partial<E: Into<Box<dyn std::error::Error + Send + Sync>>>(path: &Path, write: impl FnOnce(&Path) -> Result<(), E>) -> Result<(), WriteError> {
     let partial = partial_keeping_extension(path);
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot write here: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|source| WriteError::CannotWriteHere { path: dir.to_path_buf(), source })?;
     }
     if let Ok(m) = std::fs::metadata(path)
         && !m.is_file()
     {
-        return Err(format!("{}: exists and is not a regular file", path.display()));
+        return Err(WriteError::NotRegular { path: path.to_path_buf() });
     }
-    let fail = |e: &dyn std::fmt::Display| {
+    let fail = |e: Box<dyn std::error::Error + Send + Sync>| {
         let _ = std::fs::remove_file(&partial);
-        format!("{}: writing failed: {e}; {} not written", partial.display(), path.display())
+        WriteError::Write { partial: partial.clone(), path: path.to_path_buf(), source: e }
     };
-    write(&partial).map_err(|e| fail(&e))?;
-    File::open(&partial).and_then(|f| f.sync_all()).map_err(|e| fail(&e))?;
-    std::fs::rename(&partial, path).map_err(|e| fail(&e))?;
+    write(&partial).map_err(|e| fail(e.into()))?;
+    File::open(&partial).and_then(|f| f.sync_all()).map_err(|e| fail(e.into()))?;
+    std::fs::rename(&partial, path).map_err(|e| fail(e.into()))?;
     if let Some(dir) = path.parent() {
         let dir = if dir.as_os_str().is_empty() { Path::new(".") } else { dir };
         if let Ok(d) = File::open(dir) {
@@ -198,16 +223,17 @@ pub struct DirLock {
 /// Creates `dir` and takes its lock; refused (the error says so) while another command holds
 /// it. The lock file is left in place (removing it would race with a waiting locker); it is
 /// empty.
-pub fn lock_dir(dir: &Path) -> Result<DirLock, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot write here: {e}", dir.display()))?;
+pub fn lock_dir(dir: &Path) -> Result<DirLock, WriteError> {
+    std::fs::create_dir_all(dir).map_err(|source| WriteError::CannotWriteHere { path: dir.to_path_buf(), source })?;
     let path = dir.join(DIR_LOCK);
-    let file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path).map_err(|e| format!("{}: cannot write here: {e}", path.display()))?;
+    let file = match OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&path) {
+        Ok(f) => f,
+        Err(source) => return Err(WriteError::CannotWriteHere { path, source }),
+    };
     match file.try_lock() {
         Ok(()) => Ok(DirLock { path, _file: file }),
-        Err(std::fs::TryLockError::WouldBlock) => {
-            Err(format!("{} is in use by another study or bench (it holds {}); wait for it to end or choose another output directory", dir.display(), path.display()))
-        }
-        Err(std::fs::TryLockError::Error(e)) => Err(format!("{}: cannot lock: {e}", path.display())),
+        Err(std::fs::TryLockError::WouldBlock) => Err(WriteError::InUse { dir: dir.to_path_buf(), lock: path }),
+        Err(std::fs::TryLockError::Error(source)) => Err(WriteError::CannotLock { path, source }),
     }
 }
 
@@ -285,7 +311,7 @@ mod tests {
     fn dir_lock_is_exclusive_and_write_atomic_renames() {
         let d = tmp("dirlock");
         let l = lock_dir(&d).unwrap();
-        assert!(lock_dir(&d).unwrap_err().contains("in use"));
+        assert!(lock_dir(&d).unwrap_err().to_string().contains("in use"));
         drop(l);
         let _again = lock_dir(&d).unwrap();
         let f = d.join("report.md");
@@ -317,7 +343,8 @@ mod tests {
             std::fs::write(p, b"half").unwrap();
             Err("disk full")
         })
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("plot.partial.png") && e.contains("disk full") && e.contains("plot.png not written"), "{e}");
         assert_eq!(std::fs::read(&f).unwrap(), b"first", "the earlier file is untouched");
         assert!(!d.join("plot.partial.png").exists(), "a failed write leaves no temporary file");

@@ -97,8 +97,8 @@ pub enum ScenarioError {
     #[error("{file}: cannot read: {source}")]
     Read { file: String, source: std::io::Error },
     /// Not read: not a regular file, over the size bound, not UTF-8 ([`crate::input::read_input`]).
-    #[error("{0}")]
-    Input(String),
+    #[error(transparent)]
+    Input(#[from] crate::input::InputError),
     #[error("{file}: {message}")]
     Parse { file: String, message: String },
     #[error("{file}: {source}")]

@@ -20,7 +20,7 @@ pub(crate) const MAX_IOX_PREFIX_CHARS: usize = 32;
 
 /// Reads and validates a scenario file ([`read_input`], then [`Scenario::parse`]).
 pub(crate) fn load_scenario(path: &Path) -> Result<Scenario, String> {
-    let text = read_input(path, "scenario file")?;
+    let text = read_input(path, "scenario file").map_err(|e| e.to_string())?;
     Scenario::parse(&text, &path.display().to_string()).map_err(|e| e.to_string())
 }
 
@@ -46,7 +46,7 @@ pub(crate) fn check_process_args(p: &IpcArgs, spawns: bool) -> Result<(), String
     check_name("--iox-prefix", &p.iox_prefix, MAX_IOX_PREFIX_CHARS)?;
     transport::Ipc::new(p.run_id.as_deref().unwrap_or("check"), &p.iox_prefix).map_err(|e| format!("--iox-prefix {:?}: {e}", p.iox_prefix))?;
     if spawns {
-        orchestrator::participant::runner::find_bin_dir(p.bin_dir.as_deref())?;
+        orchestrator::participant::runner::find_bin_dir(p.bin_dir.as_deref()).map_err(|e| e.to_string())?;
     }
     Ok(())
 }
@@ -59,7 +59,7 @@ pub(crate) fn check_referenced_files(sc: &Scenario) -> Result<Vec<(String, PathB
         && let Some(IrregularitySource::File { path, .. }) = &track.irregularity
     {
         let p = PathBuf::from(path);
-        let text = read_input(&p, "irregularity file (vehicle.track.irregularity.path)")?;
+        let text = read_input(&p, "irregularity file (vehicle.track.irregularity.path)").map_err(|e| e.to_string())?;
         vehicle_proc::wheelrail::irregularity::Irregularity::parse_csv(path, &text)
             .map_err(|e| format!("vehicle.track.irregularity.path = {path}: {e}"))?;
         files.push(("the irregularity file (vehicle.track.irregularity.path)".to_string(), p));
@@ -136,21 +136,21 @@ mod tests {
     /// a file over the bound is refused by its size.
     #[test]
     fn non_regular_and_oversized_inputs_are_refused() {
-        assert!(read_input(Path::new("/dev/zero"), "scenario file").unwrap_err().contains("not a regular file"));
+        assert!(read_input(Path::new("/dev/zero"), "scenario file").unwrap_err().to_string().contains("not a regular file"));
         let d = std::env::temp_dir().join(format!("yawdamp-preflight-{}", std::process::id()));
         std::fs::create_dir_all(&d).unwrap();
         let fifo = d.join("fifo");
         let _ = std::fs::remove_file(&fifo);
         let ok = std::process::Command::new("mkfifo").arg(&fifo).status().is_ok_and(|s| s.success());
         if ok {
-            assert!(read_input(&fifo, "scenario file").unwrap_err().contains("not a regular file"));
+            assert!(read_input(&fifo, "scenario file").unwrap_err().to_string().contains("not a regular file"));
         } else {
             println!("SKIP FIFO case: mkfifo unavailable");
         }
         let big = d.join("big.toml");
         let f = std::fs::File::create(&big).unwrap();
         f.set_len(MAX_INPUT_BYTES + 1).unwrap();
-        assert!(read_input(&big, "scenario file").unwrap_err().contains("more than the limit"));
+        assert!(read_input(&big, "scenario file").unwrap_err().to_string().contains("more than the limit"));
         let _ = std::fs::remove_dir_all(&d);
     }
 }

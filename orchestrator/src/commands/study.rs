@@ -185,7 +185,7 @@ fn study_inputs(file: Option<&Path>, base: &Path, plan: &Plan) -> Result<Vec<(St
     for e in &plan.entries {
         if !EMBEDDED_SCENARIOS.iter().any(|(n, _)| *n == e.run.scenario) {
             let p = base.join(&e.run.scenario);
-            orchestrator::input::check_existing_input(&p, &format!("scenario file of run `{}`", e.name))?;
+            orchestrator::input::check_existing_input(&p, &format!("scenario file of run `{}`", e.name)).map_err(|e| e.to_string())?;
             inputs.push((format!("the scenario file of run `{}`", e.name), p));
         }
         if let Ok(sc) = e.scenario() {

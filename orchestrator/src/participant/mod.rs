@@ -18,24 +18,17 @@ use transport::{Ipc, Link};
 use transport::WireType as ZeroCopySend;
 
 /// A participant fault, before the execution adds the participant's name and the time.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 pub enum Fault {
     /// The process ended (exit status or signal).
+    #[error("its process ended ({0})")]
     Exited(String),
-    /// The transport failed.
-    Transport(String),
+    /// The transport failed (kept as the source).
+    #[error("transport failure: {0}")]
+    Transport(#[source] transport::TransportError),
     /// The participant's process never opened its services within the attach timeout.
+    #[error("it never attached: {0}")]
     NotAttached(String),
-}
-
-impl std::fmt::Display for Fault {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Fault::Exited(s) => write!(f, "its process ended ({s})"),
-            Fault::Transport(s) => write!(f, "transport failure: {s}"),
-            Fault::NotAttached(s) => write!(f, "it never attached: {s}"),
-        }
-    }
 }
 
 /// A participant of the lockstep loop: commands `C` go in, replies `R` come out.
@@ -142,7 +135,7 @@ where
         env: &[(String, String)],
     ) -> Result<Self, Fault> {
         use std::os::unix::process::CommandExt;
-        let link = Link::<C, R>::open(node, ipc, name, Direction::Command).map_err(|e| Fault::Transport(e.to_string()))?;
+        let link = Link::<C, R>::open(node, ipc, name, Direction::Command).map_err(Fault::Transport)?;
         let child = Command::new(program)
             .args(args)
             .envs(env.iter().map(|(k, v)| (k, v)))
@@ -161,7 +154,7 @@ where
         name: &str,
         timeout: Duration,
     ) -> Result<Self, Fault> {
-        let link = Link::<C, R>::open(node, ipc, name, Direction::Command).map_err(|e| Fault::Transport(e.to_string()))?;
+        let link = Link::<C, R>::open(node, ipc, name, Direction::Command).map_err(Fault::Transport)?;
         let mut me = Self { name: name.to_string(), run_id: ipc.run_id.clone(), link, child: None, connected: false, last_peer_check: None };
         me.wait_connected(timeout)?;
         Ok(me)
@@ -200,10 +193,10 @@ where
         &self.name
     }
     fn post(&mut self, cmd: &C) -> Result<(), Fault> {
-        self.link.send(*cmd).map_err(|e| Fault::Transport(e.to_string()))
+        self.link.send(*cmd).map_err(Fault::Transport)
     }
     fn poll(&mut self) -> Result<Option<R>, Fault> {
-        self.link.try_recv().map_err(|e| Fault::Transport(e.to_string()))
+        self.link.try_recv().map_err(Fault::Transport)
     }
     fn check_alive(&mut self) -> Result<(), Fault> {
         if let Some(c) = self.child.as_mut() {

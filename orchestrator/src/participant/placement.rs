@@ -120,16 +120,25 @@ pub fn allowed_cpus() -> Vec<usize> {
     }
 }
 
+/// A placement the kernel refused.
+#[derive(Debug, thiserror::Error)]
+pub enum PinError {
+    #[error("CPU {cpu}: {source}")]
+    Cpu { cpu: usize, source: nix::Error },
+    #[error("sched_setaffinity of pid {pid} to CPUs {cpus:?}: {source}")]
+    Affinity { pid: u32, cpus: Vec<usize>, source: nix::Error },
+}
+
 /// Pins `pid` (0: the calling thread) to `cpus`; nothing when `cpus` is empty.
-pub fn pin(pid: u32, cpus: &[usize]) -> Result<(), String> {
+pub fn pin(pid: u32, cpus: &[usize]) -> Result<(), PinError> {
     if cpus.is_empty() {
         return Ok(());
     }
     let mut set = CpuSet::new();
     for &c in cpus {
-        set.set(c).map_err(|e| format!("CPU {c}: {e}"))?;
+        set.set(c).map_err(|source| PinError::Cpu { cpu: c, source })?;
     }
-    sched_setaffinity(Pid::from_raw(pid as i32), &set).map_err(|e| format!("sched_setaffinity of pid {pid} to CPUs {cpus:?}: {e}"))
+    sched_setaffinity(Pid::from_raw(pid as i32), &set).map_err(|source| PinError::Affinity { pid, cpus: cpus.to_vec(), source })
 }
 
 #[cfg(test)]

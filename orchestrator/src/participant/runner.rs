@@ -58,10 +58,30 @@ impl Default for RunOptions {
 /// Errors before or during a run.
 #[derive(Debug, thiserror::Error)]
 pub enum RunnerError {
-    #[error("{0}")]
-    Setup(String),
+    /// The participant binaries are not there.
+    #[error(transparent)]
+    BinDir(#[from] BinDirError),
+    /// The run's iceoryx2 setting, node or wake-up service could not be made.
+    #[error(transparent)]
+    Transport(#[from] transport::TransportError),
+    /// An in-process model could not be built from its configuration (`what`: `vehicle`,
+    /// `dampers.<position>`).
+    #[error("{what}: {source}")]
+    Model { what: String, source: Box<dyn std::error::Error + Send + Sync> },
+    /// An external damper is a process of its own: it cannot run in-process.
+    #[error("dampers.{position}: an external damper cannot run --in-process")]
+    ExternalInProcess { position: String },
     #[error(transparent)]
     Run(#[from] RunError),
+}
+
+/// The participant binaries are not found.
+#[derive(Debug, thiserror::Error)]
+pub enum BinDirError {
+    #[error("{0}")]
+    CurrentExe(#[source] std::io::Error),
+    #[error("participant binary `{binary}` not found in {}; build them with `cargo build --release` at the workspace root, or pass --bin-dir", dir.display())]
+    Missing { binary: &'static str, dir: PathBuf },
 }
 
 /// A run id unique on this machine: pid, time and a counter.
@@ -72,17 +92,14 @@ pub fn new_run_id() -> String {
 }
 
 /// The directory of the participant binaries: `bin_dir`, else this executable's directory.
-pub fn find_bin_dir(bin_dir: Option<&Path>) -> Result<PathBuf, String> {
+pub fn find_bin_dir(bin_dir: Option<&Path>) -> Result<PathBuf, BinDirError> {
     let dir = match bin_dir {
         Some(d) => d.to_path_buf(),
-        None => std::env::current_exe().map_err(|e| e.to_string())?.parent().map(Path::to_path_buf).unwrap_or_default(),
+        None => std::env::current_exe().map_err(BinDirError::CurrentExe)?.parent().map(Path::to_path_buf).unwrap_or_default(),
     };
     for b in ["damper-proc", "vehicle-proc"] {
         if !dir.join(b).is_file() {
-            return Err(format!(
-                "participant binary `{b}` not found in {}; build them with `cargo build --release` at the workspace root, or pass --bin-dir",
-                dir.display()
-            ));
+            return Err(BinDirError::Missing { binary: b, dir });
         }
     }
     Ok(dir)
@@ -119,13 +136,13 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
         let mut c = in_process(sc, opts)?;
         return Ok(execute(&mut c, &exec, info, observers)?);
     }
-    let bin_dir = find_bin_dir(opts.bin_dir.as_deref()).map_err(RunnerError::Setup)?;
+    let bin_dir = find_bin_dir(opts.bin_dir.as_deref())?;
     // The calling thread may be pinned for the run ([`Placement::Auto`]); it gets its CPUs back.
     let cpus_before = placement::allowed_cpus();
-    let ipc = Ipc::new(&run_id, &opts.iox_prefix).map_err(|e| RunnerError::Setup(e.to_string()))?;
+    let ipc = Ipc::new(&run_id, &opts.iox_prefix)?;
     // Resources left by runs that were killed (SIGKILL leaves shared memory behind).
     ipc.cleanup_dead_nodes();
-    let node = ipc.node(&format!("yawdamp-{run_id}-orchestrator")).map_err(|e| RunnerError::Setup(e.to_string()))?;
+    let node = ipc.node(&format!("yawdamp-{run_id}-orchestrator"))?;
     let result = match spawn_all(sc, opts, &ipc, &node, &bin_dir) {
         Ok(mut c) => execute(&mut c, &exec, info, observers).map_err(RunnerError::Run),
         Err(e) => {
@@ -133,7 +150,7 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
             // and why, with zero completed steps.
             let participant = match &e {
                 RunnerError::Run(r) => r.participant().map(str::to_string),
-                RunnerError::Setup(_) => None,
+                _ => None,
             };
             let outcome = Outcome::Failed { steps: 0, message: e.to_string(), participant };
             for o in observers.iter_mut() {
@@ -152,17 +169,16 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
 }
 
 fn in_process(sc: &Scenario, opts: &RunOptions) -> Result<Coupled, RunnerError> {
-    let setup = |e: String| RunnerError::Setup(e);
-    let mut vh = VehicleHandler::new(&sc.vehicle).map_err(|e| setup(format!("vehicle: {e}")))?;
+    let mut vh = VehicleHandler::new(&sc.vehicle).map_err(|e| RunnerError::Model { what: "vehicle".into(), source: e.into() })?;
     vh.inject_nan_at_step = opts.inject_nan_vehicle;
     let vehicle: VehicleParticipant = Box::new(InProcess::<VehicleCommand, VehicleReply>::new("vehicle", move |c| vh.handle(c)));
     let mut dampers = Vec::new();
     for p in sc.positions() {
         let cfg = sc.damper(p).expect("position has a damper");
         if matches!(cfg, DamperConfig::External(_)) {
-            return Err(setup(format!("dampers.{p}: an external damper cannot run --in-process")));
+            return Err(RunnerError::ExternalInProcess { position: p.to_string() });
         }
-        let mut h = DamperHandler::new(cfg).map_err(|e| setup(format!("dampers.{p}: {e}")))?;
+        let mut h = DamperHandler::new(cfg).map_err(|e| RunnerError::Model { what: format!("dampers.{p}"), source: e.into() })?;
         if let Some((np, step)) = opts.inject_nan
             && np == p
         {
@@ -183,7 +199,7 @@ fn spawn_all(
 ) -> Result<Coupled, RunnerError> {
     let common = |name: &str| vec!["--run-id".to_string(), ipc.run_id.clone(), "--position".into(), name.to_string(), "--iox-prefix".into(), ipc.prefix.clone()];
     let fault = |who: &str, f: Fault| RunnerError::Run(RunError::Fault { participant: who.into(), t_s: 0.0, step: 0, fault: f });
-    let parker = transport::Parker::open(ipc, transport::ORCHESTRATOR).map_err(|e| RunnerError::Setup(e.to_string()))?;
+    let parker = transport::Parker::open(ipc, transport::ORCHESTRATOR)?;
     let places = match opts.placement {
         Placement::Auto => placement::plan(&placement::allowed_cpus(), sc.positions().len()),
         Placement::Off => placement::plan(&[], 0),

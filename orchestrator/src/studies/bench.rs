@@ -144,6 +144,6 @@ pub fn run_bench(file: &BenchFile, opts: &RunOptions, jobs: usize, out: &Path) -
         let want = p.conventional_reference()?;
         extra.iter().find(|(q, _)| q.label == want.label).map(|(_, t)| t.clone())
     });
-    output::write_outputs(out, &rows)?;
+    output::write_outputs(out, &rows).map_err(|e| e.to_string())?;
     Ok(rows)
 }

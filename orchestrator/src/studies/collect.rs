@@ -19,8 +19,8 @@ use vehicle_proc::metrics::Metrics;
 #[derive(Debug, thiserror::Error)]
 pub enum CollectError {
     /// An output file could not be written (the message names it).
-    #[error("{0}")]
-    Write(String),
+    #[error(transparent)]
+    Write(#[from] crate::outfile::WriteError),
     /// Formatting the report failed.
     #[error(transparent)]
     Format(#[from] std::fmt::Error),

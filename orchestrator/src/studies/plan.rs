@@ -10,6 +10,7 @@
 
 use crate::participant::runner::RunOptions;
 use crate::scenario::Scenario;
+use crate::studies::study::BinariesError;
 use crate::studies::study::{RunPaths, RunResult, StudyFile, StudyRun, binaries_signature, run_key, run_one};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -84,12 +85,26 @@ pub struct Plan {
     pub entries: Vec<PlanEntry>,
 }
 
+/// Why a run plan is not read. Each names the file (and the field and value).
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    /// The file is not read (not a regular file, too large, not UTF-8, …).
+    #[error(transparent)]
+    Input(#[from] crate::input::InputError),
+    /// Not JSON of a plan.
+    #[error("{file}: {source}")]
+    Json { file: String, source: serde_json::Error },
+    /// A field that is not what the plan format requires (the message names it and its value).
+    #[error("{file}: {message}")]
+    Invalid { file: String, message: String },
+}
+
 /// The signature of the binaries a run in `mode` uses: the orchestrator alone in-process, the
 /// orchestrator, damper-proc and vehicle-proc otherwise.
-pub fn binaries_for(mode: Mode, bin_dir: Option<&Path>) -> Result<String, String> {
+pub fn binaries_for(mode: Mode, bin_dir: Option<&Path>) -> Result<String, BinariesError> {
     match mode {
         Mode::InProcess => {
-            let m = std::env::current_exe().and_then(std::fs::metadata).map_err(|e| format!("current executable: {e}"))?;
+            let m = std::env::current_exe().and_then(std::fs::metadata).map_err(BinariesError::CurrentExe)?;
             let mtime = m.modified().ok().and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok()).map_or(0, |d| d.as_nanos());
             Ok(format!("orchestrator size={} mtime_ns={mtime}\n", m.len()))
         }
@@ -129,30 +144,31 @@ impl Plan {
         serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
     }
 
-    pub fn parse(text: &str, file: &str) -> Result<Plan, String> {
-        let p: Plan = serde_json::from_str(text).map_err(|e| format!("{file}: {e}"))?;
+    pub fn parse(text: &str, file: &str) -> Result<Plan, PlanError> {
+        let p: Plan = serde_json::from_str(text).map_err(|source| PlanError::Json { file: file.into(), source })?;
+        let bad = |message: String| PlanError::Invalid { file: file.into(), message };
         if p.format != PLAN_FORMAT {
-            return Err(format!("{file}: format = {:?}: this orchestrator reads {PLAN_FORMAT:?}", p.format));
+            return Err(bad(format!("format = {:?}: this orchestrator reads {PLAN_FORMAT:?}", p.format)));
         }
         for (i, e) in p.entries.iter().enumerate() {
             if e.index != i {
-                return Err(format!("{file}: entries[{i}].index = {}: must be {i}", e.index));
+                return Err(bad(format!("entries[{i}].index = {}: must be {i}", e.index)));
             }
             if e.scenario.is_some() == e.error.is_some() || e.scenario.is_some() != e.key.is_some() {
-                return Err(format!("{file}: entries[{i}] ({}): needs either `scenario` and `key`, or `error`", e.name));
+                return Err(bad(format!("entries[{i}] ({}): needs either `scenario` and `key`, or `error`", e.name)));
             }
             if e.mode != p.mode {
-                return Err(format!("{file}: entries[{i}].mode = {}: the plan's mode is {}", e.mode.name(), p.mode.name()));
+                return Err(bad(format!("entries[{i}].mode = {}: the plan's mode is {}", e.mode.name(), p.mode.name())));
             }
             let expected = RunPaths::new(Path::new(""), &e.name);
             if e.outputs.mcap != rel(&expected.mcap, Path::new("")) || e.outputs.metrics != rel(&expected.metrics, Path::new("")) || e.outputs.key != rel(&expected.key, Path::new("")) {
-                return Err(format!("{file}: entries[{i}].outputs = {:?}: must be runs/{}.{{mcap,metrics.json,key}}", e.outputs, e.name));
+                return Err(bad(format!("entries[{i}].outputs = {:?}: must be runs/{}.{{mcap,metrics.json,key}}", e.outputs, e.name)));
             }
         }
         Ok(p)
     }
 
-    pub fn load(path: &Path) -> Result<Plan, String> {
+    pub fn load(path: &Path) -> Result<Plan, PlanError> {
         let text = crate::input::read_input(path, "run plan")?;
         Self::parse(&text, &path.display().to_string())
     }
@@ -231,12 +247,12 @@ mod tests {
         assert!(plan.entries[0].scenario().unwrap_err().contains("nope.toml"));
         let mut bad = plan.clone();
         bad.format = "other/9".into();
-        assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().contains("format = \"other/9\""));
+        assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().to_string().contains("format = \"other/9\""));
         let mut bad = plan.clone();
         bad.entries[0].outputs.mcap = "../../etc/x.mcap".into();
-        assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().contains("entries[0].outputs"));
+        assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().to_string().contains("entries[0].outputs"));
         let mut bad = plan;
         bad.entries[0].index = 3;
-        assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().contains("entries[0].index = 3"));
+        assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().to_string().contains("entries[0].index = 3"));
     }
 }

@@ -116,18 +116,21 @@ pub fn set_damper_param(cfg: &DamperConfig, path: &str, value: f64) -> Result<Da
 
 /// Errors of a study file; each names the file, the field and the value.
 #[derive(Debug, thiserror::Error)]
-#[error("{file}: {message}")]
-pub struct StudyError {
-    pub file: String,
-    pub message: String,
+pub enum StudyError {
+    /// The study file is not read (not a regular file, too large, not UTF-8, …).
+    #[error(transparent)]
+    Input(#[from] crate::input::InputError),
+    /// The study file does not parse, or a run in it is invalid (the message names the field).
+    #[error("{file}: {message}")]
+    Invalid { file: String, message: String },
 }
 
 impl StudyFile {
     pub fn parse(text: &str, file: &str) -> Result<Self, StudyError> {
-        let s: StudyFile = toml::from_str(text).map_err(|e| StudyError { file: file.into(), message: e.to_string().trim_end().to_string() })?;
+        let s: StudyFile = toml::from_str(text).map_err(|e| StudyError::Invalid { file: file.into(), message: e.to_string().trim_end().to_string() })?;
         let mut seen = std::collections::BTreeSet::new();
         for (i, r) in s.runs.iter().enumerate() {
-            let bad = |field: &str, value: &dyn std::fmt::Display, why: &str| StudyError { file: file.into(), message: format!("runs[{i}].{field} = {value}: {why}") };
+            let bad = |field: &str, value: &dyn std::fmt::Display, why: &str| StudyError::Invalid { file: file.into(), message: format!("runs[{i}].{field} = {value}: {why}") };
             if r.name.is_empty() || r.name.len() > 64 || !r.name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
                 return Err(bad("name", &format!("{:?}", r.name), "must have 1 to 64 characters out of A-Z a-z 0-9 - _ ."));
             }
@@ -149,7 +152,7 @@ impl StudyFile {
     }
 
     pub fn load(path: &Path) -> Result<Self, StudyError> {
-        let text = crate::input::read_input(path, "study file").map_err(|e| StudyError { file: path.display().to_string(), message: e.strip_prefix(&format!("{}: ", path.display())).unwrap_or(&e).to_string() })?;
+        let text = crate::input::read_input(path, "study file")?;
         Self::parse(&text, &path.display().to_string())
     }
 
@@ -210,13 +213,25 @@ impl StudyRun {
 /// 64-bit FNV-1a (stable across builds and platforms): the one of `schemas`.
 pub use schemas::fnv1a64 as fnv1a;
 
+/// Why the binaries' signature (a run key's last lines) cannot be taken.
+#[derive(Debug, thiserror::Error)]
+pub enum BinariesError {
+    #[error("current executable: {0}")]
+    CurrentExe(#[source] std::io::Error),
+    #[error(transparent)]
+    BinDir(#[from] crate::participant::runner::BinDirError),
+    /// A binary's metadata cannot be read.
+    #[error("{}: {source}", path.display())]
+    Metadata { path: PathBuf, source: std::io::Error },
+}
+
 /// Size and modification time of the orchestrator, damper-proc and vehicle-proc executables.
-pub fn binaries_signature(bin_dir: Option<&Path>) -> Result<String, String> {
-    let exe = std::env::current_exe().map_err(|e| format!("current executable: {e}"))?;
+pub fn binaries_signature(bin_dir: Option<&Path>) -> Result<String, BinariesError> {
+    let exe = std::env::current_exe().map_err(BinariesError::CurrentExe)?;
     let dir = crate::participant::runner::find_bin_dir(bin_dir)?;
     let mut s = String::new();
     for p in [exe, dir.join("damper-proc"), dir.join("vehicle-proc")] {
-        let md = std::fs::metadata(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+        let md = std::fs::metadata(&p).map_err(|source| BinariesError::Metadata { path: p.clone(), source })?;
         let mtime = md.modified().ok().and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok()).map_or(0, |d| d.as_nanos());
         s.push_str(&format!("{} size={} mtime_ns={}\n", p.file_name().unwrap_or_default().to_string_lossy(), md.len(), mtime));
     }

@@ -16,16 +16,13 @@ use vehicle_proc::wheelrail::irregularity::{Component, Irregularity, Irregularit
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
     /// A file could not be written (the message names it and gives the cause).
-    #[error("{0}")]
-    Write(String),
+    #[error(transparent)]
+    Write(#[from] crate::outfile::WriteError),
+    /// The output directory could not be created.
+    #[error("cannot write {}: {source}", dir.display())]
+    CreateDir { dir: std::path::PathBuf, source: std::io::Error },
     #[error(transparent)]
     Irregularity(#[from] IrregularityError),
-}
-
-impl From<String> for ReportError {
-    fn from(message: String) -> Self {
-        ReportError::Write(message)
-    }
 }
 
 fn write(path: &Path, text: &str) -> Result<(), ReportError> {
@@ -55,7 +52,7 @@ fn write_csv(csv: &Path, text: &str, meta: &serde_json::Value) -> Result<(), Rep
 }
 
 fn mkdir(dir: &Path) -> Result<(), ReportError> {
-    std::fs::create_dir_all(dir).map_err(|e| ReportError::Write(format!("cannot write {}: {e}", dir.display())))
+    std::fs::create_dir_all(dir).map_err(|source| ReportError::CreateDir { dir: dir.to_path_buf(), source })
 }
 
 /// What the conicity report is computed from.

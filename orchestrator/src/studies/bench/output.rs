@@ -6,7 +6,7 @@
 //! a half-written file and a failed bench leaves the earlier files as they were. `results.csv`
 //! is written last: its presence means every other file of the bench is complete.
 
-use crate::outfile::{write_atomic, write_through_partial};
+use crate::outfile::{WriteError, write_atomic, write_through_partial};
 use damper_proc::DamperConfig;
 use damper_proc::bench::{BenchPoint, PointResult, SAMPLES_PER_CYCLE, Trace, resample};
 use std::fmt::Write as _;
@@ -89,7 +89,7 @@ fn stroke_key(p: &BenchPoint) -> String {
 const PALETTE_SIZE: usize = 8;
 
 /// The loop figure and the auxiliary-piston figure of one set of points with the same stroke.
-fn stroke_figures(dir: &Path, k: &str, members: &[&(BenchPoint, PointResult, Trace)]) -> Result<(), String> {
+fn stroke_figures(dir: &Path, k: &str, members: &[&(BenchPoint, PointResult, Trace)]) -> Result<(), WriteError> {
     use plot::{Figure, Series};
         let (p0, _, _) = members[0];
         let title = format!("Force–displacement loop, {:.2} mm, {:.3} Hz", p0.amplitude_m * 1e3, p0.frequency_hz);
@@ -144,7 +144,7 @@ fn stroke_figures(dir: &Path, k: &str, members: &[&(BenchPoint, PointResult, Tra
 /// * `dvr_vs_frequency.png`: DVR from the valve state and from the loop against frequency, per
 ///   amplitude, for the `fsd` points;
 /// * `aux_fsd_<A>mm_<f>Hz.png`: auxiliary-piston travel and FSD-valve flow over one cycle.
-pub fn write_outputs(dir: &Path, rows: &[(BenchPoint, PointResult, Trace)]) -> Result<(), String> {
+pub fn write_outputs(dir: &Path, rows: &[(BenchPoint, PointResult, Trace)]) -> Result<(), WriteError> {
     use plot::{Figure, Series};
     for (p, _, t) in rows {
         write_atomic(&dir.join("loops").join(format!("{}.csv", p.label)), loop_csv(p, t).as_bytes())?;
@@ -281,7 +281,7 @@ pub fn write_outputs(dir: &Path, rows: &[(BenchPoint, PointResult, Trace)]) -> R
 
 /// `temperature.png`: the points of group `temperature` — peak forces (rebound +, compression −)
 /// and the DVR (fsd) against the oil temperature, one curve per model and stroke.
-fn temperature_figure(dir: &Path, rows: &[(BenchPoint, PointResult, Trace)]) -> Result<(), String> {
+fn temperature_figure(dir: &Path, rows: &[(BenchPoint, PointResult, Trace)]) -> Result<(), WriteError> {
     use plot::{Figure, Series};
     let sel: Vec<_> = rows.iter().filter(|(p, _, _)| p.group == "temperature").collect();
     if sel.is_empty() {

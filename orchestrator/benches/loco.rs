@@ -10,14 +10,13 @@
 //! models do not depend on the damper models).
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use damper_proc::Damper;
 use damper_proc::maxwell::{Maxwell, MaxwellParams};
-use damper_proc::{Damper, StrokeInput};
 use std::hint::black_box;
 use std::sync::Arc;
-use vehicle_proc::loco::creep_linear::LinearCreep;
-use vehicle_proc::loco::{Locomotive, LocomotiveParams};
-use vehicle_proc::wheelrail::{ConeContact, TrackGeometry, TrackPoint};
-use vehicle_proc::{ForceInput, Vehicle};
+use vehicle_proc::Vehicle;
+use vehicle_proc::loco::fixture::{loco_on, run_gauss_seidel};
+use vehicle_proc::wheelrail::{TrackGeometry, TrackPoint};
 
 struct SineTrack;
 
@@ -41,28 +40,13 @@ const DT: f64 = 1e-3;
 const SPEED: f64 = 200.0 / 3.6;
 
 fn run() -> f64 {
-    let p = LocomotiveParams::default();
-    let contact = Arc::new(ConeContact { conicity: 0.04, radius_m: 0.625, half_gauge_m: 0.7465, hertz_a_per_n13_m: 1.3e-4, hertz_b_per_n13_m: 1.1e-4 });
-    let mut loco = Locomotive::new(p, contact, Arc::new(LinearCreep::from_params(&p)), Arc::new(SineTrack), SPEED).expect("valid model");
+    let mut loco = loco_on(0.04, Arc::new(SineTrack), SPEED);
     let mut dampers: Vec<Maxwell> = (0..4).map(|_| Maxwell::new(MaxwellParams::preset(800e3), "c800")).collect();
-    let mut s = loco.initialize();
-    let mut f = [0.0; 4];
+    let start = loco.initialize();
     let steps = (800.0 / SPEED / DT).round() as usize;
     let mut acc = 0.0;
-    for _ in 0..steps {
-        let next = loco.step(&ForceInput::held(f), DT);
-        for (i, d) in dampers.iter_mut().enumerate() {
-            let inp = StrokeInput {
-                stroke_start_m: s.damper_stroke_m[i],
-                stroke_end_m: next.damper_stroke_m[i],
-                velocity_start_m_per_s: s.damper_velocity_m_per_s[i],
-                velocity_end_m_per_s: next.damper_velocity_m_per_s[i],
-            };
-            f[i] = d.step(&inp, DT).force_n;
-        }
-        s = next;
-        acc += s.carbody_lateral_accel_m_per_s2[0].abs();
-    }
+    // The dampers start at zero force (not initialised), as this bench always has.
+    run_gauss_seidel(&mut loco, start, [0.0; 4], DT, steps, |i, input, dt| dampers[i].step(input, dt).force_n, |s, _| acc += s.carbody_lateral_accel_m_per_s2[0].abs());
     acc
 }
 

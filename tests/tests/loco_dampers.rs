@@ -10,56 +10,30 @@
 //! `convergence.rs` and `locomotive.rs`.
 
 use approx::assert_relative_eq;
+use damper_proc::Damper;
 use damper_proc::maxwell::{Maxwell, MaxwellParams};
-use damper_proc::{Damper, StrokeInput};
 use std::sync::Arc;
 use vehicle_proc::loco::creep_linear::LinearCreep;
+use vehicle_proc::loco::fixture::{loco_on, run_gauss_seidel, tangent};
 use vehicle_proc::loco::flanged_cone::FlangedCone;
 use vehicle_proc::loco::linear::{LinearMaxwell, ModeKind, modal_analysis};
 use vehicle_proc::loco::track_curve::{PiecewiseCurve, Segment};
 use vehicle_proc::loco::{Locomotive, LocomotiveParams};
-use vehicle_proc::wheelrail::{ConeContact, ContactGeometry, CreepModel, PerfectTangent, TrackGeometry};
-use vehicle_proc::{ForceInput, Vehicle, VehicleSignals};
-
-fn cone(conicity: f64) -> Arc<ConeContact> {
-    Arc::new(ConeContact { conicity, radius_m: 0.625, half_gauge_m: 0.7465, hertz_a_per_n13_m: 1.3e-4, hertz_b_per_n13_m: 1.1e-4 })
-}
-
-fn loco_on(conicity: f64, track: Arc<dyn TrackGeometry>, speed: f64) -> Locomotive {
-    let p = LocomotiveParams::default();
-    Locomotive::new(p, cone(conicity), Arc::new(LinearCreep::from_params(&p)), track, speed).unwrap()
-}
-
-fn tangent() -> Arc<dyn TrackGeometry> {
-    Arc::new(PerfectTangent { length_m: 1000.0 })
-}
+use vehicle_proc::wheelrail::{ContactGeometry, CreepModel, TrackGeometry};
+use vehicle_proc::{Vehicle, VehicleSignals};
 
 /// Runs the locomotive coupled to four in-loop Maxwell dampers (damper-proc's C-preset with
 /// damping `c`), vehicle first with F_n held, then the dampers on the vehicle's stroke over the
 /// step (Gauss-Seidel). Returns the vehicle signals and damper forces at every step end.
 fn run_with_maxwell(loco: &mut Locomotive, c: f64, dt: f64, steps: usize) -> (Vec<VehicleSignals>, Vec<[f64; 4]>) {
     let mut dampers: Vec<Maxwell> = (0..4).map(|_| Maxwell::new(MaxwellParams::preset(c), "c")).collect();
-    let mut s = loco.initialize();
-    let mut f = [0.0; 4];
-    for (i, d) in dampers.iter_mut().enumerate() {
-        f[i] = d.initialize(s.damper_stroke_m[i], s.damper_velocity_m_per_s[i]).force_n;
-    }
+    let start = loco.initialize();
+    let f0 = std::array::from_fn(|i| dampers[i].initialize(start.damper_stroke_m[i], start.damper_velocity_m_per_s[i]).force_n);
     let (mut sig, mut forces) = (Vec::with_capacity(steps), Vec::with_capacity(steps));
-    for _ in 0..steps {
-        let next = loco.step(&ForceInput::held(f), dt);
-        for (i, d) in dampers.iter_mut().enumerate() {
-            let inp = StrokeInput {
-                stroke_start_m: s.damper_stroke_m[i],
-                stroke_end_m: next.damper_stroke_m[i],
-                velocity_start_m_per_s: s.damper_velocity_m_per_s[i],
-                velocity_end_m_per_s: next.damper_velocity_m_per_s[i],
-            };
-            f[i] = d.step(&inp, dt).force_n;
-        }
-        s = next;
-        sig.push(s);
-        forces.push(f);
-    }
+    run_gauss_seidel(loco, start, f0, dt, steps, |i, input, dt| dampers[i].step(input, dt).force_n, |s, f| {
+        sig.push(*s);
+        forces.push(*f);
+    });
     (sig, forces)
 }
 

@@ -104,6 +104,9 @@
 
 // Test stand-ins (documented as such): until the real `wheelrail` parts are used.
 pub mod creep_linear;
+/// Shared test fixtures (stand-in contact, a plain Gauss-Seidel loop): for tests and benches only.
+#[cfg(any(test, feature = "test-fixture"))]
+pub mod fixture;
 pub mod flanged_cone;
 pub mod linear;
 pub mod params;

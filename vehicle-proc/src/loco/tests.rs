@@ -1,23 +1,10 @@
 //! Validation of the locomotive model against closed-form results and equilibrium facts.
 
 use super::creep_linear::LinearCreep;
+use super::fixture::{cone, loco_on, tangent};
 use super::linear::{modal_analysis, LinearMaxwell, ModeKind};
 use super::*;
-use crate::wheelrail::{ConeContact, PerfectTangent};
 use approx::assert_relative_eq;
-
-fn cone(conicity: f64) -> Arc<ConeContact> {
-    Arc::new(ConeContact { conicity, radius_m: 0.625, half_gauge_m: 0.7465, hertz_a_per_n13_m: 1.3e-4, hertz_b_per_n13_m: 1.1e-4 })
-}
-
-fn loco_on(conicity: f64, track: Arc<dyn TrackGeometry>, speed: f64) -> Locomotive {
-    let p = LocomotiveParams::default();
-    Locomotive::new(p, cone(conicity), Arc::new(LinearCreep::from_params(&p)), track, speed).unwrap()
-}
-
-fn tangent() -> Arc<dyn TrackGeometry> {
-    Arc::new(PerfectTangent { length_m: 1000.0 })
-}
 
 /// Static equilibrium (SPEC §2 masses plus the ASSUMED drives): the eight wheel loads sum to the
 /// vehicle weight, hand-summed as 41.9 t + 2 × 3.441 t + 4 × (2.434 t wheelset + 2.3 t motor +

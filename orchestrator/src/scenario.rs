@@ -105,6 +105,11 @@ pub enum ScenarioError {
     Invalid { file: String, source: ConfigError },
 }
 
+/// The scenario attached to a log does not parse (the TOML error, its trailing newline cut).
+#[derive(Debug, thiserror::Error)]
+#[error("{}", .0.to_string().trim_end())]
+pub struct AttachedScenarioError(#[source] pub toml::de::Error);
+
 impl Scenario {
     /// Parses and validates a scenario from TOML text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
@@ -116,8 +121,8 @@ impl Scenario {
     /// The scenario attached to a run's log, read as it was run: not validated again (a log
     /// written by an earlier version may not satisfy today's rules; what is computed from it,
     /// the metrics options say, is validated where it is used).
-    pub fn parse_attached(text: &str) -> Result<Self, String> {
-        toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())
+    pub fn parse_attached(text: &str) -> Result<Self, AttachedScenarioError> {
+        toml::from_str(text).map_err(AttachedScenarioError)
     }
 
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {

@@ -197,7 +197,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             }
             Some(Err(e)) => {
                 res.abandon();
-                eprintln!("error: metrics: {}; {} not written", clean(e), path.display());
+                eprintln!("error: metrics: {}; {} not written", clean(&e.to_string()), path.display());
                 metrics_failed = true;
             }
             None => {
@@ -208,7 +208,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if let Some(Err(e)) = logger.result() {
-        eprintln!("error: MCAP log: {}", clean(e));
+        eprintln!("error: MCAP log: {}", clean(&e.to_string()));
     }
     // The coupling verdict of a completed run: printed, a warning or (on_unconverged_coupling =
     // "fail") exit 1 when not converged.

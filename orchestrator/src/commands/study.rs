@@ -10,7 +10,7 @@ use orchestrator::outfile::{lock_dir, partial_path, write_atomic};
 use orchestrator::participant::runner::RunOptions;
 use orchestrator::studies::collect::{How, read_finished, study_outputs, write_outputs};
 use orchestrator::studies::plan::{Mode, Plan, binaries_for, plan_in, run_entry};
-use orchestrator::studies::study::{EMBEDDED_SCENARIOS, RunResult, StudyFile, WRITE_FAILED};
+use orchestrator::studies::study::{EMBEDDED_SCENARIOS, RunFailure, RunResult, StudyFile};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -90,9 +90,10 @@ pub(crate) fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
     let opts = RunOptions { placement: if jobs == 1 { a.process.placement } else { orchestrator::participant::placement::Placement::Off }, ..opts };
     eprintln!("study: {} runs{}, {jobs} parallel job(s), {} -> {}", plan.entries.len(), if plan.bench { " + bench" } else { "" }, mode.name(), out.display());
     // Run: each entry as `run-plan` runs it.
-    let results: Vec<Result<RunResult, String>> = orchestrator::studies::jobs::run_parallel(plan.entries.len(), jobs, "run", |i| plan.entries[i].name.clone(), |i| run_entry(&plan, i, &out, &opts, a.force));
+    let results: Vec<Result<RunResult, RunFailure>> = orchestrator::studies::jobs::run_parallel(plan.entries.len(), jobs, "run", |i| plan.entries[i].name.clone(), |i| run_entry(&plan, i, &out, &opts, a.force));
     let runs_wall = t0.elapsed().as_secs_f64();
     let mut run_errors = BTreeMap::new();
+    let mut write_failure: Option<String> = None;
     let (mut done, mut skipped) = (0, 0);
     for (i, r) in results.into_iter().enumerate() {
         match r {
@@ -101,14 +102,17 @@ pub(crate) fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
                 skipped += rr.skipped as usize;
             }
             Err(e) => {
-                run_errors.insert(i, e);
+                if e.is_write() && write_failure.is_none() {
+                    write_failure = Some(e.to_string());
+                }
+                run_errors.insert(i, e.to_string());
             }
         }
     }
     eprintln!("runs: {done} done ({skipped} skipped, unchanged), {} failed, {runs_wall:.1} s", run_errors.len());
     // A write error (full disk, …) stopped the study at once (the runs share the stop flag):
     // no bench, no tables; what each run wrote is kept.
-    if let Some(e) = run_errors.values().find(|e| e.starts_with(WRITE_FAILED)) {
+    if let Some(e) = &write_failure {
         eprintln!("error: the study was stopped at once: {}", crate::output::clean(e));
         eprintln!("study stopped after {:.1} s: no bench, no tables or report written", t0.elapsed().as_secs_f64());
         return Ok(ExitCode::FAILURE);

@@ -134,7 +134,7 @@ pub struct McapLogger {
     /// Emptied batches coming back from the writer.
     spare: Receiver<Vec<StepRecord>>,
     handle: Option<JoinHandle<Result<(), WriteFailure>>>,
-    result: Option<Result<(), String>>,
+    result: Option<Result<(), LogError>>,
     failure: Option<WriteFailure>,
     reserved: Option<Reserved>,
     stop: Arc<Mutex<Option<Arc<AtomicBool>>>>,
@@ -164,6 +164,17 @@ impl std::fmt::Display for WriteFailure {
             _ => write!(f, "writing {} failed: {}", self.what, self.error),
         }
     }
+}
+
+impl std::error::Error for WriteFailure {}
+
+/// The log could not be written or finished: its temporary name, and the failure.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{}: {failure}", partial.display())]
+pub struct LogError {
+    pub partial: PathBuf,
+    #[source]
+    pub failure: WriteFailure,
 }
 
 impl std::fmt::Debug for McapLogger {
@@ -260,7 +271,7 @@ impl McapLogger {
     }
 
     /// The writer's result, once `finish` ran: `Err` names what failed (disk full, …).
-    pub fn result(&self) -> Option<&Result<(), String>> {
+    pub fn result(&self) -> Option<&Result<(), LogError>> {
         self.result.as_ref()
     }
 
@@ -318,7 +329,7 @@ impl McapLogger {
                 .map_err(|e| WriteFailure { step: None, t_s: None, what: format!("the rename to {}", self.path.display()), error: e.to_string() }),
             (r, _) => r,
         };
-        self.result = Some(r.as_ref().map(|_| ()).map_err(|f| format!("{}: {f}", self.partial_path().display())));
+        self.result = Some(r.as_ref().map(|_| ()).map_err(|f| LogError { partial: self.partial_path(), failure: f.clone() }));
         self.failure = r.err();
     }
 }

@@ -7,14 +7,14 @@
 use crate::observers::mcap_log::McapLogger;
 use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
 use schemas::wire::DamperSignals;
-use vehicle_proc::metrics::{Metrics, MetricsOptions, MetricsStream};
+use vehicle_proc::metrics::{Metrics, MetricsError, MetricsOptions, MetricsStream};
 
 /// Streams the series and gives the metrics at `finish` (completed runs only).
 #[derive(Debug)]
 pub struct MetricsObserver {
     opts: MetricsOptions,
-    stream: Option<Result<MetricsStream, String>>,
-    pub result: Option<Result<Metrics, String>>,
+    stream: Option<Result<MetricsStream, MetricsError>>,
+    pub result: Option<Result<Metrics, MetricsError>>,
 }
 
 impl MetricsObserver {
@@ -36,7 +36,7 @@ pub fn damper_signals_of(r: &StepRecord) -> [DamperSignals; 4] {
 
 impl Observer for MetricsObserver {
     fn start(&mut self, info: &RunInfo) {
-        self.stream = Some(MetricsStream::with_length(&self.opts, info.dt_ns as f64 * 1e-9, usize::try_from(info.steps).ok()).map_err(|e| e.to_string()));
+        self.stream = Some(MetricsStream::with_length(&self.opts, info.dt_ns as f64 * 1e-9, usize::try_from(info.steps).ok()));
     }
     fn step(&mut self, r: &StepRecord) {
         if let Some(Ok(s)) = &mut self.stream {
@@ -48,7 +48,7 @@ impl Observer for MetricsObserver {
             return;
         }
         let Some(stream) = self.stream.take() else { return };
-        self.result = Some(stream.and_then(|s| s.finish().map_err(|e| e.to_string())));
+        self.result = Some(stream.and_then(MetricsStream::finish));
     }
 }
 

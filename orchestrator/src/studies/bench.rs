@@ -7,6 +7,7 @@
 pub mod output;
 
 use crate::studies::jobs::run_parallel;
+use crate::studies::study::RunFailure;
 use crate::observers::mcap_log::McapLogger;
 use crate::observers::{Observer, Recorder};
 use crate::participant::runner::{RunOptions, run_scenario};
@@ -54,11 +55,11 @@ pub fn trace_of(rec: &Recorder) -> Trace {
 }
 
 /// Runs one point through the co-simulation, logging it to `mcap` if given.
-pub fn run_point(p: &BenchPoint, coupling_step_s: f64, opts: &RunOptions, mcap: Option<&Path>) -> Result<Trace, String> {
+pub fn run_point(p: &BenchPoint, coupling_step_s: f64, opts: &RunOptions, mcap: Option<&Path>) -> Result<Trace, RunFailure> {
     let sc = point_scenario(p, coupling_step_s);
     let mut rec = Recorder::default();
     let mut logger = match mcap {
-        Some(path) => Some(McapLogger::create_reusing_stale(path).map_err(|e| format!("{}: {e}", path.display()))?),
+        Some(path) => Some(McapLogger::create_reusing_stale(path).map_err(|source| RunFailure::Reserve { path: path.to_path_buf(), source: Box::new(source) })?),
         None => None,
     };
     if let Some(l) = logger.as_ref() {
@@ -78,11 +79,11 @@ pub fn run_point(p: &BenchPoint, coupling_step_s: f64, opts: &RunOptions, mcap: 
     if let Some(l) = logger.as_ref()
         && let Some(f) = l.failure()
     {
-        return Err(format!("{}MCAP log {}: {f}; what was written is kept there", crate::studies::study::WRITE_FAILED, l.partial_path().display()));
+        return Err(RunFailure::PointLogWrite { partial: l.partial_path(), failure: Box::new(f.clone()) });
     }
-    result.map_err(|e| e.to_string())?;
+    result.map_err(|e| RunFailure::Point(Box::new(e)))?;
     if let Some(Err(e)) = logger.as_ref().and_then(|l| l.result()) {
-        return Err(format!("{}MCAP log: {e}", crate::studies::study::WRITE_FAILED));
+        return Err(RunFailure::LogFinish(Box::new(e.clone())));
     }
     Ok(trace_of(&rec))
 }
@@ -109,7 +110,18 @@ pub fn bench_outputs(file: &BenchFile, out: &Path) -> Vec<(String, std::path::Pa
 
 /// Runs a whole bench file (points in parallel up to `jobs`), analyses it and writes the
 /// outputs into `out`. Each point's run is logged to `out/runs/<label>.mcap`.
-pub fn run_bench(file: &BenchFile, opts: &RunOptions, jobs: usize, out: &Path) -> Result<Vec<(BenchPoint, PointResult, Trace)>, String> {
+/// Why a bench gave no results.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    /// Points failed (each named with its error).
+    #[error("{failed} bench point(s) failed: {errors}")]
+    Points { failed: usize, errors: String },
+    /// Its files could not be written.
+    #[error(transparent)]
+    Output(#[from] crate::outfile::WriteError),
+}
+
+pub fn run_bench(file: &BenchFile, opts: &RunOptions, jobs: usize, out: &Path) -> Result<Vec<(BenchPoint, PointResult, Trace)>, BenchError> {
     // FSD points without a conventional partner in the file get one run for their loop DVR.
     let mut points = file.points.clone();
     let n_file = points.len();
@@ -137,13 +149,13 @@ pub fn run_bench(file: &BenchFile, opts: &RunOptions, jobs: usize, out: &Path) -
         }
     }
     if !errors.is_empty() {
-        return Err(format!("{} bench point(s) failed: {}", errors.len(), errors.join("; ")));
+        return Err(BenchError::Points { failed: errors.len(), errors: errors.join("; ") });
     }
     let extra: Vec<(BenchPoint, Trace)> = points[n_file..].iter().cloned().zip(traces.drain(n_file..)).collect();
     let rows = analyze_all(file.points.clone(), traces, |p| {
         let want = p.conventional_reference()?;
         extra.iter().find(|(q, _)| q.label == want.label).map(|(_, t)| t.clone())
     });
-    output::write_outputs(out, &rows).map_err(|e| e.to_string())?;
+    output::write_outputs(out, &rows)?;
     Ok(rows)
 }

@@ -255,7 +255,7 @@ fn figures(out: &Path, done: &[(&Job, Metrics)], notes: &mut Vec<String>) -> Res
         let mut psd = Vec::new();
         for (i, (d, l)) in low.iter().enumerate() {
             time.push(Series::line(d.clone(), thin(l.series(|s| s.carbody_lateral_accel_m_per_s2[b]), TIME_POINTS)).with_color(i));
-            psd.push(Series::line(d.clone(), up_to(l.psd(|s| s.carbody_lateral_accel_m_per_s2[b])?, PSD_MAX_HZ)).with_color(i));
+            psd.push(Series::line(d.clone(), up_to(l.psd(|s| s.carbody_lateral_accel_m_per_s2[b]).map_err(|e| e.to_string())?, PSD_MAX_HZ)).with_color(i));
         }
         let f = "carbody_low_conicity.png";
         grid(
@@ -277,7 +277,7 @@ fn figures(out: &Path, done: &[(&Job, Metrics)], notes: &mut Vec<String>) -> Res
         let mut psd = Vec::new();
         for (i, (d, l)) in high.iter().enumerate() {
             time.push(Series::line(d.clone(), thin(l.series(|s| s.frame_lateral_accel_m_per_s2[0]), TIME_POINTS)).with_color(i));
-            psd.push(Series::line(d.clone(), up_to(l.psd(|s| s.frame_lateral_accel_m_per_s2[0])?, PSD_MAX_HZ * 2.0)).with_color(i));
+            psd.push(Series::line(d.clone(), up_to(l.psd(|s| s.frame_lateral_accel_m_per_s2[0]).map_err(|e| e.to_string())?, PSD_MAX_HZ * 2.0)).with_color(i));
         }
         let f = "frame_high_conicity.png";
         grid(

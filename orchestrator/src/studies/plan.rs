@@ -10,7 +10,7 @@
 
 use crate::participant::runner::RunOptions;
 use crate::scenario::Scenario;
-use crate::studies::study::BinariesError;
+use crate::studies::study::{BinariesError, RunFailure};
 use crate::studies::study::{RunPaths, RunResult, StudyFile, StudyRun, binaries_signature, run_key, run_one};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -85,6 +85,19 @@ pub struct Plan {
     pub entries: Vec<PlanEntry>,
 }
 
+/// Why a plan entry gives no scenario ([`PlanEntry::scenario`]).
+#[derive(Debug, thiserror::Error)]
+pub enum EntryError {
+    /// Its resolved scenario does not parse back.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// The run did not resolve when the plan was made: the error then, as the plan keeps it.
+    #[error("{0}")]
+    Unresolved(String),
+    #[error("plan entry {index} `{name}`: no scenario")]
+    NoScenario { index: usize, name: String },
+}
+
 /// Why a run plan is not read. Each names the file (and the field and value).
 #[derive(Debug, thiserror::Error)]
 pub enum PlanError {
@@ -132,7 +145,7 @@ impl Plan {
                         let key = run_key(&sc, mode.in_process(), binaries);
                         (Some(sc.to_toml()), None, Some(key))
                     }
-                    Err(e) => (None, Some(e), None),
+                    Err(e) => (None, Some(e.to_string()), None),
                 };
                 PlanEntry { index, name: r.name.clone(), run: r.clone(), mode, scenario, error, outputs, key }
             })
@@ -176,11 +189,11 @@ impl Plan {
 
 impl PlanEntry {
     /// The entry's resolved scenario, parsed back from the plan.
-    pub fn scenario(&self) -> Result<Scenario, String> {
+    pub fn scenario(&self) -> Result<Scenario, EntryError> {
         match (&self.scenario, &self.error) {
-            (Some(t), _) => Scenario::parse(t, &format!("<plan entry {} `{}`>", self.index, self.name)).map_err(|e| e.to_string()),
-            (None, Some(e)) => Err(e.clone()),
-            (None, None) => Err(format!("plan entry {} `{}`: no scenario", self.index, self.name)),
+            (Some(t), _) => Ok(Scenario::parse(t, &format!("<plan entry {} `{}`>", self.index, self.name))?),
+            (None, Some(e)) => Err(EntryError::Unresolved(e.clone())),
+            (None, None) => Err(EntryError::NoScenario { index: self.index, name: self.name.clone() }),
         }
     }
 
@@ -197,13 +210,13 @@ impl PlanEntry {
 
 /// Runs entry `index` of `plan` into `out` (skipped when its outputs and key are there, unless
 /// `force`). `opts.in_process` is taken from the plan.
-pub fn run_entry(plan: &Plan, index: usize, out: &Path, opts: &RunOptions, force: bool) -> Result<RunResult, String> {
-    let e = plan.entries.get(index).ok_or_else(|| format!("--index {index}: the plan has {} entries", plan.entries.len()))?;
+pub fn run_entry(plan: &Plan, index: usize, out: &Path, opts: &RunOptions, force: bool) -> Result<RunResult, RunFailure> {
+    let e = plan.entries.get(index).ok_or(RunFailure::NoEntry { index, entries: plan.entries.len() })?;
     let sc = e.scenario()?;
-    let key = e.key.as_deref().ok_or_else(|| format!("plan entry {index} `{}`: no key", e.name))?;
+    let key = e.key.as_deref().ok_or_else(|| RunFailure::NoKey { index, name: e.name.clone() })?;
     let paths = e.paths(out);
     if let Some(dir) = paths.mcap.parent() {
-        std::fs::create_dir_all(dir).map_err(|err| format!("{}: {err}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|source| RunFailure::CreateDir { dir: dir.to_path_buf(), source })?;
     }
     let mut opts = opts.clone();
     opts.in_process = e.mode.in_process();
@@ -244,7 +257,7 @@ mod tests {
         let f = StudyFile::parse("[[runs]]\nname = \"a\"\nscenario = \"nope.toml\"\n", "x.toml").unwrap();
         let plan = Plan::build(&f, Path::new("/nonexistent"), "x.toml", Mode::MultiProcess, "");
         assert!(plan.entries[0].error.as_deref().unwrap().contains("nope.toml"));
-        assert!(plan.entries[0].scenario().unwrap_err().contains("nope.toml"));
+        assert!(plan.entries[0].scenario().unwrap_err().to_string().contains("nope.toml"));
         let mut bad = plan.clone();
         bad.format = "other/9".into();
         assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().to_string().contains("format = \"other/9\""));

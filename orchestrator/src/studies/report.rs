@@ -10,7 +10,7 @@ use schemas::Position;
 use schemas::wire::{DamperSignals, VehicleSignals};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use vehicle_proc::metrics::{Metrics, MetricsStream, skipped_samples, welch_psd, yq_of};
+use vehicle_proc::metrics::{Metrics, MetricsError, MetricsStream, skipped_samples, welch_psd, yq_of};
 
 /// Errors of reading a run log or writing its report; each names the file.
 #[derive(Debug, thiserror::Error)]
@@ -19,6 +19,15 @@ pub enum ReportError {
     Log { file: String, message: String },
     #[error("{file}: cannot write: {message}")]
     Write { file: String, message: String },
+}
+
+/// Why the series of a run log give no metrics or spectrum ([`RunLog::metrics`], [`RunLog::psd`]).
+#[derive(Debug, thiserror::Error)]
+pub enum SeriesError {
+    #[error("{}: metrics: {source}", file.display())]
+    Metrics { file: PathBuf, source: MetricsError },
+    #[error("{}: PSD: {source}", file.display())]
+    Psd { file: PathBuf, source: MetricsError },
 }
 
 fn log_err(file: &Path, message: impl Into<String>) -> ReportError {
@@ -141,8 +150,8 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
 impl RunLog {
     /// The metrics computed from the logged series (the `MetricsObserver`'s stream fed with the
     /// vehicle signals and the damper outputs, `damper_signals`, in step order).
-    pub fn metrics(&self) -> Result<Metrics, String> {
-        let err = |e: vehicle_proc::metrics::MetricsError| format!("{}: metrics: {e}", self.path.display());
+    pub fn metrics(&self) -> Result<Metrics, SeriesError> {
+        let err = |source| SeriesError::Metrics { file: self.path.clone(), source };
         let mut s = MetricsStream::with_length(&self.scenario.metrics, self.dt_s, Some(self.signals.len())).map_err(err)?;
         for (v, d) in self.signals.iter().zip(&self.damper_signals) {
             s.push(v, d);
@@ -162,10 +171,10 @@ impl RunLog {
 
     /// The Welch PSD (f > 0) of a signal after the metrics' initial skip, with the metrics'
     /// segment length: the spectrum the PSD peak of the metrics is taken from.
-    pub fn psd(&self, f: impl Fn(&VehicleSignals) -> f64) -> Result<Vec<(f64, f64)>, String> {
+    pub fn psd(&self, f: impl Fn(&VehicleSignals) -> f64) -> Result<Vec<(f64, f64)>, SeriesError> {
         let skip = skipped_samples(&self.scenario.metrics, self.dt_s, self.signals.len());
         let x: Vec<f64> = self.signals[skip..].iter().map(f).collect();
-        let (fr, p) = welch_psd(&x, self.dt_s, self.scenario.metrics.welch_segment_s).map_err(|e| format!("{}: PSD: {e}", self.path.display()))?;
+        let (fr, p) = welch_psd(&x, self.dt_s, self.scenario.metrics.welch_segment_s).map_err(|source| SeriesError::Psd { file: self.path.clone(), source })?;
         Ok(fr.into_iter().zip(p).skip(1).collect())
     }
 }
@@ -215,7 +224,7 @@ pub struct Report {
     /// The ride and safety metrics: `None` when the vehicle has none (bench rig, test bogie),
     /// an error when the logged record cannot give them (too short, e.g. a run that failed
     /// early); `metrics.json` is written only for `Some(Ok(_))`.
-    pub metrics: Option<Result<Metrics, String>>,
+    pub metrics: Option<Result<Metrics, SeriesError>>,
     pub files: Vec<PathBuf>,
 }
 
@@ -255,7 +264,7 @@ pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
             (0..2).map(|b| Series::line(format!("above bogie {}", b + 1), thin(log.series(|s| s.carbody_lateral_accel_m_per_s2[b]), N))).collect(),
         )];
         // The PSD needs one Welch segment of measured record; a shorter log gets the time panel only.
-        if let Ok(psd) = (0..2).map(|b| Ok(Series::line(format!("above bogie {}", b + 1), up_to(log.psd(|s| s.carbody_lateral_accel_m_per_s2[b])?, 20.0)))).collect::<Result<Vec<_>, String>>() {
+        if let Ok(psd) = (0..2).map(|b| Ok(Series::line(format!("above bogie {}", b + 1), up_to(log.psd(|s| s.carbody_lateral_accel_m_per_s2[b])?, 20.0)))).collect::<Result<Vec<_>, SeriesError>>() {
             panels.push((Figure::new(format!("{name}: its PSD (Welch)"), "frequency (Hz)", "PSD ((m/s²)²/Hz)").log_y(), psd));
         }
         draw_grid(&p, 1400, 500 * panels.len() as u32, 1, &panels)?;

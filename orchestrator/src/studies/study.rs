@@ -100,18 +100,60 @@ pub struct StudyRun {
     pub damper_params: std::collections::BTreeMap<String, f64>,
 }
 
+/// Why a damper parameter cannot be set ([`set_damper_param`]); each names the parameter.
+#[derive(Debug, thiserror::Error)]
+pub enum DamperParamError {
+    /// The damper's parameters do not serialise (a bug).
+    #[error("{0}")]
+    Serialize(#[from] toml::ser::Error),
+    #[error("the `{model}` damper has no parameter `{path}`")]
+    Unknown { model: String, path: String },
+    #[error("`{path}` of the `{model}` damper is {kind}, not a number")]
+    NotANumber { model: String, path: String, kind: &'static str },
+    /// The damper with the new value does not read back (its own validation refuses it).
+    #[error("`{path}` = {value}: {source}")]
+    Invalid { path: String, value: f64, source: toml::de::Error },
+}
+
 /// `cfg` with the numeric parameter at `path` (dotted, in its serialized table) set to `value`.
-pub fn set_damper_param(cfg: &DamperConfig, path: &str, value: f64) -> Result<DamperConfig, String> {
-    let mut v = toml::Value::try_from(cfg).map_err(|e| e.to_string())?;
+pub fn set_damper_param(cfg: &DamperConfig, path: &str, value: f64) -> Result<DamperConfig, DamperParamError> {
+    let mut v = toml::Value::try_from(cfg)?;
     let mut at = &mut v;
     for part in path.split('.') {
-        at = at.get_mut(part).ok_or_else(|| format!("the `{}` damper has no parameter `{path}`", cfg.model_name()))?;
+        at = at.get_mut(part).ok_or_else(|| DamperParamError::Unknown { model: cfg.model_name().into(), path: path.into() })?;
     }
     match at {
         toml::Value::Float(_) | toml::Value::Integer(_) => *at = toml::Value::Float(value),
-        other => return Err(format!("`{path}` of the `{}` damper is {}, not a number", cfg.model_name(), other.type_str())),
+        other => return Err(DamperParamError::NotANumber { model: cfg.model_name().into(), path: path.into(), kind: other.type_str() }),
     }
-    v.try_into::<DamperConfig>().map_err(|e| format!("`{path}` = {value}: {e}"))
+    v.try_into::<DamperConfig>().map_err(|source| DamperParamError::Invalid { path: path.into(), value, source })
+}
+
+/// Why a study run does not resolve to a scenario ([`StudyRun::resolve`]); each names the run,
+/// and the field and value.
+#[derive(Debug, thiserror::Error)]
+pub enum ResolveError {
+    /// Its scenario is not read, does not parse or is invalid.
+    #[error(transparent)]
+    Scenario(Box<crate::scenario::ScenarioError>),
+    /// An override that does not apply to the scenario (`message`: the field, the value, why).
+    #[error("run `{run}`: {message}")]
+    Override { run: String, message: String },
+    /// The `damper` override names no damper.
+    #[error("run `{run}`: damper: {source}")]
+    Damper { run: String, source: Box<schemas::validate::ConfigError> },
+    /// A `damper_params` override cannot be set.
+    #[error("run `{run}`: damper_params: {source}")]
+    DamperParam { run: String, source: Box<DamperParamError> },
+    /// The scenario with the overrides is invalid.
+    #[error("run `{run}`: {source}")]
+    Invalid { run: String, source: Box<schemas::validate::ConfigError> },
+}
+
+impl From<crate::scenario::ScenarioError> for ResolveError {
+    fn from(e: crate::scenario::ScenarioError) -> Self {
+        ResolveError::Scenario(Box::new(e))
+    }
 }
 
 /// Errors of a study file; each names the file, the field and the value.
@@ -164,25 +206,26 @@ impl StudyFile {
 impl StudyRun {
     /// The run's scenario with every override applied and validated; `base_dir` resolves
     /// scenario file paths (the study file's directory).
-    pub fn resolve(&self, base_dir: &Path) -> Result<Scenario, String> {
+    pub fn resolve(&self, base_dir: &Path) -> Result<Scenario, ResolveError> {
         let mut sc = match EMBEDDED_SCENARIOS.iter().find(|(n, _)| *n == self.scenario) {
-            Some((n, text)) => Scenario::parse(text, &format!("<embedded scenario {n}>")).map_err(|e| e.to_string())?,
-            None => Scenario::load(&base_dir.join(&self.scenario)).map_err(|e| e.to_string())?,
+            Some((n, text)) => Scenario::parse(text, &format!("<embedded scenario {n}>"))?,
+            None => Scenario::load(&base_dir.join(&self.scenario))?,
         };
         sc.run.name = self.name.clone();
-        let field = |f: &str| format!("run `{}`: {f}", self.name);
+        let run = || self.name.clone();
+        let bad = |message: String| ResolveError::Override { run: run(), message };
         if let Some(d) = &self.damper {
-            sc.override_damper(&format!("all={d}")).map_err(|e| format!("{}: {e}", field("damper")))?;
+            sc.override_damper(&format!("all={d}")).map_err(|source| ResolveError::Damper { run: run(), source: Box::new(source) })?;
         }
         if let Some(w) = self.wheel_rail {
             match sc.vehicle.wheel_rail_mut() {
                 Some(state) => *state = w,
-                None => return Err(format!("{} = {w:?}: the {} vehicle has no wheel–rail state", field("wheel_rail"), sc.vehicle.model_name())),
+                None => return Err(bad(format!("wheel_rail = {w:?}: the {} vehicle has no wheel–rail state", sc.vehicle.model_name()))),
             }
         }
         if let Some(h) = self.boss_height_mm {
             if sc.dampers.is_empty() {
-                return Err(format!("{} = {h}: no dampers", field("boss_height_mm")));
+                return Err(bad(format!("boss_height_mm = {h}: no dampers")));
             }
             for (pos, d) in sc.dampers.iter_mut() {
                 match d {
@@ -190,22 +233,22 @@ impl StudyRun {
                         p.fsd_rebound.boss_height_m = h * 1e-3;
                         p.fsd_compression.boss_height_m = h * 1e-3;
                     }
-                    other => return Err(format!("{} = {h}: the damper at {pos} is `{}`, not `fsd`", field("boss_height_mm"), other.model_name())),
+                    other => return Err(bad(format!("boss_height_mm = {h}: the damper at {pos} is `{}`, not `fsd`", other.model_name()))),
                 }
             }
         }
         for (path, value) in &self.damper_params {
             if sc.dampers.is_empty() {
-                return Err(format!("{} = {value}: no dampers", field(&format!("damper_params.{path}"))));
+                return Err(bad(format!("damper_params.{path} = {value}: no dampers")));
             }
             for d in sc.dampers.values_mut() {
-                *d = set_damper_param(d, path, *value).map_err(|e| format!("{}: {e}", field("damper_params")))?;
+                *d = set_damper_param(d, path, *value).map_err(|source| ResolveError::DamperParam { run: run(), source: Box::new(source) })?;
             }
         }
         if let Some(d) = self.duration_s {
             sc.run.duration_s = d;
         }
-        sc.validate("").map_err(|e| format!("run `{}`: {e}", self.name))?;
+        sc.validate("").map_err(|source| ResolveError::Invalid { run: run(), source: Box::new(source) })?;
         Ok(sc)
     }
 }
@@ -291,26 +334,78 @@ pub fn finished_run(sc: &Scenario, key: &str, paths: &RunPaths) -> Option<RunRes
     Some(RunResult { metrics: Some(m.metrics), coupling: m.coupling, skipped: true })
 }
 
-/// The start of a run's error when an output could not be written (the OS error follows): the
-/// study stops at once ([`run_one`]).
-pub const WRITE_FAILED: &str = "write error: ";
+/// Why one run of a study, a plan entry or a bench point gave no result. The write errors
+/// ([`RunFailure::is_write`], their messages start with `write error: `) stop the whole study or
+/// bench at once (its runs share the stop flag).
+#[derive(Debug, thiserror::Error)]
+pub enum RunFailure {
+    /// Not started: the study (or bench) was stopped before.
+    #[error("not started: the study was stopped")]
+    NotStarted,
+    /// The run's log could not be reserved.
+    #[error("{}: {source}", path.display())]
+    Reserve { path: PathBuf, source: Box<crate::outfile::ReserveError> },
+    /// Writing the log failed during the run, which was stopped (`stopped` says when).
+    #[error("write error: MCAP log {}: {failure}; the run was stopped {stopped}; what was written is kept in {}", partial.display(), partial.display())]
+    LogWrite { partial: PathBuf, failure: Box<crate::observers::mcap_log::WriteFailure>, stopped: String },
+    /// Writing a bench point's log failed during the run.
+    #[error("write error: MCAP log {}: {failure}; what was written is kept there", partial.display())]
+    PointLogWrite { partial: PathBuf, failure: Box<crate::observers::mcap_log::WriteFailure> },
+    /// Finishing the log failed (its message names the file).
+    #[error("write error: MCAP log: {0}")]
+    LogFinish(#[source] Box<crate::observers::mcap_log::LogError>),
+    /// Writing the metrics JSON or the key failed.
+    #[error("write error: {0}")]
+    Output(#[source] Box<crate::outfile::WriteError>),
+    /// The run failed; its log (of the completed steps) is kept.
+    #[error("{source}; log of the completed steps: {}", log.display())]
+    Run { source: Box<crate::participant::runner::RunnerError>, log: PathBuf },
+    /// A bench point's run failed.
+    #[error(transparent)]
+    Point(Box<crate::participant::runner::RunnerError>),
+    /// The metrics could not be computed.
+    #[error("metrics: {0}")]
+    Metrics(#[source] vehicle_proc::metrics::MetricsError),
+    /// The run completed but its metrics were not computed.
+    #[error("metrics: not computed")]
+    MetricsNotComputed,
+    /// The metrics JSON could not be serialised.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// `--index` names no entry of the plan.
+    #[error("--index {index}: the plan has {entries} entries")]
+    NoEntry { index: usize, entries: usize },
+    /// The plan entry has no resolved scenario.
+    #[error(transparent)]
+    Unresolved(#[from] crate::studies::plan::EntryError),
+    /// The plan entry has no key.
+    #[error("plan entry {index} `{name}`: no key")]
+    NoKey { index: usize, name: String },
+    /// The run's output directory cannot be created.
+    #[error("{}: {source}", dir.display())]
+    CreateDir { dir: PathBuf, source: std::io::Error },
+}
 
-/// The error of a run not started because the study was stopped.
-pub const NOT_STARTED: &str = "not started: the study was stopped";
+impl RunFailure {
+    /// An output could not be written (full disk, …): the study or bench stops at once.
+    pub fn is_write(&self) -> bool {
+        matches!(self, RunFailure::LogWrite { .. } | RunFailure::PointLogWrite { .. } | RunFailure::LogFinish(_) | RunFailure::Output(_))
+    }
+}
 
 /// Runs one resolved scenario unless its key file matches (and `force` is off). The key file
 /// is written last: a run killed before the end leaves none, and is redone.
-pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, force: bool) -> Result<RunResult, String> {
+pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, force: bool) -> Result<RunResult, RunFailure> {
     if !force && let Some(r) = finished_run(sc, key, paths) {
         return Ok(r);
     }
     // A study stopped (Ctrl-C, or a write error of another run: the stop flag is shared) starts
     // no further run.
     if opts.stop.load(std::sync::atomic::Ordering::SeqCst) {
-        return Err(NOT_STARTED.to_string());
+        return Err(RunFailure::NotStarted);
     }
     let _ = std::fs::remove_file(&paths.key);
-    let mut logger = McapLogger::create_reusing_stale(&paths.mcap).map_err(|e| format!("{}: {e}", paths.mcap.display()))?;
+    let mut logger = McapLogger::create_reusing_stale(&paths.mcap).map_err(|source| RunFailure::Reserve { path: paths.mcap.clone(), source: Box::new(source) })?;
     // A write error of the log (full disk, …) stops the run at once, and with it (the flag is
     // the study's) every other run of the study.
     logger.stop_run_on_error(opts.stop.clone());
@@ -335,13 +430,13 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
             Err(crate::participant::runner::RunnerError::Run(crate::RunError::Interrupted { steps, .. })) => format!("after step {steps}"),
             Err(e) => format!("({e})"),
         };
-        return Err(format!("{WRITE_FAILED}MCAP log {}: {f}; the run was stopped {stopped}; what was written is kept in {}", logger.partial_path().display(), logger.partial_path().display()));
+        return Err(RunFailure::LogWrite { partial: logger.partial_path(), failure: Box::new(f.clone()), stopped });
     }
-    result.map_err(|e| format!("{e}; log of the completed steps: {}", paths.mcap.display()))?;
+    result.map_err(|source| RunFailure::Run { source: Box::new(source), log: paths.mcap.clone() })?;
     if let Some(Err(e)) = logger.result() {
-        return Err(format!("{WRITE_FAILED}MCAP log: {e}"));
+        return Err(RunFailure::LogFinish(Box::new(e.clone())));
     }
-    let write = |p: &Path, bytes: &[u8]| crate::outfile::write_atomic(p, bytes).map_err(|e| format!("{WRITE_FAILED}{e}"));
+    let write = |p: &Path, bytes: &[u8]| crate::outfile::write_atomic(p, bytes).map_err(|e| RunFailure::Output(Box::new(e)));
     if !with_metrics {
         let _ = std::fs::remove_file(&paths.metrics);
         write(&paths.key, key.as_bytes())?;
@@ -349,11 +444,11 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     }
     let m = match metrics.result {
         Some(Ok(m)) => m,
-        Some(Err(e)) => return Err(format!("metrics: {e}")),
-        None => return Err("metrics: not computed".into()),
+        Some(Err(e)) => return Err(RunFailure::Metrics(e)),
+        None => return Err(RunFailure::MetricsNotComputed),
     };
     let file = MetricsFile { metrics: m, coupling: coupling.summary };
-    let json = serde_json::to_string_pretty(&file).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(&file)?;
     write(&paths.metrics, (json + "\n").as_bytes())?;
     write(&paths.key, key.as_bytes())?;
     Ok(RunResult { metrics: Some(m), coupling: file.coupling, skipped: false })
@@ -403,7 +498,7 @@ mod tests {
         }
         let bad = |params: &str| {
             let s = StudyFile::parse(&format!("[[runs]]\nname = \"a\"\nscenario = \"s_curve\"\ndamper = \"fsd\"\ndamper_params = {{ {params} }}\n"), "x.toml").unwrap();
-            s.runs[0].resolve(Path::new(".")).unwrap_err()
+            s.runs[0].resolve(Path::new(".")).unwrap_err().to_string()
         };
         assert!(bad("\"fsd_rebound.boss_hieght_m\" = 0.001").contains("no parameter `fsd_rebound.boss_hieght_m`"));
         assert!(bad("\"fsd_rebound\" = 0.001").contains("not a number"));
@@ -415,9 +510,9 @@ mod tests {
         let e = StudyFile::parse("[[runs]]\nname = \"a\"\nscenario = \"s_curve\"\ndamper = \"c900\"\n", "x.toml").unwrap_err();
         assert!(e.to_string().starts_with("x.toml: runs[0].damper = \"c900\""), "{e}");
         let s = StudyFile::parse("[[runs]]\nname = \"a\"\nscenario = \"s_curve\"\ndamper = \"c800\"\nboss_height_mm = 1.0\n", "x.toml").unwrap();
-        let e = s.runs[0].resolve(Path::new(".")).unwrap_err();
+        let e = s.runs[0].resolve(Path::new(".")).unwrap_err().to_string();
         assert!(e.contains("boss_height_mm = 1") && e.contains("c800"), "{e}");
         let s = StudyFile::parse("[[runs]]\nname = \"a\"\nscenario = \"nope.toml\"\n", "x.toml").unwrap();
-        assert!(s.runs[0].resolve(Path::new("/nonexistent")).unwrap_err().contains("nope.toml"));
+        assert!(s.runs[0].resolve(Path::new("/nonexistent")).unwrap_err().to_string().contains("nope.toml"));
     }
 }

@@ -16,6 +16,7 @@
 //! Every field is checked before any process starts; an error names the file, the field and the
 //! value.
 
+use schemas::time::StepClock;
 use damper_proc::DamperConfig;
 use schemas::validate::{self, ConfigError, Validate};
 use schemas::{Algorithm, Position};
@@ -170,14 +171,22 @@ impl Scenario {
         self.validate("").map(|_| ())
     }
 
+    /// The run's clock, built from `run.step_s` and `run.duration_s` (both rounded to whole
+    /// nanoseconds; the step count the duration over the step, rounded). A scenario that does not
+    /// validate (its step or duration not a positive number of nanoseconds) has the zero clock:
+    /// no step.
+    pub fn clock(&self) -> StepClock {
+        StepClock::new("run.step_s", self.run.step_s, "run.duration_s", self.run.duration_s).unwrap_or_default()
+    }
+
     /// Coupling step in ns.
     pub fn step_ns(&self) -> i64 {
-        (self.run.step_s * 1e9).round() as i64
+        self.clock().dt.as_ns()
     }
 
     /// Number of coupling steps: the duration over the step, rounded to the nearest integer.
     pub fn steps(&self) -> u64 {
-        ((self.run.duration_s * 1e9).round() / self.step_ns() as f64).round().max(0.0) as u64
+        self.clock().steps
     }
 
     /// The scenario as TOML (attached to the MCAP).
@@ -195,6 +204,7 @@ impl Validate for Scenario {
         let r = &self.run;
         validate::in_range("run", "duration_s", r.duration_s, 1e-6, 1e6)?;
         validate::in_range("run", "step_s", r.step_s, 1e-6, 1.0)?;
+        StepClock::new("run.step_s", r.step_s, "run.duration_s", r.duration_s)?;
         if r.step_s > MAX_STEP_S {
             return Err(ConfigError::new(
                 "run.step_s",

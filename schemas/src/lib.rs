@@ -9,6 +9,7 @@
 //! * vehicle lateral `y` is positive to the left looking in the running direction, `z` up.
 
 pub mod protocol;
+pub mod time;
 pub mod validate;
 pub mod wire;
 

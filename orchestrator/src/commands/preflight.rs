@@ -75,8 +75,8 @@ pub(crate) fn check_referenced_files(sc: &Scenario) -> Result<Vec<(String, PathB
 /// A shortfall only the end can see still fails the run with exit 1 and the reason.
 pub(crate) fn check_metrics_feasible(sc: &Scenario, path: &Path) -> Result<(), String> {
     let o = &sc.metrics;
-    let dt = sc.step_ns() as f64 * 1e-9;
-    let n = sc.steps() as usize;
+    let clock = sc.clock();
+    let (dt, n) = (clock.dt.as_secs_f64(), clock.steps as usize);
     let skip = ((o.skip_initial_s / dt).round() as usize).min(n);
     let have = n - skip;
     let sperling = if o.sperling_window_s == 0.0 { 2 } else { ((o.sperling_window_s / dt).round() as usize).max(2) };

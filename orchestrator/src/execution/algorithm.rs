@@ -21,6 +21,7 @@
 //!   Without it the relaxation lags one step, a first-order error of k h / (2 c) (2.5 % for C200
 //!   at 1 ms).
 
+use super::Clock;
 use schemas::Algorithm;
 use schemas::wire::{DamperCommand, DamperSignals, StrokeInput, VehicleCommand, VehicleSignals, flags, kind};
 
@@ -80,13 +81,13 @@ impl Interface {
 }
 
 /// The vehicle's command for step n.
-pub(crate) fn vehicle_command(a: Algorithm, at: &Interface, n: u64, t_ns: i64, dt_ns: i64) -> VehicleCommand {
-    let mut c = VehicleCommand::new(kind::STEP, n, t_ns, dt_ns);
+pub(crate) fn vehicle_command(a: Algorithm, at: &Interface, n: u64, clock: &Clock) -> VehicleCommand {
+    let mut c = VehicleCommand::new(kind::STEP, n, clock.t(n).as_ns(), clock.dt.as_ns());
     let f = &mut c.forces;
     f.damper_force_start_n = at.forces();
     f.damper_force_end_n = f.damper_force_start_n;
     if a == Algorithm::InterfaceJacobian {
-        let h = dt_ns as f64 * 1e-9;
+        let h = clock.dt.as_secs_f64();
         for (i, d) in at.dampers.iter().enumerate() {
             f.damper_force_end_n[i] = d.signals.force_n + d.free_rate_n_per_s * h;
             f.damper_stiffness_n_per_m[i] = d.signals.dforce_dstroke_n_per_m;
@@ -100,14 +101,14 @@ pub(crate) fn vehicle_command(a: Algorithm, at: &Interface, n: u64, t_ns: i64, d
 
 /// The command of the damper at position index `k` for step n; `vehicle_end` is the vehicle's
 /// t_{n+1} output under [`Schedule::VehicleFirst`].
-pub(crate) fn damper_command(a: Algorithm, at: &Interface, k: usize, n: u64, t_ns: i64, dt_ns: i64, vehicle_end: Option<&VehicleSignals>) -> DamperCommand {
-    let mut c = DamperCommand::new(kind::STEP, n, t_ns, dt_ns);
+pub(crate) fn damper_command(a: Algorithm, at: &Interface, k: usize, n: u64, clock: &Clock, vehicle_end: Option<&VehicleSignals>) -> DamperCommand {
+    let mut c = DamperCommand::new(kind::STEP, n, clock.t(n).as_ns(), clock.dt.as_ns());
     let (x, v) = (at.vehicle.damper_stroke_m[k], at.vehicle.damper_velocity_m_per_s[k]);
     c.stroke = match (schedule(a), vehicle_end) {
         (Schedule::VehicleFirst, Some(e)) => {
             StrokeInput { stroke_start_m: x, stroke_end_m: e.damper_stroke_m[k], velocity_start_m_per_s: v, velocity_end_m_per_s: e.damper_velocity_m_per_s[k] }
         }
-        _ => StrokeInput::extrapolated(x, v, dt_ns as f64 * 1e-9),
+        _ => StrokeInput::extrapolated(x, v, clock.dt.as_secs_f64()),
     };
     if a == Algorithm::InterfaceJacobian {
         c.flags |= flags::JACOBIAN;
@@ -126,6 +127,10 @@ pub(crate) fn applied_forces(cmd: &VehicleCommand, frac: f64, at: &VehicleSignal
 #[cfg(test)]
 mod tests {
     use super::*;
+    use schemas::time::SimDuration;
+
+    /// A 1 ms clock.
+    const MS: Clock = Clock { dt: SimDuration::from_ns(1_000_000), steps: 10 };
 
     fn iface() -> Interface {
         let mut at = Interface::default();
@@ -144,11 +149,11 @@ mod tests {
     #[test]
     fn jacobi_holds_the_force_and_extrapolates_the_stroke() {
         let at = iface();
-        let v = vehicle_command(Algorithm::Jacobi, &at, 3, 3_000_000, 1_000_000);
+        let v = vehicle_command(Algorithm::Jacobi, &at, 3, &MS);
         assert_eq!(v.forces.damper_force_start_n, [100.0, 200.0, 300.0, 400.0]);
         assert_eq!(v.forces.damper_force_end_n, v.forces.damper_force_start_n);
         assert_eq!(v.forces.damper_stiffness_n_per_m, [0.0; 4]);
-        let d = damper_command(Algorithm::Jacobi, &at, 1, 3, 3_000_000, 1_000_000, None);
+        let d = damper_command(Algorithm::Jacobi, &at, 1, 3, &MS, None);
         assert_eq!((d.stroke.stroke_start_m, d.stroke.velocity_start_m_per_s), (2e-3, -0.02));
         assert!((d.stroke.stroke_end_m - (2e-3 - 0.02e-3)).abs() < 1e-18);
         assert_eq!(d.flags, 0);
@@ -162,15 +167,15 @@ mod tests {
         let mut end = at.vehicle;
         end.damper_stroke_m[0] = 9e-3;
         end.damper_velocity_m_per_s[0] = 0.5;
-        let d = damper_command(Algorithm::GaussSeidel, &at, 0, 0, 0, 1_000_000, Some(&end));
+        let d = damper_command(Algorithm::GaussSeidel, &at, 0, 0, &MS, Some(&end));
         assert_eq!((d.stroke.stroke_end_m, d.stroke.velocity_end_m_per_s), (9e-3, 0.5));
     }
 
     #[test]
     fn interface_jacobian_corrects_the_force_by_the_strokes_deviation() {
         let at = iface();
-        let v = vehicle_command(Algorithm::InterfaceJacobian, &at, 0, 0, 1_000_000);
-        let d = damper_command(Algorithm::InterfaceJacobian, &at, 0, 0, 0, 1_000_000, None);
+        let v = vehicle_command(Algorithm::InterfaceJacobian, &at, 0, &MS);
+        let d = damper_command(Algorithm::InterfaceJacobian, &at, 0, 0, &MS, None);
         assert_eq!(d.flags & flags::JACOBIAN, flags::JACOBIAN);
         // F + K (s − s_ref) + C (v − v_ref) with s − s_ref = 1e-5 m, v = v_ref: 100 + 1e7·1e-5.
         assert!((applied_forces(&v, 0.0, &at.vehicle)[0] - 200.0).abs() < 1e-9);

@@ -79,7 +79,7 @@ impl LiftGuard {
             self.lifted[i] += 1;
             if self.lifted[i] > w.max_steps {
                 let side = if i % 2 == 0 { "left" } else { "right" };
-                let dur = clock.duration_s(self.lifted[i]);
+                let dur = clock.t_s(self.lifted[i]);
                 return Err(RunError::Diverged {
                     participant: name.into(),
                     t_s: clock.t_s(step + 1),

@@ -83,8 +83,8 @@ impl Coupled {
 #[derive(Debug, Clone)]
 pub struct ExecOptions {
     pub algorithm: Algorithm,
-    pub dt_ns: i64,
-    pub steps: u64,
+    /// The coupling step and the number of steps.
+    pub clock: Clock,
     pub step_timeout: Duration,
     /// Set by Ctrl-C / SIGTERM: the run ends cleanly at the next step.
     pub stop: Arc<AtomicBool>,
@@ -115,26 +115,9 @@ pub struct Summary {
     pub wall_s: f64,
 }
 
-/// The simulation clock of a run: a fixed step in integer nanoseconds.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Clock {
-    pub dt_ns: i64,
-}
-
-impl Clock {
-    /// Start time of step `step`, ns.
-    pub(crate) fn t_ns(&self, step: u64) -> i64 {
-        step as i64 * self.dt_ns
-    }
-    /// Start time of step `step`, s.
-    pub(crate) fn t_s(&self, step: u64) -> f64 {
-        self.t_ns(step) as f64 * 1e-9
-    }
-    /// Length of `steps` steps, s.
-    pub(crate) fn duration_s(&self, steps: u64) -> f64 {
-        self.t_s(steps)
-    }
-}
+/// The simulation clock of a run: the step in integer nanoseconds and the step count, built once
+/// from the scenario ([`schemas::time::StepClock`]).
+pub(crate) use schemas::time::StepClock as Clock;
 
 /// Runs the whole protocol and loop. Observers see `start`, every completed step, and
 /// `finish` on every exit path (completed, failed or interrupted). Participants are sent STOP
@@ -171,11 +154,11 @@ pub fn execute(c: &mut Coupled, opts: &ExecOptions, info: RunInfo, observers: &m
 }
 
 fn send_stop(c: &mut Coupled, opts: &ExecOptions, step: u64) -> Result<(), RunError> {
-    let clock = Clock { dt_ns: opts.dt_ns };
-    let t_ns = clock.t_ns(step);
-    c.vehicle.post(&VehicleCommand::new(kind::STOP, step, t_ns, opts.dt_ns)).ok();
+    let clock = opts.clock;
+    let (t_ns, dt_ns) = (clock.t(step).as_ns(), clock.dt.as_ns());
+    c.vehicle.post(&VehicleCommand::new(kind::STOP, step, t_ns, dt_ns)).ok();
     for (_, d, _) in &mut c.dampers {
-        d.post(&DamperCommand::new(kind::STOP, step, t_ns, opts.dt_ns)).ok();
+        d.post(&DamperCommand::new(kind::STOP, step, t_ns, dt_ns)).ok();
     }
     collect(c, Want::All, step, clock.t_s(step), Duration::from_secs(2), &opts.backoff).map(|_| ())
 }
@@ -198,7 +181,7 @@ fn post_dampers(c: &mut Coupled, cmds: &[DamperCommand], clock: &Clock) -> Resul
 
 /// HELLO to every participant: checks each identity and records it in `info` and `summary`.
 fn handshake(c: &mut Coupled, opts: &ExecOptions, clock: &Clock, info: &mut RunInfo, summary: &mut Summary) -> Result<(), RunError> {
-    let dt_ns = opts.dt_ns;
+    let dt_ns = opts.clock.dt.as_ns();
     post_vehicle(c, &VehicleCommand::new(kind::HELLO, 0, 0, dt_ns), clock)?;
     let hello: Vec<DamperCommand> = vec![DamperCommand::new(kind::HELLO, 0, 0, dt_ns); c.dampers.len()];
     post_dampers(c, &hello, clock)?;
@@ -216,7 +199,7 @@ fn handshake(c: &mut Coupled, opts: &ExecOptions, clock: &Clock, info: &mut RunI
 /// INITIALIZE: the vehicle first (its initial strokes start the dampers). Returns the
 /// interface at t = 0.
 fn initialize(c: &mut Coupled, opts: &ExecOptions, clock: &Clock) -> Result<Interface, RunError> {
-    let dt_ns = opts.dt_ns;
+    let dt_ns = opts.clock.dt.as_ns();
     post_vehicle(c, &VehicleCommand::new(kind::INITIALIZE, 0, 0, dt_ns), clock)?;
     let v = collect(c, Want::Vehicle, 0, 0.0, opts.step_timeout, &opts.backoff)?.vehicle();
     checks::vehicle(clock, c.vehicle.name(), &v, kind::INITIALIZE, 0)?;
@@ -252,8 +235,8 @@ fn record(step: u64, t_ns: i64, at: &Interface, present: &[Position], applied: [
 }
 
 fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: &mut [&mut dyn Observer], summary: &mut Summary, begun: &mut bool) -> Result<(), RunError> {
-    let clock = Clock { dt_ns: opts.dt_ns };
-    let dt_ns = opts.dt_ns;
+    let clock = opts.clock;
+    let dt_ns = opts.clock.dt.as_ns();
     handshake(c, opts, &clock, info, summary)?;
     let mut at = initialize(c, opts, &clock)?;
     let present: Vec<Position> = c.dampers.iter().map(|(p, _, _)| *p).collect();
@@ -263,23 +246,22 @@ fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: 
     }
     *begun = true;
     if opts.time_steps {
-        summary.step_wall_ns = Vec::with_capacity(opts.steps.min(1 << 20) as usize);
+        summary.step_wall_ns = Vec::with_capacity(clock.steps.min(1 << 20) as usize);
     }
 
     let alg = opts.algorithm;
     let mut dcmds: Vec<DamperCommand> = vec![DamperCommand::new(kind::STEP, 0, 0, dt_ns); c.dampers.len()];
     let mut lift = checks::LiftGuard::default();
-    for n in 0..opts.steps {
+    for n in 0..clock.steps {
         if opts.stop.load(Ordering::Relaxed) {
             return Err(RunError::Interrupted { t_s: clock.t_s(n), steps: n });
         }
         let t0 = opts.time_steps.then(Instant::now);
-        let t_ns = clock.t_ns(n);
-        let vcmd = algorithm::vehicle_command(alg, &at, n, t_ns, dt_ns);
+        let vcmd = algorithm::vehicle_command(alg, &at, n, &clock);
         let (v, replies): (VehicleReply, Vec<DamperReply>) = match algorithm::schedule(alg) {
             Schedule::Parallel => {
                 for (cmd, (p, _, _)) in dcmds.iter_mut().zip(&c.dampers) {
-                    *cmd = algorithm::damper_command(alg, &at, p.index(), n, t_ns, dt_ns, None);
+                    *cmd = algorithm::damper_command(alg, &at, p.index(), n, &clock, None);
                 }
                 post_vehicle(c, &vcmd, &clock)?;
                 post_dampers(c, &dcmds, &clock)?;
@@ -293,7 +275,7 @@ fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: 
                 let v = collect(c, Want::Vehicle, n, clock.t_s(n), opts.step_timeout, &opts.backoff)?.vehicle();
                 checks::vehicle(&clock, c.vehicle.name(), &v, kind::STEP, n)?;
                 for (cmd, (p, _, _)) in dcmds.iter_mut().zip(&c.dampers) {
-                    *cmd = algorithm::damper_command(alg, &at, p.index(), n, t_ns, dt_ns, Some(&v.signals));
+                    *cmd = algorithm::damper_command(alg, &at, p.index(), n, &clock, Some(&v.signals));
                 }
                 post_dampers(c, &dcmds, &clock)?;
                 (v, collect(c, Want::Dampers, n, clock.t_s(n), opts.step_timeout, &opts.backoff)?.dampers)
@@ -307,10 +289,10 @@ fn run_loop(c: &mut Coupled, opts: &ExecOptions, info: &mut RunInfo, observers: 
         for (((p, d, _), reply), cmd) in c.dampers.iter().zip(&replies).zip(&dcmds) {
             checks::damper(&clock, d.name(), reply, kind::STEP, n, opts.max_damper_force_n)?;
             let prev = at.dampers[p.index()];
-            at.dampers[p.index()] = DamperState::after(&prev, reply.signals, cmd.stroke.stroke_end_m, cmd.stroke.velocity_end_m_per_s, dt_ns as f64 * 1e-9);
+            at.dampers[p.index()] = DamperState::after(&prev, reply.signals, cmd.stroke.stroke_end_m, cmd.stroke.velocity_end_m_per_s, clock.dt.as_secs_f64());
         }
         summary.completed_steps = n + 1;
-        let rec = record(n, t_ns + dt_ns, &at, &present, [applied_start, applied_end]);
+        let rec = record(n, clock.t(n + 1).as_ns(), &at, &present, [applied_start, applied_end]);
         for o in observers.iter_mut() {
             o.step(&rec);
         }

@@ -188,7 +188,7 @@ pub struct CouplingMonitor {
 
 impl CouplingMonitor {
     pub fn new(limits: CouplingLimits, info: &RunInfo) -> Self {
-        let dt_s = info.dt_ns as f64 * 1e-9;
+        let dt_s = info.clock.dt.as_secs_f64();
         // The high-pass would alias above Nyquist: clamp the cutoff below it.
         let fc = limits.hf_cutoff_hz.min(0.45 / dt_s);
         let hp = Biquad::highpass(fc, dt_s);
@@ -200,7 +200,7 @@ impl CouplingMonitor {
 
     /// Accounts for one completed step.
     pub fn update(&mut self, r: &StepRecord) -> CouplingSample {
-        let mut out = CouplingSample { step: r.step, t_s: r.t_ns as f64 * 1e-9, power_residual_w: [0.0; 4], energy_residual: [0.0; 4] };
+        let mut out = CouplingSample { step: r.step, t_s: r.t_s(), power_residual_w: [0.0; 4], energy_residual: [0.0; 4] };
         if let Some(prev) = self.prev {
             for k in 0..4 {
                 let (Some(d1), Some(d0)) = (r.dampers[k], prev.dampers[k]) else { continue };
@@ -300,7 +300,8 @@ mod tests {
     }
 
     fn info(initial: StepRecord) -> RunInfo {
-        RunInfo { dt_ns: 1_000_000, algorithm: "jacobi".into(), initial: Some(initial), ..RunInfo::default() }
+        let clock = schemas::time::StepClock { dt: schemas::time::SimDuration::from_ns(1_000_000), steps: 0 };
+        RunInfo { clock, algorithm: "jacobi".into(), initial: Some(initial), ..RunInfo::default() }
     }
 
     /// Exactly coupled (the vehicle applied the force the damper had, linear between the step

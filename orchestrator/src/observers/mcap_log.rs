@@ -451,8 +451,8 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                 run.insert("run_id".to_string(), info.run_id.clone());
                 run.insert("name".to_string(), info.name.clone());
                 run.insert("algorithm".to_string(), info.algorithm.clone());
-                run.insert("step_ns".to_string(), info.dt_ns.to_string());
-                run.insert("steps".to_string(), info.steps.to_string());
+                run.insert("step_ns".to_string(), info.clock.dt.as_ns().to_string());
+                run.insert("steps".to_string(), info.clock.steps.to_string());
                 run.insert("mode".to_string(), info.mode.clone());
                 run.insert("schema_version".to_string(), schemas::SCHEMA_VERSION.to_string());
                 run.insert("orchestrator_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
@@ -481,7 +481,7 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                 ctx.what = "the records";
                 for r in batch.drain(..) {
                     ctx.step = Some(r.step);
-                    ctx.t_s = Some(r.t_ns as f64 * 1e-9);
+                    ctx.t_s = Some(r.t_s());
                     let t = r.t_ns.max(0) as u64;
                     last_t = t;
                     buf.clear();
@@ -629,7 +629,7 @@ pub mod json {
 
     /// Appends the `/vehicle` message of `r` ([`super::VehicleRecord`]).
     pub fn vehicle(out: &mut Vec<u8>, r: &StepRecord) {
-        head(out, r.step, r.t_ns as f64 * 1e-9);
+        head(out, r.step, r.t_s());
         let (damper_force_applied_n, damper_force_applied_end_n) = (&r.damper_force_applied_n, &r.damper_force_applied_end_n);
         put!(out; damper_force_applied_n, damper_force_applied_end_n);
         let VehicleSignals {
@@ -659,7 +659,7 @@ pub mod json {
     /// Appends the `/damper/<position>` message of the damper sample `d` of step `step`, ending at
     /// `t_ns` ([`super::DamperRecord`]).
     pub fn damper(out: &mut Vec<u8>, step: u64, t_ns: i64, d: &DamperSample) {
-        head(out, step, t_ns as f64 * 1e-9);
+        head(out, step, schemas::time::SimTime::from_ns(t_ns).as_secs_f64());
         let DamperSample { stroke_m, velocity_m_per_s, signals } = d;
         put!(out; stroke_m, velocity_m_per_s);
         let DamperSignals {

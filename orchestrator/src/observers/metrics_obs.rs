@@ -36,7 +36,7 @@ pub fn damper_signals_of(r: &StepRecord) -> [DamperSignals; 4] {
 
 impl Observer for MetricsObserver {
     fn start(&mut self, info: &RunInfo) {
-        self.stream = Some(MetricsStream::with_length(&self.opts, info.dt_ns as f64 * 1e-9, usize::try_from(info.steps).ok()));
+        self.stream = Some(MetricsStream::with_length(&self.opts, info.clock.dt.as_secs_f64(), usize::try_from(info.clock.steps).ok()));
     }
     fn step(&mut self, r: &StepRecord) {
         if let Some(Ok(s)) = &mut self.stream {

@@ -36,8 +36,8 @@ pub struct RunInfo {
     pub name: String,
     pub scenario_toml: String,
     pub algorithm: String,
-    pub dt_ns: i64,
-    pub steps: u64,
+    /// The coupling step and the number of steps.
+    pub clock: schemas::time::StepClock,
     pub mode: String,
     pub participants: Vec<Identity>,
     /// The outputs at t = 0 after initialisation (`step` = 0, `t_ns` = 0).
@@ -70,6 +70,13 @@ pub struct StepRecord {
     pub damper_force_applied_end_n: [f64; 4],
     /// Damper outputs at the end of the step (by position; `None` where no damper is).
     pub dampers: [Option<DamperSample>; 4],
+}
+
+impl StepRecord {
+    /// Simulation time at the end of the step, s.
+    pub fn t_s(&self) -> f64 {
+        schemas::time::SimTime::from_ns(self.t_ns).as_secs_f64()
+    }
 }
 
 /// How a run ended.
@@ -114,7 +121,7 @@ pub struct Recorder {
 impl Recorder {
     /// Time (s) of every recorded step end.
     pub fn t_s(&self) -> Vec<f64> {
-        self.steps.iter().map(|r| r.t_ns as f64 * 1e-9).collect()
+        self.steps.iter().map(StepRecord::t_s).collect()
     }
 
     /// Damper force history at `p`, N.
@@ -126,7 +133,7 @@ impl Recorder {
 impl Observer for Recorder {
     fn start(&mut self, info: &RunInfo) {
         self.info = info.clone();
-        self.steps.reserve(info.steps as usize);
+        self.steps.reserve(info.clock.steps as usize);
     }
     fn step(&mut self, record: &StepRecord) {
         self.steps.push(*record);

@@ -22,7 +22,7 @@ impl Observer for Progress {
         if !std::io::stderr().is_terminal() {
             return;
         }
-        let bar = ProgressBar::new(info.steps);
+        let bar = ProgressBar::new(info.clock.steps);
         bar.set_style(
             ProgressStyle::with_template("{spinner} {msg} [{bar:40}] {pos}/{len} steps, {elapsed} elapsed, ~{eta} left")
                 .unwrap_or_else(|_| ProgressStyle::default_bar())

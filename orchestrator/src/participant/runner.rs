@@ -108,13 +108,13 @@ pub fn find_bin_dir(bin_dir: Option<&Path>) -> Result<PathBuf, BinDirError> {
 /// Runs a scenario to its end (or its first fault) with the given observers.
 pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn Observer]) -> Result<Summary, RunnerError> {
     let run_id = opts.run_id.clone().unwrap_or_else(new_run_id);
+    let clock = sc.clock();
     let info = RunInfo {
         run_id: run_id.clone(),
         name: sc.run.name.clone(),
         scenario_toml: sc.to_toml(),
         algorithm: sc.run.algorithm.name().into(),
-        dt_ns: sc.step_ns(),
-        steps: sc.steps(),
+        clock,
         mode: if opts.in_process { "in-process".into() } else { "multi-process".into() },
         participants: vec![],
         initial: None,
@@ -122,15 +122,14 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
     };
     let exec = ExecOptions {
         algorithm: sc.run.algorithm,
-        dt_ns: sc.step_ns(),
-        steps: sc.steps(),
+        clock,
         step_timeout: Duration::from_secs_f64(sc.run.step_timeout_s),
         stop: opts.stop.clone(),
         backoff: opts.backoff.clone(),
         time_steps: opts.time_steps,
         max_damper_force_n: sc.run.max_damper_force_n,
         // Only the locomotive reports wheel–rail forces (the other vehicles report Q = 0).
-        wheel_lift: sc.vehicle.has_wheel_lift().then(|| WheelLift { q_n: sc.run.wheel_lift_q_n, max_steps: (sc.run.max_wheel_lift_s * 1e9 / sc.step_ns() as f64).round() as u64 }),
+        wheel_lift: sc.vehicle.has_wheel_lift().then(|| WheelLift { q_n: sc.run.wheel_lift_q_n, max_steps: clock.dt.count_in_secs(sc.run.max_wheel_lift_s) }),
     };
     if opts.in_process {
         let mut c = in_process(sc, opts)?;

@@ -48,7 +48,7 @@ pub fn trace_of(rec: &Recorder) -> Trace {
     let k = Position::FrontLeft.index();
     for r in rec.info.initial.iter().chain(rec.steps.iter()) {
         if let Some(d) = r.dampers[k] {
-            t.push(r.t_ns as f64 * 1e-9, d.stroke_m, d.velocity_m_per_s, d.signals);
+            t.push(r.t_s(), d.stroke_m, d.velocity_m_per_s, d.signals);
         }
     }
     t

@@ -135,7 +135,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
     Ok(RunLog {
         path: path.to_path_buf(),
         scenario,
-        dt_s: step_ns as f64 * 1e-9,
+        dt_s: schemas::time::SimDuration::from_ns(step_ns).as_secs_f64(),
         t_s: vehicle.iter().map(|v| v.t_s).collect(),
         signals: vehicle.iter().map(|v| v.signals).collect(),
         damper_force_n,

@@ -158,6 +158,9 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)], unconverged: &[String]) ->
     // largest bypass-open fraction.
     let travel_mm = |m: &Metrics| format!("{:.4}", m.fsd_aux_travel_max_m.iter().fold(0.0f64, |a, b| a.max(*b)) * 1e3);
     let open = |m: &Metrics| format!("{:.4}", m.fsd_bypass_open_fraction.iter().fold(0.0f64, |a, b| a.max(*b)));
+    // The columns both ride tables end with: the larger frame acceleration of the two bogies,
+    // the FSD activity and the coupling verdict.
+    let frame_fsd_conv = |j: &Job, m: &Metrics| vec![g(m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])), travel_mm(m), open(m), conv(j)];
     write(
         "straight.csv",
         &[
@@ -172,36 +175,14 @@ fn write_tables(out: &Path, done: &[(&Job, Metrics)], unconverged: &[String]) ->
             "coupling_converged",
         ],
         of(Table::Straight)
-            .map(|(j, m)| {
-                vec![
-                    j.damper(),
-                    cone(j),
-                    g(m.ride_index_lateral),
-                    g(m.carbody_lateral_accel_rms_mps2),
-                    format!("{:.6e}", m.carbody_lateral_accel_psd_peak),
-                    g(m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])),
-                    travel_mm(m),
-                    open(m),
-                    conv(j),
-                ]
-            })
+            .map(|(j, m)| [vec![j.damper(), cone(j), g(m.ride_index_lateral), g(m.carbody_lateral_accel_rms_mps2), format!("{:.6e}", m.carbody_lateral_accel_psd_peak)], frame_fsd_conv(j, m)].concat())
             .collect(),
     )?;
     write(
         "boss_height.csv",
         &["boss_height_mm", "conicity", "ride_index_lateral", "frame_lateral_accel_max_mps2", "fsd_aux_travel_max_mm", "fsd_bypass_open_fraction", "coupling_converged"],
         of(Table::BossHeight)
-            .map(|(j, m)| {
-                vec![
-                    j.boss_height_mm().map_or("-".into(), |h| format!("{h:.1}")),
-                    cone(j),
-                    g(m.ride_index_lateral),
-                    g(m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])),
-                    travel_mm(m),
-                    open(m),
-                    conv(j),
-                ]
-            })
+            .map(|(j, m)| [vec![j.boss_height_mm().map_or("-".into(), |h| format!("{h:.1}")), cone(j), g(m.ride_index_lateral)], frame_fsd_conv(j, m)].concat())
             .collect(),
     )?;
     let front = |m: &Metrics| m.yaw_damper_force_max_n[0].max(m.yaw_damper_force_max_n[1]);

@@ -16,6 +16,7 @@
 //! Every field is checked before any process starts; an error names the file, the field and the
 //! value.
 
+use schemas::time::StepClock;
 use damper_proc::DamperConfig;
 use schemas::validate::{self, ConfigError, Validate};
 use schemas::{Algorithm, Position};
@@ -69,10 +70,10 @@ pub struct RunSpec {
     pub wheel_lift_q_n: f64,
     /// What an unconverged coupling does: `warn` (default) or `fail` (exit 1, valid MCAP).
     #[serde(default)]
-    pub on_unconverged_coupling: crate::coupling::OnUnconverged,
+    pub on_unconverged_coupling: crate::observers::coupling::OnUnconverged,
     /// Thresholds of the coupling-error monitor (`[run.coupling]`).
     #[serde(default)]
-    pub coupling: crate::coupling::CouplingLimits,
+    pub coupling: crate::observers::coupling::CouplingLimits,
 }
 
 fn default_name() -> String {
@@ -97,13 +98,18 @@ pub enum ScenarioError {
     #[error("{file}: cannot read: {source}")]
     Read { file: String, source: std::io::Error },
     /// Not read: not a regular file, over the size bound, not UTF-8 ([`crate::input::read_input`]).
-    #[error("{0}")]
-    Input(String),
+    #[error(transparent)]
+    Input(#[from] crate::input::InputError),
     #[error("{file}: {message}")]
     Parse { file: String, message: String },
     #[error("{file}: {source}")]
     Invalid { file: String, source: ConfigError },
 }
+
+/// The scenario attached to a log does not parse (the TOML error, its trailing newline cut).
+#[derive(Debug, thiserror::Error)]
+#[error("{}", .0.to_string().trim_end())]
+pub struct AttachedScenarioError(#[source] pub toml::de::Error);
 
 impl Scenario {
     /// Parses and validates a scenario from TOML text; `file` names it in errors.
@@ -116,8 +122,8 @@ impl Scenario {
     /// The scenario attached to a run's log, read as it was run: not validated again (a log
     /// written by an earlier version may not satisfy today's rules; what is computed from it,
     /// the metrics options say, is validated where it is used).
-    pub fn parse_attached(text: &str) -> Result<Self, String> {
-        toml::from_str(text).map_err(|e| e.to_string().trim_end().to_string())
+    pub fn parse_attached(text: &str) -> Result<Self, AttachedScenarioError> {
+        toml::from_str(text).map_err(AttachedScenarioError)
     }
 
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
@@ -165,14 +171,22 @@ impl Scenario {
         self.validate("").map(|_| ())
     }
 
+    /// The run's clock, built from `run.step_s` and `run.duration_s` (both rounded to whole
+    /// nanoseconds; the step count the duration over the step, rounded). A scenario that does not
+    /// validate (its step or duration not a positive number of nanoseconds) has the zero clock:
+    /// no step.
+    pub fn clock(&self) -> StepClock {
+        StepClock::new("run.step_s", self.run.step_s, "run.duration_s", self.run.duration_s).unwrap_or_default()
+    }
+
     /// Coupling step in ns.
     pub fn step_ns(&self) -> i64 {
-        (self.run.step_s * 1e9).round() as i64
+        self.clock().dt.as_ns()
     }
 
     /// Number of coupling steps: the duration over the step, rounded to the nearest integer.
     pub fn steps(&self) -> u64 {
-        ((self.run.duration_s * 1e9).round() / self.step_ns() as f64).round().max(0.0) as u64
+        self.clock().steps
     }
 
     /// The scenario as TOML (attached to the MCAP).
@@ -190,6 +204,7 @@ impl Validate for Scenario {
         let r = &self.run;
         validate::in_range("run", "duration_s", r.duration_s, 1e-6, 1e6)?;
         validate::in_range("run", "step_s", r.step_s, 1e-6, 1.0)?;
+        StepClock::new("run.step_s", r.step_s, "run.duration_s", r.duration_s)?;
         if r.step_s > MAX_STEP_S {
             return Err(ConfigError::new(
                 "run.step_s",

@@ -6,12 +6,12 @@ use crate::output::clean;
 use orchestrator::outfile::{Reserved, partial_path};
 use std::io::Write;
 use orchestrator::RunError;
-use orchestrator::coupling::{CouplingObserver, OnUnconverged};
-use orchestrator::mcap_log::McapLogger;
-use orchestrator::observer::Observer;
-use orchestrator::metrics_obs::{MetricsFile, MetricsObserver};
-use orchestrator::progress::Progress;
-use orchestrator::runner::{RunOptions, RunnerError, run_scenario};
+use orchestrator::observers::coupling::{CouplingObserver, OnUnconverged};
+use orchestrator::observers::mcap_log::McapLogger;
+use orchestrator::observers::Observer;
+use orchestrator::observers::metrics_obs::{MetricsAndLog, MetricsFile, MetricsObserver};
+use orchestrator::observers::progress::Progress;
+use orchestrator::participant::runner::{RunOptions, RunnerError, run_scenario};
 use orchestrator::scenario::Scenario;
 use schemas::validate::Validate;
 use std::process::ExitCode;
@@ -115,7 +115,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         placement: a.process.placement,
         ..RunOptions::default()
     };
-    let mut metrics = (sc.vehicle.has_ride_metrics() || a.metrics.is_some()).then(|| MetricsObserver::new(sc.metrics, Some(logger.metrics_slot())));
+    let mut metrics = (sc.vehicle.has_ride_metrics() || a.metrics.is_some()).then(|| MetricsObserver::new(sc.metrics));
     let mode = if opts.in_process { "in-process" } else { "multi-process" };
     eprintln!(
         "running `{}`: {} steps of {} s ({}, {mode}) -> {}",
@@ -147,12 +147,8 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
         let mut progress = Progress::new();
-        let mut observers: Vec<&mut dyn Observer> = vec![&mut coupling];
-        if let Some(m) = metrics.as_mut() {
-            observers.push(m);
-        }
-        observers.push(&mut logger);
-        observers.push(&mut progress);
+        let mut log = MetricsAndLog { metrics: metrics.as_mut(), log: &mut logger };
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut coupling, &mut log, &mut progress];
         run_scenario(&sc, &opts, &mut observers)
     };
     // A write error of the log ends the run at once (the writer set the stop flag): exit 1 with
@@ -201,7 +197,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             }
             Some(Err(e)) => {
                 res.abandon();
-                eprintln!("error: metrics: {}; {} not written", clean(e), path.display());
+                eprintln!("error: metrics: {}; {} not written", clean(&e.to_string()), path.display());
                 metrics_failed = true;
             }
             None => {
@@ -212,7 +208,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if let Some(Err(e)) = logger.result() {
-        eprintln!("error: MCAP log: {}", clean(e));
+        eprintln!("error: MCAP log: {}", clean(&e.to_string()));
     }
     // The coupling verdict of a completed run: printed, a warning or (on_unconverged_coupling =
     // "fail") exit 1 when not converged.

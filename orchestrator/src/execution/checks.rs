@@ -2,7 +2,7 @@
 //! the step and the simulation time.
 
 use super::{Clock, RunError, WheelLift};
-use crate::observer::Identity;
+use crate::observers::Identity;
 use schemas::Position;
 use schemas::wire::{DamperReply, MESSAGE_LEN, Reply, ReplyHeader, VehicleReply, VehicleSignals, get_str, kind, status};
 
@@ -79,7 +79,7 @@ impl LiftGuard {
             self.lifted[i] += 1;
             if self.lifted[i] > w.max_steps {
                 let side = if i % 2 == 0 { "left" } else { "right" };
-                let dur = clock.duration_s(self.lifted[i]);
+                let dur = clock.t_s(self.lifted[i]);
                 return Err(RunError::Diverged {
                     participant: name.into(),
                     t_s: clock.t_s(step + 1),

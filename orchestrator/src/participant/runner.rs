@@ -2,9 +2,9 @@
 //! runs the execution with the observers.
 
 use crate::execution::{Coupled, DamperParticipant, ExecOptions, RunError, Summary, VehicleParticipant, WheelLift, execute};
-use crate::observer::{Observer, Outcome, RunInfo};
+use crate::observers::{Observer, Outcome, RunInfo};
 use crate::participant::{Fault, InProcess, Remote};
-use crate::placement::{self, Placement};
+use crate::participant::placement::{self, Placement};
 use crate::scenario::Scenario;
 use damper_proc::DamperConfig;
 use damper_proc::participant::DamperHandler;
@@ -58,10 +58,30 @@ impl Default for RunOptions {
 /// Errors before or during a run.
 #[derive(Debug, thiserror::Error)]
 pub enum RunnerError {
-    #[error("{0}")]
-    Setup(String),
+    /// The participant binaries are not there.
+    #[error(transparent)]
+    BinDir(#[from] BinDirError),
+    /// The run's iceoryx2 setting, node or wake-up service could not be made.
+    #[error(transparent)]
+    Transport(#[from] transport::TransportError),
+    /// An in-process model could not be built from its configuration (`what`: `vehicle`,
+    /// `dampers.<position>`).
+    #[error("{what}: {source}")]
+    Model { what: String, source: Box<dyn std::error::Error + Send + Sync> },
+    /// An external damper is a process of its own: it cannot run in-process.
+    #[error("dampers.{position}: an external damper cannot run --in-process")]
+    ExternalInProcess { position: String },
     #[error(transparent)]
     Run(#[from] RunError),
+}
+
+/// The participant binaries are not found.
+#[derive(Debug, thiserror::Error)]
+pub enum BinDirError {
+    #[error("{0}")]
+    CurrentExe(#[source] std::io::Error),
+    #[error("participant binary `{binary}` not found in {}; build them with `cargo build --release` at the workspace root, or pass --bin-dir", dir.display())]
+    Missing { binary: &'static str, dir: PathBuf },
 }
 
 /// A run id unique on this machine: pid, time and a counter.
@@ -72,17 +92,14 @@ pub fn new_run_id() -> String {
 }
 
 /// The directory of the participant binaries: `bin_dir`, else this executable's directory.
-pub fn find_bin_dir(bin_dir: Option<&Path>) -> Result<PathBuf, String> {
+pub fn find_bin_dir(bin_dir: Option<&Path>) -> Result<PathBuf, BinDirError> {
     let dir = match bin_dir {
         Some(d) => d.to_path_buf(),
-        None => std::env::current_exe().map_err(|e| e.to_string())?.parent().map(Path::to_path_buf).unwrap_or_default(),
+        None => std::env::current_exe().map_err(BinDirError::CurrentExe)?.parent().map(Path::to_path_buf).unwrap_or_default(),
     };
     for b in ["damper-proc", "vehicle-proc"] {
         if !dir.join(b).is_file() {
-            return Err(format!(
-                "participant binary `{b}` not found in {}; build them with `cargo build --release` at the workspace root, or pass --bin-dir",
-                dir.display()
-            ));
+            return Err(BinDirError::Missing { binary: b, dir });
         }
     }
     Ok(dir)
@@ -91,13 +108,13 @@ pub fn find_bin_dir(bin_dir: Option<&Path>) -> Result<PathBuf, String> {
 /// Runs a scenario to its end (or its first fault) with the given observers.
 pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn Observer]) -> Result<Summary, RunnerError> {
     let run_id = opts.run_id.clone().unwrap_or_else(new_run_id);
+    let clock = sc.clock();
     let info = RunInfo {
         run_id: run_id.clone(),
         name: sc.run.name.clone(),
         scenario_toml: sc.to_toml(),
         algorithm: sc.run.algorithm.name().into(),
-        dt_ns: sc.step_ns(),
-        steps: sc.steps(),
+        clock,
         mode: if opts.in_process { "in-process".into() } else { "multi-process".into() },
         participants: vec![],
         initial: None,
@@ -105,27 +122,26 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
     };
     let exec = ExecOptions {
         algorithm: sc.run.algorithm,
-        dt_ns: sc.step_ns(),
-        steps: sc.steps(),
+        clock,
         step_timeout: Duration::from_secs_f64(sc.run.step_timeout_s),
         stop: opts.stop.clone(),
         backoff: opts.backoff.clone(),
         time_steps: opts.time_steps,
         max_damper_force_n: sc.run.max_damper_force_n,
         // Only the locomotive reports wheel–rail forces (the other vehicles report Q = 0).
-        wheel_lift: sc.vehicle.has_wheel_lift().then(|| WheelLift { q_n: sc.run.wheel_lift_q_n, max_steps: (sc.run.max_wheel_lift_s * 1e9 / sc.step_ns() as f64).round() as u64 }),
+        wheel_lift: sc.vehicle.has_wheel_lift().then(|| WheelLift { q_n: sc.run.wheel_lift_q_n, max_steps: clock.dt.count_in_secs(sc.run.max_wheel_lift_s) }),
     };
     if opts.in_process {
         let mut c = in_process(sc, opts)?;
         return Ok(execute(&mut c, &exec, info, observers)?);
     }
-    let bin_dir = find_bin_dir(opts.bin_dir.as_deref()).map_err(RunnerError::Setup)?;
+    let bin_dir = find_bin_dir(opts.bin_dir.as_deref())?;
     // The calling thread may be pinned for the run ([`Placement::Auto`]); it gets its CPUs back.
     let cpus_before = placement::allowed_cpus();
-    let ipc = Ipc::new(&run_id, &opts.iox_prefix).map_err(|e| RunnerError::Setup(e.to_string()))?;
+    let ipc = Ipc::new(&run_id, &opts.iox_prefix)?;
     // Resources left by runs that were killed (SIGKILL leaves shared memory behind).
     ipc.cleanup_dead_nodes();
-    let node = ipc.node(&format!("yawdamp-{run_id}-orchestrator")).map_err(|e| RunnerError::Setup(e.to_string()))?;
+    let node = ipc.node(&format!("yawdamp-{run_id}-orchestrator"))?;
     let result = match spawn_all(sc, opts, &ipc, &node, &bin_dir) {
         Ok(mut c) => execute(&mut c, &exec, info, observers).map_err(RunnerError::Run),
         Err(e) => {
@@ -133,7 +149,7 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
             // and why, with zero completed steps.
             let participant = match &e {
                 RunnerError::Run(r) => r.participant().map(str::to_string),
-                RunnerError::Setup(_) => None,
+                _ => None,
             };
             let outcome = Outcome::Failed { steps: 0, message: e.to_string(), participant };
             for o in observers.iter_mut() {
@@ -152,17 +168,16 @@ pub fn run_scenario(sc: &Scenario, opts: &RunOptions, observers: &mut [&mut dyn 
 }
 
 fn in_process(sc: &Scenario, opts: &RunOptions) -> Result<Coupled, RunnerError> {
-    let setup = |e: String| RunnerError::Setup(e);
-    let mut vh = VehicleHandler::new(&sc.vehicle).map_err(|e| setup(format!("vehicle: {e}")))?;
+    let mut vh = VehicleHandler::new(&sc.vehicle).map_err(|e| RunnerError::Model { what: "vehicle".into(), source: e.into() })?;
     vh.inject_nan_at_step = opts.inject_nan_vehicle;
     let vehicle: VehicleParticipant = Box::new(InProcess::<VehicleCommand, VehicleReply>::new("vehicle", move |c| vh.handle(c)));
     let mut dampers = Vec::new();
     for p in sc.positions() {
         let cfg = sc.damper(p).expect("position has a damper");
         if matches!(cfg, DamperConfig::External(_)) {
-            return Err(setup(format!("dampers.{p}: an external damper cannot run --in-process")));
+            return Err(RunnerError::ExternalInProcess { position: p.to_string() });
         }
-        let mut h = DamperHandler::new(cfg).map_err(|e| setup(format!("dampers.{p}: {e}")))?;
+        let mut h = DamperHandler::new(cfg).map_err(|e| RunnerError::Model { what: format!("dampers.{p}"), source: e.into() })?;
         if let Some((np, step)) = opts.inject_nan
             && np == p
         {
@@ -183,7 +198,7 @@ fn spawn_all(
 ) -> Result<Coupled, RunnerError> {
     let common = |name: &str| vec!["--run-id".to_string(), ipc.run_id.clone(), "--position".into(), name.to_string(), "--iox-prefix".into(), ipc.prefix.clone()];
     let fault = |who: &str, f: Fault| RunnerError::Run(RunError::Fault { participant: who.into(), t_s: 0.0, step: 0, fault: f });
-    let parker = transport::Parker::open(ipc, transport::ORCHESTRATOR).map_err(|e| RunnerError::Setup(e.to_string()))?;
+    let parker = transport::Parker::open(ipc, transport::ORCHESTRATOR)?;
     let places = match opts.placement {
         Placement::Auto => placement::plan(&placement::allowed_cpus(), sc.positions().len()),
         Placement::Off => placement::plan(&[], 0),

@@ -10,11 +10,11 @@
 //! does not hold a core the lockstep needs for a whole batch (issue 15, BENCHMARKS.md).
 //!
 //! Topics: `/vehicle` ([`VehicleRecord`]), `/damper/<position>` ([`DamperRecord`], position in
-//! snake case), `/coupling` (the coupling monitor's [`crate::coupling::CouplingSample`] per step),
+//! snake case), `/coupling` (the coupling monitor's [`crate::observers::coupling::CouplingSample`] per step),
 //! `/run/status` (one [`StatusRecord`] at the end), `/coupling/summary` (the monitor's verdict,
-//! [`crate::coupling::CouplingSummary`], at the end).
+//! [`crate::observers::coupling::CouplingSummary`], at the end).
 
-use crate::observer::{Observer, Outcome, RunInfo, StepRecord};
+use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
 use schemars::JsonSchema;
 use schemas::Position;
 use schemas::wire::{DamperSignals, VehicleSignals};
@@ -28,6 +28,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
+use vehicle_proc::metrics::Metrics;
 
 /// `/vehicle`: the vehicle's outputs at the end of a step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -116,7 +117,8 @@ impl Default for LogOptions {
 enum Msg {
     Start(Box<RunInfo>),
     Steps(Vec<StepRecord>),
-    Finish(Outcome),
+    /// The outcome, and the run's metrics for `/metrics` (computed before the log closes).
+    Finish(Outcome, Option<Box<Metrics>>),
 }
 
 /// Writes the run to an MCAP file (see the module docs). The file is written as
@@ -132,9 +134,8 @@ pub struct McapLogger {
     /// Emptied batches coming back from the writer.
     spare: Receiver<Vec<StepRecord>>,
     handle: Option<JoinHandle<Result<(), WriteFailure>>>,
-    result: Option<Result<(), String>>,
+    result: Option<Result<(), LogError>>,
     failure: Option<WriteFailure>,
-    metrics: crate::metrics_obs::MetricsSlot,
     reserved: Option<Reserved>,
     stop: Arc<Mutex<Option<Arc<AtomicBool>>>>,
     /// The run started (`Observer::start`): a log with a run in it is written. A logger
@@ -163,6 +164,17 @@ impl std::fmt::Display for WriteFailure {
             _ => write!(f, "writing {} failed: {}", self.what, self.error),
         }
     }
+}
+
+impl std::error::Error for WriteFailure {}
+
+/// The log could not be written or finished: its temporary name, and the failure.
+#[derive(Debug, Clone, thiserror::Error)]
+#[error("{}: {failure}", partial.display())]
+pub struct LogError {
+    pub partial: PathBuf,
+    #[source]
+    pub failure: WriteFailure,
 }
 
 impl std::fmt::Debug for McapLogger {
@@ -201,14 +213,12 @@ impl McapLogger {
         let file = reserved.file().try_clone().map_err(io)?;
         let (tx, rx) = sync_channel::<Msg>(QUEUE);
         let (spare_tx, spare) = sync_channel::<Vec<StepRecord>>(4);
-        let metrics: crate::metrics_obs::MetricsSlot = Default::default();
-        let m = metrics.clone();
         let stop: Arc<Mutex<Option<Arc<AtomicBool>>>> = Default::default();
         let s = stop.clone();
         let handle = std::thread::Builder::new()
             .name("mcap-writer".into())
             .spawn(move || {
-                let r = writer_thread(file, options, rx, spare_tx, m);
+                let r = writer_thread(file, options, rx, spare_tx);
                 if r.is_err()
                     && let Ok(g) = s.lock()
                     && let Some(flag) = g.as_ref()
@@ -226,7 +236,6 @@ impl McapLogger {
             handle: Some(handle),
             result: None,
             failure: None,
-            metrics,
             reserved: Some(reserved),
             stop,
             started: false,
@@ -261,14 +270,8 @@ impl McapLogger {
         &self.path
     }
 
-    /// The slot a [`crate::metrics_obs::MetricsObserver`] placed before this logger fills; its
-    /// content is written to `/metrics` and the `metrics` metadata when the log finishes.
-    pub fn metrics_slot(&self) -> crate::metrics_obs::MetricsSlot {
-        self.metrics.clone()
-    }
-
     /// The writer's result, once `finish` ran: `Err` names what failed (disk full, …).
-    pub fn result(&self) -> Option<&Result<(), String>> {
+    pub fn result(&self) -> Option<&Result<(), LogError>> {
         self.result.as_ref()
     }
 
@@ -297,12 +300,17 @@ impl McapLogger {
         self.send(Msg::Steps(full));
     }
 
-    fn close(&mut self, outcome: Outcome) {
+    /// Finishes the log with the run's `outcome` and, for a run that computed them, its
+    /// `metrics` (written to [`METRICS_TOPIC`] with the coupling monitor's verdict); the log is
+    /// then renamed to its final name. [`Observer::finish`] is this without metrics; a logger
+    /// finished once ignores further calls. [`MetricsAndLog`](crate::observers::metrics_obs::MetricsAndLog)
+    /// finishes the metrics observer first and then calls this.
+    pub fn close(&mut self, outcome: &Outcome, metrics: Option<&Metrics>) {
         if self.result.is_some() {
             return;
         }
         self.flush();
-        self.send(Msg::Finish(outcome));
+        self.send(Msg::Finish(outcome.clone(), metrics.copied().map(Box::new)));
         self.tx = None;
         let r = match self.handle.take().map(|h| h.join()) {
             Some(Ok(r)) => r,
@@ -321,7 +329,7 @@ impl McapLogger {
                 .map_err(|e| WriteFailure { step: None, t_s: None, what: format!("the rename to {}", self.path.display()), error: e.to_string() }),
             (r, _) => r,
         };
-        self.result = Some(r.as_ref().map(|_| ()).map_err(|f| format!("{}: {f}", self.partial_path().display())));
+        self.result = Some(r.as_ref().map(|_| ()).map_err(|f| LogError { partial: self.partial_path(), failure: f.clone() }));
         self.failure = r.err();
     }
 }
@@ -338,13 +346,13 @@ impl Observer for McapLogger {
         }
     }
     fn finish(&mut self, outcome: &Outcome) {
-        self.close(outcome.clone());
+        self.close(outcome, None);
     }
 }
 
 impl Drop for McapLogger {
     fn drop(&mut self) {
-        self.close(Outcome::Failed { steps: 0, message: "the orchestrator ended without finishing the log".into(), participant: None });
+        self.close(&Outcome::Failed { steps: 0, message: "the orchestrator ended without finishing the log".into(), participant: None }, None);
     }
 }
 
@@ -387,12 +395,12 @@ pub const ZSTD_LEVEL: u32 = 1;
 /// after each step: 7.65–7.71 s with them against 7.30–7.64 s without, BENCHMARKS.md).
 pub const ZSTD_THREADS: u32 = 0;
 
-fn writer_thread(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot) -> Result<(), WriteFailure> {
+fn writer_thread(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>) -> Result<(), WriteFailure> {
     let mut ctx = Ctx { step: None, t_s: None, what: "the file header" };
-    write_log(file, options, rx, spare, metrics, &mut ctx).map_err(|error| WriteFailure { step: ctx.step, t_s: ctx.t_s, what: ctx.what.into(), error })
+    write_log(file, options, rx, spare, &mut ctx).map_err(|error| WriteFailure { step: ctx.step, t_s: ctx.t_s, what: ctx.what.into(), error })
 }
 
-fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, metrics: crate::metrics_obs::MetricsSlot, ctx: &mut Ctx) -> Result<(), String> {
+fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSender<Vec<StepRecord>>, ctx: &mut Ctx) -> Result<(), String> {
     let e = mcap_error_text;
     let opts = mcap::WriteOptions::new()
         .library(format!("yawdamp-orchestrator {}", env!("CARGO_PKG_VERSION")))
@@ -409,8 +417,9 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
     let mut seq: u32 = 0;
     let mut buf: Vec<u8> = Vec::with_capacity(4096);
     let mut outcome = None;
+    let mut metrics: Option<Metrics> = None;
     let mut last_t: u64 = 0;
-    let mut monitor: Option<crate::coupling::CouplingMonitor> = None;
+    let mut monitor: Option<crate::observers::coupling::CouplingMonitor> = None;
     for m in rx.iter() {
         match m {
             Msg::Start(info) => {
@@ -418,8 +427,8 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                 let vs = w.add_schema("yawdamp.VehicleRecord", "jsonschema", &schema_json::<VehicleRecord>()).map_err(e)?;
                 let ds = w.add_schema("yawdamp.DamperRecord", "jsonschema", &schema_json::<DamperRecord>()).map_err(e)?;
                 let ss = w.add_schema("yawdamp.StatusRecord", "jsonschema", &schema_json::<StatusRecord>()).map_err(e)?;
-                let cs = w.add_schema("yawdamp.CouplingSample", "jsonschema", &schema_json::<crate::coupling::CouplingSample>()).map_err(e)?;
-                monitor = Some(crate::coupling::CouplingMonitor::new(info.coupling, &info));
+                let cs = w.add_schema("yawdamp.CouplingSample", "jsonschema", &schema_json::<crate::observers::coupling::CouplingSample>()).map_err(e)?;
+                monitor = Some(crate::observers::coupling::CouplingMonitor::new(info.coupling, &info));
                 let mut md = BTreeMap::new();
                 let vehicle_id = info.participants.iter().find(|p| p.role == "vehicle");
                 if let Some(v) = vehicle_id {
@@ -442,8 +451,8 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                 run.insert("run_id".to_string(), info.run_id.clone());
                 run.insert("name".to_string(), info.name.clone());
                 run.insert("algorithm".to_string(), info.algorithm.clone());
-                run.insert("step_ns".to_string(), info.dt_ns.to_string());
-                run.insert("steps".to_string(), info.steps.to_string());
+                run.insert("step_ns".to_string(), info.clock.dt.as_ns().to_string());
+                run.insert("steps".to_string(), info.clock.steps.to_string());
                 run.insert("mode".to_string(), info.mode.clone());
                 run.insert("schema_version".to_string(), schemas::SCHEMA_VERSION.to_string());
                 run.insert("orchestrator_version".to_string(), env!("CARGO_PKG_VERSION").to_string());
@@ -472,7 +481,7 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                 ctx.what = "the records";
                 for r in batch.drain(..) {
                     ctx.step = Some(r.step);
-                    ctx.t_s = Some(r.t_ns as f64 * 1e-9);
+                    ctx.t_s = Some(r.t_s());
                     let t = r.t_ns.max(0) as u64;
                     last_t = t;
                     buf.clear();
@@ -503,8 +512,9 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                 // Back to the logger for reuse (dropped if it has enough spares).
                 let _ = spare.try_send(batch);
             }
-            Msg::Finish(o) => {
+            Msg::Finish(o, m) => {
                 outcome = Some(o);
+                metrics = m.map(|b| *b);
                 break;
             }
         }
@@ -527,17 +537,16 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
         m.insert("message".to_string(), msg);
         w.write_metadata(&mcap::records::Metadata { name: "outcome".into(), metadata: m }).map_err(e)?;
         if let Some(m) = &monitor {
-            let sid = w.add_schema("yawdamp.CouplingSummary", "jsonschema", &schema_json::<crate::coupling::CouplingSummary>()).map_err(e)?;
+            let sid = w.add_schema("yawdamp.CouplingSummary", "jsonschema", &schema_json::<crate::observers::coupling::CouplingSummary>()).map_err(e)?;
             let cid = w.add_channel(sid, COUPLING_SUMMARY_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
             let body = serde_json::to_vec(&m.summary()).map_err(|x| x.to_string())?;
             w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: 0, log_time: last_t, publish_time: last_t }, &body).map_err(e)?;
         }
-        let computed = metrics.lock().ok().and_then(|g| *g);
-        if let Some(mt) = computed {
-            let sid = w.add_schema("yawdamp.Metrics", "jsonschema", &schema_json::<crate::metrics_obs::MetricsFile>()).map_err(e)?;
+        if let Some(mt) = metrics {
+            let sid = w.add_schema("yawdamp.Metrics", "jsonschema", &schema_json::<crate::observers::metrics_obs::MetricsFile>()).map_err(e)?;
             let cid = w.add_channel(sid, METRICS_TOPIC, "json", &BTreeMap::new()).map_err(e)?;
             // The same record as the run's metrics JSON: the metrics and the coupling verdict.
-            let file = crate::metrics_obs::MetricsFile { metrics: mt, coupling: monitor.as_ref().map(|m| m.summary()) };
+            let file = crate::observers::metrics_obs::MetricsFile { metrics: mt, coupling: monitor.as_ref().map(|m| m.summary()) };
             let body = serde_json::to_vec(&file).map_err(|x| x.to_string())?;
             w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: 0, log_time: last_t, publish_time: last_t }, &body).map_err(e)?;
         }
@@ -551,15 +560,15 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
 
 /// The JSON of the per-step messages (`/vehicle`, `/damper/<position>`, `/coupling`), written
 /// straight into a reused buffer: byte for byte what `serde_json` writes for [`VehicleRecord`],
-/// [`DamperRecord`] and [`crate::coupling::CouplingSample`] (keys in declaration order, numbers
+/// [`DamperRecord`] and [`crate::observers::coupling::CouplingSample`] (keys in declaration order, numbers
 /// by the same shortest round-trip formatter, `zmij`, non-finite numbers as `null`), without its
 /// per-key escaping and per-value writer calls (issue 15: the writer thread's CPU competes with
 /// the participants in a multi-process run). The keys are the struct fields' own identifiers and
 /// each struct is destructured without `..`, so a field added to a record does not compile here
 /// until it is written; the tests compare the bytes with `serde_json`'s for every field.
 pub mod json {
-    use crate::coupling::CouplingSample;
-    use crate::observer::{DamperSample, StepRecord};
+    use crate::observers::coupling::CouplingSample;
+    use crate::observers::{DamperSample, StepRecord};
     use schemas::wire::{DamperSignals, VehicleSignals};
 
     /// A value of a record: a number or a fixed-size array of numbers.
@@ -620,7 +629,7 @@ pub mod json {
 
     /// Appends the `/vehicle` message of `r` ([`super::VehicleRecord`]).
     pub fn vehicle(out: &mut Vec<u8>, r: &StepRecord) {
-        head(out, r.step, r.t_ns as f64 * 1e-9);
+        head(out, r.step, r.t_s());
         let (damper_force_applied_n, damper_force_applied_end_n) = (&r.damper_force_applied_n, &r.damper_force_applied_end_n);
         put!(out; damper_force_applied_n, damper_force_applied_end_n);
         let VehicleSignals {
@@ -650,7 +659,7 @@ pub mod json {
     /// Appends the `/damper/<position>` message of the damper sample `d` of step `step`, ending at
     /// `t_ns` ([`super::DamperRecord`]).
     pub fn damper(out: &mut Vec<u8>, step: u64, t_ns: i64, d: &DamperSample) {
-        head(out, step, t_ns as f64 * 1e-9);
+        head(out, step, schemas::time::SimTime::from_ns(t_ns).as_secs_f64());
         let DamperSample { stroke_m, velocity_m_per_s, signals } = d;
         put!(out; stroke_m, velocity_m_per_s);
         let DamperSignals {
@@ -685,8 +694,8 @@ pub mod json {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::coupling::CouplingSample;
-    use crate::observer::DamperSample;
+    use crate::observers::coupling::CouplingSample;
+    use crate::observers::DamperSample;
 
     /// xorshift64*: a reproducible stream of bit patterns.
     struct Bits(u64);

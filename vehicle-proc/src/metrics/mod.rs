@@ -235,12 +235,20 @@ pub fn sperling_window(accel_m_per_s2: &[f64], dt_s: f64, direction: Direction) 
     3.57 * sum.powf(0.1)
 }
 
-/// Sperling ride index: the largest window value over consecutive windows of `window_s`; with
-/// `window_s = 0` one window over the whole slice.
+/// Samples per metrics window of `window_s` (0: the whole record) over a record of `len`
+/// samples `dt_s` apart: `round(window_s / dt_s)`, or `len` when the record is shorter than one
+/// window (a record shorter than the window is one window over the whole record).
+pub fn window_samples(window_s: f64, dt_s: f64, len: usize) -> usize {
+    if window_s == 0.0 { len } else { ((window_s / dt_s).round() as usize).min(len) }
+}
+
+/// Sperling ride index: the largest window value over consecutive windows of `window_s` from the
+/// start of the slice (a trailing part shorter than a window is not used); with `window_s = 0`,
+/// or a slice shorter than one window, one window over the whole slice.
 pub fn sperling(accel_m_per_s2: &[f64], dt_s: f64, window_s: f64, direction: Direction) -> Result<f64, MetricsError> {
-    let nw = if window_s == 0.0 { accel_m_per_s2.len() } else { (window_s / dt_s).round() as usize };
-    if nw < 2 || accel_m_per_s2.len() < nw {
-        return Err(MetricsError::TooShort { what: "Sperling window", samples: accel_m_per_s2.len(), needed: nw.max(2) });
+    let nw = window_samples(window_s, dt_s, accel_m_per_s2.len());
+    if nw < 2 {
+        return Err(MetricsError::TooShort { what: "Sperling window", samples: accel_m_per_s2.len(), needed: 2 });
     }
     Ok(accel_m_per_s2.chunks_exact(nw).map(|w| sperling_window(w, dt_s, direction)).fold(0.0, f64::max))
 }
@@ -311,6 +319,16 @@ pub fn band_pass(x: &[f64], dt_s: f64, low_hz: f64, high_hz: f64) -> Vec<f64> {
 /// Largest absolute value after the band-pass.
 pub fn band_pass_max(x: &[f64], dt_s: f64, low_hz: f64, high_hz: f64) -> f64 {
     band_pass(x, dt_s, low_hz, high_hz).iter().fold(0.0, |m, v| m.max(v.abs()))
+}
+
+/// The band-limited maximum over windows (definition in the module docs): the slice cut into
+/// consecutive windows of `window_s` from its start, each band-passed on its own
+/// ([`band_pass_max`]), the largest value; a trailing part shorter than a window is its own,
+/// shorter window (so that every sample is in one window); with `window_s = 0`, or a slice
+/// shorter than one window, one window over the whole slice.
+pub fn band_pass_max_windowed(x: &[f64], dt_s: f64, window_s: f64, low_hz: f64, high_hz: f64) -> f64 {
+    let nw = window_samples(window_s, dt_s, x.len()).max(1);
+    x.chunks(nw).map(|w| band_pass_max(w, dt_s, low_hz, high_hz)).fold(0.0, f64::max)
 }
 
 /// Largest over both wheels of wheelset `k` of Y/Q averaged over a sliding window of `window_m`
@@ -384,6 +402,13 @@ fn fsd_open(d: &DamperSignals, open_flow_m3_per_s: f64) -> bool {
     d.fsd_flow_rebound_m3_per_s.abs() > open_flow_m3_per_s || d.fsd_flow_compression_m3_per_s.abs() > open_flow_m3_per_s
 }
 
+/// The length of the windows the ride index is computed over, s: `window_s` when the measured
+/// record of `len` samples holds at least one window of it, else (and for `window_s = 0`) the
+/// record's length.
+pub fn ride_index_window_s(window_s: f64, dt_s: f64, len: usize) -> f64 {
+    if window_s != 0.0 && window_samples(window_s, dt_s, usize::MAX) <= len { window_s } else { len as f64 * dt_s }
+}
+
 /// All metrics of a run from the vehicle signals and the damper forces only (FSD activity
 /// metrics 0). `signals[i]` and `damper_forces_n[i]` are the samples at `t = i·dt_s`.
 pub fn compute(signals: &[VehicleSignals], damper_forces_n: &[[f64; 4]], dt_s: f64, opts: &MetricsOptions) -> Result<Metrics, MetricsError> {
@@ -415,7 +440,7 @@ pub fn compute_with_dampers(signals: &[VehicleSignals], dampers: &[[DamperSignal
     }
     let frame: [f64; 2] = std::array::from_fn(|j| {
         let a: Vec<f64> = sig.iter().map(|s| s.frame_lateral_accel_m_per_s2[j]).collect();
-        band_pass_max(&a, dt_s, opts.band_low_hz, opts.band_high_hz)
+        band_pass_max_windowed(&a, dt_s, opts.sperling_window_s, opts.band_low_hz, opts.band_high_hz)
     });
     let h: [f64; 4] = std::array::from_fn(|k| sig.iter().fold(0.0f64, |m, s| m.max(s.wheelset_lateral_force_n[k].abs())));
     let yq: [f64; 4] = std::array::from_fn(|k| {
@@ -426,7 +451,7 @@ pub fn compute_with_dampers(signals: &[VehicleSignals], dampers: &[[DamperSignal
     let fsd: [(f64, f64); 4] = std::array::from_fn(|i| fsd_activity(fd.iter().map(|d| d[i]), opts.fsd_bypass_open_flow_m3_per_s));
     Ok(Metrics {
         ride_index_lateral: ride,
-        ride_index_window_s: if opts.sperling_window_s == 0.0 { acc.len() as f64 * dt_s } else { opts.sperling_window_s },
+        ride_index_window_s: ride_index_window_s(opts.sperling_window_s, dt_s, acc.len()),
         carbody_lateral_accel_rms_mps2: rms(&acc),
         carbody_lateral_accel_psd_peak: peak,
         carbody_lateral_accel_psd_peak_hz: peak_hz,
@@ -474,8 +499,13 @@ mod tests {
         // Lines outside 0.5–40 Hz do not count.
         let y: Vec<f64> = sine(0.5, 2.0, dt, n).iter().zip(sine(1.0, 0.2, dt, n)).zip(sine(1.0, 45.0, dt, n)).map(|((a, b), c)| a + b + c).collect();
         assert_relative_eq!(sperling(&y, dt, 5.0, Direction::Lateral).unwrap(), w, max_relative = 1e-9);
-        // Too short a record is an error, not a number.
-        assert!(sperling(&sine(0.5, 2.0, dt, 100), dt, 5.0, Direction::Lateral).is_err());
+        // A record shorter than the window is one window over the whole record (0.1 s of the
+        // 2 Hz sine: its value is that of the whole record), and a record of fewer than two
+        // samples is an error, not a number.
+        let short = sine(0.5, 2.0, dt, 100);
+        assert_eq!(sperling(&short, dt, 5.0, Direction::Lateral).unwrap(), sperling(&short, dt, 0.0, Direction::Lateral).unwrap());
+        assert!(sperling(&short, dt, 5.0, Direction::Lateral).unwrap() > 0.0);
+        assert!(sperling(&short[..1], dt, 5.0, Direction::Lateral).is_err());
     }
 
     #[test]

@@ -169,12 +169,14 @@ impl<const C: usize> Decimator<C> {
         }
     }
 
-    /// The decimated record (every `q`-th input from the first) of each signal, the record
-    /// ending here.
-    fn finish(self) -> [Vec<f64>; C] {
+    /// Ends the record (a window) here: completes each signal's decimated record (every `q`-th
+    /// input from the first, [`Self::record`]) with the outputs whose taps wrap, in place (no
+    /// copy; the vectors keep their capacity for the next record, [`Self::restart`]).
+    fn finish_record(&mut self) {
         let (n, l, h, q) = (self.pushed, self.taps.len(), self.half(), self.q);
         if n == 0 {
-            return std::array::from_fn(|_| Vec::new());
+            self.mid.iter_mut().for_each(Vec::clear);
+            return;
         }
         let at = |j: i64| -> [f64; C] {
             let j = j.rem_euclid(n as i64) as usize;
@@ -186,8 +188,7 @@ impl<const C: usize> Decimator<C> {
         let start: Vec<[f64; C]> = (0..n).step_by(q).take_while(|&c| c < h).map(|c| self.output(c, at)).collect();
         let end: Vec<[f64; C]> = (0..n).step_by(q).filter(|&c| c >= h && c + h >= n).map(|c| self.output(c, at)).collect();
         let reserved = self.wrapped_start();
-        let mut out = self.mid;
-        for (k, o) in out.iter_mut().enumerate() {
+        for (k, o) in self.mid.iter_mut().enumerate() {
             // A record shorter than h has fewer wrapped centres at its start than reserved.
             o.drain(..reserved - start.len());
             for (slot, v) in o.iter_mut().zip(&start) {
@@ -196,7 +197,30 @@ impl<const C: usize> Decimator<C> {
             o.extend(end.iter().map(|v| v[k]));
             debug_assert_eq!(o.len(), n.div_ceil(q));
         }
-        out
+    }
+
+    /// The decimated record of each signal, complete after [`Self::finish_record`].
+    fn record(&self) -> &[Vec<f64>; C] {
+        &self.mid
+    }
+
+    /// Starts a new record (the next window) with the allocations of the last one: nothing is
+    /// allocated, so the memory of a stream of windows is that of one window.
+    fn restart(&mut self) {
+        let start = self.wrapped_start();
+        self.head.clear();
+        self.pushed = 0;
+        for m in &mut self.mid {
+            m.clear();
+            m.resize(start, 0.0);
+        }
+    }
+
+    /// The decimated record of each signal, the record ending here.
+    #[cfg(test)]
+    fn finish(mut self) -> [Vec<f64>; C] {
+        self.finish_record();
+        self.mid
     }
 }
 
@@ -256,7 +280,7 @@ impl WelchStream {
     }
 
     /// (peak density, its frequency, line spacing), f > 0, as the batch metrics take them.
-    fn peak(self, fs: f64) -> Result<(f64, f64, f64), MetricsError> {
+    fn peak(&self, fs: f64) -> Result<(f64, f64, f64), MetricsError> {
         if self.ns < 8 || self.n < self.ns {
             return Err(MetricsError::TooShort { what: "Welch segment", samples: self.n, needed: self.ns.max(8) });
         }
@@ -330,9 +354,17 @@ pub struct MetricsStream {
     yq_w: usize,
     yq: [YqStream; 8],
     welch: WelchStream,
-    /// Fixed-window Sperling: (window samples, current window, largest value).
-    fixed: Option<(usize, Vec<f64>, f64)>,
-    /// Carbody lateral acceleration and the two frame lateral accelerations, decimated.
+    /// Samples per metrics window (`sperling_window_s / dt_s`); `None`: one window, the whole
+    /// measured record (`sperling_window_s = 0`).
+    window: Option<usize>,
+    /// Full windows ended so far.
+    windows: usize,
+    /// Largest Sperling index of the full windows ended so far.
+    ride_max: f64,
+    /// Largest band-limited frame accelerations of the windows ended so far.
+    frame_max: [f64; 2],
+    /// Carbody lateral acceleration and the two frame lateral accelerations of the current
+    /// window, decimated (the whole measured record when `window` is `None`).
     record: Decimator<3>,
 }
 
@@ -370,11 +402,29 @@ impl MetricsStream {
         validate::positive("metrics", "dt_s", dt_s)?;
         let pass_hz = SPERLING_MAX_HZ.max(opts.band_high_hz);
         let skip = (opts.skip_initial_s / dt_s).round() as usize;
-        let q = aligned_decimation(decimation(dt_s, pass_hz), total_samples.map(|t| t.saturating_sub(skip)));
-        let fixed = (opts.sperling_window_s != 0.0).then(|| ((opts.sperling_window_s / dt_s).round() as usize, Vec::new(), 0.0));
+        let measured = total_samples.map(|t| t.saturating_sub(skip));
+        let window = (opts.sperling_window_s != 0.0).then(|| (opts.sperling_window_s / dt_s).round() as usize);
+        // What the decimated windows must span exactly: one window, or the whole record when it
+        // is shorter than one window (or there are no windows).
+        let span = match (window, measured) {
+            (Some(w), Some(m)) => Some(w.min(m)),
+            (Some(w), None) => Some(w),
+            (None, m) => m,
+        };
+        let q_max = decimation(dt_s, pass_hz);
+        // A trailing part shorter than a window is a window of the frame maxima too: a factor
+        // dividing both its length and the window's, when one does, spans it exactly as well.
+        let tail = match (window, measured) {
+            (Some(w), Some(m)) if m > w && !m.is_multiple_of(w) => Some(m % w),
+            _ => None,
+        };
+        let q = match (span, tail) {
+            (Some(w), Some(t)) if q_max > 1 => (q_max.div_ceil(2).max(2)..=q_max).rev().find(|q| w.is_multiple_of(*q) && t.is_multiple_of(*q)).unwrap_or_else(|| aligned_decimation(q_max, span)),
+            _ => aligned_decimation(q_max, span),
+        };
         let mut record = Decimator::new(q, dt_s, pass_hz);
-        if let Some(t) = total_samples {
-            record.reserve_for(t.saturating_sub(skip));
+        if let Some(s) = span {
+            record.reserve_for(s);
         }
         Ok(Self {
             opts: *opts,
@@ -390,7 +440,10 @@ impl MetricsStream {
             yq_w: 1,
             yq: Default::default(),
             welch: WelchStream::new(dt_s, opts.welch_segment_s),
-            fixed,
+            window,
+            windows: 0,
+            ride_max: 0.0,
+            frame_max: [0.0; 2],
             record,
         })
     }
@@ -417,14 +470,10 @@ impl MetricsStream {
         let acc = s.carbody_lateral_accel_m_per_s2[p];
         self.sumsq += acc * acc;
         self.welch.push(acc, 1.0 / self.dt_s);
-        if let Some((nw, win, best)) = &mut self.fixed {
-            win.push(acc);
-            if win.len() == *nw && *nw >= 2 {
-                *best = best.max(sperling_window(win, self.dt_s, Direction::Lateral));
-                win.clear();
-            }
-        }
         self.record.push([acc, s.frame_lateral_accel_m_per_s2[0], s.frame_lateral_accel_m_per_s2[1]]);
+        if self.window == Some(self.record.pushed) {
+            self.end_window(true);
+        }
         for (k, dk) in d.iter().enumerate() {
             self.h_max[k] = self.h_max[k].max(s.wheelset_lateral_force_n[k].abs());
             self.f_max[k] = self.f_max[k].max(dk.force_n.abs());
@@ -436,44 +485,55 @@ impl MetricsStream {
         }
     }
 
-    /// The metrics of the measured record (errors as the batch definition's: a record too short
-    /// for the Sperling window or a Welch segment).
-    pub fn finish(self) -> Result<Metrics, MetricsError> {
-        let (n, dt) = (self.n, self.dt_s);
-        let ride = match &self.fixed {
-            Some((nw, _, best)) => {
-                if *nw < 2 || n < *nw {
-                    return Err(MetricsError::TooShort { what: "Sperling window", samples: n, needed: (*nw).max(2) });
-                }
-                *best
-            }
-            None if n < 2 => return Err(MetricsError::TooShort { what: "Sperling window", samples: n, needed: 2 }),
-            None => f64::NAN,
-        };
-        let (peak, peak_hz, df) = self.welch.peak(1.0 / dt)?;
-        let q = self.record.q;
-        // One decimated signal at a time, each dropped once used (with its FFT buffers and
-        // planner, local to the functions), so that at most one transform is alive.
-        let [acc, frame1, frame2] = self.record.finish();
-        let ride = if self.fixed.is_some() { ride } else { sperling_window(&acc, dt * q as f64, Direction::Lateral) };
-        drop(acc);
+    /// Ends the current window: its Sperling index (a full window, or the only one) and its
+    /// band-limited frame maxima into the running maxima, then the decimator restarts with the
+    /// same buffers. One window's transforms are alive at a time, dropped before returning.
+    fn end_window(&mut self, sperling: bool) {
+        let (q, dt) = (self.record.q, self.dt_s);
+        let n = self.record.pushed;
+        self.record.finish_record();
+        let [acc, frame1, frame2] = self.record.record();
+        if sperling {
+            self.ride_max = self.ride_max.max(sperling_window(acc, dt * q as f64, Direction::Lateral));
+        }
         let (lo, hi) = (self.opts.band_low_hz, self.opts.band_high_hz);
-        let f1 = band_limited_max(frame1, dt * q as f64, q, n, lo, hi);
-        let f2 = band_limited_max(frame2, dt * q as f64, q, n, lo, hi);
-        let frame = [f1, f2];
+        for (best, x) in self.frame_max.iter_mut().zip([frame1, frame2]) {
+            *best = best.max(band_limited_max(x, dt * q as f64, q, n, lo, hi));
+        }
+        if sperling && self.window == Some(n) {
+            self.windows += 1;
+        }
+        self.record.restart();
+    }
+
+    /// The metrics of the measured record (errors as the batch definition's: a record too short
+    /// for the Sperling index or a Welch segment).
+    pub fn finish(mut self) -> Result<Metrics, MetricsError> {
+        let (n, dt) = (self.n, self.dt_s);
+        if self.window.is_some_and(|w| w < 2) || n < 2 {
+            return Err(MetricsError::TooShort { what: "Sperling window", samples: n, needed: 2 });
+        }
+        let (peak, peak_hz, df) = self.welch.peak(1.0 / dt)?;
+        // The part after the last full window: the only window when there was none (a record
+        // shorter than one window, or no windows), else a trailing part shorter than a window,
+        // which the Sperling index leaves out and the frame maxima evaluate as its own window.
+        if self.record.pushed > 0 {
+            let only = self.windows == 0;
+            self.end_window(only);
+        }
         let w = self.yq_w;
         let yq: [f64; 4] = std::array::from_fn(|k| {
             let v = self.yq[2 * k].max(w).max(self.yq[2 * k + 1].max(w));
             if v.is_finite() { v } else { 0.0 }
         });
         Ok(Metrics {
-            ride_index_lateral: ride,
-            ride_index_window_s: if self.opts.sperling_window_s == 0.0 { n as f64 * dt } else { self.opts.sperling_window_s },
+            ride_index_lateral: self.ride_max,
+            ride_index_window_s: super::ride_index_window_s(self.opts.sperling_window_s, dt, n),
             carbody_lateral_accel_rms_mps2: if n == 0 { 0.0 } else { (self.sumsq / n as f64).sqrt() },
             carbody_lateral_accel_psd_peak: peak,
             carbody_lateral_accel_psd_peak_hz: peak_hz,
             psd_resolution_hz: df,
-            frame_lateral_accel_max_mps2: frame,
+            frame_lateral_accel_max_mps2: self.frame_max,
             wheelset_lateral_force_max_n: self.h_max,
             yq_max: yq,
             yaw_damper_force_max_n: self.f_max,
@@ -500,13 +560,12 @@ impl MetricsStream {
 /// once were ≈ 50 MB (issue 20, `docs/reliability.md`). The plans are built deterministically
 /// from the length and direction alone, so a fresh planner gives the same plan and the same
 /// result bit for bit.
-fn band_limited_max(x: Vec<f64>, dt_s: f64, q: usize, n: usize, low_hz: f64, high_hz: f64) -> f64 {
+fn band_limited_max(x: &[f64], dt_s: f64, q: usize, n: usize, low_hz: f64, high_hz: f64) -> f64 {
     let m = x.len();
     if m == 0 {
         return 0.0;
     }
     let mut buf: Vec<Complex<f64>> = x.iter().map(|&v| Complex::new(v, 0.0)).collect();
-    drop(x);
     let forward = FftPlanner::new().plan_fft_forward(m);
     forward.process(&mut buf);
     drop(forward);
@@ -663,10 +722,147 @@ mod tests {
         for j in 0..2 {
             assert_relative_eq!(m2.frame_lateral_accel_max_mps2[j], b2.frame_lateral_accel_max_mps2[j], max_relative = 5e-3);
         }
-        // Fixed 5 s windows: the Sperling index exact too.
-        let fixed = MetricsOptions { sperling_window_s: 5.0, ..opts };
-        let (mf, bf) = (run_stream(&sig, &d, dt, &fixed), compute_with_dampers(&sig, &d, dt, &fixed).unwrap());
-        assert_eq!((mf.ride_index_lateral, mf.ride_index_window_s), (bf.ride_index_lateral, bf.ride_index_window_s));
+    }
+
+    /// Against the batch definition with windows (`sperling_window_s` = 5 s, the windowed
+    /// Sperling index and frame maxima of the module docs) on the broadband record of
+    /// [`stream_matches_the_batch_definition`] at the 0.1 ms step: 144 000 measured samples, two
+    /// 5 s windows and a 4.4 s trailing part (which the frame maxima use as its own window). The
+    /// windowed metrics within the same 1e-4 relative as the whole-record ones, the window
+    /// length reported exactly and every other metric bit for bit. The same for a record 25
+    /// samples longer (a tail of 44 025 samples: the factor 25 divides it and the window). Then
+    /// a record 17 samples longer, whose tail no factor from 20 to 40 divides together with the
+    /// window, so that it is not a whole number of decimated samples (its period rounded up by
+    /// up to q − 1 samples, as a record of unknown length in
+    /// [`stream_matches_the_batch_definition`]): the frame maxima within the 5e-3 of that case,
+    /// the Sperling index (full windows only, all aligned) within 1e-4.
+    #[test]
+    fn windowed_stream_matches_the_windowed_batch_definition() {
+        let dt = 1e-4;
+        let n = 164_000;
+        let opts = MetricsOptions { sperling_window_s: 5.0, ..MetricsOptions::default() };
+        for (len, q, frame_tol) in [(n, 40, 1e-4), (n + 25, 25, 1e-4), (n + 17, 40, 5e-3)] {
+            let (sig, d) = broadband(dt, len, 11);
+            let batch = compute_with_dampers(&sig, &d, dt, &opts).unwrap();
+            let mut s = MetricsStream::with_length(&opts, dt, Some(len)).unwrap();
+            assert_eq!(s.decimation(), q, "{len} samples: 50 000 per window, the factor dividing the window and (when one does) the tail");
+            for (v, x) in sig.iter().zip(&d) {
+                s.push(v, x);
+            }
+            let m = s.finish().unwrap();
+            print_whole_record_differences(&format!("windowed, {len} samples: stream vs batch"), &m, &batch);
+            assert_eq!(m.ride_index_window_s, 5.0);
+            assert_eq!(batch.ride_index_window_s, 5.0);
+            assert_relative_eq!(m.ride_index_lateral, batch.ride_index_lateral, max_relative = 1e-4);
+            for j in 0..2 {
+                assert_relative_eq!(m.frame_lateral_accel_max_mps2[j], batch.frame_lateral_accel_max_mps2[j], max_relative = frame_tol);
+            }
+            let exact = |x: &Metrics| (x.carbody_lateral_accel_rms_mps2, x.carbody_lateral_accel_psd_peak, x.carbody_lateral_accel_psd_peak_hz, x.psd_resolution_hz, x.wheelset_lateral_force_max_n, x.yq_max, x.yaw_damper_force_max_n, x.fsd_aux_travel_max_m, x.fsd_bypass_open_fraction);
+            assert_eq!(exact(&m), exact(&batch));
+            // The windows are used: over the whole record (a finer line grid, hence a different
+            // sum over the noise's lines) the ride index differs.
+            let whole = compute_with_dampers(&sig, &d, dt, &MetricsOptions::default()).unwrap();
+            assert!((whole.ride_index_lateral - batch.ride_index_lateral).abs() > 1e-4 * batch.ride_index_lateral, "{} {}", whole.ride_index_lateral, batch.ride_index_lateral);
+        }
+    }
+
+    /// Closed form of the windowed metrics (module docs): in 2 s windows at the 0.1 ms step
+    /// (decimated by 40), a 2.5 Hz sine (5 whole periods per window: one spectral line, left as
+    /// it is by the 0.5–10 Hz brick wall) of amplitude A = 0.5 m/s² in the first window and
+    /// 0.3 A in the second gives the frame maximum A and the Sperling index of the first window,
+    /// 3.57 (A³ · 0.8 f² / f)^0.1 = 3.57 · 0.25^0.1 (SPEC §5 lateral weighting, f ≤ 5.4 Hz); the
+    /// other frame, 0.3 A first and A second, gives A too (the maximum of the later window). The
+    /// batch definition gives the same closed forms to 1e-9, the stream to 1e-4 (the decimation
+    /// filter's pass-band ripple ≈ 3e-5). Over the whole record (no windows) the amplitude step
+    /// spreads the line, and the ride index is lower than the first window's.
+    #[test]
+    fn windowed_maxima_are_those_of_the_largest_window() {
+        let (dt, n, a, f) = (1e-4, 40_000, 0.5, 2.5);
+        let sig: Vec<VehicleSignals> = (0..n)
+            .map(|i| {
+                let (first, x) = (i < n / 2, (2.0 * PI * f * i as f64 * dt).sin());
+                let (k1, k2) = if first { (1.0, 0.3) } else { (0.3, 1.0) };
+                VehicleSignals { carbody_lateral_accel_m_per_s2: [k1 * a * x, 0.0], frame_lateral_accel_m_per_s2: [k1 * a * x, k2 * a * x], ..VehicleSignals::default() }
+            })
+            .collect();
+        let d = vec![[DamperSignals::default(); 4]; n];
+        let opts = MetricsOptions { sperling_window_s: 2.0, skip_initial_s: 0.0, welch_segment_s: 1.0, ..MetricsOptions::default() };
+        let w = 3.57 * 0.25f64.powf(0.1);
+        let batch = compute_with_dampers(&sig, &d, dt, &opts).unwrap();
+        let mut s = MetricsStream::with_length(&opts, dt, Some(n)).unwrap();
+        assert_eq!(s.decimation(), 40);
+        for (v, x) in sig.iter().zip(&d) {
+            s.push(v, x);
+        }
+        let m = s.finish().unwrap();
+        assert_relative_eq!(batch.ride_index_lateral, w, max_relative = 1e-9);
+        assert_relative_eq!(m.ride_index_lateral, w, max_relative = 1e-4);
+        for j in 0..2 {
+            assert_relative_eq!(batch.frame_lateral_accel_max_mps2[j], a, max_relative = 1e-9);
+            assert_relative_eq!(m.frame_lateral_accel_max_mps2[j], a, max_relative = 1e-4);
+        }
+        assert_eq!((m.ride_index_window_s, batch.ride_index_window_s), (2.0, 2.0));
+        let whole = compute_with_dampers(&sig, &d, dt, &MetricsOptions { sperling_window_s: 0.0, ..opts }).unwrap();
+        assert!(whole.ride_index_lateral < w - 1e-3, "whole record {} against the first window's {w}", whole.ride_index_lateral);
+    }
+
+    /// The trailing part shorter than a window (module docs): left out of the Sperling index,
+    /// evaluated as its own shorter window by the frame maxima. Closed form: 2 s windows over a
+    /// 5 s record at the 0.1 ms step, a 5 Hz sine (whole periods in each window and in the 1 s
+    /// tail) of amplitude 0.3 A in the two full windows and A = 0.8 m/s² in the tail: the frame
+    /// maximum is A (the tail's), the Sperling index that of 0.3 A,
+    /// 3.57 ((0.3 A)³ · 0.8 f² / f)^0.1 (f = 5 Hz ≤ 5.4 Hz), in the batch (1e-9) and the stream
+    /// (1e-4; the tail of 10 000 samples is a whole number of decimated ones).
+    #[test]
+    fn the_trailing_part_counts_for_the_frame_maxima_not_for_the_sperling_index() {
+        let (dt, n, a, f) = (1e-4, 50_000, 0.8, 5.0);
+        let sig: Vec<VehicleSignals> = (0..n)
+            .map(|i| {
+                let x = if i < 40_000 { 0.3 * a } else { a } * (2.0 * PI * f * i as f64 * dt).sin();
+                VehicleSignals { carbody_lateral_accel_m_per_s2: [x, 0.0], frame_lateral_accel_m_per_s2: [x, x], ..VehicleSignals::default() }
+            })
+            .collect();
+        let d = vec![[DamperSignals::default(); 4]; n];
+        let opts = MetricsOptions { sperling_window_s: 2.0, skip_initial_s: 0.0, welch_segment_s: 1.0, ..MetricsOptions::default() };
+        let w = 3.57 * ((0.3 * a).powi(3) * 0.8 * f).powf(0.1);
+        let batch = compute_with_dampers(&sig, &d, dt, &opts).unwrap();
+        let mut s = MetricsStream::with_length(&opts, dt, Some(n)).unwrap();
+        for (v, x) in sig.iter().zip(&d) {
+            s.push(v, x);
+        }
+        let m = s.finish().unwrap();
+        assert_relative_eq!(batch.ride_index_lateral, w, max_relative = 1e-9);
+        assert_relative_eq!(m.ride_index_lateral, w, max_relative = 1e-4);
+        for j in 0..2 {
+            assert_relative_eq!(batch.frame_lateral_accel_max_mps2[j], a, max_relative = 1e-9);
+            assert_relative_eq!(m.frame_lateral_accel_max_mps2[j], a, max_relative = 1e-4);
+        }
+    }
+
+    /// A measured record shorter than one window is one window over the whole record: with
+    /// `sperling_window_s` = 20 s, a 14.4 s measured record (the broadband one, 0.1 ms) gives
+    /// exactly (bit for bit, the reported window length included: the record's, 14.4 s) the
+    /// metrics of `sperling_window_s = 0`, in the stream (the same decimation factor, chosen to
+    /// divide the record) and in the batch definition.
+    #[test]
+    fn a_record_shorter_than_the_window_is_one_window() {
+        let dt = 1e-4;
+        let (sig, d) = broadband(dt, 164_000, 11);
+        let whole = MetricsOptions::default();
+        let long = MetricsOptions { sperling_window_s: 20.0, ..whole };
+        let stream = |o: &MetricsOptions| {
+            let mut s = MetricsStream::with_length(o, dt, Some(sig.len())).unwrap();
+            for (v, x) in sig.iter().zip(&d) {
+                s.push(v, x);
+            }
+            (s.decimation(), s.finish().unwrap())
+        };
+        let (qa, a) = stream(&long);
+        let (qb, b) = stream(&whole);
+        assert_eq!(qa, qb);
+        assert_eq!(a, b);
+        assert_relative_eq!(a.ride_index_window_s, 14.4, max_relative = 1e-12);
+        assert_eq!(compute_with_dampers(&sig, &d, dt, &long).unwrap(), compute_with_dampers(&sig, &d, dt, &whole).unwrap());
     }
 
     /// Without decimation (a 10 ms step: fs = 100 Hz < 12.5 · 40 Hz) the stream is the batch
@@ -768,16 +964,16 @@ mod tests {
             for j in 0..2 {
                 let x: Vec<f64> = sig.iter().step_by(q).map(|s| s.frame_lateral_accel_m_per_s2[j]).collect();
                 for (lo, hi) in [(0.5, 10.0), (0.5, 40.0), (1000.0, 2000.0)] {
-                    let (a, b) = (band_limited_max(x.clone(), dt * q as f64, q, sig.len(), lo, hi), band_limited_max_two_ffts(&x, dt * q as f64, q, sig.len(), lo, hi));
+                    let (a, b) = (band_limited_max(&x, dt * q as f64, q, sig.len(), lo, hi), band_limited_max_two_ffts(&x, dt * q as f64, q, sig.len(), lo, hi));
                     assert_eq!(a.to_bits(), b.to_bits(), "q {q}, frame {j}, band {lo}-{hi} Hz: {a} against {b}");
                     checked += 1;
                 }
             }
-            assert_eq!(super::super::band_pass_max(&sig.iter().map(|s| s.frame_lateral_accel_m_per_s2[0]).collect::<Vec<_>>(), dt, 0.5, 10.0).to_bits(), band_limited_max(sig.iter().map(|s| s.frame_lateral_accel_m_per_s2[0]).collect(), dt, 1, sig.len(), 0.5, 10.0).to_bits());
+            assert_eq!(super::super::band_pass_max(&sig.iter().map(|s| s.frame_lateral_accel_m_per_s2[0]).collect::<Vec<_>>(), dt, 0.5, 10.0).to_bits(), band_limited_max(&sig.iter().map(|s| s.frame_lateral_accel_m_per_s2[0]).collect::<Vec<_>>(), dt, 1, sig.len(), 0.5, 10.0).to_bits());
         }
         for len in 0..4 {
             let x: Vec<f64> = (0..len).map(|i| (i as f64 * 0.7).sin()).collect();
-            assert_eq!(band_limited_max(x.clone(), 4e-3, 40, len * 40, 0.5, 10.0).to_bits(), band_limited_max_two_ffts(&x, 4e-3, 40, len * 40, 0.5, 10.0).to_bits(), "{len} samples");
+            assert_eq!(band_limited_max(&x, 4e-3, 40, len * 40, 0.5, 10.0).to_bits(), band_limited_max_two_ffts(&x, 4e-3, 40, len * 40, 0.5, 10.0).to_bits(), "{len} samples");
         }
         assert!(checked == 18);
     }
@@ -802,7 +998,7 @@ mod tests {
                     0.8 * (2.0 * PI * 4.0 * t).sin() + 0.5 * (2.0 * PI * 9.0 * t + 1.0).sin() + 0.4 * (2.0 * PI * 60.0 * t).sin() + 0.3 * ((lcg >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
                 })
                 .collect();
-            let a = band_limited_max(x.clone(), dt * q as f64, q, m * q, 0.5, 10.0);
+            let a = band_limited_max(&x, dt * q as f64, q, m * q, 0.5, 10.0);
             let b = band_limited_max_two_ffts(&x, dt * q as f64, q, m * q, 0.5, 10.0);
             assert_eq!(a.to_bits(), b.to_bits(), "m = {m}: {a} against {b}");
             assert!(a > 0.5, "m = {m}: the in-band lines are in the maximum ({a})");
@@ -820,20 +1016,25 @@ mod tests {
             + (w.window.capacity() + w.ring.capacity() + w.psd.capacity()) * f
             + w.buf.capacity() * std::mem::size_of::<Complex<f64>>()
             + s.yq.iter().map(|y| y.ring.capacity() * f).sum::<usize>()
-            + s.fixed.as_ref().map_or(0, |(_, win, _)| win.capacity() * f)
+    }
+
+    /// Heap bytes the stream holds, the decimated record (of the current window) included.
+    fn heap_bytes(s: &MetricsStream) -> usize {
+        heap_bytes_except_record(s) + s.record.mid.iter().map(|m| m.capacity() * std::mem::size_of::<f64>()).sum::<usize>()
     }
 
     /// Issue 20 (memory independent of the run's length): after 1, 4 and 16 simulated seconds at
     /// the shipped 0.1 ms step, the stream's heap except the decimated record is the same to the
-    /// byte (Welch ring and segment, Y/Q rings, fixed Sperling window, FIR state), for the
-    /// whole-record Sperling index and for fixed windows; the decimated record holds one sample
+    /// byte (Welch ring and segment, Y/Q rings, FIR state), for the whole-record Sperling index
+    /// and frame maxima (`sperling_window_s = 0`); the decimated record holds one sample
     /// per `q` measured samples per signal (counted from the stream's own decimation factor) in
     /// exactly that capacity, reserved at the start from the known length. Fails if anything in
     /// the stream keeps a value per step, or if the record is grown by reallocation.
     #[test]
     fn only_the_decimated_record_grows_with_the_run() {
         let dt = 1e-4;
-        for window_s in [0.0, 0.5] {
+        {
+            let window_s = 0.0;
             let opts = MetricsOptions { sperling_window_s: window_s, welch_segment_s: 0.5, skip_initial_s: 0.2, ..MetricsOptions::default() };
             let mut fixed_part = Vec::new();
             for n in [10_000usize, 40_000, 160_000] {
@@ -864,6 +1065,44 @@ mod tests {
             }
             assert!(fixed_part.iter().all(|b| *b == fixed_part[0]), "window {window_s} s: the stream's heap besides the record changed with the length: {fixed_part:?} bytes after 1, 4, 16 s");
         }
+    }
+
+    /// Issue 20, windowed metrics (`sperling_window_s` > 0): after 1, 4 and 16 windows of 0.5 s
+    /// (and half a window more, so a window is being filled) at the shipped 0.1 ms step, the
+    /// stream's whole heap — the current window's decimated record included — is the same to
+    /// the byte, and that record's capacity is one window's decimated samples (5000 / q), reserved
+    /// once and reused. Fails if anything is kept per step or per window (a window's record not
+    /// reused, a per-window value stored, a vector grown), and checks that the windows were
+    /// evaluated (the running maxima are set).
+    #[test]
+    fn windowed_stream_memory_is_one_window_at_any_length() {
+        let dt = 1e-4;
+        let opts = MetricsOptions { sperling_window_s: 0.5, welch_segment_s: 0.5, skip_initial_s: 0.2, ..MetricsOptions::default() };
+        let nw = 5000;
+        let mut heap = Vec::new();
+        for windows in [1usize, 4, 16] {
+            let n = 2000 + windows * nw + nw / 2;
+            let mut s = MetricsStream::with_length(&opts, dt, Some(n)).unwrap();
+            let q = s.decimation();
+            assert_eq!(nw % q, 0, "q = {q} divides the window's samples");
+            let d = [DamperSignals::default(); 4];
+            let mut v = VehicleSignals { speed_m_per_s: 55.6, wheel_vertical_force_n: [100e3; 8], ..VehicleSignals::default() };
+            for i in 0..n {
+                let t = i as f64 * dt;
+                v.carbody_lateral_accel_m_per_s2 = [0.3 * (2.0 * PI * 1.8 * t).sin(), 0.0];
+                v.frame_lateral_accel_m_per_s2 = [0.8 * (2.0 * PI * 4.0 * t).sin(), 0.6 * (2.0 * PI * 7.3 * t).sin()];
+                v.wheel_lateral_force_n = [20e3 * (2.0 * PI * 1.8 * t).sin(); 8];
+                s.push(&v, &d);
+            }
+            assert_eq!(s.windows, windows);
+            assert!(s.ride_max > 0.0 && s.frame_max.iter().all(|f| *f > 0.3), "windows evaluated: {} {:?}", s.ride_max, s.frame_max);
+            for (k, r) in s.record.mid.iter().enumerate() {
+                assert_eq!(r.capacity(), nw / q, "{windows} windows, signal {k}: capacity {} for a window of {} decimated samples", r.capacity(), nw / q);
+            }
+            heap.push(heap_bytes(&s));
+            s.finish().unwrap();
+        }
+        assert!(heap.iter().all(|b| *b == heap[0]), "the stream's heap changed with the number of windows: {heap:?} bytes after 1, 4, 16 windows");
     }
 
     /// The per-signal decimated records are those of the interleaved record they replaced: a

@@ -9,7 +9,8 @@ use tests::{TestRun, output_within, read_mcap};
 use vehicle_proc::metrics::Metrics;
 
 /// The low-conicity scenario with a metrics skip and Welch segment short enough for a 1.5 s
-/// record (the Sperling window is the whole measured record already), and the irregularity
+/// record (the 14.4 s Sperling window is longer than the record: one window, the whole measured
+/// record), and the irregularity
 /// starting (faded in) at the track's start instead of after the run-in, so that the 1.5 s
 /// (83 m) run sees it.
 fn short_scenario() -> String {
@@ -20,7 +21,7 @@ fn short_scenario() -> String {
         .replace("irregularity_start_m = 150.0", "irregularity_start_m = 0.0");
     let text = tests::with_step(&text, 0.001);
     assert!(
-        text.contains("sperling_window_s = 0.0") && text.contains("welch_segment_s = 1.0") && text.contains("skip_initial_s = 0.2") && text.contains("irregularity_start_m = 0.0"),
+        text.contains("sperling_window_s = 14.4") && text.contains("welch_segment_s = 1.0") && text.contains("skip_initial_s = 0.2") && text.contains("irregularity_start_m = 0.0"),
         "the scenario's [metrics] changed"
     );
     text

@@ -68,24 +68,20 @@ pub(crate) fn check_referenced_files(sc: &Scenario) -> Result<Vec<(String, PathB
 }
 
 /// `--metrics FILE` on a run too short for its metrics: the run gives
-/// `steps − round(skip_initial_s / step)` samples, the Sperling window (the whole record, or
-/// `sperling_window_s`) needs at least 2 (or the window's samples), the Welch segment
-/// `max(8, round(welch_segment_s / step))` — the same counts as `vehicle_proc::metrics`
-/// (`skipped_samples`, `sperling`, `welch_psd`; the streamed computation on main counts alike).
-/// A shortfall only the end can see still fails the run with exit 1 and the reason.
+/// `steps − round(skip_initial_s / step)` samples, the Sperling index needs at least 2 (a record
+/// shorter than `sperling_window_s` is one window over the whole record, so the window sets no
+/// minimum; the Welch segment's 8 cover them), the Welch segment `max(8, round(welch_segment_s / step))` — the same counts as
+/// `vehicle_proc::metrics` (`skipped_samples`, `sperling`, `welch_psd`; the streamed computation
+/// counts alike). A shortfall only the end can see still fails the run with exit 1 and the reason.
 pub(crate) fn check_metrics_feasible(sc: &Scenario, path: &Path) -> Result<(), String> {
     let o = &sc.metrics;
     let dt = sc.step_ns() as f64 * 1e-9;
     let n = sc.steps() as usize;
     let skip = ((o.skip_initial_s / dt).round() as usize).min(n);
     let have = n - skip;
-    let sperling = if o.sperling_window_s == 0.0 { 2 } else { ((o.sperling_window_s / dt).round() as usize).max(2) };
-    let welch = ((o.welch_segment_s / dt).round() as usize).max(8);
-    let (what, need) = if welch >= sperling {
-        (format!("the Welch segment (metrics.welch_segment_s = {} s)", o.welch_segment_s), welch)
-    } else {
-        (format!("the Sperling window (metrics.sperling_window_s = {} s)", o.sperling_window_s), sperling)
-    };
+    // The Welch segment's at least 8 samples cover the Sperling index's 2.
+    let need = ((o.welch_segment_s / dt).round() as usize).max(8);
+    let what = format!("the Welch segment (metrics.welch_segment_s = {} s)", o.welch_segment_s);
     if have < need {
         let min_s = o.skip_initial_s + need as f64 * dt;
         return Err(format!(

@@ -11,12 +11,23 @@
 //! the tangent run-in before the measured 800 m section are left out.
 //!
 //! Definitions:
-//! * **Sperling ride index** (GB 5599 form, SPEC §5): by default one window, the whole measured
-//!   record (its length is reported as [`Metrics::ride_index_window_s`]; frequency resolution
-//!   1/window, 0.069 Hz for the 14.4 s of the straight scenarios' 800 m section at 200 km/h).
-//!   With [`MetricsOptions::sperling_window_s`] > 0 the record is cut instead into consecutive,
-//!   non-overlapping windows of that length (a remainder shorter than a window is not used) and
-//!   the largest window value is reported. In a window of N samples the single-sided amplitude
+//! * **Windows** ([`MetricsOptions::sperling_window_s`] = W, SPEC §5: "fix and state the
+//!   window"). The Sperling index and the band-limited frame maxima are computed over windows:
+//!   with W > 0 the measured record is cut into consecutive, non-overlapping windows of W from
+//!   its start, each evaluated on its own, and the largest window value is reported. A trailing
+//!   part shorter than W is left out of the Sperling index (a shorter window has another
+//!   frequency resolution) and is its own, shorter window for the frame maxima (so that every
+//!   sample's maximum counts). A measured record shorter than W is one window over the whole
+//!   record (its length is then reported as [`Metrics::ride_index_window_s`], else W). With
+//!   W = 0 the window is always the whole measured record: the metrics then depend on the run's
+//!   length, and so does the memory of their streamed computation ([`MetricsStream`]: the
+//!   decimated record and its end-of-run transforms grow with the run), while with W > 0 it is
+//!   bounded by one window. The shipped scenarios set W to their measured section (14.4 s, the
+//!   straight scenarios' 800 m at 200 km/h; 13.75 s for the S-curve), so that a run of the
+//!   scenario's own duration is one window, its whole measured record.
+//! * **Sperling ride index** (GB 5599 form, SPEC §5), over the windows above (frequency
+//!   resolution 1/window, 0.069 Hz for the 14.4 s of the straight scenarios' 800 m section at
+//!   200 km/h). In a window of N samples the single-sided amplitude
 //!   spectrum `A_i = 2 |X_i| / N` (rectangular window, mean kept) gives
 //!   `W = 3.57 (Σ A_i³ F(f_i) / f_i)^0.1` over the lines 0.5 ≤ f_i ≤ 40 Hz, which equals
 //!   `(Σ W_i¹⁰)^0.1` with `W_i = 3.57 (A_i³ F(f_i)/f_i)^0.1`. Weightings `F(f)` exactly as
@@ -25,9 +36,10 @@
 //!   0.125 Hz line spacing), 50 % overlap, the segment mean removed, one-sided density in
 //!   (m/s²)²/Hz normalised so that `Σ P Δf` is the variance. (Two sines are separated with a Hann
 //!   window only about 3 lines apart: 0.375 Hz with 8 s segments.)
-//! * **Band-limited maximum**: the series filtered by an ideal (FFT brick-wall, zero-phase)
+//! * **Band-limited maximum** (frame accelerations), over the windows above: each window
+//!   filtered on its own by an ideal (FFT brick-wall, zero-phase, the window taken as periodic)
 //!   band-pass of [`MetricsOptions::band_low_hz`]–[`MetricsOptions::band_high_hz`]
-//!   (default 0.5–10 Hz), then the largest absolute value.
+//!   (default 0.5–10 Hz), then the largest absolute value over all windows.
 //! * **FSD valve activity** per damper position: the largest auxiliary-piston travel of its two
 //!   FSD valves (`DamperSignals::aux_travel_rebound_m`, `aux_travel_compression_m`), and the
 //!   fraction of the measured samples in which a bypass is open, i.e. the bypass flow of either
@@ -70,9 +82,11 @@ pub struct MetricsOptions {
     /// Which carbody floor point the ride index, rms and PSD use: 1 = above the bogie 1 (leading)
     /// centre, 2 = above the bogie 2 centre. Default 1.
     pub carbody_point_bogie: u32,
-    /// Sperling window length, s. Default 0: one window over the whole measured record (after
-    /// `skip_initial_s`); > 0: consecutive windows of this length, the largest value reported
-    /// (see the module docs).
+    /// Window of the Sperling index and of the band-limited frame maxima, s. 0 (the default of
+    /// the struct): one window over the whole measured record (after `skip_initial_s`), memory
+    /// of the streamed metrics growing with the run; > 0: consecutive windows of this length,
+    /// the largest value reported, a record shorter than it one window (see the module docs).
+    /// The shipped scenarios set their measured section's length.
     pub sperling_window_s: f64,
     /// Welch segment length, s. Default 8 s (0.125 Hz line spacing).
     pub welch_segment_s: f64,
@@ -137,12 +151,13 @@ pub struct Metrics {
     /// Sperling lateral ride index (GB 5599 weighting) of the carbody floor lateral acceleration
     /// at the point chosen by [`MetricsOptions::carbody_point_bogie`] (floor height and signal as
     /// defined by the vehicle model: for the locomotive the accelerometer signal, gravity
-    /// component of roll included). By default computed over one window, the whole measured
-    /// record ([`Self::ride_index_window_s`]); with fixed windows the largest window value (see
-    /// the module docs).
+    /// component of roll included). The largest value over the windows of `sperling_window_s`
+    /// (one window, the whole measured record, when it is 0 or longer than the record; see the
+    /// module docs).
     pub ride_index_lateral: f64,
-    /// Length of the window the ride index is computed over, s: the measured record, or the
-    /// fixed window length `sperling_window_s` when set.
+    /// Length of the window the ride index is computed over, s: `sperling_window_s` when the
+    /// measured record holds at least one such window, else (or when it is 0) the measured
+    /// record's length.
     pub ride_index_window_s: f64,
     /// Root mean square of the same carbody lateral acceleration over the measured record (mean
     /// not removed), m/s².
@@ -155,7 +170,9 @@ pub struct Metrics {
     /// Line spacing of that PSD, Hz: 1 / `welch_segment_s` (0.125 Hz by default).
     pub psd_resolution_hz: f64,
     /// Largest absolute frame lateral acceleration (frame centre) after the 0.5–10 Hz band-pass,
-    /// m/s², frames 1 and 2.
+    /// m/s², frames 1 and 2: the largest over the windows of `sperling_window_s`, each
+    /// band-passed on its own (the trailing part shorter than a window included as its own
+    /// window; the whole measured record when it is 0 or longer than the record).
     pub frame_lateral_accel_max_mps2: [f64; 2],
     /// Largest absolute wheelset lateral force (axle-box "H" force on the wheelset), N,
     /// wheelsets 1–4.

@@ -5,28 +5,35 @@
 //! definition, which stays the reference of every closed-form test):
 //! * **exactly** (the same floating-point operations in the same order): the rms, the Welch PSD
 //!   and its peak (a ring of one segment), the maxima, the Y/Q sliding mean (a ring of one
-//!   window per wheel), the FSD activity, and the Sperling index over fixed windows (one window);
-//! * **from a decimated record**: the Sperling index over the whole measured record (the
-//!   default) and the band-limited frame acceleration maxima need the whole record. They are
-//!   computed from the measured record decimated by `q` to `fs' = fs / q ≥ 6.25 fp`, where
-//!   `fp = max(40 Hz, band_high_hz)` is the highest frequency either metric uses (Sperling sums
-//!   lines up to 40 Hz). The anti-alias filter is a linear-phase Kaiser-window FIR (cut-off
-//!   fs'/2, stop band ≥ 90 dB from `fs' − fp`, so nothing aliases below fp; pass-band ripple
-//!   ≈ 3e-5), applied to the measured record alone (zero outside it). The band-passed frame
-//!   signal is band limited, so its maximum between the decimated samples is found by
-//!   evaluating its trigonometric interpolant at the full-rate instants around the largest
-//!   decimated peaks. The factor `q` is the largest from `q_max / 2` to `q_max = ⌊fs / 6.25 fp⌋`
-//!   that divides the measured record's length when the stream knows it
-//!   ([`MetricsStream::with_length`]; the run and `report` both do), so that the decimated
-//!   record spans exactly the record's period and its FFT lines are the batch ones. When
-//!   `fs < 12.5 fp` (steps of 8 ms and longer with the defaults) nothing is decimated and these
-//!   metrics are exact too.
+//!   window per wheel), the FSD activity;
+//! * **from a decimated window**: the Sperling index and the band-limited frame acceleration
+//!   maxima, computed per window of `sperling_window_s` (the whole measured record when it is 0
+//!   or longer than the record; module docs of [`super`]). Each window is decimated by `q` to
+//!   `fs' = fs / q ≥ 6.25 fp`, where `fp = max(40 Hz, band_high_hz)` is the highest frequency
+//!   either metric uses (Sperling sums lines up to 40 Hz). The anti-alias filter is a
+//!   linear-phase Kaiser-window FIR (cut-off fs'/2, stop band ≥ 90 dB from `fs' − fp`, so
+//!   nothing aliases below fp; pass-band ripple ≈ 3e-5), applied to each window alone taken as
+//!   periodic, as the batch definition's FFTs take it (the decimator restarts at each window
+//!   and wraps at its ends). The band-passed frame signal is band limited, so its maximum
+//!   between the decimated samples is found by evaluating its trigonometric interpolant at the
+//!   full-rate instants around the largest decimated peaks. The factor `q` is the largest from
+//!   `q_max / 2` to `q_max = ⌊fs / 6.25 fp⌋` that divides the window's length (the measured
+//!   record's when it is the only window) — and, when the stream knows the record's length
+//!   ([`MetricsStream::with_length`]; the run and `report` both do) and one does, also the
+//!   trailing part's — so that each decimated window spans exactly its window's period and its
+//!   FFT lines are the batch ones. (A trailing part no such factor divides is decimated to a
+//!   period up to `q − 1` samples longer: its frame maxima then agree to ~2e-3, as a record of
+//!   unknown length, tested.) When `fs < 12.5 fp` (steps of 8 ms and longer with the defaults)
+//!   nothing is decimated and these metrics are exact too.
 //!
-//! Memory: one Welch segment, one Sperling window when fixed windows are set, eight Y/Q
-//! windows, and the decimated record of three signals, `3 × 8 B × fs'` per simulated second
-//! (6 KB per simulated second at the 250 Hz of the shipped 0.1–1 ms steps, against 824 B per
-//! step of the full series before). The agreement with the batch definition is tested on a
-//! broadband record (`stream_matches_the_batch_definition`).
+//! Memory: one Welch segment, eight Y/Q windows, the running maxima, and the decimated current
+//! window of three signals, `3 × 8 B × fs' × W` (173 kB for the shipped 14.4 s windows at
+//! 500 Hz), plus one window's transforms at each window's end, dropped before the next sample —
+//! the same at any run length (`windowed_stream_memory_is_one_window_at_any_length`). With
+//! `sperling_window_s = 0` the window is the whole record: `3 × 8 B × fs'` per simulated second
+//! and the whole-record transforms at the end (issue 20, `docs/reliability.md`). The agreement
+//! with the batch definition is tested on a broadband record, with and without windows
+//! (`stream_matches_the_batch_definition`, `windowed_stream_matches_the_windowed_batch_definition`).
 
 use super::{Direction, Metrics, MetricsError, MetricsOptions, fsd_open, sperling_window, yq_wheel};
 use crate::VehicleSignals;

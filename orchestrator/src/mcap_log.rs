@@ -83,14 +83,19 @@ pub const BATCH: usize = 256;
 /// steps ≈ 4 MB of records ahead of the file, whatever the run's length).
 const QUEUE: usize = 16;
 
-/// Uncompressed size of an MCAP chunk, bytes. The `mcap` writer keeps one chunk index (~0.4 kB)
-/// per chunk in memory until the summary is written, so the chunk size sets how the memory grows
-/// with the run's length (issue 20): 4 MiB chunks (≈ 1000 locomotive steps, ≈ 1.2 MB on disk)
-/// hold a 600 s run at 0.1 ms (≈ 25 GB of JSON) in ≈ 6 000 indexes, ≈ 2.5 MB, against 95 000
-/// (≈ 40 MB) with the 256 KiB chunks before. The cost: one chunk buffer (4 MiB plus its
-/// compressed copy) for every run, and a killed run's log loses up to one chunk
-/// (`orchestrator recover` keeps the whole chunks before it).
-pub const CHUNK_SIZE: u64 = 4 << 20;
+/// Uncompressed size of an MCAP chunk, bytes. The `mcap` writer keeps one chunk index (≈ 0.3 kB,
+/// in a `Vec` grown by doubling) per chunk in memory until the summary is written, and
+/// `Writer::finish` clones them, so the chunk size sets how the memory grows with the run's
+/// length (issue 20): 16 MiB chunks (≈ 4 000 locomotive steps of 4.1 kB of JSON, ≈ 3.4 MB on
+/// disk) hold a 600 s run at 0.1 ms (≈ 25 GB of JSON) in ≈ 1 500 indexes; 4 MiB chunks took
+/// ≈ 6 100, and with them the orchestrator's peak rose by 4.7 MB from 14 s to 600 s
+/// (`docs/reliability.md`, "Per process, and what grows"); the 256 KiB chunks before, ≈ 95 000
+/// (≈ 40 MB). The writer streams a chunk's compressed bytes to
+/// the file (and seeks back to patch its header), so the chunk size costs memory only through
+/// the chunk's message index, 16 B per message (≈ 0.4 MB at 16 MiB). The cost: a killed run's log
+/// loses up to one chunk, ≈ 4 000 steps (0.4 s simulated at 0.1 ms; with 4 MiB ≈ 1 000 steps) —
+/// `orchestrator recover` keeps the whole chunks before it.
+pub const CHUNK_SIZE: u64 = 16 << 20;
 
 /// How the log's chunks are compressed and cut ([`McapLogger::open_with`]; the default is what
 /// every run writes, the others are for the `log_writer` bench that measured the choice).

@@ -156,7 +156,10 @@ fn a_killed_rerun_keeps_the_earlier_log_and_recover_rebuilds_its_own() {
     assert!(o.status.success(), "{}", stderr(&o));
     let good = std::fs::read(&out).unwrap();
     let child = run.orchestrator(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
-    assert!(wait_for_size(&partial(&out), 1 << 20, Duration::from_secs(60)), "the rerun's log did not grow to 1 MiB");
+    // Half a chunk's uncompressed size on disk holds at least one whole chunk: the test bogie's
+    // records compress by more than 2 (zstd 1), and `recover` keeps only whole chunks.
+    let size = orchestrator::mcap_log::CHUNK_SIZE / 2;
+    assert!(wait_for_size(&partial(&out), size, Duration::from_secs(60)), "the rerun's log did not grow to {size} bytes");
     kill(child.id(), libc::SIGKILL);
     let _ = wait_output(child, Duration::from_secs(10));
     let t0 = Instant::now();
@@ -178,7 +181,7 @@ fn a_killed_rerun_keeps_the_earlier_log_and_recover_rebuilds_its_own() {
     let st = m.status();
     let n = st["completed_steps"].as_u64().unwrap();
     assert_eq!(st["outcome"], "failed");
-    assert!(n > 100, "only {n} steps recovered from 1 MiB");
+    assert!(n > 100, "only {n} steps recovered from {size} bytes");
     assert_eq!(m.count("/vehicle") as u64, n);
     assert!(m.attachments.contains(&"scenario.toml".to_string()));
     if let Some(r) = mcap_check(&fixed, "failed", n) {
@@ -193,7 +196,7 @@ fn a_killed_rerun_keeps_the_earlier_log_and_recover_rebuilds_its_own() {
     for topic in ["/vehicle", "/damper/front_left", "/damper/rear_right", "/coupling"] {
         assert_eq!(m.messages[topic], r.messages[topic], "{topic}: the recovered payloads differ from the run's");
     }
-    println!("recovered {n} whole steps from a 1 MiB .partial of a SIGKILLed orchestrator; payloads identical to the in-process run");
+    println!("recovered {n} whole steps from a {size}-byte .partial of a SIGKILLed orchestrator; payloads identical to the in-process run");
     // The same file again: the output exists, not overwritten.
     let o = output_within(run.tool(&["recover", partial(&out).to_str().unwrap(), "-o", fixed.to_str().unwrap()]), Duration::from_secs(60));
     assert_refused(&run, &o, "recover onto an existing file", &["exists; not overwritten"]);

@@ -88,7 +88,7 @@ const QUEUE: usize = 16;
 /// `Writer::finish` clones them, so the chunk size sets how the memory grows with the run's
 /// length (issue 20): 16 MiB chunks (≈ 4 000 locomotive steps of 4.1 kB of JSON, ≈ 3.4 MB on
 /// disk) hold a 600 s run at 0.1 ms (≈ 25 GB of JSON) in ≈ 1 500 indexes; 4 MiB chunks took
-/// ≈ 6 100, and with them the orchestrator's peak rose by 4.7 MB from 14 s to 600 s
+/// ≈ 6 100, and with them the orchestrator's peak rose by 4.9 MB from 14 s to 600 s
 /// (`docs/reliability.md`, "Per process, and what grows"); the 256 KiB chunks before, ≈ 95 000
 /// (≈ 40 MB). The writer streams a chunk's compressed bytes to
 /// the file (and seeks back to patch its header), so the chunk size costs memory only through

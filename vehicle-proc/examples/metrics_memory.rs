@@ -8,12 +8,15 @@
 //! the shipped default scenario (`scenarios/straight_low_conicity.toml`) skips 3.386 s, which
 //! makes its decimated record a prime number of samples at some durations (298 307 at 600 s),
 //! and the whole-record FFTs then take rustfft's Bluestein path (far more memory than the
-//! mixed-radix path of the 2 s default's lengths).
+//! mixed-radix path of the 2 s default's lengths). An optional third argument sets
+//! `sperling_window_s` (default 0, the `MetricsOptions` default: the whole record; the shipped
+//! scenarios set 14.4 s, whose memory is one window's at any duration).
 //!
 //! ```text
 //! cargo run --release -p vehicle-proc --example metrics_memory -- 600
 //! /usr/bin/time -f %M target/release/examples/metrics_memory 600
 //! /usr/bin/time -f %M target/release/examples/metrics_memory 600 3.386
+//! /usr/bin/time -f %M target/release/examples/metrics_memory 600 3.386 14.4
 //! ```
 
 use schemas::wire::DamperSignals;
@@ -34,7 +37,10 @@ fn main() {
     if let Some(skip) = std::env::args().nth(2).and_then(|a| a.parse().ok()) {
         opts.skip_initial_s = skip;
     }
-    let mut s = MetricsStream::with_length(&opts, dt, Some(n)).expect("default metrics options are valid");
+    if let Some(window) = std::env::args().nth(3).and_then(|a| a.parse().ok()) {
+        opts.sperling_window_s = window;
+    }
+    let mut s = MetricsStream::with_length(&opts, dt, Some(n)).expect("valid metrics options");
     let d = [DamperSignals::default(); 4];
     let mut v = VehicleSignals { speed_m_per_s: 55.6, wheel_vertical_force_n: [100e3; 8], ..VehicleSignals::default() };
     let mut lcg: u64 = 1;
@@ -51,6 +57,6 @@ fn main() {
     }
     let q = s.decimation();
     let m = s.finish().expect("the record is long enough for the metrics");
-    println!("duration {duration_s} s, {n} samples, skip {} s, decimation {q}: ride index {:.12}, frame max {:?}", opts.skip_initial_s, m.ride_index_lateral, m.frame_lateral_accel_max_mps2);
+    println!("duration {duration_s} s, {n} samples, skip {} s, window {} s, decimation {q}: ride index {:.12}, frame max {:?}", opts.skip_initial_s, opts.sperling_window_s, m.ride_index_lateral, m.frame_lateral_accel_max_mps2);
     println!("peak RSS (VmHWM) {} kB", vm_hwm_kb().map_or("unknown".to_string(), |k| k.to_string()));
 }

@@ -267,7 +267,13 @@ pub fn sperling(accel_m_per_s2: &[f64], dt_s: f64, window_s: f64, direction: Dir
     if nw < 2 {
         return Err(MetricsError::TooShort { what: "Sperling window", samples: accel_m_per_s2.len(), needed: 2 });
     }
-    Ok(accel_m_per_s2.chunks_exact(nw).map(|w| sperling_window(w, dt_s, direction)).fold(0.0, f64::max))
+    Ok(accel_m_per_s2.chunks_exact(nw).map(|w| sperling_window(w, dt_s, direction)).fold(0.0, max_or_nan))
+}
+
+/// The larger of two window values, NaN if either is (`f64::max` would drop a NaN window, so a
+/// non-finite record would give a finite index).
+pub(crate) fn max_or_nan(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() { f64::NAN } else { a.max(b) }
 }
 
 /// Welch PSD estimate: (frequencies in Hz, one-sided density in unit²/Hz). See the module docs.
@@ -345,7 +351,7 @@ pub fn band_pass_max(x: &[f64], dt_s: f64, low_hz: f64, high_hz: f64) -> f64 {
 /// shorter than one window, one window over the whole slice.
 pub fn band_pass_max_windowed(x: &[f64], dt_s: f64, window_s: f64, low_hz: f64, high_hz: f64) -> f64 {
     let nw = window_samples(window_s, dt_s, x.len()).max(1);
-    x.chunks(nw).map(|w| band_pass_max(w, dt_s, low_hz, high_hz)).fold(0.0, f64::max)
+    x.chunks(nw).map(|w| band_pass_max(w, dt_s, low_hz, high_hz)).fold(0.0, max_or_nan)
 }
 
 /// Largest over both wheels of wheelset `k` of Y/Q averaged over a sliding window of `window_m`

@@ -501,11 +501,11 @@ impl MetricsStream {
         self.record.finish_record();
         let [acc, frame1, frame2] = self.record.record();
         if sperling {
-            self.ride_max = self.ride_max.max(sperling_window(acc, dt * q as f64, Direction::Lateral));
+            self.ride_max = super::max_or_nan(self.ride_max, sperling_window(acc, dt * q as f64, Direction::Lateral));
         }
         let (lo, hi) = (self.opts.band_low_hz, self.opts.band_high_hz);
         for (best, x) in self.frame_max.iter_mut().zip([frame1, frame2]) {
-            *best = best.max(band_limited_max(x, dt * q as f64, q, n, lo, hi));
+            *best = super::max_or_nan(*best, band_limited_max(x, dt * q as f64, q, n, lo, hi));
         }
         if sperling && self.window == Some(n) {
             self.windows += 1;
@@ -843,6 +843,21 @@ mod tests {
         for j in 0..2 {
             assert_relative_eq!(batch.frame_lateral_accel_max_mps2[j], a, max_relative = 1e-9);
             assert_relative_eq!(m.frame_lateral_accel_max_mps2[j], a, max_relative = 1e-4);
+        }
+    }
+
+    /// A non-finite sample is not hidden by the maximum over windows: one NaN carbody sample in
+    /// the second of three 0.5 s windows gives a NaN ride index in the stream and in the batch
+    /// definition, as over the whole record (where the NaN reaches the Sperling sum directly).
+    #[test]
+    fn a_nan_window_gives_a_nan_ride_index() {
+        let dt = 1e-4;
+        let (mut sig, d) = broadband(dt, 15_000, 3);
+        sig[7_000].carbody_lateral_accel_m_per_s2[0] = f64::NAN;
+        for window_s in [0.5, 0.0] {
+            let opts = MetricsOptions { sperling_window_s: window_s, skip_initial_s: 0.0, welch_segment_s: 0.2, ..MetricsOptions::default() };
+            assert!(run_stream(&sig, &d, dt, &opts).ride_index_lateral.is_nan(), "stream, window {window_s} s");
+            assert!(compute_with_dampers(&sig, &d, dt, &opts).unwrap().ride_index_lateral.is_nan(), "batch, window {window_s} s");
         }
     }
 

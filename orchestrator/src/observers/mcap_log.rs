@@ -84,6 +84,14 @@ pub const BATCH: usize = 256;
 /// steps ≈ 4 MB of records ahead of the file, whatever the run's length).
 const QUEUE: usize = 16;
 
+/// Spare batches: as many as can be out at once besides the one being filled (the queue, the one
+/// the writer holds, one in hand), all allocated when the log is created and handed round, so a
+/// run never allocates a batch and never frees one. The logger's memory is then the same for every
+/// run longer than the pool's first round (≈ 4 600 steps) instead of depending on how far the
+/// writer fell behind once (issue 20: the orchestrator's peak spread by 2.8 MB between runs of one
+/// duration when batches were allocated on demand and dropped beyond 4 spares).
+const SPARES: usize = QUEUE + 2;
+
 /// Uncompressed size of an MCAP chunk, bytes. The `mcap` writer keeps one chunk index (≈ 0.3 kB,
 /// in a `Vec` grown by doubling) per chunk in memory until the summary is written, and
 /// `Writer::finish` clones them, so the chunk size sets how the memory grows with the run's
@@ -217,7 +225,11 @@ impl McapLogger {
         let io = |e| ReserveError::Io { path: reserved.partial.display().to_string(), source: e };
         let file = reserved.file().try_clone().map_err(io)?;
         let (tx, rx) = sync_channel::<Msg>(QUEUE);
-        let (spare_tx, spare) = sync_channel::<Vec<StepRecord>>(4);
+        let (spare_tx, spare) = sync_channel::<Vec<StepRecord>>(SPARES);
+        for _ in 0..SPARES {
+            // Never full: the channel holds exactly SPARES.
+            let _ = spare_tx.try_send(Vec::with_capacity(BATCH));
+        }
         let stop: Arc<Mutex<Option<Arc<AtomicBool>>>> = Default::default();
         let s = stop.clone();
         let handle = std::thread::Builder::new()
@@ -514,7 +526,7 @@ fn write_log(file: File, options: LogOptions, rx: Receiver<Msg>, spare: SyncSend
                     // (the writer on its own core) 4.87 s both (BENCHMARKS.md).
                     std::thread::yield_now();
                 }
-                // Back to the logger for reuse (dropped if it has enough spares).
+                // Back to the logger for reuse (the pool has room for every batch).
                 let _ = spare.try_send(batch);
             }
             Msg::Finish(o, m) => {

@@ -635,6 +635,16 @@ mod tests {
         s.finish().unwrap()
     }
 
+    /// The stream told the record's length ([`MetricsStream::with_length`]): its decimation
+    /// factor and its metrics.
+    fn run_stream_of_known_length(sig: &[VehicleSignals], d: &[[DamperSignals; 4]], dt: f64, opts: &MetricsOptions) -> (usize, Metrics) {
+        let mut s = MetricsStream::with_length(opts, dt, Some(sig.len())).unwrap();
+        for (v, x) in sig.iter().zip(d) {
+            s.push(v, x);
+        }
+        (s.decimation(), s.finish().unwrap())
+    }
+
     /// A broadband record like a locomotive run's: carbody acceleration with a 1.8 Hz hunting
     /// line, a 12 Hz and a 33 Hz line and white noise (all of 0–fs/2); frame accelerations with
     /// 4 Hz, 9 Hz and 60 Hz lines and noise; wheel forces, speed and damper outputs varying.
@@ -751,12 +761,8 @@ mod tests {
         for (len, q, frame_tol) in [(n, 40, 1e-4), (n + 25, 25, 1e-4), (n + 17, 40, 5e-3)] {
             let (sig, d) = broadband(dt, len, 11);
             let batch = compute_with_dampers(&sig, &d, dt, &opts).unwrap();
-            let mut s = MetricsStream::with_length(&opts, dt, Some(len)).unwrap();
-            assert_eq!(s.decimation(), q, "{len} samples: 50 000 per window, the factor dividing the window and (when one does) the tail");
-            for (v, x) in sig.iter().zip(&d) {
-                s.push(v, x);
-            }
-            let m = s.finish().unwrap();
+            let (decimation, m) = run_stream_of_known_length(&sig, &d, dt, &opts);
+            assert_eq!(decimation, q, "{len} samples: 50 000 per window, the factor dividing the window and (when one does) the tail");
             print_whole_record_differences(&format!("windowed, {len} samples: stream vs batch"), &m, &batch);
             assert_eq!(m.ride_index_window_s, 5.0);
             assert_eq!(batch.ride_index_window_s, 5.0);
@@ -796,12 +802,8 @@ mod tests {
         let opts = MetricsOptions { sperling_window_s: 2.0, skip_initial_s: 0.0, welch_segment_s: 1.0, ..MetricsOptions::default() };
         let w = 3.57 * 0.25f64.powf(0.1);
         let batch = compute_with_dampers(&sig, &d, dt, &opts).unwrap();
-        let mut s = MetricsStream::with_length(&opts, dt, Some(n)).unwrap();
-        assert_eq!(s.decimation(), 40);
-        for (v, x) in sig.iter().zip(&d) {
-            s.push(v, x);
-        }
-        let m = s.finish().unwrap();
+        let (decimation, m) = run_stream_of_known_length(&sig, &d, dt, &opts);
+        assert_eq!(decimation, 40);
         assert_relative_eq!(batch.ride_index_lateral, w, max_relative = 1e-9);
         assert_relative_eq!(m.ride_index_lateral, w, max_relative = 1e-4);
         for j in 0..2 {
@@ -833,11 +835,7 @@ mod tests {
         let opts = MetricsOptions { sperling_window_s: 2.0, skip_initial_s: 0.0, welch_segment_s: 1.0, ..MetricsOptions::default() };
         let w = 3.57 * ((0.3 * a).powi(3) * 0.8 * f).powf(0.1);
         let batch = compute_with_dampers(&sig, &d, dt, &opts).unwrap();
-        let mut s = MetricsStream::with_length(&opts, dt, Some(n)).unwrap();
-        for (v, x) in sig.iter().zip(&d) {
-            s.push(v, x);
-        }
-        let m = s.finish().unwrap();
+        let (_, m) = run_stream_of_known_length(&sig, &d, dt, &opts);
         assert_relative_eq!(batch.ride_index_lateral, w, max_relative = 1e-9);
         assert_relative_eq!(m.ride_index_lateral, w, max_relative = 1e-4);
         for j in 0..2 {
@@ -872,13 +870,7 @@ mod tests {
         let (sig, d) = broadband(dt, 164_000, 11);
         let whole = MetricsOptions::default();
         let long = MetricsOptions { sperling_window_s: 20.0, ..whole };
-        let stream = |o: &MetricsOptions| {
-            let mut s = MetricsStream::with_length(o, dt, Some(sig.len())).unwrap();
-            for (v, x) in sig.iter().zip(&d) {
-                s.push(v, x);
-            }
-            (s.decimation(), s.finish().unwrap())
-        };
+        let stream = |o: &MetricsOptions| run_stream_of_known_length(&sig, &d, dt, o);
         let (qa, a) = stream(&long);
         let (qb, b) = stream(&whole);
         assert_eq!(qa, qb);
@@ -1052,6 +1044,20 @@ mod tests {
     /// per `q` measured samples per signal (counted from the stream's own decimation factor) in
     /// exactly that capacity, reserved at the start from the known length. Fails if anything in
     /// the stream keeps a value per step, or if the record is grown by reallocation.
+    /// Feeds `n` samples `dt` apart of the memory tests' synthetic run: carbody 0.3 m/s² at
+    /// 1.8 Hz, frames 0.8 m/s² at 4 Hz and 0.6 m/s² at 7.3 Hz, wheel forces at 1.8 Hz, no dampers.
+    fn push_sines(s: &mut MetricsStream, n: usize, dt: f64) {
+        let d = [DamperSignals::default(); 4];
+        let mut v = VehicleSignals { speed_m_per_s: 55.6, wheel_vertical_force_n: [100e3; 8], ..VehicleSignals::default() };
+        for i in 0..n {
+            let t = i as f64 * dt;
+            v.carbody_lateral_accel_m_per_s2 = [0.3 * (2.0 * PI * 1.8 * t).sin(), 0.0];
+            v.frame_lateral_accel_m_per_s2 = [0.8 * (2.0 * PI * 4.0 * t).sin(), 0.6 * (2.0 * PI * 7.3 * t).sin()];
+            v.wheel_lateral_force_n = [20e3 * (2.0 * PI * 1.8 * t).sin(); 8];
+            s.push(&v, &d);
+        }
+    }
+
     #[test]
     fn only_the_decimated_record_grows_with_the_run() {
         let dt = 1e-4;
@@ -1061,15 +1067,7 @@ mod tests {
             let mut fixed_part = Vec::new();
             for n in [10_000usize, 40_000, 160_000] {
                 let mut s = MetricsStream::with_length(&opts, dt, Some(n)).unwrap();
-                let d = [DamperSignals::default(); 4];
-                let mut v = VehicleSignals { speed_m_per_s: 55.6, wheel_vertical_force_n: [100e3; 8], ..VehicleSignals::default() };
-                for i in 0..n {
-                    let t = i as f64 * dt;
-                    v.carbody_lateral_accel_m_per_s2 = [0.3 * (2.0 * PI * 1.8 * t).sin(), 0.0];
-                    v.frame_lateral_accel_m_per_s2 = [0.8 * (2.0 * PI * 4.0 * t).sin(), 0.6 * (2.0 * PI * 7.3 * t).sin()];
-                    v.wheel_lateral_force_n = [20e3 * (2.0 * PI * 1.8 * t).sin(); 8];
-                    s.push(&v, &d);
-                }
+                push_sines(&mut s, n, dt);
                 let q = s.decimation();
                 let measured = n - (opts.skip_initial_s / dt).round() as usize;
                 let expected = measured.div_ceil(q);
@@ -1107,15 +1105,7 @@ mod tests {
             let mut s = MetricsStream::with_length(&opts, dt, Some(n)).unwrap();
             let q = s.decimation();
             assert_eq!(nw % q, 0, "q = {q} divides the window's samples");
-            let d = [DamperSignals::default(); 4];
-            let mut v = VehicleSignals { speed_m_per_s: 55.6, wheel_vertical_force_n: [100e3; 8], ..VehicleSignals::default() };
-            for i in 0..n {
-                let t = i as f64 * dt;
-                v.carbody_lateral_accel_m_per_s2 = [0.3 * (2.0 * PI * 1.8 * t).sin(), 0.0];
-                v.frame_lateral_accel_m_per_s2 = [0.8 * (2.0 * PI * 4.0 * t).sin(), 0.6 * (2.0 * PI * 7.3 * t).sin()];
-                v.wheel_lateral_force_n = [20e3 * (2.0 * PI * 1.8 * t).sin(); 8];
-                s.push(&v, &d);
-            }
+            push_sines(&mut s, n, dt);
             assert_eq!(s.windows, windows);
             assert!(s.ride_max > 0.0 && s.frame_max.iter().all(|f| *f > 0.3), "windows evaluated: {} {:?}", s.ride_max, s.frame_max);
             for (k, r) in s.record.mid.iter().enumerate() {

@@ -472,6 +472,7 @@ pub struct Locomotive {
 }
 
 /// Index of the first DOF of body `i` and its DOF map onto (x, y, z, φ, θ, ψ).
+#[inline(always)]
 pub(crate) fn dof_map(i: usize) -> (usize, &'static [usize]) {
     match i {
         0 => (0, &[0, 1, 2, 3, 4, 5]),
@@ -749,6 +750,9 @@ impl Locomotive {
         self.q_init
     }
 
+    /// Body `i`'s (x, y, z, φ, θ, ψ) vector of the generalised coordinates `x` (0 where the body
+    /// has no such DOF). Always inlined: with a constant `i` the gather folds to constant moves.
+    #[inline(always)]
     fn body_vec(x: &[f64; NDOF], i: usize) -> [f64; 6] {
         let (start, map) = dof_map(i);
         let mut out = [0.0; 6];
@@ -756,6 +760,32 @@ impl Locomotive {
             out[m] = x[start + k];
         }
         out
+    }
+
+    /// Every body's [`Self::body_vec`], written out body by body so that each gather is a
+    /// constant copy. (Built with `array::from_fn`, whether the compiler unrolled the 15 gathers
+    /// depended on how it happened to split the crate into codegen units: one split cost `eval`
+    /// 8 % more instructions, BENCHMARKS.md.)
+    #[inline(always)]
+    fn body_vecs(x: &[f64; NDOF]) -> [[f64; 6]; NBODY] {
+        const _: () = assert!(NBODY == 15, "body_vecs lists the bodies one by one");
+        [
+            Self::body_vec(x, 0),
+            Self::body_vec(x, 1),
+            Self::body_vec(x, 2),
+            Self::body_vec(x, 3),
+            Self::body_vec(x, 4),
+            Self::body_vec(x, 5),
+            Self::body_vec(x, 6),
+            Self::body_vec(x, 7),
+            Self::body_vec(x, 8),
+            Self::body_vec(x, 9),
+            Self::body_vec(x, 10),
+            Self::body_vec(x, 11),
+            Self::body_vec(x, 12),
+            Self::body_vec(x, 13),
+            Self::body_vec(x, 14),
+        ]
     }
 
     /// Heading change and lateral offset of the design line at `s_b` seen from the track frame
@@ -776,8 +806,8 @@ impl Locomotive {
     /// The damper forces are `forces` at fraction `frac` of the coupling step, each evaluated at
     /// the damper's stroke and velocity in this state ([`ForceInput::applied`]).
     fn eval(&self, s: f64, q: &[f64; NDOF], v: &[f64; NDOF], forces: &ForceInput, frac: f64, out: &mut Eval) {
-        let bq: [[f64; 6]; NBODY] = std::array::from_fn(|i| Self::body_vec(q, i));
-        let bv: [[f64; 6]; NBODY] = std::array::from_fn(|i| Self::body_vec(v, i));
+        let bq = Self::body_vecs(q);
+        let bv = Self::body_vecs(v);
         let mut gf = [[0.0f64; 6]; NBODY];
         // Pair offsets of each body relative to its parent: carbody–frame j (1, 2),
         // frame–wheelset (3..6), frame–motor (7..10), motor–hollow shaft (11..14).

@@ -1,210 +1,14 @@
 //! `orchestrator recover BROKEN.mcap [-o FIXED.mcap]`: rebuilds a valid MCAP from the log of a
-//! killed run (issue 20 item 5).
-//!
-//! A killed orchestrator leaves `RUN.mcap.partial`: the header, then every chunk the writer
-//! finished (each with its CRC) and the metadata and attachment records, then whatever part of
-//! the chunk being written reached the disk (the `mcap` writer streams a chunk and patches its
-//! header when it closes it), and no summary, index or end magic. The file is read record by
-//! record with the `mcap` crate's sans-io linear reader (chunk CRCs checked before any record
-//! of the chunk is used) up to the first record that is incomplete or corrupt, and what was read
-//! is written anew with the `mcap` writer, which adds the summary (statistics, chunk and
-//! metadata indexes) and the footer.
-//!
-//! For a yawdamp run log, a step is kept only when all of its per-step messages (`/vehicle`,
-//! `/coupling`, `/damper/<position>`) were read, so every channel holds the same steps
-//! 0 … N−1, and — when the run's `/run/status` was never written — a status `failed` with
-//! `completed_steps` = N and the reason is added (with the `outcome` metadata), so that the
-//! recovered file passes `tools/mcap_check.py --expect-outcome failed`.
+//! killed run (issue 20 item 5). The recovery itself is
+//! [`orchestrator::observers::mcap_recover`]; here the arguments are checked, the output reserved
+//! (written under its `.partial` name, renamed when whole) and the result printed.
 
 use crate::cli::RecoverArgs;
 use crate::commands::bad_input;
-use orchestrator::observers::mcap_log::{COUPLING_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC};
+use orchestrator::observers::mcap_recover::recover_into;
 use orchestrator::outfile::{Reserved, same_file};
-use std::collections::{BTreeMap, HashMap, HashSet};
-use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-
-/// What was recovered.
-#[derive(Debug, Default, Clone, PartialEq)]
-pub(crate) struct Recovered {
-    /// Messages written, per topic.
-    pub messages: BTreeMap<String, usize>,
-    /// Messages read but left out because their step was incomplete, per topic.
-    pub dropped: BTreeMap<String, usize>,
-    /// Records read (every kind, chunk contents included).
-    pub records: usize,
-    /// Largest log time written, ns.
-    pub last_log_time_ns: u64,
-    /// The steps of a yawdamp run log kept whole (`None`: not a run log).
-    pub steps: Option<u64>,
-    /// A `/run/status` message was added (the run's own was never written).
-    pub status_added: bool,
-    /// Why reading stopped before the end of a finished file (`None`: the file was whole).
-    pub stopped: Option<String>,
-}
-
-fn is_step_topic(t: &str) -> bool {
-    t == VEHICLE_TOPIC || t == COUPLING_TOPIC || t.starts_with("/damper/")
-}
-
-fn mcap_text(x: mcap::McapError) -> String {
-    match x {
-        mcap::McapError::Io(io) => io.to_string(),
-        other => other.to_string(),
-    }
-}
-
-/// Reads `bytes` record by record (chunk contents flattened) and hands each record to `f`, up
-/// to the data section's end or the first record that cannot be read. A chunk's records are
-/// handed over only after the whole chunk was read and its CRC checked (`mcap`'s sans-io
-/// reader with `prevalidate_chunk_crcs`), so a chunk cut short by the kill, or damaged,
-/// contributes nothing. Returns why reading stopped (`None`: at the data section's end).
-fn scan(bytes: &[u8], mut f: impl FnMut(mcap::records::Record<'_>) -> Result<(), String>) -> Result<Option<String>, String> {
-    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
-    let mut r = LinearReader::new_with_options(LinearReaderOptions::default().with_skip_end_magic(true).with_prevalidate_chunk_crcs(true));
-    let mut pos = 0usize;
-    while let Some(ev) = r.next_event() {
-        match ev {
-            Ok(LinearReadEvent::ReadRequest(n)) => {
-                let k = n.min(bytes.len() - pos);
-                r.insert(k).copy_from_slice(&bytes[pos..pos + k]);
-                r.notify_read(k);
-                pos += k;
-            }
-            Ok(LinearReadEvent::Record { data, opcode }) => match mcap::parse_record(opcode, data) {
-                Ok(mcap::records::Record::DataEnd(_)) | Ok(mcap::records::Record::Footer(_)) => return Ok(None),
-                Ok(rec) => f(rec)?,
-                Err(x) => return Ok(Some(mcap_text(x))),
-            },
-            Err(x) => return Ok(Some(mcap_text(x))),
-        }
-    }
-    Ok(Some("the end of the file, which has no data-end record (the log was not finished)".into()))
-}
-
-/// Rebuilds `bytes` (a possibly truncated MCAP) into `out`; `source` names it in the added
-/// status. `Err` when not even the header is readable.
-pub(crate) fn recover<W: Write + Seek>(bytes: &[u8], source: &str, out: W) -> Result<(Recovered, W), String> {
-    let e = mcap_text;
-    // Pass 1: how far the file reads, and how many messages each channel has.
-    let mut rec = Recovered::default();
-    let mut topics: HashMap<u16, String> = HashMap::new();
-    let mut counts: HashMap<u16, u64> = HashMap::new();
-    let mut status_seen = false;
-    rec.stopped = scan(bytes, |r| {
-        rec.records += 1;
-        match r {
-            mcap::records::Record::Channel(c) => {
-                topics.insert(c.id, c.topic.clone());
-            }
-            mcap::records::Record::Message { header, .. } => {
-                *counts.entry(header.channel_id).or_default() += 1;
-                if topics.get(&header.channel_id).is_some_and(|t| t == STATUS_TOPIC) {
-                    status_seen = true;
-                }
-            }
-            _ => {}
-        }
-        Ok(())
-    })?;
-    if rec.records == 0 {
-        return Err(format!("no readable record ({})", rec.stopped.as_deref().unwrap_or("empty data section")));
-    }
-    let run_log = topics.values().any(|t| t == VEHICLE_TOPIC);
-    // Steps kept: the fewest messages of any per-step channel that has messages.
-    let steps = run_log.then(|| topics.iter().filter(|(_, t)| is_step_topic(t)).filter_map(|(id, _)| counts.get(id).copied()).min().unwrap_or(0));
-    rec.steps = steps;
-
-    // Pass 2: write what was read.
-    let opts = mcap::WriteOptions::new()
-        .library(format!("yawdamp-orchestrator {} (recover)", env!("CARGO_PKG_VERSION")))
-        .compression(Some(mcap::Compression::Zstd))
-        .chunk_size(Some(256 * 1024));
-    let mut w = opts.create(out).map_err(e)?;
-    let mut schemas_done: HashSet<u16> = HashSet::new();
-    let mut channels_done: HashSet<u16> = HashSet::new();
-    let mut written: HashMap<u16, u64> = HashMap::new();
-    let mut last_seq = 0u32;
-    let mut left = rec.records;
-    let mut msgs: BTreeMap<String, usize> = BTreeMap::new();
-    let mut dropped: BTreeMap<String, usize> = BTreeMap::new();
-    let mut last_t = 0u64;
-    scan(bytes, |r| {
-        if left == 0 {
-            return Ok(());
-        }
-        left -= 1;
-        match r {
-            // Chunks repeat the schemas and channels they use: each is written once.
-            mcap::records::Record::Schema { header, data } if schemas_done.insert(header.id) => {
-                w.add_schema_with_id(header.id, &header.name, &header.encoding, &data).map_err(e)?;
-            }
-            mcap::records::Record::Channel(c) if channels_done.insert(c.id) => {
-                w.add_channel_with_id(c.id, c.schema_id, &c.topic, &c.message_encoding, &c.metadata).map_err(e)?;
-            }
-            mcap::records::Record::Message { header, data } => {
-                let topic = topics.get(&header.channel_id).cloned().unwrap_or_default();
-                let n = written.entry(header.channel_id).or_default();
-                if let Some(s) = steps
-                    && is_step_topic(&topic)
-                    && *n >= s
-                {
-                    *dropped.entry(topic).or_default() += 1;
-                    return Ok(());
-                }
-                *n += 1;
-                w.write_to_known_channel(&header, &data).map_err(e)?;
-                last_t = last_t.max(header.log_time);
-                last_seq = last_seq.max(header.sequence);
-                *msgs.entry(topic).or_default() += 1;
-            }
-            mcap::records::Record::Metadata(m) => w.write_metadata(&m).map_err(e)?,
-            mcap::records::Record::Attachment { header, data, .. } => w
-                .attach(&mcap::Attachment { log_time: header.log_time, create_time: header.create_time, name: header.name, media_type: header.media_type, data })
-                .map_err(e)?,
-            _ => {}
-        }
-        Ok(())
-    })?;
-    rec.messages = msgs;
-    rec.dropped = dropped;
-    rec.last_log_time_ns = last_t;
-    if let Some(n) = steps
-        && !status_seen
-    {
-        let message = format!(
-            "recovered by `orchestrator recover` from {source}: the log was not finished (the orchestrator was killed?); {n} whole steps read{}",
-            rec.stopped.as_ref().map(|s| format!(", reading stopped at: {s}")).unwrap_or_default()
-        );
-        let status = StatusRecord { outcome: "failed".into(), completed_steps: n, message: message.clone() };
-        let cid = match topics.iter().find(|(_, t)| *t == STATUS_TOPIC) {
-            Some((id, _)) if channels_done.contains(id) => *id,
-            _ => {
-                let schema = serde_json::to_vec_pretty(&schemars::schema_for!(StatusRecord)).map_err(|x| x.to_string())?;
-                let sid = w.add_schema("yawdamp.StatusRecord", "jsonschema", &schema).map_err(e)?;
-                w.add_channel(sid, STATUS_TOPIC, "json", &BTreeMap::new()).map_err(e)?
-            }
-        };
-        let body = serde_json::to_vec(&status).map_err(|x| x.to_string())?;
-        let t = rec.last_log_time_ns;
-        w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: last_seq.wrapping_add(1), log_time: t, publish_time: t }, &body).map_err(e)?;
-        let mut m = BTreeMap::new();
-        m.insert("outcome".to_string(), "failed".to_string());
-        m.insert("completed_steps".to_string(), n.to_string());
-        m.insert("message".to_string(), message);
-        w.write_metadata(&mcap::records::Metadata { name: "outcome".into(), metadata: m }).map_err(e)?;
-        *rec.messages.entry(STATUS_TOPIC.to_string()).or_default() += 1;
-        rec.status_added = true;
-    }
-    let mut m = BTreeMap::new();
-    m.insert("source".to_string(), source.to_string());
-    m.insert("records_read".to_string(), rec.records.to_string());
-    m.insert("stopped_at".to_string(), rec.stopped.clone().unwrap_or_else(|| "the end of the data section".into()));
-    w.write_metadata(&mcap::records::Metadata { name: "recovered".into(), metadata: m }).map_err(e)?;
-    w.finish().map_err(e)?;
-    Ok((rec, w.into_inner()))
-}
 
 /// `RUN.mcap.partial` / `RUN.mcap` → `RUN.recovered.mcap`.
 fn default_out(p: &Path) -> PathBuf {
@@ -236,7 +40,7 @@ pub(crate) fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
     };
     let file = res.file().try_clone()?;
     let source = a.mcap.display().to_string();
-    let rebuilt = recover(&bytes, &source, BufWriter::new(file)).and_then(|(r, w)| w.into_inner().map_err(|x| x.error().to_string()).map(|_| r));
+    let rebuilt = recover_into(&bytes, &source, file);
     match rebuilt {
         Ok(r) if r.messages.values().sum::<usize>() > 0 => {
             res.commit()?;
@@ -262,58 +66,5 @@ pub(crate) fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
             eprintln!("error: {}: nothing is readable: {e}; nothing written", a.mcap.display());
             Ok(ExitCode::FAILURE)
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use std::io::Cursor;
-
-    /// A log of 1000 messages on two channels (`/vehicle` every step, `/damper/front_left`
-    /// every step) with chunks of ~4 kB, cut at 60 % of its length: the recovered file has a
-    /// summary, both channels the same number of whole steps (the fewer of the two), the added
-    /// status names that count, and the payloads are those of the original, in order.
-    /// Validated against the original messages (an independent count of what was written).
-    #[test]
-    fn a_truncated_log_is_rebuilt_with_whole_steps_and_a_status() {
-        let mut w = mcap::WriteOptions::new().chunk_size(Some(4096)).compression(None).create(Cursor::new(Vec::new())).unwrap();
-        let s = w.add_schema("s", "jsonschema", b"{}").unwrap();
-        let v = w.add_channel(s, VEHICLE_TOPIC, "json", &BTreeMap::new()).unwrap();
-        let d = w.add_channel(s, "/damper/front_left", "json", &BTreeMap::new()).unwrap();
-        let st = w.add_channel(s, STATUS_TOPIC, "json", &BTreeMap::new()).unwrap();
-        let _ = st;
-        for i in 0..1000u64 {
-            for c in [v, d] {
-                let body = format!("{{\"step\":{i},\"c\":{c}}}");
-                w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: c, sequence: i as u32, log_time: (i + 1) * 1000, publish_time: (i + 1) * 1000 }, body.as_bytes()).unwrap();
-            }
-        }
-        w.finish().unwrap();
-        let full = w.into_inner().into_inner();
-        let cut = &full[..full.len() * 6 / 10];
-        let (r, out) = recover(cut, "cut.mcap", Cursor::new(Vec::new())).unwrap();
-        let bytes = out.into_inner();
-        let n = r.steps.unwrap();
-        assert!(n > 100 && n < 1000, "{n} whole steps");
-        assert!(r.stopped.is_some());
-        assert!(r.status_added);
-        assert_eq!(r.messages[VEHICLE_TOPIC], n as usize);
-        assert_eq!(r.messages["/damper/front_left"], n as usize);
-        let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
-        assert_eq!(summary.stats.unwrap().message_count, 2 * n + 1);
-        let mut per: BTreeMap<String, Vec<String>> = BTreeMap::new();
-        for m in mcap::MessageStream::new(&bytes).unwrap() {
-            let m = m.unwrap();
-            per.entry(m.channel.topic.clone()).or_default().push(String::from_utf8(m.data.to_vec()).unwrap());
-        }
-        for (i, body) in per[VEHICLE_TOPIC].iter().enumerate() {
-            assert_eq!(body, &format!("{{\"step\":{i},\"c\":{v}}}"));
-        }
-        let status: serde_json::Value = serde_json::from_str(&per[STATUS_TOPIC][0]).unwrap();
-        assert_eq!(status["completed_steps"], n);
-        assert_eq!(status["outcome"], "failed");
-        // Nothing readable: not an MCAP at all.
-        assert!(recover(b"not an mcap file at all", "x", Cursor::new(Vec::new())).is_err());
     }
 }

@@ -7,6 +7,7 @@
 
 pub mod coupling;
 pub mod mcap_log;
+pub mod mcap_recover;
 pub mod metrics_obs;
 pub mod progress;
 

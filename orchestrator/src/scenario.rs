@@ -195,6 +195,69 @@ impl Scenario {
     }
 }
 
+/// The options of `orchestrator run` that override the scenario file: `--algorithm`, `--step`,
+/// `--duration` and each `--damper POSITION=MODEL` ([`Scenario::apply_overrides`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunOverrides {
+    /// `--algorithm`: replaces `run.algorithm`.
+    pub algorithm: Option<Algorithm>,
+    /// `--step`: replaces `run.step_s`, s.
+    pub step_s: Option<f64>,
+    /// `--duration`: replaces `run.duration_s`, s.
+    pub duration_s: Option<f64>,
+    /// `--damper POSITION=MODEL`, in the order given ([`Scenario::override_damper`]).
+    pub dampers: Vec<String>,
+}
+
+impl Scenario {
+    /// Applies `o`: the algorithm, step and duration, then each damper in order, then validates
+    /// the result. The error is the first one met (a `--damper` is checked against the scenario
+    /// with the new step and duration, as [`Scenario::override_damper`] validates the whole).
+    pub fn apply_overrides(&mut self, o: &RunOverrides) -> Result<(), ConfigError> {
+        if let Some(alg) = o.algorithm {
+            self.run.algorithm = alg;
+        }
+        if let Some(s) = o.step_s {
+            self.run.step_s = s;
+        }
+        if let Some(d) = o.duration_s {
+            self.run.duration_s = d;
+        }
+        for d in &o.dampers {
+            self.override_damper(d)?;
+        }
+        self.validate("").map(|_| ())
+    }
+
+    /// The start-up note on a synthesised track irregularity: its spectrum, scale, seed and
+    /// wavelength band and the rms of each of its four components, mm. `None` without a track, with
+    /// an irregularity read from a file, or when the synthesis fails (the vehicle reports that).
+    pub fn irregularity_note(&self) -> Option<String> {
+        let track = self.vehicle.track()?;
+        let Some(vehicle_proc::wheelrail::track::IrregularitySource::Synthesised(p)) = &track.irregularity else { return None };
+        let irr = vehicle_proc::wheelrail::irregularity::Irregularity::synthesize(p).ok()?;
+        let r = irr.scaled(p.scale).rms_m();
+        Some(format!(
+            "irregularity: {:?} x {} (seed {}, {}-{} m): rms alignment {:.3} mm, vertical {:.3} mm, cross level {:.3} mm, gauge {:.3} mm",
+            p.spectrum, p.scale, p.seed, p.min_wavelength_m, p.max_wavelength_m, r[0] * 1e3, r[1] * 1e3, r[2] * 1e3, r[3] * 1e3
+        ))
+    }
+
+    /// The warning (without its `warning: ` prefix) when the leading wheelset reaches the end of
+    /// the track before `run.duration_s` ends (more than 1 ns before); `None` otherwise or
+    /// without a track.
+    pub fn track_end_warning(&self) -> Option<String> {
+        let end_s = self.vehicle.track_end_time_s()?;
+        (self.run.duration_s > end_s + 1e-9).then(|| {
+            format!(
+                "the leading wheelset reaches the end of the track at t = {end_s:.3} s, before run.duration_s = {} s ends: the last {:.3} s run on the last track point's geometry (shorten the run or lengthen the track)",
+                self.run.duration_s,
+                self.run.duration_s - end_s
+            )
+        })
+    }
+}
+
 /// Largest coupling step a scenario accepts, s: two samples per period of 40 Hz, the highest
 /// frequency the ride metrics (Sperling band, SPEC §5) and the coupling monitor (above 20 Hz) use.
 pub const MAX_STEP_S: f64 = 0.0125;
@@ -279,6 +342,41 @@ mod tests {
         assert_eq!(s.damper(Position::RearRight).unwrap().model_name(), "c800");
         assert!(s.override_damper("middle=c200").is_err());
         assert!(s.override_damper("all=c900").unwrap_err().to_string().contains("c900"));
+    }
+
+    /// `RunOverrides` replaces the algorithm, step, duration and dampers; a bad `--step` is
+    /// refused with the field and value (the message a scenario file gets, without the file: see
+    /// the next test), an unknown `--damper` position names the option. Validated against the
+    /// values given and the scenario's own validation.
+    #[test]
+    fn run_overrides_replace_the_scenario_values_and_are_validated() {
+        let mut s = Scenario::parse(OK, "t.toml").unwrap();
+        let o = RunOverrides { algorithm: Some(Algorithm::Jacobi), step_s: Some(0.0005), duration_s: Some(0.5), dampers: vec!["rear-right=c200".into()] };
+        s.apply_overrides(&o).unwrap();
+        assert_eq!((s.run.algorithm, s.run.step_s, s.run.duration_s), (Algorithm::Jacobi, 0.0005, 0.5));
+        assert_eq!(s.damper(Position::RearRight).unwrap().model_name(), "c200");
+        assert_eq!(s.damper(Position::FrontLeft).unwrap().model_name(), "c800");
+        let mut s = Scenario::parse(OK, "t.toml").unwrap();
+        let e = s.apply_overrides(&RunOverrides { step_s: Some(0.0), ..RunOverrides::default() }).unwrap_err();
+        assert_eq!(e.to_string(), "run.step_s = 0: must lie in [0.000001, 1]");
+        let e = s.apply_overrides(&RunOverrides { dampers: vec!["middle=c200".into()], ..RunOverrides::default() }).unwrap_err();
+        assert!(e.to_string().starts_with("--damper = middle: no such position"), "{e}");
+    }
+
+    /// The track-end warning appears only for a run longer than the track: the embedded
+    /// default scenario's leading wheelset reaches the end of its track at the time
+    /// `VehicleConfig::track_end_time_s` gives (17.786 s for the 1000 m straight, checked end to
+    /// end in `tests/tests/cli_exit.rs`); the test bogie has no track and no warning.
+    #[test]
+    fn the_track_end_warning_names_the_time_and_only_for_longer_runs() {
+        let mut s = Scenario::default_scenario();
+        let end_s = s.vehicle.track_end_time_s().unwrap();
+        s.run.duration_s = end_s + 0.5;
+        let w = s.track_end_warning().unwrap();
+        assert!(w.contains(&format!("at t = {end_s:.3} s")) && w.contains("the last 0.500 s"), "{w}");
+        s.run.duration_s = end_s - 0.1;
+        assert!(s.track_end_warning().is_none());
+        assert!(Scenario::parse(OK, "t.toml").unwrap().track_end_warning().is_none());
     }
 
     #[test]

@@ -3,17 +3,15 @@
 use crate::cli::RunArgs;
 use crate::commands::{EXIT_INTERRUPTED, bad_input, preflight, stop_flag};
 use crate::output::clean;
-use orchestrator::outfile::{Reserved, partial_path};
-use std::io::Write;
 use orchestrator::RunError;
-use orchestrator::observers::coupling::{CouplingObserver, OnUnconverged};
-use orchestrator::observers::mcap_log::McapLogger;
 use orchestrator::observers::Observer;
-use orchestrator::observers::metrics_obs::{MetricsAndLog, MetricsFile, MetricsObserver};
+use orchestrator::observers::coupling::CouplingObserver;
+use orchestrator::observers::mcap_log::McapLogger;
+use orchestrator::observers::metrics_obs::{MetricsAndLog, MetricsObserver};
 use orchestrator::observers::progress::Progress;
+use orchestrator::outfile::{Reserved, partial_path};
 use orchestrator::participant::runner::{RunOptions, RunnerError, run_scenario};
-use orchestrator::scenario::Scenario;
-use schemas::validate::Validate;
+use orchestrator::scenario::{RunOverrides, Scenario};
 use std::process::ExitCode;
 
 pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
@@ -29,21 +27,8 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         },
         None => Scenario::default_scenario(),
     };
-    if let Some(alg) = a.algorithm {
-        sc.run.algorithm = alg.into();
-    }
-    if let Some(s) = a.step {
-        sc.run.step_s = s;
-    }
-    if let Some(d) = a.duration {
-        sc.run.duration_s = d;
-    }
-    for d in &a.dampers {
-        if let Err(e) = sc.override_damper(d) {
-            return Ok(bad_input(e));
-        }
-    }
-    if let Err(e) = sc.validate("") {
+    let overrides = RunOverrides { algorithm: a.algorithm.map(Into::into), step_s: a.step, duration_s: a.duration, dampers: a.dampers.clone() };
+    if let Err(e) = sc.apply_overrides(&overrides) {
         return Ok(bad_input(e));
     }
     if a.print_scenario {
@@ -125,24 +110,11 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         sc.run.algorithm.name(),
         a.out.display()
     );
-    if let Some(track) = sc.vehicle.track()
-        && let Some(vehicle_proc::wheelrail::track::IrregularitySource::Synthesised(p)) = &track.irregularity
-        && let Ok(irr) = vehicle_proc::wheelrail::irregularity::Irregularity::synthesize(p)
-    {
-        let r = irr.scaled(p.scale).rms_m();
-        eprintln!(
-            "irregularity: {:?} x {} (seed {}, {}-{} m): rms alignment {:.3} mm, vertical {:.3} mm, cross level {:.3} mm, gauge {:.3} mm",
-            p.spectrum, p.scale, p.seed, p.min_wavelength_m, p.max_wavelength_m, r[0] * 1e3, r[1] * 1e3, r[2] * 1e3, r[3] * 1e3
-        );
+    if let Some(note) = sc.irregularity_note() {
+        eprintln!("{note}");
     }
-    if let Some(end_s) = sc.vehicle.track_end_time_s()
-        && sc.run.duration_s > end_s + 1e-9
-    {
-        eprintln!(
-            "warning: the leading wheelset reaches the end of the track at t = {end_s:.3} s, before run.duration_s = {} s ends: the last {:.3} s run on the last track point's geometry (shorten the run or lengthen the track)",
-            sc.run.duration_s,
-            sc.run.duration_s - end_s
-        );
+    if let Some(w) = sc.track_end_warning() {
+        eprintln!("warning: {w}");
     }
     let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
@@ -172,37 +144,11 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     }
     // A requested metrics file that is not written fails the run (exit 1), with the reason.
     let mut metrics_failed = false;
-    if let (Some(m), Some(res)) = (&metrics, metrics_res) {
-        let path = res.path.clone();
-        match &m.result {
-            Some(Ok(mt)) => {
-                let json = serde_json::to_string_pretty(&MetricsFile { metrics: *mt, coupling: coupling.summary.clone() })? + "\n";
-                // Written and synced under the temporary name, then renamed (a full disk leaves
-                // no truncated metrics file).
-                let written = { res.file() }.write_all(json.as_bytes());
-                match written {
-                    Err(e) => {
-                        res.abandon();
-                        eprintln!("error: metrics: writing {} failed: {e}; {} not written", partial_path(&path).display(), path.display());
-                        metrics_failed = true;
-                    }
-                    Ok(()) => match res.commit() {
-                        Ok(()) => eprintln!("metrics: {}", path.display()),
-                        Err(e) => {
-                            eprintln!("error: metrics: writing {} failed: {e}; {} not written", partial_path(&path).display(), path.display());
-                            metrics_failed = true;
-                        }
-                    },
-                }
-            }
-            Some(Err(e)) => {
-                res.abandon();
-                eprintln!("error: metrics: {}; {} not written", clean(&e.to_string()), path.display());
-                metrics_failed = true;
-            }
-            None => {
-                res.abandon();
-                eprintln!("error: metrics: not computed (the run did not complete); {} not written", path.display());
+    if let (Some(m), Some(res)) = (metrics, metrics_res) {
+        match m.write_file(res, coupling.summary.clone()) {
+            Ok(path) => eprintln!("metrics: {}", path.display()),
+            Err(e) => {
+                eprintln!("error: metrics: {}", clean(&e.to_string()));
                 metrics_failed = true;
             }
         }
@@ -214,24 +160,12 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // "fail") exit 1 when not converged.
     let mut coupling_failed = false;
     if let (Ok(_), Some(c)) = (&result, &coupling.summary) {
-        let worst = c.interfaces.values().map(|i| i.energy_residual).fold(0.0, f64::max);
-        let worst_hf = c.interfaces.values().map(|i| i.hf_fraction).fold(0.0, f64::max);
-        eprintln!(
-            "coupling: {} (largest energy residual {worst:.2e}, limit {}; largest force variance above {} Hz {worst_hf:.3}, limit {})",
-            if c.converged { "converged" } else { "NOT converged" },
-            c.limits.max_energy_residual,
-            c.limits.hf_cutoff_hz,
-            c.limits.max_hf_fraction
-        );
-        if let Some(w) = c.warning() {
-            match sc.run.on_unconverged_coupling {
-                OnUnconverged::Warn => eprintln!("warning: {w}"),
-                OnUnconverged::Fail => {
-                    eprintln!("error: {w} (run.on_unconverged_coupling = \"fail\")");
-                    coupling_failed = true;
-                }
-            }
+        let v = c.verdict(sc.run.on_unconverged_coupling);
+        eprintln!("{}", v.summary);
+        if let Some(note) = &v.note {
+            eprintln!("{note}");
         }
+        coupling_failed = v.failed;
     }
     match result {
         Ok(summary) => {

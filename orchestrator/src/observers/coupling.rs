@@ -136,6 +136,40 @@ impl CouplingSummary {
     }
 }
 
+/// What `orchestrator run` says about a completed run's coupling ([`CouplingSummary::verdict`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CouplingVerdict {
+    /// `coupling: converged (…)` or `coupling: NOT converged (…)`: the largest energy residual
+    /// and high-frequency fraction over the positions, with their limits.
+    pub summary: String,
+    /// For an unconverged run, the [`CouplingSummary::warning`] as a `warning: …` line
+    /// ([`OnUnconverged::Warn`]) or an `error: …` line ([`OnUnconverged::Fail`]).
+    pub note: Option<String>,
+    /// The run fails for its coupling (not converged, and [`OnUnconverged::Fail`]).
+    pub failed: bool,
+}
+
+impl CouplingSummary {
+    /// The verdict lines of a completed run, and whether it fails under `on`.
+    pub fn verdict(&self, on: OnUnconverged) -> CouplingVerdict {
+        let worst = self.interfaces.values().map(|i| i.energy_residual).fold(0.0, f64::max);
+        let worst_hf = self.interfaces.values().map(|i| i.hf_fraction).fold(0.0, f64::max);
+        let summary = format!(
+            "coupling: {} (largest energy residual {worst:.2e}, limit {}; largest force variance above {} Hz {worst_hf:.3}, limit {})",
+            if self.converged { "converged" } else { "NOT converged" },
+            self.limits.max_energy_residual,
+            self.limits.hf_cutoff_hz,
+            self.limits.max_hf_fraction
+        );
+        let (note, failed) = match (self.warning(), on) {
+            (None, _) => (None, false),
+            (Some(w), OnUnconverged::Warn) => (Some(format!("warning: {w}")), false),
+            (Some(w), OnUnconverged::Fail) => (Some(format!("error: {w} (run.on_unconverged_coupling = \"fail\")")), true),
+        };
+        CouplingVerdict { summary, note, failed }
+    }
+}
+
 /// A biquad section (direct form II transposed).
 #[derive(Debug, Clone, Copy, Default)]
 struct Biquad {
@@ -353,5 +387,34 @@ mod tests {
             let hf = m.summary().hf_fraction["front-left"];
             assert_eq!(hf > CouplingLimits::default().max_hf_fraction, flagged, "{f_hz} Hz: fraction {hf}");
         }
+    }
+
+    /// The verdict of a summary with one position over the residual limit: `NOT converged` with
+    /// the largest figures over the positions (0.09, not the converged position's 0.01), the
+    /// warning as `warning:` under `warn` and as a failing `error:` under `fail`; a converged
+    /// summary has no note and does not fail. Validated against the hand-built figures and the
+    /// default limits.
+    #[test]
+    fn the_verdict_names_the_largest_figures_and_fails_only_under_fail() {
+        let i = |energy_residual, hf_fraction| InterfaceSummary { energy_residual, energy_residual_signed: 0.0, hf_fraction, dissipated_j: 1.0 };
+        let mut c = CouplingSummary {
+            converged: false,
+            algorithm: "jacobi".into(),
+            step_s: 0.001,
+            energy_residual: BTreeMap::new(),
+            hf_fraction: BTreeMap::new(),
+            interfaces: BTreeMap::from([("front-left".to_string(), i(0.01, 0.2)), ("rear-right".to_string(), i(0.09, 0.01))]),
+            limits: CouplingLimits::default(),
+        };
+        let w = c.verdict(OnUnconverged::Warn);
+        assert!(w.summary.starts_with("coupling: NOT converged (largest energy residual 9.00e-2, limit 0.03;"), "{}", w.summary);
+        assert!(w.summary.ends_with("Hz 0.200, limit 0.05)"), "{}", w.summary);
+        assert_eq!(w.note, c.warning().map(|t| format!("warning: {t}")));
+        assert!(!w.failed);
+        let f = c.verdict(OnUnconverged::Fail);
+        assert!(f.failed && f.note.as_deref().is_some_and(|n| n.starts_with("error: the coupling is not converged") && n.ends_with("(run.on_unconverged_coupling = \"fail\")")), "{f:?}");
+        c.converged = true;
+        let ok = c.verdict(OnUnconverged::Fail);
+        assert!(ok.summary.starts_with("coupling: converged (") && ok.note.is_none() && !ok.failed, "{ok:?}");
     }
 }

@@ -4,9 +4,13 @@
 //! run's MCAP, so the log alone reproduces them exactly. [`MetricsAndLog`] puts it in front of
 //! the MCAP logger, which records the metrics in `/metrics` when it closes.
 
+use crate::observers::coupling::CouplingSummary;
 use crate::observers::mcap_log::McapLogger;
 use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
+use crate::outfile::{Reserved, partial_path};
 use schemas::wire::DamperSignals;
+use std::io::Write;
+use std::path::PathBuf;
 use vehicle_proc::metrics::{Metrics, MetricsError, MetricsOptions, MetricsStream};
 
 /// Streams the series and gives the metrics at `finish` (completed runs only).
@@ -27,6 +31,59 @@ impl MetricsObserver {
     pub fn metrics(&self) -> Option<&Metrics> {
         self.result.as_ref().and_then(|r| r.as_ref().ok())
     }
+
+    /// Writes the [`MetricsFile`] (these metrics and the coupling verdict `coupling`) into the
+    /// reserved output `res` (`run --metrics`): written and synced under the temporary name, then
+    /// renamed ([`Reserved::commit`]), so a full disk leaves no truncated metrics file. Returns
+    /// the final path. Without metrics (the run did not complete, or they could not be computed)
+    /// nothing is written and the `.partial` is removed; so it is when the write fails.
+    pub fn write_file(self, res: Reserved, coupling: Option<CouplingSummary>) -> Result<PathBuf, MetricsFileError> {
+        let path = res.path.clone();
+        let shown = || path.display().to_string();
+        let mt = match self.result {
+            Some(Ok(mt)) => mt,
+            Some(Err(source)) => {
+                res.abandon();
+                return Err(MetricsFileError::Metrics { path: shown(), source });
+            }
+            None => {
+                res.abandon();
+                return Err(MetricsFileError::NotComputed { path: shown() });
+            }
+        };
+        let json = match serde_json::to_string_pretty(&MetricsFile { metrics: mt, coupling }) {
+            Ok(j) => j + "\n",
+            Err(e) => {
+                res.abandon();
+                return Err(MetricsFileError::Json { path: shown(), source: e });
+            }
+        };
+        let write_err = |source| MetricsFileError::Write { partial: partial_path(&path).display().to_string(), path: shown(), source };
+        if let Err(e) = { res.file() }.write_all(json.as_bytes()) {
+            res.abandon();
+            return Err(write_err(e));
+        }
+        res.commit().map_err(write_err)?;
+        Ok(path)
+    }
+}
+
+/// Why `run --metrics FILE` wrote no file ([`MetricsObserver::write_file`]); each names the file,
+/// and keeps its cause as `source()`. The run then fails (exit 1).
+#[derive(Debug, thiserror::Error)]
+pub enum MetricsFileError {
+    /// The metrics could not be computed from the run's series.
+    #[error("{source}; {path} not written")]
+    Metrics { path: String, source: MetricsError },
+    /// No metrics: the run did not complete.
+    #[error("not computed (the run did not complete); {path} not written")]
+    NotComputed { path: String },
+    /// The metrics did not serialise to JSON.
+    #[error("serialising {path} failed: {source}; {path} not written")]
+    Json { path: String, source: serde_json::Error },
+    /// Writing or renaming the temporary file failed (a full disk: the OS error).
+    #[error("writing {partial} failed: {source}; {path} not written")]
+    Write { partial: String, path: String, source: std::io::Error },
 }
 
 /// Damper outputs of a step record (all zero where no damper is).

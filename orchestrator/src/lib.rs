@@ -10,7 +10,8 @@
 //! * [`observers`]: the [`observers::Observer`] interface and its implementations;
 //! * [`studies`]: studies, run plans, the job pool, the bench, the reports and their files;
 //! * [`scenario`], [`input`], [`outfile`], [`fmu`]: scenario files, bounded input files, output
-//!   files written through a temporary name, FMU export.
+//!   files written through a temporary name, FMU export;
+//! * [`preflight`]: the checks made before a run starts anything (names, inputs, outputs).
 
 pub mod execution;
 pub mod fmu;
@@ -18,6 +19,7 @@ pub mod input;
 pub mod observers;
 pub mod outfile;
 pub mod participant;
+pub mod preflight;
 pub mod scenario;
 pub mod studies;
 

@@ -152,8 +152,10 @@ pub struct CouplingVerdict {
 impl CouplingSummary {
     /// The verdict lines of a completed run, and whether it fails under `on`.
     pub fn verdict(&self, on: OnUnconverged) -> CouplingVerdict {
-        let worst = self.interfaces.values().map(|i| i.energy_residual).fold(0.0, f64::max);
-        let worst_hf = self.interfaces.values().map(|i| i.hf_fraction).fold(0.0, f64::max);
+        // A NaN figure is the largest (`f64::max` would drop it and print a finite one).
+        let largest = |x: f64, y: f64| if x.is_nan() || y.is_nan() { f64::NAN } else { x.max(y) };
+        let worst = self.interfaces.values().map(|i| i.energy_residual).fold(0.0, largest);
+        let worst_hf = self.interfaces.values().map(|i| i.hf_fraction).fold(0.0, largest);
         let summary = format!(
             "coupling: {} (largest energy residual {worst:.2e}, limit {}; largest force variance above {} Hz {worst_hf:.3}, limit {})",
             if self.converged { "converged" } else { "NOT converged" },
@@ -416,5 +418,11 @@ mod tests {
         c.converged = true;
         let ok = c.verdict(OnUnconverged::Fail);
         assert!(ok.summary.starts_with("coupling: converged (") && ok.note.is_none() && !ok.failed, "{ok:?}");
+        // A NaN residual at one position is printed as the largest, not hidden by the others.
+        c.converged = false;
+        c.interfaces.insert("front-right".to_string(), i(f64::NAN, 0.1));
+        let nan = c.verdict(OnUnconverged::Warn);
+        assert!(nan.summary.contains("largest energy residual NaN,"), "{}", nan.summary);
+        assert!(nan.summary.ends_with("Hz 0.200, limit 0.05)"), "{}", nan.summary);
     }
 }

@@ -6,14 +6,14 @@
 
 use crate::outfile::{partial_path, write_atomic};
 use crate::studies::plan::{Plan, plan_in};
-use crate::studies::report::{RunLog, read_run, thin, up_to};
+use crate::studies::report::{Column, RunSeries, read_series, thin, up_to};
 use crate::scenario::Scenario;
 use crate::studies::study::{RunPaths, RunResult, StudyRun, Table, finished_run};
 use plot::{Figure, Series};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use vehicle_proc::metrics::Metrics;
+use vehicle_proc::metrics::{Metrics, yq_of};
 
 /// Why the tables, figures or report could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -214,9 +214,33 @@ struct Fig {
     caption: String,
 }
 
-fn load(done: &[(&Job, Metrics)], pick: impl Fn(&Job) -> bool) -> Result<Vec<(String, RunLog)>, String> {
-    done.iter().filter(|(j, _)| pick(j)).map(|(j, _)| read_run(&j.paths.mcap).map(|l| (j.damper(), l)).map_err(|e| e.to_string())).collect()
+/// Reads the asked columns of each run's log ([`read_series`]), the logs in parallel on up to
+/// [`READERS`] threads, one log at a time each; the results in the order asked.
+fn load_all(wants: &[(&Job, &[Column])]) -> Vec<Result<RunSeries, String>> {
+    let readers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(READERS).min(wants.len()).max(1);
+    // The largest logs first, so that no thread is left with a large one at the end.
+    let mut order: Vec<usize> = (0..wants.len()).collect();
+    let size = |i: usize| std::fs::metadata(&wants[i].0.paths.mcap).map_or(0, |m| m.len());
+    order.sort_by_key(|i| std::cmp::Reverse(size(*i)));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let results: std::sync::Mutex<Vec<Option<Result<RunSeries, String>>>> = std::sync::Mutex::new(wants.iter().map(|_| None).collect());
+    std::thread::scope(|s| {
+        for _ in 0..readers {
+            s.spawn(|| {
+                while let Some(&i) = order.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed)) {
+                    let (j, cols) = wants[i];
+                    let r = read_series(&j.paths.mcap, cols).map_err(|e| e.to_string());
+                    results.lock().unwrap_or_else(|p| p.into_inner())[i] = Some(r);
+                }
+            });
+        }
+    });
+    results.into_inner().unwrap_or_else(|p| p.into_inner()).into_iter().map(|r| r.unwrap_or_else(|| Err("not read".to_string()))).collect()
 }
+
+/// Threads reading the logs of the figures at once (each holds one decompressed chunk and the
+/// few series of its log).
+const READERS: usize = 2;
 
 fn grid(path: &Path, w: u32, h: u32, cols: usize, panels: &[(Figure, Vec<Series>)]) -> Result<(), String> {
     plot::draw_grid(path, w, h, cols, panels).map_err(|e| format!("{}: {e}", path.display()))
@@ -229,14 +253,45 @@ fn figures(out: &Path, done: &[(&Job, Metrics)], notes: &mut Vec<String>) -> Res
     let mut figs = Vec::new();
     let is_state = |j: &Job, c: f64| j.run.table == Table::Straight && j.conicity() == Some(c);
 
-    let low = load(done, |j| is_state(j, 0.04))?;
+    // The series the figures plot, of every log at once (read in parallel).
+    const CARBODY: &[&str] = &["carbody_lateral_accel_m_per_s2"];
+    const FRAME: &[&str] = &["frame_lateral_accel_m_per_s2"];
+    const WHEELSET: &[&str] = &["wheelset_lateral_force_n"];
+    const WHEEL: &[&str] = &["wheel_vertical_force_n", "wheel_lateral_force_n"];
+    let carbody: [Column; 2] = [Column { keys: CARBODY, f: &|s| s.carbody_lateral_accel_m_per_s2[0] }, Column { keys: CARBODY, f: &|s| s.carbody_lateral_accel_m_per_s2[1] }];
+    let frame: [Column; 1] = [Column { keys: FRAME, f: &|s| s.frame_lateral_accel_m_per_s2[0] }];
+    // Wheelset 1 and 3: lateral force (kN), then Y/Q.
+    let wheelsets: [Column; 4] = [
+        Column { keys: WHEELSET, f: &|s| s.wheelset_lateral_force_n[0] * 1e-3 },
+        Column { keys: WHEELSET, f: &|s| s.wheelset_lateral_force_n[2] * 1e-3 },
+        Column { keys: WHEEL, f: &|s| yq_of(s, 0) },
+        Column { keys: WHEEL, f: &|s| yq_of(s, 2) },
+    ];
+    let groups: [(Box<dyn Fn(&Job) -> bool>, &[Column]); 3] =
+        [(Box::new(|j| is_state(j, 0.04)), &carbody), (Box::new(|j| is_state(j, 0.70)), &frame), (Box::new(|j| j.run.table == Table::SCurve), &wheelsets)];
+    let mut wants: Vec<(&Job, &[Column])> = Vec::new();
+    let mut group_of = Vec::new();
+    for (g, (pick, cols)) in groups.iter().enumerate() {
+        for (j, _) in done.iter().filter(|(j, _)| pick(j)) {
+            wants.push((j, cols));
+            group_of.push(g);
+        }
+    }
+    let mut by_group: [Vec<Result<(String, RunSeries), String>>; 3] = Default::default();
+    for ((r, (j, _)), g) in load_all(&wants).into_iter().zip(&wants).zip(group_of) {
+        by_group[g].push(r.map(|l| (j.damper(), l)));
+    }
+    // A group's first failure fails the figures (those drawn before it are kept).
+    let mut load = |g: usize| std::mem::take(&mut by_group[g]).into_iter().collect::<Result<Vec<_>, String>>();
+
+    let low = load(0)?;
     if !low.is_empty() {
         let b = (low[0].1.scenario.metrics.carbody_point_bogie - 1) as usize;
         let mut time = Vec::new();
         let mut psd = Vec::new();
         for (i, (d, l)) in low.iter().enumerate() {
-            time.push(Series::line(d.clone(), thin(l.series(|s| s.carbody_lateral_accel_m_per_s2[b]), TIME_POINTS)).with_color(i));
-            psd.push(Series::line(d.clone(), up_to(l.psd(|s| s.carbody_lateral_accel_m_per_s2[b]).map_err(|e| e.to_string())?, PSD_MAX_HZ)).with_color(i));
+            time.push(Series::line(d.clone(), thin(l.series(b), TIME_POINTS)).with_color(i));
+            psd.push(Series::line(d.clone(), up_to(l.psd(b).map_err(|e| e.to_string())?, PSD_MAX_HZ)).with_color(i));
         }
         let f = "carbody_low_conicity.png";
         grid(
@@ -252,13 +307,13 @@ fn figures(out: &Path, done: &[(&Job, Metrics)], notes: &mut Vec<String>) -> Res
         figs.push(Fig { file: f.into(), caption: "Carbody lateral acceleration in time and its PSD per damper, low conicity (λe 0.04).".into() });
     }
 
-    let high = load(done, |j| is_state(j, 0.70))?;
+    let high = load(1)?;
     if !high.is_empty() {
         let mut time = Vec::new();
         let mut psd = Vec::new();
         for (i, (d, l)) in high.iter().enumerate() {
-            time.push(Series::line(d.clone(), thin(l.series(|s| s.frame_lateral_accel_m_per_s2[0]), TIME_POINTS)).with_color(i));
-            psd.push(Series::line(d.clone(), up_to(l.psd(|s| s.frame_lateral_accel_m_per_s2[0]).map_err(|e| e.to_string())?, PSD_MAX_HZ * 2.0)).with_color(i));
+            time.push(Series::line(d.clone(), thin(l.series(0), TIME_POINTS)).with_color(i));
+            psd.push(Series::line(d.clone(), up_to(l.psd(0).map_err(|e| e.to_string())?, PSD_MAX_HZ * 2.0)).with_color(i));
         }
         let f = "frame_high_conicity.png";
         grid(
@@ -274,17 +329,17 @@ fn figures(out: &Path, done: &[(&Job, Metrics)], notes: &mut Vec<String>) -> Res
         figs.push(Fig { file: f.into(), caption: "Frame 1 lateral acceleration in time and its PSD per damper, high conicity (λe 0.70).".into() });
     }
 
-    let sc = load(done, |j| j.run.table == Table::SCurve)?;
+    let sc = load(2)?;
     if !sc.is_empty() {
         let mut panels = Vec::new();
-        for k in [0usize, 2] {
+        for (c, k) in [0usize, 2].into_iter().enumerate() {
             panels.push((
                 Figure::new(format!("S-curve, 43 km/h: wheelset {} lateral (axle-box H) force", k + 1), "time (s)", "force (kN)"),
-                sc.iter().enumerate().map(|(i, (d, l))| Series::line(d.clone(), thin(l.series(|s| s.wheelset_lateral_force_n[k] * 1e-3), TIME_POINTS)).with_color(i)).collect(),
+                sc.iter().enumerate().map(|(i, (d, l))| Series::line(d.clone(), thin(l.series(c), TIME_POINTS)).with_color(i)).collect(),
             ));
         }
-        for k in [0usize, 2] {
-            let series: Vec<Series> = sc.iter().enumerate().map(|(i, (d, l))| Series::line(d.clone(), thin(l.yq_series(k), TIME_POINTS)).with_color(i)).collect();
+        for (c, k) in [0usize, 2].into_iter().enumerate() {
+            let series: Vec<Series> = sc.iter().enumerate().map(|(i, (d, l))| Series::line(d.clone(), thin(l.finite_series(2 + c), TIME_POINTS)).with_color(i)).collect();
             let mut fig = Figure::new(format!("S-curve, 43 km/h: wheelset {} derailment coefficient Y/Q (worse wheel)", k + 1), "time (s)", "Y/Q (-)");
             if let Some((lo, hi)) = crate::studies::report::y_extent(&series) {
                 fig = fig.y_range(lo, hi);

@@ -3,7 +3,9 @@
 //! `scenario.toml` (metrics options). The computation is the [`crate::observers::metrics_obs`] one on the
 //! same series, so a complete log reproduces the run's own metrics exactly.
 
-use crate::observers::mcap_log::{DamperRecord, METRICS_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC, VehicleRecord};
+use crate::observers::mcap_log::{DamperRecord, METRICS_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC};
+#[cfg(doc)]
+use crate::observers::mcap_log::VehicleRecord;
 use crate::scenario::Scenario;
 use plot::{Figure, Series};
 use schemas::Position;
@@ -59,16 +61,54 @@ pub struct RunLog {
     pub status: Option<StatusRecord>,
 }
 
-/// Reads a run's MCAP (every CRC checked by the `mcap` crate).
-pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
-    let bytes = std::fs::read(path).map_err(|e| log_err(path, format!("cannot read: {e}")))?;
-    let summary = mcap::Summary::read(&bytes)
-        .map_err(|e| log_err(path, format!("invalid MCAP summary: {e}")))?
-        .ok_or_else(|| log_err(path, "no summary section (the log was not finished)"))?;
+/// What a finished log holds besides its records: its summary, the `run` metadata's step and
+/// the attached scenario.
+struct LogHead {
+    summary: mcap::Summary,
+    scenario: Scenario,
+    step_ns: i64,
+}
+
+/// Reads `len` bytes at `offset` of `file`.
+fn read_at(file: &mut std::fs::File, offset: u64, len: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::{Read, Seek};
+    file.seek(std::io::SeekFrom::Start(offset))?;
+    let mut buf = vec![0u8; usize::try_from(len).map_err(|_| std::io::Error::other("record longer than memory"))?];
+    file.read_exact(&mut buf)?;
+    Ok(buf)
+}
+
+/// Reads the summary section of a log (from its footer, seeking), without reading its data.
+fn read_summary(file: &mut std::fs::File) -> mcap::McapResult<Option<mcap::Summary>> {
+    use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
+    use std::io::{Read, Seek};
+    let size = file.metadata()?.len();
+    let mut r = SummaryReader::new_with_options(SummaryReaderOptions::default().with_file_size(size));
+    while let Some(ev) = r.next_event() {
+        match ev? {
+            SummaryReadEvent::ReadRequest(n) => {
+                let k = file.read(r.insert(n))?;
+                r.notify_read(k);
+            }
+            SummaryReadEvent::SeekRequest(to) => {
+                let pos = file.seek(to)?;
+                r.notify_seeked(pos);
+            }
+        }
+    }
+    Ok(r.finish())
+}
+
+/// Opens a finished run log: its summary, the `run` metadata (step) and the attached
+/// `scenario.toml`, each read from where the summary's indexes point; checks it has a
+/// `/vehicle` channel.
+fn read_head(path: &Path, file: &mut std::fs::File) -> Result<LogHead, ReportError> {
+    let summary = read_summary(file).map_err(|e| log_err(path, format!("invalid MCAP summary: {e}")))?.ok_or_else(|| log_err(path, "no summary section (the log was not finished)"))?;
     let mut run_md: Option<BTreeMap<String, String>> = None;
     for idx in &summary.metadata_indexes {
         if idx.name == "run" {
-            let md = mcap::read::metadata(&bytes, idx).map_err(|e| log_err(path, format!("metadata `run`: {e}")))?;
+            let bytes = read_at(file, idx.offset, idx.length).map_err(|e| log_err(path, format!("metadata `run`: {e}")))?;
+            let md = mcap::read::metadata(&bytes, &mcap::records::MetadataIndex { offset: 0, ..idx.clone() }).map_err(|e| log_err(path, format!("metadata `run`: {e}")))?;
             run_md = Some(md.metadata);
         }
     }
@@ -83,61 +123,117 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
         .iter()
         .find(|a| a.name == "scenario.toml")
         .ok_or_else(|| log_err(path, "no `scenario.toml` attachment"))?;
-    let att = mcap::read::attachment(&bytes, idx).map_err(|e| log_err(path, format!("attachment scenario.toml: {e}")))?;
+    let bytes = read_at(file, idx.offset, idx.length).map_err(|e| log_err(path, format!("attachment scenario.toml: {e}")))?;
+    let att = mcap::read::attachment(&bytes, &mcap::records::AttachmentIndex { offset: 0, ..idx.clone() }).map_err(|e| log_err(path, format!("attachment scenario.toml: {e}")))?;
     let text = std::str::from_utf8(&att.data).map_err(|_| log_err(path, "attachment scenario.toml is not UTF-8"))?;
     let scenario = Scenario::parse_attached(text).map_err(|e| log_err(path, format!("attached scenario.toml: {e}")))?;
     if !summary.channels.values().any(|c| c.topic == VEHICLE_TOPIC) {
         return Err(log_err(path, format!("no {VEHICLE_TOPIC} channel: not the log of a coupled run")));
     }
+    Ok(LogHead { summary, scenario, step_ns })
+}
+
+/// Streams the messages of a log's data section from `file` (from its start), in file order,
+/// calling `on(topic, data)` for those on the channels whose topic `want` accepts; the others
+/// are skipped undecoded. Chunks are decompressed one at a time (the file is never held
+/// whole) and their CRCs checked.
+fn for_each_message(path: &Path, file: &mut std::fs::File, head: &LogHead, want: impl Fn(&str) -> bool, mut on: impl FnMut(&str, &[u8]) -> Result<(), ReportError>) -> Result<(), ReportError> {
+    use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    use std::io::{Read, Seek};
+    let topics: BTreeMap<u16, &str> = head.summary.channels.iter().filter(|(_, c)| want(&c.topic)).map(|(id, c)| (*id, c.topic.as_str())).collect();
+    let bad = |e: &dyn std::fmt::Display| log_err(path, format!("invalid MCAP: {e}"));
+    file.seek(std::io::SeekFrom::Start(0)).map_err(|e| bad(&e))?;
+    // The reader asks for a record's header, then its body: buffered, not a read each.
+    let mut file = std::io::BufReader::with_capacity(1 << 20, file);
+    let mut r = LinearReader::new_with_options(LinearReaderOptions::default().with_validate_chunk_crcs(true));
+    while let Some(ev) = r.next_event() {
+        match ev.map_err(|e| bad(&e))? {
+            LinearReadEvent::ReadRequest(n) => {
+                let k = file.read(r.insert(n)).map_err(|e| bad(&e))?;
+                r.notify_read(k);
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                if opcode != mcap::records::op::MESSAGE {
+                    continue;
+                }
+                // A message record starts with its channel id (u16, little-endian).
+                let Some(topic) = data.get(..2).and_then(|b| topics.get(&u16::from_le_bytes([b[0], b[1]]))) else { continue };
+                let mcap::records::Record::Message { data, .. } = mcap::parse_record(opcode, data).map_err(|e| bad(&e))? else { continue };
+                on(topic, &data)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Decodes one `/vehicle` record: its step, time and every signal (the values of a
+/// [`VehicleRecord`] of the same bytes, [`super::vehicle_decode`]).
+pub fn decode_vehicle(data: &[u8]) -> serde_json::Result<(u64, f64, VehicleSignals)> {
+    super::vehicle_decode::decode(data, None)
+}
+
+/// Checks that the steps (sorted) follow each other without a gap.
+fn check_steps(path: &Path, steps: impl Iterator<Item = u64>) -> Result<(), ReportError> {
+    let mut prev: Option<u64> = None;
+    for s in steps {
+        if let Some(p) = prev
+            && s != p + 1
+        {
+            return Err(log_err(path, format!("{VEHICLE_TOPIC}: step {s} follows step {p} (records missing)")));
+        }
+        prev = Some(s);
+    }
+    Ok(())
+}
+
+/// Reads a run's MCAP (every chunk CRC checked), chunk by chunk.
+pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
+    let mut file = std::fs::File::open(path).map_err(|e| log_err(path, format!("cannot read: {e}")))?;
+    let head = read_head(path, &mut file)?;
 
     let topic_pos: BTreeMap<String, Position> = Position::ALL.into_iter().map(|p| (crate::observers::mcap_log::damper_topic(p), p)).collect();
-    let mut vehicle: Vec<VehicleRecord> = Vec::new();
+    let mut vehicle: Vec<(u64, f64, VehicleSignals)> = Vec::new();
     let mut dampers: BTreeMap<u64, [DamperSignals; 4]> = BTreeMap::new();
     let mut strokes: BTreeMap<u64, [f64; 4]> = BTreeMap::new();
     let mut logged_metrics = None;
     let mut aux_travel_max_m = 0.0f64;
     let mut status = None;
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| log_err(path, format!("invalid MCAP: {e}")))?;
-    for m in stream {
-        let m = m.map_err(|e| log_err(path, format!("invalid MCAP: {e}")))?;
-        let topic = m.channel.topic.as_str();
+    for_each_message(path, &mut file, &head, |_| true, |topic, data| {
         let bad = |e: serde_json::Error| log_err(path, format!("topic {topic}: bad record: {e}"));
         if topic == VEHICLE_TOPIC {
-            vehicle.push(serde_json::from_slice(&m.data).map_err(bad)?);
+            vehicle.push(decode_vehicle(data).map_err(bad)?);
         } else if let Some(p) = topic_pos.get(topic) {
-            let d: DamperRecord = serde_json::from_slice(&m.data).map_err(bad)?;
+            let d: DamperRecord = serde_json::from_slice(data).map_err(bad)?;
             dampers.entry(d.step).or_insert([DamperSignals::default(); 4])[p.index()] = d.signals;
             strokes.entry(d.step).or_insert([0.0; 4])[p.index()] = d.stroke_m;
             aux_travel_max_m = aux_travel_max_m.max(d.signals.aux_travel_rebound_m.abs()).max(d.signals.aux_travel_compression_m.abs());
         } else if topic == METRICS_TOPIC {
-            logged_metrics = Some(serde_json::from_slice(&m.data).map_err(bad)?);
+            logged_metrics = Some(serde_json::from_slice(data).map_err(bad)?);
         } else if topic == STATUS_TOPIC {
-            status = Some(serde_json::from_slice(&m.data).map_err(bad)?);
+            status = Some(serde_json::from_slice(data).map_err(bad)?);
         }
-    }
-    vehicle.sort_by_key(|v| v.step);
-    for w in vehicle.windows(2) {
-        if w[1].step != w[0].step + 1 {
-            return Err(log_err(path, format!("/vehicle: step {} follows step {} (records missing)", w[1].step, w[0].step)));
-        }
-    }
+        Ok(())
+    })?;
+    let LogHead { scenario, step_ns, .. } = head;
+    vehicle.sort_by_key(|v| v.0);
+    check_steps(path, vehicle.iter().map(|v| v.0))?;
     let positions = scenario.positions();
     let mut damper_signals = Vec::with_capacity(vehicle.len());
     for v in &vehicle {
-        let f = dampers.get(&v.step).copied();
+        let f = dampers.get(&v.0).copied();
         if f.is_none() && !positions.is_empty() {
-            return Err(log_err(path, format!("no /damper/* record of step {}", v.step)));
+            return Err(log_err(path, format!("no /damper/* record of step {}", v.0)));
         }
         damper_signals.push(f.unwrap_or([DamperSignals::default(); 4]));
     }
     let damper_force_n = damper_signals.iter().map(|d| d.map(|s| s.force_n)).collect();
-    let damper_stroke_m = vehicle.iter().map(|v| strokes.get(&v.step).copied().unwrap_or([0.0; 4])).collect();
+    let damper_stroke_m = vehicle.iter().map(|v| strokes.get(&v.0).copied().unwrap_or([0.0; 4])).collect();
     Ok(RunLog {
         path: path.to_path_buf(),
         scenario,
         dt_s: schemas::time::SimDuration::from_ns(step_ns).as_secs_f64(),
-        t_s: vehicle.iter().map(|v| v.t_s).collect(),
-        signals: vehicle.iter().map(|v| v.signals).collect(),
+        t_s: vehicle.iter().map(|v| v.1).collect(),
+        signals: vehicle.iter().map(|v| v.2).collect(),
         damper_force_n,
         damper_signals,
         damper_stroke_m,
@@ -145,6 +241,85 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
         logged_metrics,
         status,
     })
+}
+
+/// A signal of every `/vehicle` record: a function of its signals and the JSON keys of the
+/// signal fields it reads (the only ones [`read_series`] decodes; any other field it read would
+/// be NaN).
+#[derive(Clone, Copy)]
+pub struct Column<'a> {
+    pub keys: &'a [&'a str],
+    pub f: &'a (dyn Fn(&VehicleSignals) -> f64 + Sync),
+}
+
+/// Some `/vehicle` series of one run, read by [`read_series`] without holding the log or its
+/// other signals in memory.
+#[derive(Debug, Clone)]
+pub struct RunSeries {
+    pub path: PathBuf,
+    pub scenario: Scenario,
+    /// Coupling step, s (from the `run` metadata `step_ns`).
+    pub dt_s: f64,
+    /// Simulation time at the end of every step, s.
+    pub t_s: Vec<f64>,
+    /// The value of each asked column at every step, in the order asked.
+    pub columns: Vec<Vec<f64>>,
+}
+
+/// Reads the given columns of a run's `/vehicle` records (the other topics skipped undecoded,
+/// of the records only the fields the columns read), in step order: the values [`read_run`]'s
+/// `signals` give, from the same per-record decode.
+pub fn read_series(path: &Path, columns: &[Column]) -> Result<RunSeries, ReportError> {
+    let mut file = std::fs::File::open(path).map_err(|e| log_err(path, format!("cannot read: {e}")))?;
+    let head = read_head(path, &mut file)?;
+    let mut keep: Vec<&str> = columns.iter().flat_map(|c| c.keys.iter().copied()).collect();
+    keep.sort_unstable();
+    keep.dedup();
+    let (mut steps, mut t_s, mut cols): (Vec<u64>, Vec<f64>, Vec<Vec<f64>>) = (Vec::new(), Vec::new(), vec![Vec::new(); columns.len()]);
+    for_each_message(path, &mut file, &head, |t| t == VEHICLE_TOPIC, |topic, data| {
+        let (step, t, s) = super::vehicle_decode::decode(data, Some(&keep)).map_err(|e| log_err(path, format!("topic {topic}: bad record: {e}")))?;
+        steps.push(step);
+        t_s.push(t);
+        for (col, c) in cols.iter_mut().zip(columns) {
+            col.push((c.f)(&s));
+        }
+        Ok(())
+    })?;
+    if !steps.is_sorted() {
+        // Into step order (the log writes them in order; a stable sort as `read_run`'s).
+        let mut order: Vec<usize> = (0..steps.len()).collect();
+        order.sort_by_key(|i| steps[*i]);
+        steps = order.iter().map(|i| steps[*i]).collect();
+        t_s = order.iter().map(|i| t_s[*i]).collect();
+        cols = cols.iter().map(|c| order.iter().map(|i| c[*i]).collect()).collect();
+    }
+    check_steps(path, steps.iter().copied())?;
+    Ok(RunSeries { path: path.to_path_buf(), dt_s: schemas::time::SimDuration::from_ns(head.step_ns).as_secs_f64(), scenario: head.scenario, t_s, columns: cols })
+}
+
+/// The Welch PSD (f > 0) of `x` (a whole record) after the metrics' initial skip, with the
+/// metrics' segment length: the spectrum the PSD peak of the metrics is taken from.
+fn psd_after_skip(path: &Path, scenario: &Scenario, dt_s: f64, x: &[f64]) -> Result<Vec<(f64, f64)>, SeriesError> {
+    let skip = skipped_samples(&scenario.metrics, dt_s, x.len());
+    let (fr, p) = welch_psd(&x[skip..], dt_s, scenario.metrics.welch_segment_s).map_err(|source| SeriesError::Psd { file: path.to_path_buf(), source })?;
+    Ok(fr.into_iter().zip(p).skip(1).collect())
+}
+
+impl RunSeries {
+    /// Column `c` against time.
+    pub fn series(&self, c: usize) -> Vec<(f64, f64)> {
+        self.t_s.iter().copied().zip(self.columns[c].iter().copied()).collect()
+    }
+
+    /// Column `c` against time, its non-finite samples left out (Y/Q with both wheels unloaded).
+    pub fn finite_series(&self, c: usize) -> Vec<(f64, f64)> {
+        self.series(c).into_iter().filter(|(_, v)| v.is_finite()).collect()
+    }
+
+    /// The Welch PSD of column `c`, as [`RunLog::psd`].
+    pub fn psd(&self, c: usize) -> Result<Vec<(f64, f64)>, SeriesError> {
+        psd_after_skip(&self.path, &self.scenario, self.dt_s, &self.columns[c])
+    }
 }
 
 impl RunLog {
@@ -172,10 +347,8 @@ impl RunLog {
     /// The Welch PSD (f > 0) of a signal after the metrics' initial skip, with the metrics'
     /// segment length: the spectrum the PSD peak of the metrics is taken from.
     pub fn psd(&self, f: impl Fn(&VehicleSignals) -> f64) -> Result<Vec<(f64, f64)>, SeriesError> {
-        let skip = skipped_samples(&self.scenario.metrics, self.dt_s, self.signals.len());
-        let x: Vec<f64> = self.signals[skip..].iter().map(f).collect();
-        let (fr, p) = welch_psd(&x, self.dt_s, self.scenario.metrics.welch_segment_s).map_err(|source| SeriesError::Psd { file: self.path.clone(), source })?;
-        Ok(fr.into_iter().zip(p).skip(1).collect())
+        let x: Vec<f64> = self.signals.iter().map(f).collect();
+        psd_after_skip(&self.path, &self.scenario, self.dt_s, &x)
     }
 }
 

@@ -2,7 +2,7 @@
 //! study` runs a small study in parallel, skips unchanged runs, redoes them with `--force`, and
 //! reports a failed run without stopping the others.
 
-use orchestrator::studies::report::read_run;
+use orchestrator::studies::report::{Column, read_run, read_series};
 use std::path::Path;
 use std::time::Duration;
 use tests::{TestRun, output_within, read_mcap};
@@ -80,6 +80,47 @@ fn report_reproduces_a_runs_metrics_exactly_from_its_mcap() {
     cut.damper_force_n.pop();
     cut.damper_signals.pop();
     assert_ne!(cut.metrics().unwrap(), written);
+    run.assert_clean();
+}
+
+/// The study figures' lean reader (`read_series`: only `/vehicle`, only the fields asked)
+/// against `read_run` (every record, every field) on a real 1.5 s run log: the same times, the
+/// same values bit for bit, the same PSD; a field read but not asked for is NaN; an unfinished
+/// log is refused by both.
+#[test]
+fn the_figures_lean_reader_gives_read_runs_series() {
+    let run = TestRun::new("lean");
+    let sc = run.scenario("short.toml", &short_scenario());
+    let out = run.path("run.mcap");
+    let o = output_within(run.orchestrator(&["run", sc.to_str().unwrap(), "--duration", "1.5", "--damper", "all=fsd", "--out", out.to_str().unwrap()]), Duration::from_secs(120));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = read_run(&out).unwrap();
+    assert_eq!(log.signals.len(), 1500);
+    let wheel: &[&str] = &["wheel_vertical_force_n", "wheel_lateral_force_n"];
+    let cols = [
+        Column { keys: &["carbody_lateral_accel_m_per_s2"], f: &|s| s.carbody_lateral_accel_m_per_s2[1] },
+        Column { keys: wheel, f: &|s| vehicle_proc::metrics::yq_of(s, 2) },
+        Column { keys: &["frame_lateral_accel_m_per_s2"], f: &|s| s.frame_lateral_accel_m_per_s2[0] },
+    ];
+    let lean = read_series(&out, &cols).unwrap();
+    assert_eq!((lean.dt_s, &lean.scenario.run.name), (log.dt_s, &log.scenario.run.name));
+    assert_eq!(lean.t_s, log.t_s);
+    let carbody = log.series(|s| s.carbody_lateral_accel_m_per_s2[1]);
+    assert!(carbody.iter().any(|p| p.1 != 0.0), "a carbody acceleration of zeros tests nothing");
+    assert_eq!(lean.series(0), carbody);
+    assert_eq!(lean.finite_series(1), log.yq_series(2));
+    assert_eq!(lean.series(2), log.series(|s| s.frame_lateral_accel_m_per_s2[0]));
+    assert_eq!(lean.psd(0).unwrap(), log.psd(|s| s.carbody_lateral_accel_m_per_s2[1]).unwrap());
+    // A column reading a field its keys do not name gets NaN, not a number.
+    let unasked = read_series(&out, &[Column { keys: &["frame_lateral_accel_m_per_s2"], f: &|s| s.carbody_lateral_accel_m_per_s2[0] }]).unwrap();
+    assert!(unasked.columns[0].len() == 1500 && unasked.columns[0].iter().all(|x| x.is_nan()));
+    // The first half of the log: no summary, refused by both readers.
+    let bytes = std::fs::read(&out).unwrap();
+    let cut = run.path("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    for e in [read_run(&cut).unwrap_err().to_string(), read_series(&cut, &cols).unwrap_err().to_string()] {
+        assert!(e.contains("cut.mcap") && e.contains("summary"), "{e}");
+    }
     run.assert_clean();
 }
 

@@ -267,8 +267,9 @@ fn figures(out: &Path, done: &[(&Job, Metrics)], notes: &mut Vec<String>) -> Res
         Column { keys: WHEEL, f: &|s| yq_of(s, 0) },
         Column { keys: WHEEL, f: &|s| yq_of(s, 2) },
     ];
-    let groups: [(Box<dyn Fn(&Job) -> bool>, &[Column]); 3] =
-        [(Box::new(|j| is_state(j, 0.04)), &carbody), (Box::new(|j| is_state(j, 0.70)), &frame), (Box::new(|j| j.run.table == Table::SCurve), &wheelsets)];
+    // The figures' groups of runs, in drawing order: picked by, columns read.
+    type Pick<'p> = &'p dyn Fn(&Job) -> bool;
+    let groups: [(Pick, &[Column]); 3] = [(&|j| is_state(j, 0.04), &carbody), (&|j| is_state(j, 0.70), &frame), (&|j| j.run.table == Table::SCurve, &wheelsets)];
     let mut wants: Vec<(&Job, &[Column])> = Vec::new();
     let mut group_of = Vec::new();
     for (g, (pick, cols)) in groups.iter().enumerate() {

@@ -66,7 +66,8 @@ pub(crate) struct ProcessArgs {
     /// CPU placement of a multi-process run: `auto` pins the vehicle alone on one CPU and the
     /// orchestrator and dampers on the other(s), each with the wait strategy of its CPU; `off`
     /// (default: measured faster on the 2-core machine, BENCHMARKS.md) leaves it to the
-    /// scheduler. A study with more than one job always runs unplaced.
+    /// scheduler. A study with more than one job runs its runs unplaced, each job's processes on
+    /// a CPU of its own when there are at least as many CPUs as jobs.
     #[arg(long, value_enum, default_value = "off")]
     pub placement: orchestrator::participant::placement::Placement,
     #[command(flatten)]

@@ -17,7 +17,9 @@
 //!   rest (spinning like the vehicle when each has a CPU of its own).
 //!
 //! [`Placement::Off`] leaves everything to the scheduler with the default wait strategy (used by
-//! studies running several runs at once, whose processes outnumber the cores anyway).
+//! studies running several runs at once, whose processes outnumber the cores anyway: there each
+//! job's worker thread is pinned to a CPU of its own when there are enough, so one run's
+//! processes share one CPU, `studies::jobs`).
 
 use nix::sched::{CpuSet, sched_getaffinity, sched_setaffinity};
 use nix::unistd::Pid;

@@ -63,7 +63,7 @@ pub fn run_parallel<T: Send, E: Send + std::fmt::Display>(
                         break;
                     }
                     running.fetch_add(1, Ordering::Relaxed);
-                    update(&bar);
+                    update(bar);
                     let tj = std::time::Instant::now();
                     let r = f(i);
                     running.fetch_sub(1, Ordering::Relaxed);
@@ -82,7 +82,7 @@ pub fn run_parallel<T: Send, E: Send + std::fmt::Display>(
                     if let Some(b) = &bar {
                         b.inc(1);
                     }
-                    update(&bar);
+                    update(bar);
                     results.lock().expect("results lock")[i] = Some(r);
                 }
             });

@@ -216,3 +216,44 @@ fn a_small_study_runs_skips_unchanged_runs_and_reports_a_failed_one() {
     assert_eq!(std::fs::read_to_string(out.join("straight.csv")).unwrap(), straight, "a redone run gives the same table");
     run.assert_clean();
 }
+
+/// A run whose resolved scenario is an earlier run's in all but its name runs once: the second
+/// gets the first's log (the same file) and metrics, and its own key and table row; a run's own
+/// `step_s` reaches its scenario (and makes it another scenario).
+#[test]
+fn a_study_runs_a_repeated_scenario_once_and_a_run_may_set_its_step() {
+    let run = TestRun::new("study-same");
+    run.scenario("short.toml", &short_scenario());
+    let study = run.scenario(
+        "study.toml",
+        "[study]\nbench = false\n\n\
+         [[runs]]\nname = \"first\"\ntable = \"straight\"\nscenario = \"short.toml\"\ndamper = \"c200\"\nduration_s = 1.5\n\n\
+         [[runs]]\nname = \"coarse\"\ntable = \"straight\"\nscenario = \"short.toml\"\ndamper = \"c200\"\nduration_s = 1.5\nstep_s = 0.002\n\n\
+         [[runs]]\nname = \"again\"\ntable = \"straight\"\nscenario = \"short.toml\"\ndamper = \"c200\"\nduration_s = 1.5\n",
+    );
+    let out = run.path("out");
+    let args = ["study", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "2"];
+    let o = output_within(run.orchestrator(&args), Duration::from_secs(120));
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("run again: the same scenario as run first: not run again"), "{err}");
+    assert!(err.contains("3 done (0 skipped, unchanged), 0 failed"), "{err}");
+    use std::os::unix::fs::MetadataExt;
+    let ino = |n: &str| std::fs::metadata(out.join(format!("runs/{n}.mcap"))).unwrap().ino();
+    assert_eq!(ino("again"), ino("first"));
+    assert_ne!(ino("coarse"), ino("first"));
+    let bytes = |n: &str| std::fs::read(out.join(format!("runs/{n}"))).unwrap();
+    assert_eq!(bytes("again.metrics.json"), bytes("first.metrics.json"));
+    assert_ne!(bytes("again.key"), bytes("first.key"));
+    assert_eq!(read_mcap(&out.join("runs/first.mcap")).count("/vehicle"), 1500);
+    assert_eq!(read_mcap(&out.join("runs/coarse.mcap")).count("/vehicle"), 750);
+    let straight = std::fs::read_to_string(out.join("straight.csv")).unwrap();
+    let rows: Vec<&str> = straight.lines().skip(1).collect();
+    assert_eq!(rows.len(), 3, "{straight}");
+    assert_eq!(rows[0], rows[2], "{straight}");
+    // Unchanged: all three skipped, the linked one too.
+    let o = output_within(run.orchestrator(&args), Duration::from_secs(120));
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(err.contains("3 done (3 skipped, unchanged), 0 failed"), "{err}");
+    run.assert_clean();
+}

@@ -1,5 +1,7 @@
 //! `orchestrator study [STUDY.toml]`: plan (every run resolved; `--plan FILE` writes it and
-//! stops), run (every entry in parallel, as `run-plan` runs it), the bench, and collect (the tables
+//! stops), run (every entry in parallel, as `run-plan` runs it, the longest first; an entry whose
+//! scenario is an earlier one's in all but its name gets that run's outputs instead of running
+//! again), the bench, and collect (the tables
 //! `straight.csv`, `boss_height.csv`, `s_curve.csv`, the plots and `report.md`, written by
 //! `orchestrator::studies::collect`; `--collect DIR` alone does this from the finished runs of
 //! `DIR/plan.json`).
@@ -9,7 +11,7 @@ use crate::commands::{bad_input, preflight, stop_flag};
 use orchestrator::outfile::{lock_dir, partial_path, write_atomic};
 use orchestrator::participant::runner::RunOptions;
 use orchestrator::studies::collect::{How, read_finished, study_outputs, write_outputs};
-use orchestrator::studies::plan::{Mode, Plan, binaries_for, plan_in, run_entry};
+use orchestrator::studies::plan::{Mode, Plan, binaries_for, link_entry, plan_in, run_entry};
 use orchestrator::studies::study::{EMBEDDED_SCENARIOS, RunFailure, RunResult, StudyFile};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -89,8 +91,30 @@ pub(crate) fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
     // would put every run's vehicle on the same one.
     let opts = RunOptions { placement: if jobs == 1 { a.process.placement } else { orchestrator::participant::placement::Placement::Off }, ..opts };
     eprintln!("study: {} runs{}, {jobs} parallel job(s), {} -> {}", plan.entries.len(), if plan.bench { " + bench" } else { "" }, mode.name(), out.display());
-    // Run: each entry as `run-plan` runs it.
-    let results: Vec<Result<RunResult, RunFailure>> = orchestrator::studies::jobs::run_parallel(plan.entries.len(), jobs, "run", |i| plan.entries[i].name.clone(), |i| run_entry(&plan, i, &out, &opts, a.force));
+    // Run: each entry as `run-plan` runs it, the longest first; an entry whose scenario is an
+    // earlier one's (all but the name) is not run again but gets that run's outputs.
+    let same = plan.same_as();
+    for (i, j) in same.iter().enumerate() {
+        if let Some(j) = j {
+            eprintln!("run {}: the same scenario as run {}: not run again, its outputs are that run's", plan.entries[i].name, plan.entries[*j].name);
+        }
+    }
+    let order = plan.run_order();
+    let ran = orchestrator::studies::jobs::run_parallel(order.len(), jobs, "run", |k| plan.entries[order[k]].name.clone(), |k| run_entry(&plan, order[k], &out, &opts, a.force));
+    let mut slots: Vec<Option<Result<RunResult, RunFailure>>> = (0..plan.entries.len()).map(|_| None).collect();
+    for (&i, r) in order.iter().zip(ran) {
+        slots[i] = Some(r);
+    }
+    for (i, j) in same.iter().enumerate() {
+        if let Some(j) = *j {
+            let r = match &slots[j] {
+                Some(Ok(first)) => link_entry(&plan, j, i, &out, first, a.force),
+                _ => Err(RunFailure::SameAsFailed { original: plan.entries[j].name.clone() }),
+            };
+            slots[i] = Some(r);
+        }
+    }
+    let results: Vec<Result<RunResult, RunFailure>> = slots.into_iter().map(|r| r.expect("every entry ran or was linked")).collect();
     let runs_wall = t0.elapsed().as_secs_f64();
     let mut run_errors = BTreeMap::new();
     let mut write_failure: Option<String> = None;

@@ -481,9 +481,14 @@ pub fn study_outputs(out: &Path, plan: &Plan) -> Vec<(String, PathBuf)> {
         v.push((format!("the study's {f}"), out.join(f)));
     }
     v.push(("the study's lock".into(), out.join(crate::outfile::DIR_LOCK)));
-    for e in &plan.entries {
+    let same = plan.same_as();
+    for (e, same) in plan.entries.iter().zip(same) {
         let p = e.paths(out);
-        add(&mut v, format!("the log of run `{}`", e.name), p.mcap);
+        // The log of a run of an earlier run's scenario is that run's file (a hard link,
+        // `studies::study::link_run`): it is checked as the earlier run's.
+        if same.is_none() {
+            add(&mut v, format!("the log of run `{}`", e.name), p.mcap);
+        }
         add(&mut v, format!("the metrics of run `{}`", e.name), p.metrics);
         add(&mut v, format!("the key of run `{}`", e.name), p.key);
     }

@@ -11,7 +11,7 @@
 use crate::participant::runner::RunOptions;
 use crate::scenario::Scenario;
 use crate::studies::study::{BinariesError, RunFailure};
-use crate::studies::study::{RunPaths, RunResult, StudyFile, StudyRun, binaries_signature, run_key, run_one};
+use crate::studies::study::{RunPaths, RunResult, StudyFile, StudyRun, binaries_signature, link_run, run_key, run_one};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -187,6 +187,36 @@ impl Plan {
     }
 }
 
+impl Plan {
+    /// For each entry, the first earlier entry whose resolved scenario is the same in all but the
+    /// run's name (the default study's `boss_low_1.4mm` is `straight_low_fsd`: the FSD's own boss
+    /// height), whose results are then this entry's bit for bit; `None` for the others and for
+    /// unresolved entries.
+    pub fn same_as(&self) -> Vec<Option<usize>> {
+        let anonymous: Vec<Option<String>> = self
+            .entries
+            .iter()
+            .map(|e| {
+                let mut sc = e.scenario().ok()?;
+                sc.run.name.clear();
+                Some(sc.to_toml())
+            })
+            .collect();
+        (0..self.entries.len()).map(|i| anonymous[i].as_ref().and_then(|a| (0..i).find(|&j| anonymous[j].as_ref() == Some(a)))).collect()
+    }
+
+    /// The entries that run (those not [`Self::same_as`] another), longest first by their number
+    /// of coupling steps (a run's cost is nearly proportional to it), in plan order among equals:
+    /// with a few parallel jobs a long run started last would leave the other jobs idle at the end.
+    pub fn run_order(&self) -> Vec<usize> {
+        let same = self.same_as();
+        let steps = |e: &PlanEntry| e.scenario().map_or(0, |sc| sc.clock().steps);
+        let mut order: Vec<(u64, usize)> = self.entries.iter().enumerate().filter(|(i, _)| same[*i].is_none()).map(|(i, e)| (steps(e), i)).collect();
+        order.sort_by_key(|&(n, i)| (std::cmp::Reverse(n), i));
+        order.into_iter().map(|(_, i)| i).collect()
+    }
+}
+
 impl PlanEntry {
     /// The entry's resolved scenario, parsed back from the plan.
     pub fn scenario(&self) -> Result<Scenario, EntryError> {
@@ -221,6 +251,15 @@ pub fn run_entry(plan: &Plan, index: usize, out: &Path, opts: &RunOptions, force
     let mut opts = opts.clone();
     opts.in_process = e.mode.in_process();
     run_one(&sc, key, &paths, &opts, force)
+}
+
+/// Gives entry `to` the outputs of the finished entry `from` (its [`Plan::same_as`]), whose
+/// result is `result` ([`link_run`]); skipped when its key and outputs are there (unless `force`).
+pub fn link_entry(plan: &Plan, from: usize, to: usize, out: &Path, result: &RunResult, force: bool) -> Result<RunResult, RunFailure> {
+    let (f, t) = (&plan.entries[from], &plan.entries[to]);
+    let sc = t.scenario()?;
+    let key = t.key.as_deref().ok_or_else(|| RunFailure::NoKey { index: to, name: t.name.clone() })?;
+    link_run(&sc, key, &f.paths(out), &t.paths(out), result, force)
 }
 
 /// The plan's path inside a study directory.
@@ -267,5 +306,34 @@ mod tests {
         let mut bad = plan;
         bad.entries[0].index = 3;
         assert!(Plan::parse(&bad.to_json(), "p.json").unwrap_err().to_string().contains("entries[0].index = 3"));
+    }
+
+    /// Validated against the default study's own definitions: the FSD's boss height is 1.4 mm
+    /// (SPEC), so `boss_low_1.4mm` and `boss_high_1.4mm` are `straight_low_fsd` and
+    /// `straight_high_fsd` in all but their names, and nothing else is a duplicate; the order runs
+    /// every other entry once, by non-increasing step count.
+    #[test]
+    fn duplicate_runs_are_found_and_the_longest_run_first() {
+        let f = StudyFile::default_study();
+        let plan = Plan::build(&f, Path::new("."), "<embedded default study>", Mode::InProcess, "");
+        let idx = |n: &str| plan.entries.iter().position(|e| e.name == n).unwrap();
+        let same = plan.same_as();
+        let dups: Vec<(usize, usize)> = same.iter().enumerate().filter_map(|(i, j)| j.map(|j| (i, j))).collect();
+        assert_eq!(dups, vec![(idx("boss_low_1.4mm"), idx("straight_low_fsd")), (idx("boss_high_1.4mm"), idx("straight_high_fsd"))]);
+        let order = plan.run_order();
+        assert_eq!(order.len(), plan.entries.len() - 2);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen.len(), order.len());
+        assert!(order.iter().all(|&i| same[i].is_none()));
+        let steps: Vec<u64> = order.iter().map(|&i| plan.entries[i].scenario().unwrap().clock().steps).collect();
+        assert!(steps.windows(2).all(|w| w[0] >= w[1]), "{steps:?}");
+        assert!(steps[0] > *steps.last().unwrap());
+        // A run with another step is another scenario.
+        let mut g = f.clone();
+        g.runs[idx("boss_low_1.4mm")].step_s = Some(0.00005);
+        let plan = Plan::build(&g, Path::new("."), "x", Mode::InProcess, "");
+        assert_eq!(plan.same_as().iter().flatten().count(), 1);
     }
 }

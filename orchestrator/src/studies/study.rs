@@ -15,6 +15,7 @@
 //! wheel_rail = "low"                  # optional
 //! boss_height_mm = 1.4                # optional, FSD dampers only
 //! duration_s = 2.0                    # optional
+//! step_s = 0.001                      # optional: coupling step, s (the scenario's otherwise)
 //! # optional: any numeric damper parameter, by its path in the damper's table (as
 //! # `run --print-scenario` writes it), set at every position (design sweeps)
 //! damper_params = { "fsd_rebound.spring_preload_n" = 80.0 }
@@ -93,6 +94,11 @@ pub struct StudyRun {
     /// Simulated duration, s.
     #[serde(default)]
     pub duration_s: Option<f64>,
+    /// Coupling step, s, in place of the scenario's `run.step_s`: the step this run's damper
+    /// needs by the step-halving rule, where it is coarser than the scenario's (which is the step
+    /// the worst of its dampers needs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_s: Option<f64>,
     /// Numeric damper parameters by their dotted path in the damper's TOML table (e.g.
     /// `fsd_rebound.boss_height_m`, in the parameter's own unit), set at every position after
     /// `damper` and `boss_height_mm`; a path the damper does not have is refused.
@@ -248,6 +254,9 @@ impl StudyRun {
         if let Some(d) = self.duration_s {
             sc.run.duration_s = d;
         }
+        if let Some(h) = self.step_s {
+            sc.run.step_s = h;
+        }
         sc.validate("").map_err(|source| ResolveError::Invalid { run: run(), source: Box::new(source) })?;
         Ok(sc)
     }
@@ -384,12 +393,18 @@ pub enum RunFailure {
     /// The run's output directory cannot be created.
     #[error("{}: {source}", dir.display())]
     CreateDir { dir: PathBuf, source: std::io::Error },
+    /// The outputs of a run of the same scenario could not be linked or copied to this run's.
+    #[error("write error: {} -> {}: {source}", from.display(), to.display())]
+    Link { from: PathBuf, to: PathBuf, source: std::io::Error },
+    /// Not run: its scenario is that of another run of the study, which failed.
+    #[error("not run: the same scenario as run `{original}`, which failed")]
+    SameAsFailed { original: String },
 }
 
 impl RunFailure {
     /// An output could not be written (full disk, …): the study or bench stops at once.
     pub fn is_write(&self) -> bool {
-        matches!(self, RunFailure::LogWrite { .. } | RunFailure::PointLogWrite { .. } | RunFailure::LogFinish(_) | RunFailure::Output(_))
+        matches!(self, RunFailure::LogWrite { .. } | RunFailure::PointLogWrite { .. } | RunFailure::LogFinish(_) | RunFailure::Output(_) | RunFailure::Link { .. })
     }
 }
 
@@ -454,6 +469,38 @@ pub fn run_one(sc: &Scenario, key: &str, paths: &RunPaths, opts: &RunOptions, fo
     Ok(RunResult { metrics: Some(m), coupling: file.coupling, skipped: false })
 }
 
+/// The outputs of a run whose resolved scenario is that of the finished run `from` in all but
+/// the run's name (so the same results, bit for bit): its log is the same file as `from`'s (a
+/// hard link, or a copy where the file system has none; the log's metadata names `from`'s run),
+/// its metrics JSON a copy, its key its own. Skipped, like [`run_one`], when its key and outputs
+/// are there already (unless `force`).
+pub fn link_run(sc: &Scenario, key: &str, from: &RunPaths, to: &RunPaths, result: &RunResult, force: bool) -> Result<RunResult, RunFailure> {
+    if !force && let Some(r) = finished_run(sc, key, to) {
+        return Ok(r);
+    }
+    let _ = std::fs::remove_file(&to.key);
+    fn link_err(src: &Path, dst: &Path) -> impl FnOnce(std::io::Error) -> RunFailure {
+        let (from, to) = (src.to_path_buf(), dst.to_path_buf());
+        move |source| RunFailure::Link { from, to, source }
+    }
+    // Through a temporary name, so that the run's log is either the old one or the whole new one.
+    let partial = crate::outfile::partial_path(&to.mcap);
+    let _ = std::fs::remove_file(&partial);
+    if std::fs::hard_link(&from.mcap, &partial).is_err() {
+        std::fs::copy(&from.mcap, &partial).map_err(link_err(&from.mcap, &partial))?;
+    }
+    std::fs::rename(&partial, &to.mcap).map_err(link_err(&partial, &to.mcap))?;
+    let write = |p: &Path, bytes: &[u8]| crate::outfile::write_atomic(p, bytes).map_err(|e| RunFailure::Output(Box::new(e)));
+    if has_metrics(sc) {
+        let bytes = std::fs::read(&from.metrics).map_err(link_err(&from.metrics, &to.metrics))?;
+        write(&to.metrics, &bytes)?;
+    } else {
+        let _ = std::fs::remove_file(&to.metrics);
+    }
+    write(&to.key, key.as_bytes())?;
+    Ok(RunResult { skipped: false, ..result.clone() })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -514,5 +561,70 @@ mod tests {
         assert!(e.contains("boss_height_mm = 1") && e.contains("c800"), "{e}");
         let s = StudyFile::parse("[[runs]]\nname = \"a\"\nscenario = \"nope.toml\"\n", "x.toml").unwrap();
         assert!(s.runs[0].resolve(Path::new("/nonexistent")).unwrap_err().to_string().contains("nope.toml"));
+    }
+
+    /// `step_s` replaces the scenario's coupling step; a step the scenario refuses is named with
+    /// the run and the field.
+    #[test]
+    fn a_run_may_set_its_own_coupling_step() {
+        let f = StudyFile::parse("[[runs]]\nname = \"a\"\nscenario = \"straight_low_conicity\"\ndamper = \"c200\"\nstep_s = 0.001\n", "x.toml").unwrap();
+        let sc = f.runs[0].resolve(Path::new(".")).unwrap();
+        assert_eq!(sc.run.step_s, 0.001);
+        assert_eq!(sc.clock().steps, 17_780);
+        let f = StudyFile::parse("[[runs]]\nname = \"a\"\nscenario = \"straight_low_conicity\"\nstep_s = 0.0\n", "x.toml").unwrap();
+        let e = f.runs[0].resolve(Path::new(".")).unwrap_err().to_string();
+        assert!(e.contains("`a`") || e.contains("a:") || e.contains(" a "), "{e}");
+        assert!(e.contains("run.step_s = 0"), "{e}");
+    }
+
+    /// A linked run's log is the first run's file (one inode), its metrics the same bytes, its
+    /// key its own; linking again with the key in place is a skip.
+    #[test]
+    fn a_run_of_the_same_scenario_gets_the_first_runs_outputs() {
+        let dir = std::env::temp_dir().join(format!("yawdamp-link-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("runs")).unwrap();
+        let (a, b) = (RunPaths::new(&dir, "first"), RunPaths::new(&dir, "second"));
+        std::fs::write(&a.mcap, b"not really an mcap").unwrap();
+        std::fs::write(&a.metrics, b"{\"x\": 1}\n").unwrap();
+        let sc = StudyFile::parse("[[runs]]\nname = \"second\"\nscenario = \"straight_low_conicity\"\n", "x.toml").unwrap().runs[0].resolve(Path::new(".")).unwrap();
+        let first = RunResult { metrics: None, coupling: None, skipped: false };
+        let r = link_run(&sc, "key of second\n", &a, &b, &first, false).unwrap();
+        assert!(!r.skipped);
+        use std::os::unix::fs::MetadataExt;
+        assert_eq!(std::fs::metadata(&a.mcap).unwrap().ino(), std::fs::metadata(&b.mcap).unwrap().ino());
+        assert_eq!(std::fs::read(&b.metrics).unwrap(), std::fs::read(&a.metrics).unwrap());
+        assert_eq!(std::fs::read_to_string(&b.key).unwrap(), "key of second\n");
+        // A vehicle without metrics (the test bogie): no metrics JSON; linked again with its key
+        // and log in place, a skip.
+        let bogie = StudyFile::parse("[[runs]]\nname = \"second\"\nscenario = \"test_bogie\"\n", "x.toml").unwrap().runs[0].resolve(Path::new(".")).unwrap();
+        assert!(!link_run(&bogie, "bogie key\n", &a, &b, &first, false).unwrap().skipped);
+        assert!(!b.metrics.exists());
+        assert!(link_run(&bogie, "bogie key\n", &a, &b, &first, false).unwrap().skipped);
+        assert!(!link_run(&bogie, "bogie key\n", &a, &b, &first, true).unwrap().skipped);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The per-run step check (`studies/per_run_steps.toml`, docs/validation.md) names the
+    /// default study's steps: every `_a` case of a run the default study coarsened is at that
+    /// run's step, and every run resolves.
+    #[test]
+    fn the_per_run_step_check_checks_the_default_studys_steps() {
+        let check = StudyFile::parse(include_str!("../../../studies/per_run_steps.toml"), "per_run_steps.toml").unwrap();
+        for r in &check.runs {
+            r.resolve(Path::new(".")).unwrap();
+        }
+        let step = |name: &str| check.runs.iter().find(|r| r.name == name).unwrap().step_s;
+        let default = StudyFile::default_study();
+        for r in default.runs.iter().filter(|r| r.step_s.is_some()) {
+            let case = match (r.scenario.as_str(), r.damper.as_deref(), r.boss_height_mm.unwrap_or(1.4)) {
+                ("straight_low_conicity", Some("fsd"), h) => format!("low_fsd_{h:.1}_a"),
+                ("straight_high_conicity", Some("fsd"), h) => format!("high_fsd_{h:.1}_a"),
+                ("straight_low_conicity", Some(d), _) => format!("low_{d}_a"),
+                ("straight_high_conicity", Some(d), _) => format!("high_{d}_a"),
+                other => panic!("{}: {other:?} has no check", r.name),
+            };
+            assert_eq!(step(&case), r.step_s, "{} against {case}", r.name);
+        }
     }
 }

@@ -214,3 +214,24 @@ fn a_full_disk_stops_the_study_at_once_with_the_os_error() {
     drop(fs);
     run.assert_clean();
 }
+
+/// A study interrupted (SIGINT) during its runs does not start its bench: one line says so,
+/// instead of one "interrupted" failure per bench point, and no bench results are written.
+#[test]
+fn an_interrupted_study_does_not_start_its_bench() {
+    let run = TestRun::new("stintb");
+    run.scenario("long.toml", LONG);
+    let study = run.scenario("study.toml", &one_run_study("long.toml").replace("bench = false", "bench = true"));
+    let out = run.path("out");
+    let first = run.orchestrator(&["study", study.to_str().unwrap(), "--out", out.to_str().unwrap(), "--jobs", "1"]).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    wait_for_participant(&run, "rear-right", Duration::from_secs(20)).expect("the study's rear-right damper process");
+    kill(first.id(), libc::SIGINT);
+    let o = wait_output(first, Duration::from_secs(30));
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    assert!(err.contains("bench: not started: the study was stopped"), "{err}");
+    assert!(!err.contains("bench point"), "{err}");
+    assert!(!out.join("bench/results.csv").exists());
+    run.assert_clean();
+}

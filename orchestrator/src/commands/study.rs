@@ -143,7 +143,11 @@ pub(crate) fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
     }
 
     let mut bench_failure = None;
-    if plan.bench {
+    if plan.bench && opts.stop.load(std::sync::atomic::Ordering::SeqCst) {
+        // Stopped (Ctrl-C) during the runs: the bench is not started (each of its points would
+        // only report the interruption).
+        bench_failure = Some("bench: not started: the study was stopped".to_string());
+    } else if plan.bench {
         let tb = std::time::Instant::now();
         match orchestrator::studies::bench::run_bench(&damper_proc::bench::default_bench(), &opts, jobs, &out.join("bench")) {
             Ok(rows) => eprintln!("bench: {} points, {:.1} s -> {}", rows.len(), tb.elapsed().as_secs_f64(), out.join("bench").display()),

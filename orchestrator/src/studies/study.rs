@@ -396,8 +396,8 @@ pub enum RunFailure {
     /// The outputs of a run of the same scenario could not be linked or copied to this run's.
     #[error("write error: {} -> {}: {source}", from.display(), to.display())]
     Link { from: PathBuf, to: PathBuf, source: std::io::Error },
-    /// Not run: its scenario is that of another run of the study, which failed.
-    #[error("not run: the same scenario as run `{original}`, which failed")]
+    /// Not run: its scenario is that of another run of the study, which failed or was not started.
+    #[error("not run: the same scenario as run `{original}`, which did not finish")]
     SameAsFailed { original: String },
 }
 

@@ -1,5 +1,5 @@
 //! Benchmarks of the coupled run (run with `cargo build --release && cargo bench -p orchestrator --bench lockstep`;
-//! `-- floor|null|fsd|mcap|testbogie` runs one part only). Documented in `BENCHMARKS.md`.
+//! `-- floor|null|fsd|mcap|testbogie|scaling|ideal` runs those parts only). Documented in `BENCHMARKS.md`.
 //!
 //! 1. **floor**: a raw iceoryx2 publish/receive round trip between this process and one echo
 //!    child (this bench binary re-executed with `--echo`), over `transport::Link` with the same
@@ -15,7 +15,13 @@
 //!    of this binary, replying at once or after one FSD damper step each), p50 / p99 per step and
 //!    the growth per added participant; then the same with two CPU hogs running (child busy
 //!    loops started and killed by the bench).
+//! 7. **ideal**: the machine's floor for a lockstep of N processes: the same star (a command to
+//!    each of N participant processes, wait for every reply) with no message layer at all — one
+//!    shared 64-bit word per direction and participant, written and polled with `yield_now`
+//!    between polls. What no transport can beat on this machine with one process per
+//!    participant.
 #![allow(clippy::unwrap_used)] // a bench/example program: a failure ends it with its location
+#![allow(unsafe_code)] // `ideal`: two processes' atomics in one shared mapping (see `IdealWords`)
 
 use orchestrator::observers::mcap_log::McapLogger;
 use orchestrator::observers::Observer;
@@ -208,8 +214,120 @@ fn floor(n: usize) -> (f64, f64, f64) {
     stats(v)
 }
 
+/// The shared words of the `ideal` part: for each participant a command word and a reply word,
+/// each on a cache line of its own, in a file under /dev/shm mapped by every process.
+struct IdealWords {
+    map: memmap2::MmapMut,
+    path: PathBuf,
+    owner: bool,
+}
+
+/// Bytes per participant: the command word's cache line and the reply word's.
+const IDEAL_SLOT: usize = 128;
+
+impl IdealWords {
+    fn create(path: PathBuf, n: usize) -> Self {
+        let f = std::fs::OpenOptions::new().read(true).write(true).create_new(true).open(&path).expect("create ideal words");
+        f.set_len((n * IDEAL_SLOT) as u64).unwrap();
+        Self::map(f, path, true)
+    }
+
+    fn open(path: PathBuf) -> Self {
+        let f = std::fs::OpenOptions::new().read(true).write(true).open(&path).expect("open ideal words");
+        Self::map(f, path, false)
+    }
+
+    fn map(f: std::fs::File, path: PathBuf, owner: bool) -> Self {
+        // SAFETY: a file this bench created for itself; its bytes are only accessed through the
+        // atomics of `word` by the bench's own processes.
+        let map = unsafe { memmap2::MmapMut::map_mut(&f) }.expect("map ideal words");
+        Self { map, path, owner }
+    }
+
+    /// Participant `i`'s command (`reply = false`) or reply word.
+    fn word(&self, i: usize, reply: bool) -> &std::sync::atomic::AtomicU64 {
+        let off = i * IDEAL_SLOT + if reply { 64 } else { 0 };
+        assert!(off + 8 <= self.map.len());
+        // SAFETY: in bounds (checked), 8-aligned (the mapping is page-aligned, `off` a multiple
+        // of 64), and an AtomicU64 is valid for every bit pattern (the file starts zeroed).
+        unsafe { &*(self.map.as_ptr().add(off) as *const std::sync::atomic::AtomicU64) }
+    }
+}
+
+impl Drop for IdealWords {
+    fn drop(&mut self) {
+        if self.owner {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
+}
+
+/// An `ideal` participant: echoes every command word into its reply word until u64::MAX (or its
+/// parent is gone).
+fn ideal_main(path: &str, i: usize) {
+    use std::sync::atomic::Ordering::{Acquire, Release};
+    let parent = std::os::unix::process::parent_id();
+    let w = IdealWords::open(PathBuf::from(path));
+    let (cmd, rep) = (w.word(i, false), w.word(i, true));
+    let mut seen = 0;
+    let mut polls = 0u32;
+    loop {
+        let c = cmd.load(Acquire);
+        if c == seen {
+            std::thread::yield_now();
+            polls = polls.wrapping_add(1);
+            if polls.is_multiple_of(4096) && std::os::unix::process::parent_id() != parent {
+                return;
+            }
+            continue;
+        }
+        if c == u64::MAX {
+            return;
+        }
+        seen = c;
+        rep.store(c, Release);
+    }
+}
+
+/// The `ideal` star with `n` participant processes: p50 / p99 / mean per step, µs.
+fn ideal(n: usize, steps: usize) -> (f64, f64, f64) {
+    use std::sync::atomic::Ordering::{Acquire, Release};
+    let path = PathBuf::from("/dev/shm").join(format!("yawdamp-bench-ideal-{}-{n}", std::process::id()));
+    let w = IdealWords::create(path.clone(), n);
+    let mut children: Vec<std::process::Child> = (0..n)
+        .map(|i| std::process::Command::new(std::env::current_exe().expect("exe")).args(["--ideal", path.to_str().unwrap(), &i.to_string()]).spawn().expect("spawn ideal"))
+        .collect();
+    let exchange = |k: u64| -> u64 {
+        let t = Instant::now();
+        for i in 0..n {
+            w.word(i, false).store(k, Release);
+        }
+        for i in 0..n {
+            while w.word(i, true).load(Acquire) != k {
+                std::thread::yield_now();
+            }
+        }
+        t.elapsed().as_nanos() as u64
+    };
+    for k in 1..=1000 {
+        exchange(k);
+    }
+    let v: Vec<u64> = (0..steps as u64).map(|s| exchange(1001 + s)).collect();
+    for i in 0..n {
+        w.word(i, false).store(u64::MAX, Release);
+    }
+    for c in &mut children {
+        let _ = c.wait();
+    }
+    stats(v)
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--ideal") {
+        ideal_main(&args[i + 1], args[i + 2].parse().expect("participant index"));
+        return;
+    }
     if args.iter().any(|a| a == "--list") {
         println!("lockstep: bench");
         return;
@@ -252,6 +370,17 @@ fn main() {
                 "{:>12}: lockstep step, 5 participant processes, no model work: p50 {p50:.1} us, p99 {p99:.1} us, mean {mean:.1} us ({} steps); in-process p50 {ip50:.2} us, p99 {ip99:.2} us, mean {imean:.2} us",
                 alg.name(),
                 m.completed_steps
+            );
+        }
+    }
+    if want("ideal") {
+        let mut base = None;
+        for n in [1usize, 2, 4, 5, 8, 16] {
+            let (p50, p99, mean) = ideal(n, 20_000);
+            let b = *base.get_or_insert(p50);
+            println!(
+                "       ideal: {n:>2} participant processes, shared words + yield, no message layer: step p50 {p50:.2} us, p99 {p99:.2} us, mean {mean:.2} us; p50 growth per added participant {:.2} us",
+                if n > 1 { (p50 - b) / (n - 1) as f64 } else { 0.0 }
             );
         }
     }

@@ -1,5 +1,5 @@
 //! Benchmarks of the coupled run (run with `cargo build --release && cargo bench -p orchestrator --bench lockstep`;
-//! `-- floor|null|fsd|mcap|testbogie|scaling|ideal` runs those parts only). Documented in `BENCHMARKS.md`.
+//! `-- floor|null|fsd|mcap|testbogie|scaling|spread|ideal` runs those parts only). Documented in `BENCHMARKS.md`.
 //!
 //! 1. **floor**: a raw iceoryx2 publish/receive round trip between this process and one echo
 //!    child (this bench binary re-executed with `--echo`), over `transport::Link` with the same
@@ -15,11 +15,14 @@
 //!    of this binary, replying at once or after one FSD damper step each), p50 / p99 per step and
 //!    the growth per added participant; then the same with two CPU hogs running (child busy
 //!    loops started and killed by the bench).
+//!    **spread**: the idle sweep (N = 1, 2, 4, 5, 8, 16) with the processes placed as in `ideal`'s
+//!    second half.
 //! 7. **ideal**: the machine's floor for a lockstep of N processes: the same star (a command to
 //!    each of N participant processes, wait for every reply) with no message layer at all — one
 //!    shared 64-bit word per direction and participant, written and polled with `yield_now`
 //!    between polls. What no transport can beat on this machine with one process per
-//!    participant.
+//!    participant. Twice: placed by the scheduler, then spread (this process on the first CPU,
+//!    participant `i` on CPU `(i + 1) mod cpus`).
 #![allow(clippy::unwrap_used)] // a bench/example program: a failure ends it with its location
 #![allow(unsafe_code)] // `ideal`: two processes' atomics in one shared mapping (see `IdealWords`)
 
@@ -109,7 +112,9 @@ fn with_hogs<T>(hogs: bool, f: impl FnOnce() -> T) -> T {
 /// Lockstep steps with `n` echo participant processes doing `work` (`null` or `fsd`): each step
 /// sends every participant a command, then waits for every reply, as the Jacobi schedule does.
 /// p50 / p99 / mean of the step wall time, µs.
-fn scaling(n: usize, work: &str, steps: usize) -> (f64, f64, f64) {
+/// `spread`: placed as in [`ideal`] (this process on the first CPU, participant `i` on CPU
+/// `(i + 1) mod cpus`).
+fn scaling(n: usize, work: &str, steps: usize, spread: bool) -> (f64, f64, f64) {
     let run_id = format!("bench-{}-scale{n}{work}", std::process::id());
     let prefix = transport::DEFAULT_PREFIX;
     let ipc = Ipc::new(&run_id, prefix).expect("ipc");
@@ -121,6 +126,14 @@ fn scaling(n: usize, work: &str, steps: usize) -> (f64, f64, f64) {
         .iter()
         .map(|nm| std::process::Command::new(std::env::current_exe().expect("exe")).args(["--echo", &run_id, prefix, nm, work]).spawn().expect("spawn echo"))
         .collect();
+    let allowed = nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)).expect("sched_getaffinity");
+    if spread {
+        let cpus = cpus_of(&allowed);
+        pin(0, cpus[0]);
+        for (i, c) in children.iter().enumerate() {
+            pin(c.id(), cpus[(i + 1) % cpus.len()]);
+        }
+    }
     let t0 = Instant::now();
     while !links.iter().all(|l| l.peer_connected()) {
         assert!(t0.elapsed() < Duration::from_secs(20), "echo children did not attach");
@@ -168,6 +181,7 @@ fn scaling(n: usize, work: &str, steps: usize) -> (f64, f64, f64) {
     drop(parker);
     drop(node);
     ipc.cleanup_dead_nodes();
+    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &allowed).expect("sched_setaffinity");
     stats(v)
 }
 
@@ -289,14 +303,36 @@ fn ideal_main(path: &str, i: usize) {
     }
 }
 
-/// The `ideal` star with `n` participant processes: p50 / p99 / mean per step, µs.
-fn ideal(n: usize, steps: usize) -> (f64, f64, f64) {
+/// The CPUs of `set`, in order.
+fn cpus_of(set: &nix::sched::CpuSet) -> Vec<usize> {
+    (0..nix::sched::CpuSet::count()).filter(|&c| set.is_set(c).unwrap_or(false)).collect()
+}
+
+/// Pins process `pid` (0: this one) to CPU `cpu`.
+fn pin(pid: u32, cpu: usize) {
+    let mut set = nix::sched::CpuSet::new();
+    set.set(cpu).unwrap();
+    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(pid as i32), &set).expect("sched_setaffinity");
+}
+
+/// The `ideal` star with `n` participant processes: p50 / p99 / mean per step, µs. `spread`:
+/// this process on the first allowed CPU and participant `i` on CPU `(i + 1) mod cpus`, so that
+/// each CPU holds an equal share of the processes (otherwise the scheduler places them).
+fn ideal(n: usize, steps: usize, spread: bool) -> (f64, f64, f64) {
     use std::sync::atomic::Ordering::{Acquire, Release};
     let path = PathBuf::from("/dev/shm").join(format!("yawdamp-bench-ideal-{}-{n}", std::process::id()));
     let w = IdealWords::create(path.clone(), n);
     let mut children: Vec<std::process::Child> = (0..n)
         .map(|i| std::process::Command::new(std::env::current_exe().expect("exe")).args(["--ideal", path.to_str().unwrap(), &i.to_string()]).spawn().expect("spawn ideal"))
         .collect();
+    let allowed = nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)).expect("sched_getaffinity");
+    if spread {
+        let cpus = cpus_of(&allowed);
+        pin(0, cpus[0]);
+        for (i, c) in children.iter().enumerate() {
+            pin(c.id(), cpus[(i + 1) % cpus.len()]);
+        }
+    }
     let exchange = |k: u64| -> u64 {
         let t = Instant::now();
         for i in 0..n {
@@ -318,6 +354,9 @@ fn ideal(n: usize, steps: usize) -> (f64, f64, f64) {
     }
     for c in &mut children {
         let _ = c.wait();
+    }
+    if spread {
+        nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &allowed).expect("sched_setaffinity");
     }
     stats(v)
 }
@@ -374,14 +413,17 @@ fn main() {
         }
     }
     if want("ideal") {
-        let mut base = None;
-        for n in [1usize, 2, 4, 5, 8, 16] {
-            let (p50, p99, mean) = ideal(n, 20_000);
-            let b = *base.get_or_insert(p50);
-            println!(
-                "       ideal: {n:>2} participant processes, shared words + yield, no message layer: step p50 {p50:.2} us, p99 {p99:.2} us, mean {mean:.2} us; p50 growth per added participant {:.2} us",
-                if n > 1 { (p50 - b) / (n - 1) as f64 } else { 0.0 }
-            );
+        for spread in [false, true] {
+            let mut base = None;
+            let placed = if spread { "spread over the CPUs" } else { "placed by the scheduler" };
+            for n in [1usize, 2, 4, 5, 8, 16] {
+                let (p50, p99, mean) = ideal(n, 20_000, spread);
+                let b = *base.get_or_insert(p50);
+                println!(
+                    "       ideal: {n:>2} participant processes, shared words + yield, no message layer, {placed}: step p50 {p50:.2} us, p99 {p99:.2} us, mean {mean:.2} us; p50 growth per added participant {:.2} us",
+                    if n > 1 { (p50 - b) / (n - 1) as f64 } else { 0.0 }
+                );
+            }
         }
     }
     if want("scaling") {
@@ -389,7 +431,7 @@ fn main() {
             for work in ["null", "fsd"] {
                 let mut base = None;
                 for n in [1usize, 2, 4, 8, 16] {
-                    let (p50, p99, mean) = with_hogs(hogs, || scaling(n, work, 20_000));
+                    let (p50, p99, mean) = with_hogs(hogs, || scaling(n, work, 20_000, false));
                     let b = *base.get_or_insert(p50);
                     println!(
                         "     scaling: {n:>2} {work:<4} participant processes{}: step p50 {p50:.1} us, p99 {p99:.1} us, mean {mean:.1} us; p50 growth per added participant {:.2} us",
@@ -397,6 +439,19 @@ fn main() {
                         if n > 1 { (p50 - b) / (n - 1) as f64 } else { 0.0 }
                     );
                 }
+            }
+        }
+    }
+    if want("spread") {
+        for work in ["null", "fsd"] {
+            let mut base = None;
+            for n in [1usize, 2, 4, 5, 8, 16] {
+                let (p50, p99, mean) = scaling(n, work, 20_000, true);
+                let b = *base.get_or_insert(p50);
+                println!(
+                    "      spread: {n:>2} {work:<4} participant processes spread over the CPUs: step p50 {p50:.1} us, p99 {p99:.1} us, mean {mean:.1} us; p50 growth per added participant {:.2} us",
+                    if n > 1 { (p50 - b) / (n - 1) as f64 } else { 0.0 }
+                );
             }
         }
     }

@@ -57,12 +57,15 @@ fn orchestrator() -> String {
 }
 
 /// A study of `n` test-bogie runs of `duration_s` (alternating C800 and C200 dampers) and, with
-/// `loco`, one short locomotive run (1.5 s, metrics JSON), as in `tests/tests/plan.rs`.
-fn study(run: &TestRun, n: usize, duration_s: f64, loco: bool) -> PathBuf {
+/// `loco`, one short locomotive run (1.5 s, metrics JSON), as in `tests/tests/plan.rs`. Without
+/// `repeats` run `i` lasts `duration_s + 0.05 i`, so that no run's scenario is another's; with
+/// it, runs 2, 3, … are runs 0 and 1 again under other names (their plan entries' `same_as`).
+fn study(run: &TestRun, n: usize, duration_s: f64, loco: bool, repeats: bool) -> PathBuf {
     let mut s = String::from("[study]\nbench = false\n");
     for i in 0..n {
         let d = if i % 2 == 0 { "c800" } else { "c200" };
-        s += &format!("\n[[runs]]\nname = \"bogie{i}_{d}\"\nscenario = \"test_bogie\"\ndamper = \"{d}\"\nduration_s = {duration_s}\n");
+        let t = if repeats { duration_s } else { duration_s + 0.05 * i as f64 };
+        s += &format!("\n[[runs]]\nname = \"bogie{i}_{d}\"\nscenario = \"test_bogie\"\ndamper = \"{d}\"\nduration_s = {t}\n");
     }
     if loco {
         let text = std::fs::read_to_string(repo().join("scenarios/straight_low_conicity.toml")).unwrap();
@@ -147,7 +150,7 @@ fn run_plan_child(parent: u32) -> Option<(u32, usize)> {
 fn a_real_dask_cluster_loses_a_worker_mid_plan_and_matches_the_local_study_file_for_file() {
     let Some(py) = dask_python() else { return };
     let run = TestRun::new("dask");
-    let study = study(&run, 5, 3.0, true);
+    let study = study(&run, 5, 3.0, true, false);
     let plan = make_plan(&run, &study);
     let names = names(&plan);
     let mut procs = Procs::default();
@@ -245,9 +248,12 @@ fn mtimes(dir: &Path, names: &[String]) -> Vec<std::time::SystemTime> {
 fn resubmitting_a_plan_runs_only_what_is_missing() {
     let Some(py) = dask_python() else { return };
     let run = TestRun::new("daskidem");
-    let study = study(&run, 4, 0.5, false);
+    let study = study(&run, 4, 0.5, false, true);
     let plan = make_plan(&run, &study);
     let names = names(&plan);
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    let same: Vec<Option<u64>> = v["entries"].as_array().unwrap().iter().map(|e| e["same_as"].as_u64()).collect();
+    assert_eq!(same, [None, None, Some(0), Some(1)], "entries 2 and 3 repeat 0 and 1");
     let out = run.path("out");
     let mut procs = Procs::default();
     let submit = |procs: &mut Procs| -> String {
@@ -262,8 +268,14 @@ fn resubmitting_a_plan_runs_only_what_is_missing() {
         assert!(o.status.success(), "{t}");
         t
     };
+    // Entries 2 and 3 run after 0 and 1 and get their outputs: the same files (hard links).
     let t = submit(&mut procs);
-    assert!(t.contains("runs: 4 run, 0 skipped"), "{t}");
+    assert!(t.contains("runs: 2 run, 0 skipped (finished, same key), 0 failed, 2 linked"), "{t}");
+    for (i, j) in [(2, 0), (3, 1)] {
+        assert!(t.contains(&format!("{}: linked", names[i])), "{t}");
+        let ino = |k: usize| std::os::unix::fs::MetadataExt::ino(&std::fs::metadata(out.join(format!("runs/{}.mcap", names[k]))).unwrap());
+        assert_eq!(ino(i), ino(j), "{} is not {}'s log", names[i], names[j]);
+    }
     let first = mtimes(&out, &names);
     let copy = run.path("first");
     std::fs::create_dir_all(copy.join("runs")).unwrap();
@@ -276,14 +288,15 @@ fn resubmitting_a_plan_runs_only_what_is_missing() {
     assert!(t.contains("runs: 0 run, 4 skipped (finished, same key), 0 failed"), "{t}");
     assert_eq!(mtimes(&out, &names), first);
 
-    // Half finished: entry 2's outputs deleted (as a lost run leaves no key): only it runs.
-    std::fs::remove_file(out.join(format!("runs/{}.mcap", names[2]))).unwrap();
-    std::fs::remove_file(out.join(format!("runs/{}.key", names[2]))).unwrap();
+    // Half finished: entry 1's outputs deleted (as a lost run leaves no key): only it runs, and
+    // entry 3 (its repeat, finished) is skipped.
+    std::fs::remove_file(out.join(format!("runs/{}.mcap", names[1]))).unwrap();
+    std::fs::remove_file(out.join(format!("runs/{}.key", names[1]))).unwrap();
     let t = submit(&mut procs);
-    assert!(t.contains("runs: 1 run, 3 skipped (finished, same key), 0 failed"), "{t}");
-    assert!(t.contains(&format!("{}: done", names[2])), "{t}");
+    assert!(t.contains("runs: 1 run, 3 skipped (finished, same key), 0 failed, 0 linked"), "{t}");
+    assert!(t.contains(&format!("{}: done", names[1])), "{t}");
     let now = mtimes(&out, &names);
-    for i in [0, 1, 3] {
+    for i in [0, 2, 3] {
         assert_eq!(now[i], first[i], "{} was rewritten", names[i]);
     }
     assert_identical(&copy, &out, &names);

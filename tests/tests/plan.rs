@@ -178,3 +178,61 @@ fn run_plan_refuses_bad_process_options_before_starting() {
     }
     run.assert_clean();
 }
+
+/// A run whose scenario is an earlier run's in all but its name (`Plan::same_as`, the default
+/// study's `boss_low_1.4mm` and `straight_low_fsd`): the plan names the earlier entry
+/// (`same_as`), and `run-plan` gives the entry that entry's outputs once it has finished — its
+/// log is the same file (one inode), its key its own — as the local study does; before that
+/// entry has finished it runs like any other. A plan whose `same_as` disagrees with the
+/// scenarios is refused (exit 2, naming the field).
+#[test]
+fn run_plan_links_a_repeated_scenario_to_the_finished_run() {
+    let run = TestRun::new("planlink");
+    let study = run.scenario(
+        "study.toml",
+        "[study]\nbench = false\n\n\
+         [[runs]]\nname = \"first\"\nscenario = \"test_bogie\"\nduration_s = 0.5\n\n\
+         [[runs]]\nname = \"other\"\nscenario = \"test_bogie\"\ndamper = \"c200\"\nduration_s = 0.5\n\n\
+         [[runs]]\nname = \"again\"\nscenario = \"test_bogie\"\nduration_s = 0.5\n",
+    );
+    let plan = run.path("plan.json");
+    let o = output_within(run.tool(&["study", study.to_str().unwrap(), "--plan", plan.to_str().unwrap()]), Duration::from_secs(30));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&plan).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let same: Vec<Option<u64>> = v["entries"].as_array().unwrap().iter().map(|e| e["same_as"].as_u64()).collect();
+    assert_eq!(same, [None, None, Some(0)]);
+    let out = run.path("out");
+    let run_plan = |i: usize| {
+        let o = output_within(run.orchestrator(&["run-plan", plan.to_str().unwrap(), "--index", &i.to_string(), "--out", out.to_str().unwrap()]), Duration::from_secs(60));
+        assert!(o.status.success(), "entry {i}: {}", stderr(&o));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let file = |name: &str, ext: &str| out.join(format!("runs/{name}.{ext}"));
+    let ino = |name: &str| std::os::unix::fs::MetadataExt::ino(&std::fs::metadata(file(name, "mcap")).unwrap());
+
+    // `again` before `first` has run: it runs (its own file).
+    assert!(run_plan(2).contains("done in"));
+    assert!(run_plan(0).contains("done in"));
+    assert_ne!(ino("again"), ino("first"));
+    assert_eq!(payloads(&file("again", "mcap")), payloads(&file("first", "mcap")), "the same scenario gives the same run");
+    // Its outputs lost, `again` now gets `first`'s: the same file, its own key.
+    std::fs::remove_file(file("again", "mcap")).unwrap();
+    std::fs::remove_file(file("again", "key")).unwrap();
+    let said = run_plan(2);
+    assert!(said.contains("linked") && said.contains("entry 0 `first`"), "{said}");
+    assert_eq!(ino("again"), ino("first"));
+    assert_eq!(std::fs::read_to_string(file("again", "key")).unwrap(), v["entries"][2]["key"].as_str().unwrap());
+    // Finished: skipped.
+    assert!(run_plan(2).contains("skipped"));
+
+    // A `same_as` that is not the scenarios' is refused before anything runs.
+    let bad = run.path("bad.json");
+    let mut w = v.clone();
+    w["entries"][1]["same_as"] = serde_json::json!(0);
+    std::fs::write(&bad, serde_json::to_string_pretty(&w).unwrap()).unwrap();
+    let o = output_within(run.orchestrator(&["run-plan", bad.to_str().unwrap(), "--index", "1", "--out", run.path("bad").to_str().unwrap()]), Duration::from_secs(30));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("entries[1].same_as = 0: no earlier entry has this entry's scenario"), "{}", stderr(&o));
+    run.assert_clean();
+}

@@ -11,7 +11,7 @@
 use crate::participant::runner::RunOptions;
 use crate::scenario::Scenario;
 use crate::studies::study::{BinariesError, RunFailure};
-use crate::studies::study::{RunPaths, RunResult, StudyFile, StudyRun, binaries_signature, link_run, run_key, run_one};
+use crate::studies::study::{RunPaths, RunResult, StudyFile, StudyRun, binaries_signature, finished_run, link_run, run_key, run_one};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -68,6 +68,11 @@ pub struct PlanEntry {
     pub outputs: PlanOutputs,
     /// The content of the entry's key file once it has run; `None` when it did not resolve.
     pub key: Option<String>,
+    /// The earlier entry whose scenario this one's is in all but the run's name
+    /// ([`Plan::same_as`]): `run-plan` gives this entry that entry's outputs once it has finished
+    /// instead of running it again (a distributed runner runs this entry after that one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub same_as: Option<usize>,
 }
 
 /// A run plan.
@@ -147,10 +152,15 @@ impl Plan {
                     }
                     Err(e) => (None, Some(e.to_string()), None),
                 };
-                PlanEntry { index, name: r.name.clone(), run: r.clone(), mode, scenario, error, outputs, key }
+                PlanEntry { index, name: r.name.clone(), run: r.clone(), mode, scenario, error, outputs, key, same_as: None }
             })
             .collect();
-        Plan { format: PLAN_FORMAT.into(), study: study.into(), bench: file.study.bench, mode, binaries: binaries.into(), entries }
+        let mut plan = Plan { format: PLAN_FORMAT.into(), study: study.into(), bench: file.study.bench, mode, binaries: binaries.into(), entries };
+        let same = plan.same_as();
+        for (e, same) in plan.entries.iter_mut().zip(same) {
+            e.same_as = same;
+        }
+        plan
     }
 
     pub fn to_json(&self) -> String {
@@ -177,6 +187,16 @@ impl Plan {
             if e.outputs.mcap != rel(&expected.mcap, Path::new("")) || e.outputs.metrics != rel(&expected.metrics, Path::new("")) || e.outputs.key != rel(&expected.key, Path::new("")) {
                 return Err(bad(format!("entries[{i}].outputs = {:?}: must be runs/{}.{{mcap,metrics.json,key}}", e.outputs, e.name)));
             }
+        }
+        for (i, (e, same)) in p.entries.iter().zip(p.same_as()).enumerate() {
+            let message = match (e.same_as, same) {
+                (a, b) if a == b => continue,
+                (Some(a), None) => format!("entries[{i}].same_as = {a}: no earlier entry has this entry's scenario"),
+                (None, Some(b)) => format!("entries[{i}].same_as is missing: entry {b} has the same scenario"),
+                (Some(a), Some(b)) => format!("entries[{i}].same_as = {a}: the first earlier entry with the same scenario is {b}"),
+                (None, None) => continue,
+            };
+            return Err(bad(message));
         }
         Ok(p)
     }
@@ -260,6 +280,16 @@ pub fn link_entry(plan: &Plan, from: usize, to: usize, out: &Path, result: &RunR
     let sc = t.scenario()?;
     let key = t.key.as_deref().ok_or_else(|| RunFailure::NoKey { index: to, name: t.name.clone() })?;
     link_run(&sc, key, &f.paths(out), &t.paths(out), result, force)
+}
+
+/// Entry `index`'s outputs as those of its [`PlanEntry::same_as`] entry, when that one has
+/// finished in `out` ([`link_entry`]); `None` when the entry is no such run or that one has not
+/// finished (then it is run like any other).
+pub fn link_if_finished(plan: &Plan, index: usize, out: &Path, force: bool) -> Option<(usize, Result<RunResult, RunFailure>)> {
+    let j = plan.entries.get(index)?.same_as?;
+    let f = plan.entries.get(j)?;
+    let done = finished_run(&f.scenario().ok()?, f.key.as_deref()?, &f.paths(out))?;
+    Some((j, link_entry(plan, j, index, out, &done, force)))
 }
 
 /// The plan's path inside a study directory.

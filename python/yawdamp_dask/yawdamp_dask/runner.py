@@ -67,8 +67,13 @@ def run_entry(
     iox_prefix: str,
     bin_dir: Optional[str] = None,
     force: bool = False,
+    after: Optional[dict] = None,
 ) -> dict:
     """Runs entry ``index`` of ``plan`` into ``out`` with ``orchestrator run-plan`` (the task body).
+
+    ``after``: the result of the entry this one's ``same_as`` names (passed as its future, so
+    that Dask runs this task once that one has finished); ``run-plan`` then gives this entry that
+    entry's outputs (status ``linked``) instead of running the same scenario again.
 
     Every execution has its own run id (``run_id``, the entry and a random token). The iceoryx2
     prefix is the entry's own (``iox_prefix`` + ``e<index>_``), the same for every attempt: a
@@ -99,7 +104,7 @@ def run_entry(
         return {"index": index, "status": "refused", "error": f"`{' '.join(cmd)}` exited with 2: {tail}", "seconds": seconds, "worker": _worker_name()}
     if p.returncode != 0:
         raise EntryFailed(f"entry {index}: `{' '.join(cmd)}` exited with {p.returncode}: {tail}")
-    status = "skipped" if "skipped" in p.stdout else "done"
+    status = "skipped" if "skipped" in p.stdout else "linked" if "linked" in p.stdout else "done"
     return {"index": index, "status": status, "seconds": seconds, "worker": _worker_name()}
 
 
@@ -140,7 +145,8 @@ def run_plan(
     cluster). The plan is copied to ``out/plan.json`` (the copy the workers read and the collect
     uses). A finished entry (same key) is skipped by ``run-plan``, so re-submitting a plan runs
     only what is missing. A task whose worker dies is re-run by the scheduler on another worker;
-    a task that fails is retried ``retries`` times.
+    a task that fails is retried ``retries`` times. An entry whose scenario is an earlier entry's
+    (its ``same_as``) runs after that entry and gets its outputs (``run-plan`` links them).
     """
     t0 = time.monotonic()
     orchestrator = str(Path(orchestrator).resolve())
@@ -157,16 +163,20 @@ def run_plan(
     by_key = {}
     from distributed import as_completed
 
+    # An entry whose scenario is an earlier one's (`same_as`) runs after it, and gets its outputs.
+    by_index = {}
     for e in entries:
         if e.get("error"):
             failures.append(f"{e['name']}: {e['error']}")
             continue
+        after = by_index.get(e.get("same_as"))
         f = client.submit(
-            run_entry, orchestrator, str(shared_plan), e["index"], str(out_dir), run_id, iox_prefix, bin_dir, force,
+            run_entry, orchestrator, str(shared_plan), e["index"], str(out_dir), run_id, iox_prefix, bin_dir, force, after,
             key=f"yawdamp-{run_id}-entry-{e['index']}", retries=retries, pure=False,
         )
         futures.append(f)
         by_key[f.key] = e
+        by_index[e["index"]] = f
     # The bench is not a plan entry (it has no key): one task when the study asks for it and
     # `out/bench/results.csv` is not there yet (or with force).
     bench_task = bool(plan.get("bench")) and (force or not (out_dir / "bench" / "results.csv").is_file())
@@ -179,7 +189,7 @@ def run_plan(
         by_key[f.key] = {"name": "bench"}
     n = len(entries) + bench_task
     log(f"yawdamp_dask: {len(futures) - bench_task} of {len(entries)} entries submitted ({len(failures)} unresolved){' and the bench' if bench_task else ''} to {client.scheduler.address} -> {out_dir}")
-    counts = {"done": 0, "skipped": 0}
+    counts = {"done": 0, "skipped": 0, "linked": 0}
     k = len(failures)
     for f in as_completed(futures):
         e = by_key[f.key]
@@ -196,7 +206,7 @@ def run_plan(
         except Exception as exc:  # the task failed after its retries, or the scheduler gave up on it
             failures.append(f"{e['name']}: {exc}")
             log(f"[{k}/{n}] {e['name']}: FAILED: {exc}")
-    log(f"runs: {counts['done']} run, {counts['skipped']} skipped (finished, same key), {len(failures)} failed, {time.monotonic() - t0:.1f} s")
+    log(f"runs: {counts['done']} run, {counts['skipped']} skipped (finished, same key), {len(failures)} failed, {counts['linked']} linked (an earlier entry's scenario: its outputs), {time.monotonic() - t0:.1f} s")
     for fl in failures:
         log(f"  failed: {fl}")
     status = 1 if failures else 0

@@ -126,14 +126,7 @@ fn scaling(n: usize, work: &str, steps: usize, spread: bool) -> (f64, f64, f64) 
         .iter()
         .map(|nm| std::process::Command::new(std::env::current_exe().expect("exe")).args(["--echo", &run_id, prefix, nm, work]).spawn().expect("spawn echo"))
         .collect();
-    let allowed = nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)).expect("sched_getaffinity");
-    if spread {
-        let cpus = cpus_of(&allowed);
-        pin(0, cpus[0]);
-        for (i, c) in children.iter().enumerate() {
-            pin(c.id(), cpus[(i + 1) % cpus.len()]);
-        }
-    }
+    let allowed = place(&children, spread);
     let t0 = Instant::now();
     while !links.iter().all(|l| l.peer_connected()) {
         assert!(t0.elapsed() < Duration::from_secs(20), "echo children did not attach");
@@ -181,7 +174,7 @@ fn scaling(n: usize, work: &str, steps: usize, spread: bool) -> (f64, f64, f64) 
     drop(parker);
     drop(node);
     ipc.cleanup_dead_nodes();
-    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &allowed).expect("sched_setaffinity");
+    unpin(&allowed);
     stats(v)
 }
 
@@ -239,6 +232,9 @@ struct IdealWords {
 /// Bytes per participant: the command word's cache line and the reply word's.
 const IDEAL_SLOT: usize = 128;
 
+/// A participant's first reply: it has mapped the words (the file's name can go).
+const IDEAL_READY: u64 = u64::MAX - 1;
+
 impl IdealWords {
     fn create(path: PathBuf, n: usize) -> Self {
         let f = std::fs::OpenOptions::new().read(true).write(true).create_new(true).open(&path).expect("create ideal words");
@@ -269,6 +265,7 @@ impl IdealWords {
 }
 
 impl Drop for IdealWords {
+    /// The file, if it is still there (a participant that never started).
     fn drop(&mut self) {
         if self.owner {
             let _ = std::fs::remove_file(&self.path);
@@ -283,6 +280,7 @@ fn ideal_main(path: &str, i: usize) {
     let parent = std::os::unix::process::parent_id();
     let w = IdealWords::open(PathBuf::from(path));
     let (cmd, rep) = (w.word(i, false), w.word(i, true));
+    rep.store(IDEAL_READY, Release);
     let mut seen = 0;
     let mut polls = 0u32;
     loop {
@@ -303,16 +301,31 @@ fn ideal_main(path: &str, i: usize) {
     }
 }
 
-/// The CPUs of `set`, in order.
-fn cpus_of(set: &nix::sched::CpuSet) -> Vec<usize> {
-    (0..nix::sched::CpuSet::count()).filter(|&c| set.is_set(c).unwrap_or(false)).collect()
-}
-
 /// Pins process `pid` (0: this one) to CPU `cpu`.
 fn pin(pid: u32, cpu: usize) {
     let mut set = nix::sched::CpuSet::new();
     set.set(cpu).unwrap();
     nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(pid as i32), &set).expect("sched_setaffinity");
+}
+
+/// With `spread`, this process on its first allowed CPU and child `i` on CPU `(i + 1) mod
+/// cpus`, so that each CPU holds an equal share of the processes; otherwise nothing is pinned.
+/// Returns this process's CPUs before, for [`unpin`].
+fn place(children: &[std::process::Child], spread: bool) -> nix::sched::CpuSet {
+    let allowed = nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)).expect("sched_getaffinity");
+    if spread {
+        let cpus: Vec<usize> = (0..nix::sched::CpuSet::count()).filter(|&c| allowed.is_set(c).unwrap_or(false)).collect();
+        pin(0, cpus[0]);
+        for (i, c) in children.iter().enumerate() {
+            pin(c.id(), cpus[(i + 1) % cpus.len()]);
+        }
+    }
+    allowed
+}
+
+/// Gives this process back the CPUs [`place`] returned.
+fn unpin(allowed: &nix::sched::CpuSet) {
+    nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), allowed).expect("sched_setaffinity");
 }
 
 /// The `ideal` star with `n` participant processes: p50 / p99 / mean per step, µs. `spread`:
@@ -325,14 +338,15 @@ fn ideal(n: usize, steps: usize, spread: bool) -> (f64, f64, f64) {
     let mut children: Vec<std::process::Child> = (0..n)
         .map(|i| std::process::Command::new(std::env::current_exe().expect("exe")).args(["--ideal", path.to_str().unwrap(), &i.to_string()]).spawn().expect("spawn ideal"))
         .collect();
-    let allowed = nix::sched::sched_getaffinity(nix::unistd::Pid::from_raw(0)).expect("sched_getaffinity");
-    if spread {
-        let cpus = cpus_of(&allowed);
-        pin(0, cpus[0]);
-        for (i, c) in children.iter().enumerate() {
-            pin(c.id(), cpus[(i + 1) % cpus.len()]);
-        }
+    let allowed = place(&children, spread);
+    // Once every participant has mapped the words, the file's name goes: nothing is left in
+    // /dev/shm even when this bench is killed.
+    let t0 = Instant::now();
+    while (0..n).any(|i| w.word(i, true).load(Acquire) != IDEAL_READY) {
+        assert!(t0.elapsed() < Duration::from_secs(20), "ideal participants did not start");
+        std::thread::yield_now();
     }
+    std::fs::remove_file(&path).expect("remove the ideal words' file");
     let exchange = |k: u64| -> u64 {
         let t = Instant::now();
         for i in 0..n {
@@ -355,9 +369,7 @@ fn ideal(n: usize, steps: usize, spread: bool) -> (f64, f64, f64) {
     for c in &mut children {
         let _ = c.wait();
     }
-    if spread {
-        nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), &allowed).expect("sched_setaffinity");
-    }
+    unpin(&allowed);
     stats(v)
 }
 

@@ -1,5 +1,5 @@
 //! Benchmarks of the coupled run (run with `cargo build --release && cargo bench -p orchestrator --bench lockstep`;
-//! `-- floor|null|fsd|mcap|testbogie|scaling|spread|ideal` runs those parts only). Documented in `BENCHMARKS.md`.
+//! `-- floor|null|fsd|mcap|testbogie|scaling|spread|ideal|local` runs those parts only). Documented in `BENCHMARKS.md`.
 //!
 //! 1. **floor**: a raw iceoryx2 publish/receive round trip between this process and one echo
 //!    child (this bench binary re-executed with `--echo`), over `transport::Link` with the same
@@ -17,6 +17,8 @@
 //!    loops started and killed by the bench).
 //!    **spread**: the idle sweep (N = 1, 2, 4, 5, 8, 16) with the processes placed as in `ideal`'s
 //!    second half.
+//! 8. **local**: the CPU cost of iceoryx2 messages alone: both ends of one link in this thread
+//!    (a command sent and received, a reply sent and received), ns per round.
 //! 7. **ideal**: the machine's floor for a lockstep of N processes: the same star (a command to
 //!    each of N participant processes, wait for every reply) with no message layer at all — one
 //!    shared 64-bit word per direction and participant, written and polled with `yield_now`
@@ -221,6 +223,37 @@ fn floor(n: usize) -> (f64, f64, f64) {
     stats(v)
 }
 
+/// The CPU cost of iceoryx2 messages without a second CPU: both ends of one link in this
+/// thread, each round one command sent and received and one reply sent and received, timed over
+/// `n` rounds (ns per round: two messages, with the sequence numbers and checksums).
+fn local(n: usize) -> f64 {
+    let run_id = format!("bench-{}-local", std::process::id());
+    let prefix = transport::DEFAULT_PREFIX;
+    let ipc = Ipc::new(&run_id, prefix).expect("ipc");
+    let node = ipc.node(&format!("yawdamp-{run_id}-orchestrator")).expect("node");
+    let peer = ipc.node(&format!("yawdamp-{run_id}-{ECHO}")).expect("node");
+    let orch = Link::<DamperCommand, DamperReply>::open(&node, &ipc, ECHO, Direction::Command).expect("link");
+    let echo = Link::<DamperReply, DamperCommand>::open(&peer, &ipc, ECHO, Direction::Reply).expect("link");
+    let round = |step: u64| {
+        orch.send(DamperCommand::new(kind::STEP, step, 0, 1_000_000)).expect("send");
+        let c = echo.try_recv().expect("recv").expect("the command is there");
+        echo.send(DamperReply::ok(c.header.kind, c.header.step, c.header.t_ns, 0, ECHO, DamperSignals::default())).expect("send");
+        let r = orch.try_recv().expect("recv").expect("the reply is there");
+        assert_eq!(r.header.step, step);
+    };
+    for s in 0..10_000 {
+        round(s);
+    }
+    let t = Instant::now();
+    for s in 0..n as u64 {
+        round(10_000 + s);
+    }
+    let ns = t.elapsed().as_nanos() as f64 / n as f64;
+    drop((orch, echo, peer, node));
+    ipc.cleanup_dead_nodes();
+    ns
+}
+
 /// The shared words of the `ideal` part: for each participant a command word and a reply word,
 /// each on a cache line of its own, in a file under /dev/shm mapped by every process.
 struct IdealWords {
@@ -422,6 +455,11 @@ fn main() {
                 alg.name(),
                 m.completed_steps
             );
+        }
+    }
+    if want("local") {
+        for _ in 0..3 {
+            println!("       local: iceoryx2 command + reply, both ends in one thread (no second CPU): {:.0} ns per round (two messages), 200 000 rounds", local(200_000));
         }
     }
     if want("ideal") {

@@ -17,14 +17,14 @@
 //!    loops started and killed by the bench).
 //!    **spread**: the idle sweep (N = 1, 2, 4, 5, 8, 16) with the processes placed as in `ideal`'s
 //!    second half.
-//! 8. **local**: the CPU cost of iceoryx2 messages alone: both ends of one link in this thread
-//!    (a command sent and received, a reply sent and received), ns per round.
 //! 7. **ideal**: the machine's floor for a lockstep of N processes: the same star (a command to
 //!    each of N participant processes, wait for every reply) with no message layer at all — one
 //!    shared 64-bit word per direction and participant, written and polled with `yield_now`
 //!    between polls. What no transport can beat on this machine with one process per
 //!    participant. Twice: placed by the scheduler, then spread (this process on the first CPU,
 //!    participant `i` on CPU `(i + 1) mod cpus`).
+//! 8. **local**: the CPU cost of iceoryx2 messages alone: both ends of one link in this thread
+//!    (a command sent and received, a reply sent and received), ns per round.
 #![allow(clippy::unwrap_used)] // a bench/example program: a failure ends it with its location
 #![allow(unsafe_code)] // `ideal`: two processes' atomics in one shared mapping (see `IdealWords`)
 
@@ -114,8 +114,7 @@ fn with_hogs<T>(hogs: bool, f: impl FnOnce() -> T) -> T {
 /// Lockstep steps with `n` echo participant processes doing `work` (`null` or `fsd`): each step
 /// sends every participant a command, then waits for every reply, as the Jacobi schedule does.
 /// p50 / p99 / mean of the step wall time, µs.
-/// `spread`: placed as in [`ideal`] (this process on the first CPU, participant `i` on CPU
-/// `(i + 1) mod cpus`).
+/// Placed by [`place`].
 fn scaling(n: usize, work: &str, steps: usize, spread: bool) -> (f64, f64, f64) {
     let run_id = format!("bench-{}-scale{n}{work}", std::process::id());
     let prefix = transport::DEFAULT_PREFIX;
@@ -361,9 +360,8 @@ fn unpin(allowed: &nix::sched::CpuSet) {
     nix::sched::sched_setaffinity(nix::unistd::Pid::from_raw(0), allowed).expect("sched_setaffinity");
 }
 
-/// The `ideal` star with `n` participant processes: p50 / p99 / mean per step, µs. `spread`:
-/// this process on the first allowed CPU and participant `i` on CPU `(i + 1) mod cpus`, so that
-/// each CPU holds an equal share of the processes (otherwise the scheduler places them).
+/// The `ideal` star with `n` participant processes: p50 / p99 / mean per step, µs; placed by
+/// [`place`].
 fn ideal(n: usize, steps: usize, spread: bool) -> (f64, f64, f64) {
     use std::sync::atomic::Ordering::{Acquire, Release};
     let path = PathBuf::from("/dev/shm").join(format!("yawdamp-bench-ideal-{}-{n}", std::process::id()));
@@ -404,6 +402,18 @@ fn ideal(n: usize, steps: usize, spread: bool) -> (f64, f64, f64) {
     }
     unpin(&allowed);
     stats(v)
+}
+
+/// Runs `step` for each participant count of `ns` and prints its p50 / p99 / mean per step
+/// after `label(n)`, with the p50's growth per participant added since the first count.
+fn sweep(ns: &[usize], label: impl Fn(usize) -> String, digits: usize, mut step: impl FnMut(usize) -> (f64, f64, f64)) {
+    let mut base = None;
+    for &n in ns {
+        let (p50, p99, mean) = step(n);
+        let (n0, b) = *base.get_or_insert((n, p50));
+        let growth = if n > n0 { (p50 - b) / (n - n0) as f64 } else { 0.0 };
+        println!("{}: step p50 {p50:.digits$} us, p99 {p99:.digits$} us, mean {mean:.digits$} us; p50 growth per added participant {growth:.2} us", label(n));
+    }
 }
 
 fn main() {
@@ -464,45 +474,21 @@ fn main() {
     }
     if want("ideal") {
         for spread in [false, true] {
-            let mut base = None;
             let placed = if spread { "spread over the CPUs" } else { "placed by the scheduler" };
-            for n in [1usize, 2, 4, 5, 8, 16] {
-                let (p50, p99, mean) = ideal(n, 20_000, spread);
-                let b = *base.get_or_insert(p50);
-                println!(
-                    "       ideal: {n:>2} participant processes, shared words + yield, no message layer, {placed}: step p50 {p50:.2} us, p99 {p99:.2} us, mean {mean:.2} us; p50 growth per added participant {:.2} us",
-                    if n > 1 { (p50 - b) / (n - 1) as f64 } else { 0.0 }
-                );
-            }
+            sweep(&[1, 2, 4, 5, 8, 16], |n| format!("       ideal: {n:>2} participant processes, shared words + yield, no message layer, {placed}"), 2, |n| ideal(n, 20_000, spread));
         }
     }
     if want("scaling") {
         for hogs in [false, true] {
+            let with = if hogs { " + 2 CPU hogs" } else { "" };
             for work in ["null", "fsd"] {
-                let mut base = None;
-                for n in [1usize, 2, 4, 8, 16] {
-                    let (p50, p99, mean) = with_hogs(hogs, || scaling(n, work, 20_000, false));
-                    let b = *base.get_or_insert(p50);
-                    println!(
-                        "     scaling: {n:>2} {work:<4} participant processes{}: step p50 {p50:.1} us, p99 {p99:.1} us, mean {mean:.1} us; p50 growth per added participant {:.2} us",
-                        if hogs { " + 2 CPU hogs" } else { "" },
-                        if n > 1 { (p50 - b) / (n - 1) as f64 } else { 0.0 }
-                    );
-                }
+                sweep(&[1, 2, 4, 8, 16], |n| format!("     scaling: {n:>2} {work:<4} participant processes{with}"), 1, |n| with_hogs(hogs, || scaling(n, work, 20_000, false)));
             }
         }
     }
     if want("spread") {
         for work in ["null", "fsd"] {
-            let mut base = None;
-            for n in [1usize, 2, 4, 5, 8, 16] {
-                let (p50, p99, mean) = scaling(n, work, 20_000, true);
-                let b = *base.get_or_insert(p50);
-                println!(
-                    "      spread: {n:>2} {work:<4} participant processes spread over the CPUs: step p50 {p50:.1} us, p99 {p99:.1} us, mean {mean:.1} us; p50 growth per added participant {:.2} us",
-                    if n > 1 { (p50 - b) / (n - 1) as f64 } else { 0.0 }
-                );
-            }
+            sweep(&[1, 2, 4, 5, 8, 16], |n| format!("      spread: {n:>2} {work:<4} participant processes spread over the CPUs"), 1, |n| scaling(n, work, 20_000, true));
         }
     }
     let fsd_path = root().join("scenarios/straight_low_conicity.toml");

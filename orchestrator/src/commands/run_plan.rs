@@ -38,25 +38,17 @@ pub(crate) fn run(a: RunPlanArgs) -> anyhow::Result<ExitCode> {
     let stop = stop_flag();
     let opts = RunOptions { in_process: plan.mode.in_process(), bin_dir: a.ipc.bin_dir.clone(), iox_prefix: a.ipc.iox_prefix.clone(), run_id: a.ipc.run_id.clone(), stop: stop.clone(), ..RunOptions::default() };
     // A run of a finished earlier entry's scenario gets that entry's outputs, as in the local study.
-    if let Some((j, r)) = link_if_finished(&plan, a.index, &a.out, a.force) {
-        return Ok(match r {
-            Ok(r) if r.skipped => {
-                println!("entry {} `{}`: skipped (finished, same key)", a.index, entry.name);
-                ExitCode::SUCCESS
-            }
-            Ok(_) => {
-                println!("entry {} `{}`: linked (the same scenario as entry {j} `{}`: its outputs)", a.index, entry.name, plan.entries[j].name);
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: entry {} `{}`: {e}", a.index, entry.name);
-                ExitCode::FAILURE
-            }
-        });
-    }
-    match run_entry(&plan, a.index, &a.out, &opts, a.force) {
+    let (result, linked) = match link_if_finished(&plan, a.index, &a.out, a.force) {
+        Some((j, r)) => (r, Some(j)),
+        None => (run_entry(&plan, a.index, &a.out, &opts, a.force), None),
+    };
+    match result {
         Ok(r) if r.skipped => {
             println!("entry {} `{}`: skipped (finished, same key)", a.index, entry.name);
+            Ok(ExitCode::SUCCESS)
+        }
+        Ok(_) if let Some(j) = linked => {
+            println!("entry {} `{}`: linked (the same scenario as entry {j} `{}`: its outputs)", a.index, entry.name, plan.entries[j].name);
             Ok(ExitCode::SUCCESS)
         }
         Ok(r) => {

@@ -156,7 +156,7 @@ impl Plan {
             })
             .collect();
         let mut plan = Plan { format: PLAN_FORMAT.into(), study: study.into(), bench: file.study.bench, mode, binaries: binaries.into(), entries };
-        let same = plan.same_as();
+        let same = plan.repeats();
         for (e, same) in plan.entries.iter_mut().zip(same) {
             e.same_as = same;
         }
@@ -188,13 +188,12 @@ impl Plan {
                 return Err(bad(format!("entries[{i}].outputs = {:?}: must be runs/{}.{{mcap,metrics.json,key}}", e.outputs, e.name)));
             }
         }
-        for (i, (e, same)) in p.entries.iter().zip(p.same_as()).enumerate() {
+        for (i, (e, same)) in p.entries.iter().zip(p.repeats()).enumerate() {
             let message = match (e.same_as, same) {
-                (a, b) if a == b => continue,
                 (Some(a), None) => format!("entries[{i}].same_as = {a}: no earlier entry has this entry's scenario"),
                 (None, Some(b)) => format!("entries[{i}].same_as is missing: entry {b} has the same scenario"),
-                (Some(a), Some(b)) => format!("entries[{i}].same_as = {a}: the first earlier entry with the same scenario is {b}"),
-                (None, None) => continue,
+                (Some(a), Some(b)) if a != b => format!("entries[{i}].same_as = {a}: the first earlier entry with the same scenario is {b}"),
+                _ => continue,
             };
             return Err(bad(message));
         }
@@ -211,8 +210,14 @@ impl Plan {
     /// For each entry, the first earlier entry whose resolved scenario is the same in all but the
     /// run's name (the default study's `boss_low_1.4mm` is `straight_low_fsd`: the FSD's own boss
     /// height), whose results are then this entry's bit for bit; `None` for the others and for
-    /// unresolved entries.
+    /// unresolved entries. Derived once, when the plan is built, into [`PlanEntry::same_as`]
+    /// (checked against it when a plan is read).
     pub fn same_as(&self) -> Vec<Option<usize>> {
+        self.entries.iter().map(|e| e.same_as).collect()
+    }
+
+    /// [`Self::same_as`] derived from the entries' scenarios.
+    fn repeats(&self) -> Vec<Option<usize>> {
         let anonymous: Vec<Option<String>> = self
             .entries
             .iter()

@@ -348,40 +348,37 @@ fn a_small_study_runs_skips_unchanged_runs_and_reports_a_failed_one() {
     let lines: Vec<&str> = boss.lines().collect();
     assert_eq!(
         lines[0],
-        "boss_height_mm,conicity,ride_index_lateral,frame_lateral_accel_max_mps2,fsd_aux_travel_max_mm,fsd_bypass_open_fraction,coupling_converged"
+        "boss_height_mm,conicity,realisations,ride_index_lateral,ride_index_lateral_ci95,frame_lateral_accel_max_mps2,frame_lateral_accel_max_mps2_ci95,carbody_lateral_accel_rms_mps2,carbody_lateral_accel_rms_mps2_ci95,fsd_aux_travel_max_mm,fsd_aux_travel_max_mm_ci95,fsd_bypass_open_fraction,fsd_bypass_open_fraction_ci95,coupling_converged"
     );
-    assert!(lines[1].starts_with("2.2,0.7,"), "{boss}");
-    // Its FSD columns are the run's metrics (largest over the four dampers, travel in mm).
+    assert!(lines[1].starts_with("2.2,0.7,1,"), "{boss}");
+    // Its FSD columns are the run's metrics (largest over the four dampers, travel in mm; a
+    // group of one realisation: the run's value, no interval).
     let mh = metrics_file(&out.join("runs/high_fsd.metrics.json"));
-    let cols: Vec<f64> = lines[1]
-        .split(',')
-        .skip(4)
-        .take(2)
-        .map(|v| v.parse().unwrap())
-        .collect();
+    let col = |name: &str| -> f64 {
+        let i = lines[0].split(',').position(|c| c == name).unwrap();
+        lines[1].split(',').nth(i).unwrap().parse().unwrap()
+    };
     assert!(
         lines[1].ends_with(",yes") || lines[1].ends_with(",NO"),
         "{boss}: the coupling verdict column"
     );
-    assert!(
-        (cols[0]
-            - mh.fsd_aux_travel_max_m
-                .iter()
-                .fold(0.0f64, |a, b| a.max(*b))
-                * 1e3)
-            .abs()
-            <= 5e-5,
+    assert_eq!(
+        col("fsd_aux_travel_max_mm"),
+        mh.fsd_aux_travel_max_m
+            .iter()
+            .fold(0.0f64, |a, b| a.max(*b))
+            * 1e3,
         "{boss}"
     );
-    assert!(
-        (cols[1]
-            - mh.fsd_bypass_open_fraction
-                .iter()
-                .fold(0.0f64, |a, b| a.max(*b)))
-        .abs()
-            <= 5e-5,
+    assert_eq!(
+        col("fsd_bypass_open_fraction"),
+        mh.fsd_bypass_open_fraction
+            .iter()
+            .fold(0.0f64, |a, b| a.max(*b)),
         "{boss}"
     );
+    assert_eq!(col("ride_index_lateral"), mh.ride_index_lateral, "{boss}");
+    assert!(col("ride_index_lateral_ci95").is_nan(), "{boss}");
     // The table holds the run's metrics (a group of one realisation: the run's value, no
     // interval).
     let m = metrics_file(&out.join("runs/low_c200.metrics.json"));
@@ -456,7 +453,8 @@ fn a_small_study_runs_skips_unchanged_runs_and_reports_a_failed_one() {
 /// Realisations (issue 29): `seeds` runs each damper on tracks of other seeds; `straight.csv`
 /// gives each metric's mean over them with the 95 % interval (checked against the runs' metrics
 /// files and Student's t(0.975, 1) = 12.706), `straight_differences.csv` the paired difference
-/// between the dampers over the same seeds, and the report says which are significant.
+/// between the dampers over the same seeds, and the report says which are significant; the
+/// boss-height table and `boss_height_differences.csv` the same per boss height.
 #[test]
 fn a_study_over_realisations_gives_means_intervals_and_paired_differences() {
     let run = TestRun::new("study-seeds");
@@ -465,7 +463,9 @@ fn a_study_over_realisations_gives_means_intervals_and_paired_differences() {
         "study.toml",
         "[study]\nbench = false\n\n\
          [[runs]]\nname = \"c200\"\ntable = \"straight\"\nscenario = \"short.toml\"\ndamper = \"c200\"\nduration_s = 1.5\nseeds = [1, 2]\n\n\
-         [[runs]]\nname = \"c800\"\ntable = \"straight\"\nscenario = \"short.toml\"\ndamper = \"c800\"\nduration_s = 1.5\nseeds = [1, 2]\n",
+         [[runs]]\nname = \"c800\"\ntable = \"straight\"\nscenario = \"short.toml\"\ndamper = \"c800\"\nduration_s = 1.5\nseeds = [1, 2]\n\n\
+         [[runs]]\nname = \"boss_1.0\"\ntable = \"boss-height\"\nscenario = \"short.toml\"\ndamper = \"fsd\"\nboss_height_mm = 1.0\nduration_s = 1.5\nseeds = [1, 2]\n\n\
+         [[runs]]\nname = \"boss_2.2\"\ntable = \"boss-height\"\nscenario = \"short.toml\"\ndamper = \"fsd\"\nboss_height_mm = 2.2\nduration_s = 1.5\nseeds = [1, 2]\n",
     );
     let out = run.path("out");
     let o = output_within(
@@ -525,9 +525,48 @@ fn a_study_over_realisations_gives_means_intervals_and_paired_differences() {
     );
     let significant = ((d1 + d2) / 2.0).abs() > num(ride[6]);
     assert_eq!(ride[8], if significant { "yes" } else { "no" }, "{diff}");
+    // The boss-height table likewise: per boss height the mean and interval over its seeds,
+    // and the paired differences between the boss heights.
+    let boss = std::fs::read_to_string(out.join("boss_height.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = boss
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 2, "{boss}");
+    assert_eq!(&rows[0][..3], ["1.0", "0.04", "2"], "{boss}");
+    assert_eq!(&rows[1][..3], ["2.2", "0.04", "2"], "{boss}");
+    let (h1, h2) = (m("boss_1.0_seed1"), m("boss_1.0_seed2"));
+    let (w1, w2) = (h1.ride_index_lateral, h2.ride_index_lateral);
+    assert!(close(num(rows[0][3]), (w1 + w2) / 2.0, 1e-12), "{boss}");
+    assert!(
+        close(num(rows[0][4]), 12.706 * (w1 - w2).abs() / 2.0, 1e-4),
+        "{boss}"
+    );
+    let diff = std::fs::read_to_string(out.join("boss_height_differences.csv")).unwrap();
+    assert!(
+        diff.starts_with("conicity,boss_height_a_mm,boss_height_b_mm,metric,pairs,"),
+        "{diff}"
+    );
+    let ride: Vec<&str> = diff
+        .lines()
+        .find(|l| l.contains(",ride_index_lateral,"))
+        .unwrap_or_else(|| panic!("{diff}"))
+        .split(',')
+        .collect();
+    assert_eq!(
+        &ride[..5],
+        ["0.04", "1.0", "2.2", "ride_index_lateral", "2"],
+        "{diff}"
+    );
+    let (k1, k2) = (m("boss_2.2_seed1"), m("boss_2.2_seed2"));
+    let d = ((k1.ride_index_lateral - w1) + (k2.ride_index_lateral - w2)) / 2.0;
+    assert!(close(num(ride[5]), d, 1e-9), "{diff}");
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(
         report.contains("Which differences between dampers are significant")
+            && report.contains("Which differences between boss heights are significant")
+            && report.contains("1.0 mm")
             && report.contains("`ride_index_lateral`"),
         "{report}"
     );

@@ -176,6 +176,8 @@ struct Tables {
     markdown: Vec<(String, String)>,
     /// The paired differences between dampers, in words (`None`: no pair of realisations).
     differences: Option<String>,
+    /// The same between boss heights.
+    boss_differences: Option<String>,
 }
 
 fn csv_and_md(header: &[&str], rows: &[Vec<String>]) -> (String, String) {
@@ -197,7 +199,6 @@ fn write_tables(
     done: &[(&Job, Metrics)],
     unconverged: &[String],
 ) -> Result<Tables, CollectError> {
-    let g = |x: f64| format!("{x:.6}");
     // "yes" when the coupling monitor judged the run converged, "NO" otherwise.
     let conv = |j: &Job| {
         if unconverged
@@ -211,7 +212,7 @@ fn write_tables(
     };
     let mut markdown = Vec::new();
     // A table's CSV and its Markdown (`md`: another Markdown than the CSV's, e.g. the means
-    // with their intervals in one column).
+    // with their intervals in one column; an empty one keeps the table out of the report).
     let mut write = |name: &str,
                      header: &[&str],
                      rows: Vec<Vec<String>>,
@@ -219,157 +220,62 @@ fn write_tables(
      -> Result<(), CollectError> {
         let (csv, plain) = csv_and_md(header, &rows);
         write_atomic(&out.join(name), csv.as_bytes()).map_err(CollectError::Write)?;
-        markdown.push((name.to_string(), md.unwrap_or(plain)));
+        let md = md.unwrap_or(plain);
+        if !md.is_empty() {
+            markdown.push((name.to_string(), md));
+        }
         Ok(())
     };
     let of = |t: Table| done.iter().filter(move |(j, _)| j.run.table == t);
     let cone = |j: &Job| j.conicity().map_or("-".to_string(), |c| format!("{c}"));
-    // FSD activity over the four dampers: the largest auxiliary-piston travel (mm) and the
-    // largest bypass-open fraction.
-    let travel_mm = |m: &Metrics| {
-        format!(
-            "{:.4}",
-            m.fsd_aux_travel_max_m.iter().fold(0.0f64, |a, b| a.max(*b)) * 1e3
-        )
-    };
-    let open = |m: &Metrics| {
-        format!(
-            "{:.4}",
-            m.fsd_bypass_open_fraction
-                .iter()
-                .fold(0.0f64, |a, b| a.max(*b))
-        )
-    };
-    // The columns both ride tables end with: the larger frame acceleration of the two bogies,
-    // the FSD activity and the coupling verdict.
-    let frame_fsd_conv = |j: &Job, m: &Metrics| {
-        vec![
-            g(m.frame_lateral_accel_max_mps2[0].max(m.frame_lateral_accel_max_mps2[1])),
-            travel_mm(m),
-            open(m),
-            conv(j),
-        ]
-    };
     // The straight table: one row per group of realisations (one run without `seeds`), each
     // metric's mean over the group and the half-width of its 95 % confidence interval.
     let straight: Vec<(&Job, &Metrics)> = of(Table::Straight).map(|(j, m)| (*j, m)).collect();
     let groups = realisation_groups(&straight);
-    let mut header: Vec<String> = vec!["damper".into(), "conicity".into(), "realisations".into()];
-    for (name, _, _) in STRAIGHT_METRICS {
-        header.push((*name).to_string());
-        header.push(format!("{name}_ci95"));
-    }
-    header.push("coupling_converged".into());
-    let header: Vec<&str> = header.iter().map(String::as_str).collect();
-    let mut md_rows = Vec::new();
-    let mut csv_rows = Vec::new();
-    for g in &groups {
-        let j0 = g[0].0;
-        let mut csv = vec![j0.damper(), cone(j0), g.len().to_string()];
-        let mut md = csv.clone();
-        for (_, f, digits) in STRAIGHT_METRICS {
-            let x: Vec<f64> = g.iter().map(|(_, m)| f(m)).collect();
-            let (mean, ci) = mean_ci95(&x);
-            csv.push(format!("{mean}"));
-            csv.push(format!("{ci}"));
-            md.push(if g.len() > 1 {
-                format!("{} ± {}", sig(mean, *digits), sig(ci, 2))
-            } else {
-                sig(mean, *digits)
-            });
-        }
-        let bad = g.iter().filter(|(j, _)| conv(j) != "yes").count();
-        let verdict = if bad == 0 {
-            "yes".to_string()
-        } else {
-            format!("NO ({bad} of {})", g.len())
-        };
-        csv.push(verdict.clone());
-        md.push(verdict);
-        csv_rows.push(csv);
-        md_rows.push(md);
-    }
-    let (_, md) = csv_and_md(&header_md(&header), &md_rows);
-    write("straight.csv", &header, csv_rows, Some(md))?;
+    let damper_key: KeyOf = &|j| j.damper();
+    let cone_key: KeyOf = &cone;
+    let t = grouped_table(
+        &groups,
+        &[("damper", damper_key), ("conicity", cone_key)],
+        STRAIGHT_METRICS,
+        &conv,
+    );
+    write("straight.csv", &header_of(&t.columns), t.csv, Some(t.md))?;
     // Paired differences between the dampers at each conicity, over the realisations both
     // have (the same seeds: common random numbers).
-    let mut diff_rows = Vec::new();
-    for (a, ga) in groups.iter().enumerate() {
-        for gb in groups.iter().skip(a + 1) {
-            let (ja, jb) = (ga[0].0, gb[0].0);
-            if ja.conicity() != jb.conicity() || ja.damper() == jb.damper() {
-                continue;
-            }
-            for (name, f, _) in STRAIGHT_METRICS.iter().take(DIFFERENCE_METRICS) {
-                let d: Vec<(f64, f64)> = ga
-                    .iter()
-                    .filter_map(|(j, ma)| {
-                        let mb = gb.iter().find(|(k, _)| k.run.seed == j.run.seed)?.1;
-                        Some((f(ma), f(mb)))
-                    })
-                    .collect();
-                if d.len() < 2 {
-                    continue;
-                }
-                let diffs: Vec<f64> = d.iter().map(|(x, y)| y - x).collect();
-                let (mean, ci) = mean_ci95(&diffs);
-                let base = d.iter().map(|p| p.0).sum::<f64>() / d.len() as f64;
-                diff_rows.push(vec![
-                    cone(ja),
-                    ja.damper(),
-                    jb.damper(),
-                    (*name).to_string(),
-                    d.len().to_string(),
-                    format!("{mean}"),
-                    format!("{ci}"),
-                    format!("{:.4}", mean / base),
-                    if mean.abs() > ci { "yes" } else { "no" }.to_string(),
-                ]);
-            }
-        }
-    }
-    let differences = (!diff_rows.is_empty()).then(|| differences_md(&diff_rows));
+    let diff_rows =
+        paired_differences(&groups, damper_key, &STRAIGHT_METRICS[..DIFFERENCE_METRICS]);
+    let differences = (!diff_rows.is_empty()).then(|| differences_md(&diff_rows, ""));
     write(
         "straight_differences.csv",
-        &[
-            "conicity",
-            "damper_a",
-            "damper_b",
-            "metric",
-            "pairs",
-            "mean_difference_b_minus_a",
-            "ci95",
-            "relative_difference",
-            "significant",
-        ],
+        &differences_header("damper"),
         diff_rows,
         None,
     )?;
+    // The boss-height table: the same over the realisations of each boss height, and the
+    // paired differences between the boss heights at each conicity.
+    let boss: Vec<(&Job, &Metrics)> = of(Table::BossHeight).map(|(j, m)| (*j, m)).collect();
+    let groups = realisation_groups(&boss);
+    let boss_key: KeyOf = &|j| j.boss_height_mm().map_or("-".into(), |h| format!("{h:.1}"));
+    let t = grouped_table(
+        &groups,
+        &[("boss_height_mm", boss_key), ("conicity", cone_key)],
+        &metrics_named(BOSS_METRICS),
+        &conv,
+    );
+    write("boss_height.csv", &header_of(&t.columns), t.csv, Some(t.md))?;
+    let diff_rows = paired_differences(
+        &groups,
+        boss_key,
+        &metrics_named(&BOSS_METRICS[..BOSS_DIFFERENCE_METRICS]),
+    );
+    let boss_differences = (!diff_rows.is_empty()).then(|| differences_md(&diff_rows, " mm"));
+    // Its 15 pairs per conicity and metric are in the report in words only.
     write(
-        "boss_height.csv",
-        &[
-            "boss_height_mm",
-            "conicity",
-            "ride_index_lateral",
-            "frame_lateral_accel_max_mps2",
-            "fsd_aux_travel_max_mm",
-            "fsd_bypass_open_fraction",
-            "coupling_converged",
-        ],
-        of(Table::BossHeight)
-            .map(|(j, m)| {
-                [
-                    vec![
-                        j.boss_height_mm().map_or("-".into(), |h| format!("{h:.1}")),
-                        cone(j),
-                        g(m.ride_index_lateral),
-                    ],
-                    frame_fsd_conv(j, m),
-                ]
-                .concat()
-            })
-            .collect(),
-        None,
+        "boss_height_differences.csv",
+        &differences_header("boss_height_mm"),
+        diff_rows,
+        Some(String::new()),
     )?;
     let front = |m: &Metrics| m.yaw_damper_force_max_n[0].max(m.yaw_damper_force_max_n[1]);
     let rear = |m: &Metrics| m.yaw_damper_force_max_n[2].max(m.yaw_damper_force_max_n[3]);
@@ -404,7 +310,141 @@ fn write_tables(
     Ok(Tables {
         markdown,
         differences,
+        boss_differences,
     })
+}
+
+/// A column of a grouped table read off a group's first run.
+type KeyOf<'a> = &'a dyn Fn(&Job) -> String;
+
+/// A table of groups of realisations: the CSV and the Markdown rows and the columns.
+struct Grouped {
+    columns: Vec<String>,
+    csv: Vec<Vec<String>>,
+    md: String,
+}
+
+fn header_of(columns: &[String]) -> Vec<&str> {
+    columns.iter().map(String::as_str).collect()
+}
+
+/// One row per group: the `keys` of its first run, the number of realisations, each metric's
+/// mean and the half-width of its 95 % interval ([`mean_ci95`]; `mean ± half` in the Markdown),
+/// and the coupling verdict (`NO (k of n)` when k of its runs were not converged).
+fn grouped_table(
+    groups: &[Vec<(&Job, &Metrics)>],
+    keys: &[(&str, KeyOf)],
+    metrics: &[(&str, MetricOf, usize)],
+    conv: &dyn Fn(&Job) -> String,
+) -> Grouped {
+    let mut columns: Vec<String> = keys.iter().map(|(k, _)| (*k).to_string()).collect();
+    columns.push("realisations".into());
+    for (name, _, _) in metrics {
+        columns.push((*name).to_string());
+        columns.push(format!("{name}_ci95"));
+    }
+    columns.push("coupling_converged".into());
+    let mut md_rows = Vec::new();
+    let mut csv_rows = Vec::new();
+    for g in groups {
+        let j0 = g[0].0;
+        let mut csv: Vec<String> = keys.iter().map(|(_, k)| k(j0)).collect();
+        csv.push(g.len().to_string());
+        let mut md = csv.clone();
+        for (_, f, digits) in metrics {
+            let x: Vec<f64> = g.iter().map(|(_, m)| f(m)).collect();
+            let (mean, ci) = mean_ci95(&x);
+            csv.push(format!("{mean}"));
+            csv.push(format!("{ci}"));
+            md.push(if g.len() > 1 {
+                format!("{} ± {}", sig(mean, *digits), sig(ci, 2))
+            } else {
+                sig(mean, *digits)
+            });
+        }
+        let bad = g.iter().filter(|(j, _)| conv(j) != "yes").count();
+        let verdict = if bad == 0 {
+            "yes".to_string()
+        } else {
+            format!("NO ({bad} of {})", g.len())
+        };
+        csv.push(verdict.clone());
+        md.push(verdict);
+        csv_rows.push(csv);
+        md_rows.push(md);
+    }
+    let (_, md) = csv_and_md(&header_md(&header_of(&columns)), &md_rows);
+    Grouped {
+        columns,
+        csv: csv_rows,
+        md,
+    }
+}
+
+/// The columns of a differences table whose groups are told apart by `what`.
+fn differences_header(what: &str) -> Vec<&'static str> {
+    let (a, b): (&'static str, &'static str) = match what {
+        "damper" => ("damper_a", "damper_b"),
+        _ => ("boss_height_a_mm", "boss_height_b_mm"),
+    };
+    vec![
+        "conicity",
+        a,
+        b,
+        "metric",
+        "pairs",
+        "mean_difference_b_minus_a",
+        "ci95",
+        "relative_difference",
+        "significant",
+    ]
+}
+
+/// Every two groups at one conicity that differ in `label`: per metric, the paired difference
+/// b − a over the realisations both have (the same seeds: common random numbers), its mean, the
+/// half-width of its 95 % interval, the mean relative to a's and whether the interval excludes 0.
+/// Pairs of fewer than two common realisations have no interval and no row.
+fn paired_differences(
+    groups: &[Vec<(&Job, &Metrics)>],
+    label: KeyOf,
+    metrics: &[(&str, MetricOf, usize)],
+) -> Vec<Vec<String>> {
+    let mut rows = Vec::new();
+    for (a, ga) in groups.iter().enumerate() {
+        for gb in groups.iter().skip(a + 1) {
+            let (ja, jb) = (ga[0].0, gb[0].0);
+            if ja.conicity() != jb.conicity() || label(ja) == label(jb) {
+                continue;
+            }
+            for (name, f, _) in metrics {
+                let d: Vec<(f64, f64)> = ga
+                    .iter()
+                    .filter_map(|(j, ma)| {
+                        let mb = gb.iter().find(|(k, _)| k.run.seed == j.run.seed)?.1;
+                        Some((f(ma), f(mb)))
+                    })
+                    .collect();
+                if d.len() < 2 {
+                    continue;
+                }
+                let diffs: Vec<f64> = d.iter().map(|(x, y)| y - x).collect();
+                let (mean, ci) = mean_ci95(&diffs);
+                let base = d.iter().map(|p| p.0).sum::<f64>() / d.len() as f64;
+                rows.push(vec![
+                    ja.conicity().map_or("-".to_string(), |c| format!("{c}")),
+                    label(ja),
+                    label(jb),
+                    (*name).to_string(),
+                    d.len().to_string(),
+                    format!("{mean}"),
+                    format!("{ci}"),
+                    format!("{:.4}", mean / base),
+                    if mean.abs() > ci { "yes" } else { "no" }.to_string(),
+                ]);
+            }
+        }
+    }
+    rows
 }
 
 /// The straight table's metrics: column name, value of a run, significant digits of its mean.
@@ -450,6 +490,25 @@ const STRAIGHT_METRICS: &[(&str, MetricOf, usize)] = &[
     ),
 ];
 const DIFFERENCE_METRICS: usize = 5;
+
+/// The boss-height table's metrics (of [`STRAIGHT_METRICS`], by name); the first
+/// [`BOSS_DIFFERENCE_METRICS`] are compared between boss heights.
+const BOSS_METRICS: &[&str] = &[
+    "ride_index_lateral",
+    "frame_lateral_accel_max_mps2",
+    "carbody_lateral_accel_rms_mps2",
+    "fsd_aux_travel_max_mm",
+    "fsd_bypass_open_fraction",
+];
+const BOSS_DIFFERENCE_METRICS: usize = 3;
+
+/// The entries of [`STRAIGHT_METRICS`] named, in the order named.
+fn metrics_named(names: &[&str]) -> Vec<(&'static str, MetricOf, usize)> {
+    names
+        .iter()
+        .filter_map(|n| STRAIGHT_METRICS.iter().find(|(m, _, _)| m == n).copied())
+        .collect()
+}
 
 /// The larger of the two frames' lateral-acceleration PSD peaks and its frequency.
 fn frame_psd(m: &Metrics) -> (f64, f64) {
@@ -518,9 +577,12 @@ fn header_md<'a>(h: &[&'a str]) -> Vec<&'a str> {
         .collect()
 }
 
-/// The rows of `straight_differences.csv` in words: per conicity and metric, the significant
-/// differences with their size, then the pairs that are not distinguishable.
-fn differences_md(rows: &[Vec<String>]) -> String {
+/// The rows of a differences table (`straight_differences.csv`, `boss_height_differences.csv`)
+/// in words: per conicity and metric, the significant differences with their size, then the
+/// pairs that are not distinguishable (counted, when more than [`LISTED`]); `unit` follows the
+/// groups' labels (" mm" for boss heights).
+fn differences_md(rows: &[Vec<String>], unit: &str) -> String {
+    const LISTED: usize = 6;
     let mut s = String::new();
     let mut keys: Vec<(&str, &str)> = Vec::new();
     for r in rows {
@@ -538,7 +600,7 @@ fn differences_md(rows: &[Vec<String>]) -> String {
             let mean: f64 = r[5].parse().unwrap_or(f64::NAN);
             let ci: f64 = r[6].parse().unwrap_or(f64::NAN);
             format!(
-                "{} − {}: {} ± {} ({:+.1} %)",
+                "{}{unit} − {}{unit}: {} ± {} ({:+.1} %)",
                 r[2],
                 r[1],
                 sig(mean, 3),
@@ -556,18 +618,19 @@ fn differences_md(rows: &[Vec<String>]) -> String {
             .filter(|r| r[8] != "yes")
             .map(|r| say(r))
             .collect();
+        let no = match no.len() {
+            0 => "none".to_string(),
+            n if n > LISTED && yes.is_empty() => format!("all {n} pairs"),
+            n if n > LISTED => format!("the other {n} pairs"),
+            _ => no.join("; "),
+        };
         let _ = writeln!(
             s,
-            "- λe {cone}, `{metric}`: significant: {}; not significant: {}.",
+            "- λe {cone}, `{metric}`: significant: {}; not significant: {no}.",
             if yes.is_empty() {
                 "none".to_string()
             } else {
                 yes.join("; ")
-            },
-            if no.is_empty() {
-                "none".to_string()
-            } else {
-                no.join("; ")
             },
         );
     }
@@ -881,20 +944,34 @@ fn figures(
         let mut cones: Vec<f64> = boss.iter().filter_map(|(j, _)| j.conicity()).collect();
         cones.sort_by(f64::total_cmp);
         cones.dedup();
+        // Per conicity the mean over the realisations of each boss height (line) and, where
+        // there are several, every realisation (points, same colour): the spread is seen.
         let series = |f: &dyn Fn(&Metrics) -> f64| -> Vec<Series> {
-            cones
-                .iter()
-                .enumerate()
-                .map(|(i, c)| {
-                    let mut pts: Vec<(f64, f64)> = boss
-                        .iter()
-                        .filter(|(j, _)| j.conicity() == Some(*c))
-                        .filter_map(|(j, m)| j.boss_height_mm().map(|h| (h, f(m))))
-                        .collect();
-                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                    Series::line_points(format!("λe {c}"), pts).with_color(i)
-                })
-                .collect()
+            let mut v = Vec::new();
+            for (i, c) in cones.iter().enumerate() {
+                let mut pts: Vec<(f64, f64)> = boss
+                    .iter()
+                    .filter(|(j, _)| j.conicity() == Some(*c))
+                    .filter_map(|(j, m)| j.boss_height_mm().map(|h| (h, f(m))))
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let mut means: Vec<(f64, f64)> = Vec::new();
+                for chunk in pts.chunk_by(|a, b| a.0 == b.0) {
+                    let y: Vec<f64> = chunk.iter().map(|p| p.1).collect();
+                    means.push((chunk[0].0, mean_ci95(&y).0));
+                }
+                let several = means.len() < pts.len();
+                let label = if several {
+                    format!("λe {c}, mean")
+                } else {
+                    format!("λe {c}")
+                };
+                v.push(Series::line_points(label, means).with_color(i));
+                if several {
+                    v.push(Series::points(format!("λe {c}, each realisation"), pts).with_color(i));
+                }
+            }
+            v
         };
         let f = "boss_height.png";
         grid(
@@ -923,7 +1000,7 @@ fn figures(
                 ),
             ],
         )?;
-        figs.push(Fig { file: f.into(), caption: "Boss-height study: ride index and frame lateral acceleration against h_c at both conicities.".into() });
+        figs.push(Fig { file: f.into(), caption: "Boss-height study: ride index and frame lateral acceleration against h_c at both conicities (mean over the realisations and each realisation).".into() });
     }
     Ok(figs)
 }
@@ -985,12 +1062,18 @@ fn write_report_md(
     )?;
     writeln!(
         s,
-        "`straight.csv`: one row per damper and conicity; a row of several `realisations` (the same run on tracks synthesised with other seeds of the same spectrum and level) gives each metric's mean over them and, in the `_ci95` column (here after ±), the half-width of the 95 % confidence interval of that mean (Student's t, n − 1 degrees of freedom). `straight_differences.csv`: every pair of dampers at one conicity, per metric, the mean over the common realisations of the paired difference b − a, its 95 % interval and whether the interval excludes 0 (`significant`).\n"
+        "`straight.csv`: one row per damper and conicity (`boss_height.csv`: per boss height and conicity); a row of several `realisations` (the same run on tracks synthesised with other seeds of the same spectrum and level) gives each metric's mean over them and, in the `_ci95` column (here after ±), the half-width of the 95 % confidence interval of that mean (Student's t, n − 1 degrees of freedom). `straight_differences.csv`: every pair of dampers at one conicity, per metric, the mean over the common realisations of the paired difference b − a, its 95 % interval and whether the interval excludes 0 (`significant`).\n"
     )?;
     if let Some(d) = &tables.differences {
         writeln!(
             s,
             "### Which differences between dampers are significant\n\n{d}"
+        )?;
+    }
+    if let Some(d) = &tables.boss_differences {
+        writeln!(
+            s,
+            "### Which differences between boss heights are significant\n\n`boss_height_differences.csv`: the same paired differences between every two boss heights of the FSD damper at one conicity.\n\n{d}"
         )?;
     }
     for n in notes {
@@ -1066,6 +1149,7 @@ pub fn study_outputs(out: &Path, plan: &Plan) -> Vec<(String, PathBuf)> {
         "straight.csv",
         "straight_differences.csv",
         "boss_height.csv",
+        "boss_height_differences.csv",
         "s_curve.csv",
         "report.md",
         "bench/results.csv",

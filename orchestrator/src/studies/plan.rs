@@ -276,7 +276,7 @@ impl Plan {
 
 impl Plan {
     /// For each entry, the first earlier entry whose resolved scenario is the same in all but the
-    /// run's name (the default study's `boss_low_1.4mm` is `straight_low_fsd_seed1`: the FSD's own boss
+    /// run's name (the default study's `boss_low_1.4mm_seed1` is `straight_low_fsd_seed1`: the FSD's own boss
     /// height), whose results are then this entry's bit for bit; `None` for the others and for
     /// unresolved entries. Derived once, when the plan is built, into [`PlanEntry::same_as`]
     /// (checked against it when a plan is read).
@@ -506,9 +506,10 @@ mod tests {
     }
 
     /// Validated against the default study's own definitions: the FSD's boss height is 1.4 mm
-    /// (SPEC) and seed 1 the scenarios' own, so `boss_low_1.4mm` and `boss_high_1.4mm` are
-    /// `straight_low_fsd_seed1` and `straight_high_fsd_seed1` in all but their names, and nothing else is a duplicate; the order runs
-    /// every other entry once, by non-increasing step count.
+    /// (SPEC) and both tables run seeds 1-5, so `boss_low_1.4mm_seedK` and `boss_high_1.4mm_seedK`
+    /// are `straight_low_fsd_seedK` and `straight_high_fsd_seedK` in all but their names, and
+    /// nothing else is a duplicate; the order runs every other entry once, by non-increasing step
+    /// count.
     #[test]
     fn duplicate_runs_are_found_and_the_longest_run_first() {
         let f = StudyFile::default_study();
@@ -526,15 +527,19 @@ mod tests {
             .enumerate()
             .filter_map(|(i, j)| j.map(|j| (i, j)))
             .collect();
-        assert_eq!(
-            dups,
-            vec![
-                (idx("boss_low_1.4mm"), idx("straight_low_fsd_seed1")),
-                (idx("boss_high_1.4mm"), idx("straight_high_fsd_seed1"))
-            ]
-        );
+        let mut expected = Vec::new();
+        for cone in ["low", "high"] {
+            for k in 1..=5 {
+                expected.push((
+                    idx(&format!("boss_{cone}_1.4mm_seed{k}")),
+                    idx(&format!("straight_{cone}_fsd_seed{k}")),
+                ));
+            }
+        }
+        expected.sort_unstable();
+        assert_eq!(dups, expected);
         let order = plan.run_order();
-        assert_eq!(order.len(), plan.entries.len() - 2);
+        assert_eq!(order.len(), plan.entries.len() - 10);
         let mut seen = order.clone();
         seen.sort_unstable();
         seen.dedup();
@@ -548,8 +553,8 @@ mod tests {
         assert!(steps[0] > *steps.last().unwrap());
         // A run with another step is another scenario.
         let mut g = f.clone();
-        g.runs[idx("boss_low_1.4mm")].step_s = Some(0.00005);
+        g.runs[idx("boss_low_1.4mm_seed1")].step_s = Some(0.00005);
         let plan = Plan::build(&g, Path::new("."), "x", Mode::InProcess, "");
-        assert_eq!(plan.same_as().iter().flatten().count(), 1);
+        assert_eq!(plan.same_as().iter().flatten().count(), 9);
     }
 }

@@ -853,7 +853,8 @@ mod tests {
             assert_eq!(seeds, [1, 2, 3, 4, 5], "{g}");
         }
         assert_eq!(count(Table::SCurve), 5);
-        assert_eq!(count(Table::BossHeight), 12);
+        // Six boss heights at two conicities, the same five realisations each.
+        assert_eq!(count(Table::BossHeight), 60);
         for r in &s.runs {
             let sc = r.resolve(Path::new(".")).unwrap();
             if let Some(h) = r.boss_height_mm {

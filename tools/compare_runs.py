@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Compares the runs of two study directories file for file, as tests/tests/dask.rs does:
+"""Compares the runs of two study directories file for file, as tests/tests/e2e/dask.rs does:
 `.key` and `.metrics.json` byte for byte, and each MCAP's message payloads per channel (a
 SHA-256 over every payload of the channel in log order), every channel but `/run/status` (it
 holds wall times).

@@ -8,7 +8,7 @@
    every communication point.
 3. The recorded rows are written to a CSV with every float in full precision (repr): `time_s`,
    `stroke_m`, `stroke_velocity_mps` (the inputs FMPy had set for the step that ended there) and
-   `force_n`. The caller (tests/tests/fmi.rs) steps the native model on exactly these inputs
+   `force_n`. The caller (tests/tests/e2e/fmi.rs) steps the native model on exactly these inputs
    and step sizes and compares.
 
 Usage: fmu_check.py FILE.fmu OUT.csv [--amplitude-m A] [--frequency-hz F] [--step-s H]

@@ -9,7 +9,7 @@ the implicit equation of a sub-step is solved exactly, segment by segment.
 
 Every arithmetic expression keeps the operand order of the Rust code, so the IEEE-754 results
 are the same bit for bit (CPython floats are binary64, and Rust does not fuse multiply-adds
-unless asked to); the end-to-end test `tests/tests/external.rs` checks it against the Rust
+unless asked to); the end-to-end test `tests/tests/e2e/external.rs` checks it against the Rust
 damper.
 """
 

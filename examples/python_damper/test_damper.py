@@ -1,7 +1,7 @@
 """Unit tests of the Python damper (run: python3 -m unittest discover -s examples/python_damper).
 
 Closed-form checks of the model, the same ones `damper-proc/src/maxwell.rs` makes of the Rust
-model; the end-to-end equality with the Rust damper is `tests/tests/external.rs`."""
+model; the end-to-end equality with the Rust damper is `tests/tests/e2e/external.rs`."""
 
 import math
 import unittest

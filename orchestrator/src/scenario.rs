@@ -490,7 +490,7 @@ mod tests {
     /// The track-end warning appears only for a run longer than the track: the embedded
     /// default scenario's leading wheelset reaches the end of its track at the time
     /// `VehicleConfig::track_end_time_s` gives (17.786 s for the 1000 m straight, checked end to
-    /// end in `tests/tests/cli_exit.rs`); the test bogie has no track and no warning.
+    /// end in `tests/tests/e2e/cli_exit.rs`); the test bogie has no track and no warning.
     #[test]
     fn the_track_end_warning_names_the_time_and_only_for_longer_runs() {
         let mut s = Scenario::default_scenario();

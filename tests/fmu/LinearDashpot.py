@@ -1,5 +1,5 @@
 """A linear viscous yaw damper, F = c·v, as a third-party FMU: built by pythonfmu (PyPI
-`pythonfmu`, not this project's exporter) in tests/tests/fmi.rs, imported as `model = "fmu"`.
+`pythonfmu`, not this project's exporter) in tests/tests/e2e/fmi.rs, imported as `model = "fmu"`.
 
 Variables by the project's conventional names (stroke_m, stroke_velocity_mps → force_n), the
 damping coefficient as a tunable parameter (N·s/m). Closed form of one step: the force is the

@@ -31,7 +31,7 @@ pub struct LinearMaxwell {
 impl LinearMaxwell {
     /// The comparison damper C<c/1000> with the series stiffness of `damper-proc`'s presets
     /// (13.8 MN/m, the hydraulic damper's; this crate does not depend on `damper-proc`: the two
-    /// are checked equal in `tests/tests/loco_dampers.rs`).
+    /// are checked equal in `tests/tests/e2e/loco_dampers.rs`).
     pub fn preset(damping_ns_per_m: f64) -> Self {
         Self {
             damping_ns_per_m,

@@ -37,7 +37,7 @@ model = "test-bogie"
 model = "c800"
 "#;
 
-const LOCO: &str = include_str!("../../scenarios/straight_low_conicity.toml");
+const LOCO: &str = include_str!("../../../scenarios/straight_low_conicity.toml");
 
 fn loco(duration_s: f64) -> String {
     let text: Vec<String> = LOCO

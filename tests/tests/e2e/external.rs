@@ -22,7 +22,7 @@ use tests::{TestRun, kill, output_within, python, read_mcap, repo, wait_output};
 /// `const BASE_SCENARIO: &str = TEST_BOGIE_SCENARIO;`
 /// (the tests replace its dampers and its duration, and start its irregularity at the track's
 /// start instead of after the 150 m smooth run-in, so that the short runs are excited).
-const BASE_SCENARIO: &str = include_str!("../../scenarios/straight_low_conicity.toml");
+const BASE_SCENARIO: &str = include_str!("../../../scenarios/straight_low_conicity.toml");
 
 #[allow(dead_code)] // the alternative fixture named above
 const TEST_BOGIE_SCENARIO: &str = r#"

@@ -1,5 +1,5 @@
 //! Outputs and inputs of `study`, `bench` and `report` (issue 20 items 3, 4 and 9, the checks
-//! `run` has, `tests/tests/outputs.rs`), end to end with the release binaries:
+//! `run` has, `tests/tests/e2e/outputs.rs`), end to end with the release binaries:
 //!
 //! * input files (study TOML, the scenario files a study names, the CSVs the scenarios read,
 //!   bench TOML) are regular files within 16 MiB and referenced CSVs parse: exit 2 naming the
@@ -125,7 +125,7 @@ fn study_and_bench_inputs_are_bounded_and_checked_before_anything_runs() {
         n += 1;
     }
     // A study run whose scenario reads a malformed irregularity CSV.
-    let loco = include_str!("../../scenarios/straight_low_conicity.toml");
+    let loco = include_str!("../../../scenarios/straight_low_conicity.toml");
     let start = loco
         .find("[vehicle.track.irregularity]")
         .expect("the scenario has an irregularity table");

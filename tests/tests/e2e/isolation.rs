@@ -22,6 +22,9 @@ const PROBE_USER: &str = "yawdamp-probe";
 /// live (asserted), short enough for CI.
 const SCENARIO: &str = "[run]\nname = \"isolation\"\nduration_s = 60.0\nstep_s = 0.001\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"c800\"\n";
 
+/// The probe's test name in this binary (module path without the crate).
+const PROBE_TEST: &str = "isolation::probe_entry";
+
 /// Environment variable that turns [`probe_entry`] into the probe (newline-separated paths).
 const PROBE_ENV: &str = "YAWDAMP_ISOLATION_PROBE_PATHS";
 
@@ -29,8 +32,10 @@ const PROBE_ENV: &str = "YAWDAMP_ISOLATION_PROBE_PATHS";
 /// for every file, open read-only, write-only (writing 8 bytes if it opened) and read-write,
 /// never creating, and unlink; for every directory, open and list. One line per attempt:
 /// `PROBE <OK or errno> <attempt> <path>`. Without the environment variable it does nothing.
-/// Each path comes as `D path` (directory) or `F path`.
+/// Each path comes as `D path` (directory) or `F path`. Ignored: it is not a test of its own
+/// (the isolation test runs it with `--ignored`).
 #[test]
+#[ignore = "the isolation test's probe, run by it as the other user"]
 fn probe_entry() {
     use std::io::Write;
     use std::os::unix::fs::OpenOptionsExt;
@@ -246,7 +251,8 @@ fn another_user_cannot_open_write_or_remove_any_file_of_a_live_run() {
         &[
             bin.to_str().unwrap(),
             "--exact",
-            "probe_entry",
+            PROBE_TEST,
+            "--ignored",
             "--nocapture",
             "--test-threads=1",
         ],

@@ -2,7 +2,7 @@
 //! halving the scenario's own coupling step changes no reported metric by more than 1 %, and the
 //! coupling monitor judges both runs converged; the known bad case (Jacobi at 1 ms with C800
 //! dampers) is flagged. The whole matrix is `python3 tools/convergence.py` (docs/validation.md).
-//! In-process runs: bit-identical to the multi-process ones (tests/tests/coupling.rs).
+//! In-process runs: bit-identical to the multi-process ones (tests/tests/e2e/coupling.rs).
 
 use orchestrator::Scenario;
 use std::path::Path;

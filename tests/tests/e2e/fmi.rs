@@ -218,7 +218,7 @@ use tests::read_mcap;
 
 /// The straight-track locomotive scenario (SPEC §3), shortened for the test: 0.5 s at a 1 ms
 /// coupling step, the irregularity from the track's start (so the short run is excited).
-const BASE_SCENARIO: &str = include_str!("../../scenarios/straight_low_conicity.toml");
+const BASE_SCENARIO: &str = include_str!("../../../scenarios/straight_low_conicity.toml");
 const RUN_DURATION_S: f64 = 0.5;
 const RUN_STEPS: usize = 500;
 

@@ -578,7 +578,7 @@ fn bad_names_and_bad_referenced_files_exit_2_before_anything_starts() {
         n += 1;
     }
     // A locomotive scenario with a measured irregularity file whose content is malformed.
-    let loco = include_str!("../../scenarios/straight_low_conicity.toml");
+    let loco = include_str!("../../../scenarios/straight_low_conicity.toml");
     let start = loco
         .find("[vehicle.track.irregularity]")
         .expect("the scenario has an irregularity table");

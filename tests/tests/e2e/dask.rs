@@ -3,10 +3,10 @@
 //! entry, the scheduler re-runs that entry on the other worker, and every result is identical,
 //! file for file, to the local study of the same plan (key files and metrics JSON byte for byte,
 //! MCAP payloads of every channel but the wall-time `/run/status`, the equality of
-//! `tests/tests/reliability.rs`). Idempotence: re-submitting a finished plan runs nothing; after
+//! `tests/tests/e2e/reliability.rs`). Idempotence: re-submitting a finished plan runs nothing; after
 //! one entry's outputs are deleted only that entry runs.
 //!
-//! Python is found as in `tests/tests/external.rs` (`$YAWDAMP_PYTHON`, default the repo's
+//! Python is found as in `tests/tests/e2e/external.rs` (`$YAWDAMP_PYTHON`, default the repo's
 //! `.venv`); without it, or without `dask`/`distributed` in it, the tests print `SKIP: …` and pass,
 //! unless `YAWDAMP_REQUIRE_PYTHON` is set (as in CI), where that is a failure. The package is
 //! imported from the repository (`PYTHONPATH=python/yawdamp_dask`), installed or not.
@@ -67,7 +67,7 @@ fn orchestrator() -> String {
 }
 
 /// A study of `n` test-bogie runs of `duration_s` (alternating C800 and C200 dampers) and, with
-/// `loco`, one short locomotive run (1.5 s, metrics JSON), as in `tests/tests/plan.rs`. Without
+/// `loco`, one short locomotive run (1.5 s, metrics JSON), as in `tests/tests/e2e/plan.rs`. Without
 /// `repeats` run `i` lasts `duration_s + 0.05 i`, so that no run's scenario is another's; with
 /// it, runs 2, 3, … are runs 0 and 1 again under other names (their plan entries' `same_as`).
 fn study(run: &TestRun, n: usize, duration_s: f64, loco: bool, repeats: bool) -> PathBuf {

@@ -9,7 +9,7 @@ use std::path::Path;
 use std::time::Duration;
 use tests::{TestRun, output_within, read_mcap};
 
-/// The low-conicity locomotive scenario shortened as in `tests/tests/study.rs` (metrics skip and
+/// The low-conicity locomotive scenario shortened as in `tests/tests/e2e/study.rs` (metrics skip and
 /// Welch segment for a 1.5 s record, irregularity from the track's start, 1 ms step).
 fn short_loco() -> String {
     let text = std::fs::read_to_string(format!(
@@ -46,7 +46,7 @@ fn study(run: &TestRun) -> std::path::PathBuf {
 }
 
 /// Digest of a run's MCAP: the payloads of every channel except `/run/status` (which holds wall
-/// times), the equality `tests/tests/reliability.rs` uses for bit-identical runs.
+/// times), the equality `tests/tests/e2e/reliability.rs` uses for bit-identical runs.
 fn payloads(path: &Path) -> BTreeMap<String, Vec<Vec<u8>>> {
     let mut m = read_mcap(path).messages;
     m.remove("/run/status");

@@ -1,0 +1,30 @@
+//! The end-to-end tests: one test binary (issue 35: one link of the orchestrator and the models
+//! instead of one per file), a module per subject. They run the real binaries (orchestrator,
+//! damper-proc, vehicle-proc): build them first, `cargo build --release`. Run one subject with
+//! `cargo test --release -p tests --test e2e <module>::`.
+
+mod bench;
+mod cli_exit;
+mod convergence;
+mod coupling;
+mod csv_files;
+mod dask;
+mod external;
+mod extreme_inputs;
+mod faults;
+mod fmi;
+mod isolation;
+mod loco_dampers;
+mod locomotive;
+mod outputs;
+mod plan;
+mod python_damper_readme;
+mod reliability;
+mod report_cli;
+mod self_contained;
+mod stability;
+mod startup_kill;
+mod study;
+mod study_outputs;
+mod version;
+mod wheelrail_cli;

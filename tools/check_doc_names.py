@@ -225,10 +225,8 @@ def package_of(path):
     """The package directory of a .rs file and its crate names (package, lib, directory)."""
     for d in path.parents:
         toml = d / "Cargo.toml"
-        if toml.is_file():
-            text = toml.read_text(encoding="utf-8", errors="replace")
-            if "[package]" not in text:
-                continue
+        text = toml.read_text(encoding="utf-8", errors="replace") if toml.is_file() else ""
+        if "[package]" in text:
             names = {d.name.replace("-", "_")}
             section = None
             for line in text.splitlines():
@@ -339,7 +337,7 @@ def index_file(idx, path):
             if stack and stack[-1].kind == "enum":
                 stack[-1].expect = False
         elif t == ";":
-            if pending and paren == (top.paren if top else 0):
+            if pending and (paren, bracket) == ((top.paren, top.bracket) if top else (0, 0)):
                 pending = None
         elif t == "," and top is not None and top.kind == "enum" and at_base:
             top.expect = True
@@ -478,6 +476,12 @@ def resolve_in_workspace(idx, segs):
             for d in idx.defs.get(owner, [])
             if (d.kind in TYPE_KINDS or d.kind == "use") and d.in_module(chain)
         ]
+        if not types and len(segs) >= 3:  # `Enum::Variant::field`: a field of the variant
+            types = [
+                Def(d.owner, "enum", d.file, d.line, d.roots, d.mods)
+                for d in idx.defs.get(owner, [])
+                if d.kind == "variant" and d.owner == segs[-3]
+            ]
         if not types:
             where = f" in `{'::'.join(chain)}`" if chain else ""
             if idx.defs.get(owner) and chain:

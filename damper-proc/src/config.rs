@@ -60,30 +60,42 @@ fn default_attach_timeout() -> f64 {
 
 impl DamperConfig {
     /// Parses a model name as given on the command line (`--damper front-left=c200`): the
-    /// presets and the parameter-free models with their defaults.
+    /// presets and the parameter-free models with their defaults ([`Self::BY_NAME`]).
     pub fn from_name(name: &str) -> Option<DamperConfig> {
-        match name {
-            "c200" => Some(DamperConfig::C200(Preset {})),
-            "c400" => Some(DamperConfig::C400(Preset {})),
-            "c600" => Some(DamperConfig::C600(Preset {})),
-            "c800" => Some(DamperConfig::C800(Preset {})),
-            "maxwell" => Some(DamperConfig::Maxwell(MaxwellParams::default())),
-            "fsd" => Some(DamperConfig::Fsd(HydraulicParams::default())),
-            "hydraulic" => Some(DamperConfig::Hydraulic(HydraulicParams::default())),
-            _ => None,
-        }
+        Self::BY_NAME
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, make)| make())
     }
 
-    /// The names `from_name` accepts, for help and error messages.
-    pub const NAMES: &'static [&'static str] = &[
-        "c200",
-        "c400",
-        "c600",
-        "c800",
-        "maxwell",
-        "fsd",
-        "hydraulic",
+    /// The one table of the models that can be given by name alone, with their defaults: what
+    /// [`Self::from_name`] accepts and [`Self::names`] lists. Each entry's
+    /// [`Self::model_name`] is its name (tested). Not here: `linear` (needs its damping),
+    /// `external` (a process) and `fmu` (a file).
+    pub const BY_NAME: &'static [(&'static str, fn() -> DamperConfig)] = &[
+        ("c200", || DamperConfig::C200(Preset {})),
+        ("c400", || DamperConfig::C400(Preset {})),
+        ("c600", || DamperConfig::C600(Preset {})),
+        ("c800", || DamperConfig::C800(Preset {})),
+        (
+            "maxwell",
+            || DamperConfig::Maxwell(MaxwellParams::default()),
+        ),
+        ("fsd", || DamperConfig::Fsd(HydraulicParams::default())),
+        ("hydraulic", || {
+            DamperConfig::Hydraulic(HydraulicParams::default())
+        }),
     ];
+
+    /// The names [`Self::from_name`] accepts, for help and error messages.
+    pub fn names() -> impl Iterator<Item = &'static str> {
+        Self::BY_NAME.iter().map(|(n, _)| *n)
+    }
+
+    /// [`Self::names`] as one comma-separated list.
+    pub fn names_list() -> String {
+        Self::names().collect::<Vec<_>>().join(", ")
+    }
 
     /// Short model name (`c800`, `maxwell`, `external`, …).
     pub fn model_name(&self) -> &'static str {
@@ -149,7 +161,11 @@ impl Validate for DamperConfig {
                 0.01,
                 3600.0,
             ),
-            _ => Ok(()),
+            // No parameters to check (every variant listed: a new one must say what it checks).
+            DamperConfig::C200(Preset {})
+            | DamperConfig::C400(Preset {})
+            | DamperConfig::C600(Preset {})
+            | DamperConfig::C800(Preset {}) => Ok(()),
         }
     }
 }
@@ -157,6 +173,23 @@ impl Validate for DamperConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The names table and the models agree: every name builds the model of that name, and
+    /// names are unique.
+    #[test]
+    fn every_name_is_its_models_name() {
+        let names: Vec<&str> = DamperConfig::names().collect();
+        for n in &names {
+            let c = DamperConfig::from_name(n).unwrap();
+            assert_eq!(c.model_name(), *n);
+            c.validate("").unwrap();
+        }
+        let mut unique = names.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        assert_eq!(unique.len(), names.len());
+        assert!(DamperConfig::from_name("linear").is_none());
+    }
 
     #[test]
     fn presets_and_parameter_sets_parse_from_toml() {

@@ -665,7 +665,7 @@ mod tests {
             "critical_flow_number",
             "heating",
         ];
-        for name in DamperConfig::NAMES {
+        for name in DamperConfig::names() {
             let c = export_config(name).unwrap();
             for p in parameters(&c) {
                 let leaf = p.name.rsplit('.').next().unwrap();

@@ -118,7 +118,8 @@ mod tests {
     #[test]
     fn step_with_jacobian_steps_exactly_like_step() {
         let h = 1e-3;
-        for name in ["c200", "c800", "fsd", "hydraulic"] {
+        // Every model that can be built by name (the real list: a new one is checked too).
+        for name in DamperConfig::names() {
             let cfg = DamperConfig::from_name(name).unwrap();
             let (mut a, mut b) = (cfg.build().unwrap(), cfg.build().unwrap());
             a.initialize(0.0, 0.0);

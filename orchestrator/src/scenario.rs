@@ -194,7 +194,7 @@ impl Scenario {
                 model,
                 format!(
                     "unknown damper model (known: {})",
-                    DamperConfig::NAMES.join(", ")
+                    DamperConfig::names_list()
                 ),
             )
         })?;

@@ -590,7 +590,7 @@ fn config_parses_overrides_and_names_bad_fields() {
     );
     assert!(bad.build().is_err());
     for n in ["fsd", "hydraulic"] {
-        assert!(DamperConfig::NAMES.contains(&n));
+        assert!(DamperConfig::names().any(|m| m == n));
         assert_eq!(DamperConfig::from_name(n).unwrap().model_name(), n);
     }
     let d = DamperConfig::from_name("fsd").unwrap().build().unwrap();

@@ -12,7 +12,7 @@ pub(crate) fn run(a: ExportFmuArgs) -> anyhow::Result<ExitCode> {
         return Ok(bad_input(format!(
             "--model `{}`: unknown damper model (one of {})",
             a.model,
-            DamperConfig::NAMES.join(", ")
+            DamperConfig::names_list()
         )));
     };
     let bin_dir = match a.bin_dir {

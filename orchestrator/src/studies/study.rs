@@ -324,7 +324,7 @@ impl StudyFile {
                     &format!("{d:?}"),
                     &format!(
                         "unknown damper model (known: {})",
-                        DamperConfig::NAMES.join(", ")
+                        DamperConfig::names_list()
                     ),
                 ));
             }

@@ -35,6 +35,9 @@ pub enum DamperConfig {
     Fmu(FmuParams),
 }
 
+/// Builds a named model's configuration with its defaults ([`DamperConfig::BY_NAME`]).
+pub type MakeConfig = fn() -> DamperConfig;
+
 /// A preset takes no parameters (an empty table that refuses any field).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -72,7 +75,7 @@ impl DamperConfig {
     /// [`Self::from_name`] accepts and [`Self::names`] lists. Each entry's
     /// [`Self::model_name`] is its name (tested). Not here: `linear` (needs its damping),
     /// `external` (a process) and `fmu` (a file).
-    pub const BY_NAME: &'static [(&'static str, fn() -> DamperConfig)] = &[
+    pub const BY_NAME: &'static [(&'static str, MakeConfig)] = &[
         ("c200", || DamperConfig::C200(Preset {})),
         ("c400", || DamperConfig::C400(Preset {})),
         ("c600", || DamperConfig::C600(Preset {})),

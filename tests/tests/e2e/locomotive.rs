@@ -83,9 +83,19 @@ fn straight_low_conicity_with_fsd_dampers() {
     run_scenario_file("straight_low_conicity.toml", &[]);
 }
 
+/// At a 1 ms coupling step (the scenario's own is 0.1 ms): this test proves that the scenario runs
+/// to the end of its track with C800 in five processes and gives every metric, which needs no
+/// fine step (the shipped 0.1 ms is run by the low-conicity test above, the step's accuracy is the
+/// convergence tests'); 1 ms is the step the default study runs C800 at on the straight tracks,
+/// where halving it moves no metric by more than 0.07 % (λe 0.04) and 0.4 % (λe 0.70)
+/// (docs/validation.md, "Per-run steps").
+/// It cut this test from 25 s to about 3 s.
 #[test]
 fn straight_normal_conicity_with_c800_dampers() {
-    run_scenario_file("straight_normal_conicity.toml", &["--damper", "all=c800"]);
+    run_scenario_file(
+        "straight_normal_conicity.toml",
+        &["--damper", "all=c800", "--step", "0.001"],
+    );
 }
 
 #[test]

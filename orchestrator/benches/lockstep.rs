@@ -28,10 +28,10 @@
 #![allow(clippy::unwrap_used)] // a bench/example program: a failure ends it with its location
 #![allow(unsafe_code)] // `ideal`: two processes' atomics in one shared mapping (see `IdealWords`)
 
-use orchestrator::observers::Observer;
-use orchestrator::observers::mcap_log::McapLogger;
-use orchestrator::participant::placement::Placement;
-use orchestrator::participant::runner::{RunOptions, run_scenario};
+use cosim::observers::Observer;
+use cosim::observers::mcap_log::McapLogger;
+use cosim::participant::placement::Placement;
+use orchestrator::runner::{RunOptions, run_scenario};
 use orchestrator::scenario::Scenario;
 use schemas::wire::{DamperCommand, DamperReply, DamperSignals, Direction, kind};
 use std::path::PathBuf;
@@ -72,7 +72,7 @@ fn run_with(
     in_process: bool,
     tag: &str,
     observers: &mut [&mut dyn Observer],
-) -> orchestrator::execution::Summary {
+) -> cosim::execution::Summary {
     let opts = RunOptions {
         placement: placement(),
         in_process,
@@ -84,7 +84,7 @@ fn run_with(
     run_scenario(sc, &opts, observers).expect("run")
 }
 
-fn run(sc: &Scenario, in_process: bool, tag: &str) -> orchestrator::execution::Summary {
+fn run(sc: &Scenario, in_process: bool, tag: &str) -> cosim::execution::Summary {
     run_with(sc, in_process, tag, &mut [])
 }
 

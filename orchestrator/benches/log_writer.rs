@@ -13,12 +13,10 @@
 //! Wall times are only meaningful on a quiet CPU: run it under `chrt -f 10` on a shared machine.
 #![allow(clippy::unwrap_used)] // a bench/example program: a failure ends it with its location
 
-use orchestrator::observers::coupling::CouplingMonitor;
-use orchestrator::observers::mcap_log::{
-    DamperRecord, LogOptions, McapLogger, VehicleRecord, json,
-};
-use orchestrator::observers::{Observer, Outcome, Recorder};
-use orchestrator::participant::runner::{RunOptions, run_scenario};
+use cosim::observers::coupling::CouplingMonitor;
+use cosim::observers::mcap_log::{DamperRecord, LogOptions, McapLogger, VehicleRecord, json};
+use cosim::observers::{Observer, Outcome, Recorder};
+use orchestrator::runner::{RunOptions, run_scenario};
 use orchestrator::scenario::Scenario;
 use std::time::Instant;
 

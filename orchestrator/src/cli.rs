@@ -124,7 +124,7 @@ pub(crate) struct ProcessArgs {
     /// scheduler. A study with more than one job runs its runs unplaced, each job's processes on
     /// a CPU of its own when there are at least as many CPUs as jobs.
     #[arg(long, value_enum, default_value = "off")]
-    pub placement: orchestrator::participant::placement::Placement,
+    pub placement: cosim::participant::placement::Placement,
     #[command(flatten)]
     pub ipc: IpcArgs,
 }

@@ -4,9 +4,9 @@
 //! option or file and the value, and keeps its cause as `source()`.
 
 use crate::input::{InputError, read_input};
-use crate::outfile::same_file;
-use crate::participant::runner::BinDirError;
+use crate::runner::BinDirError;
 use crate::scenario::{Scenario, ScenarioError};
+use cosim::outfile::same_file;
 use std::path::{Path, PathBuf};
 use vehicle_proc::wheelrail::irregularity::IrregularityError;
 use vehicle_proc::wheelrail::track::IrregularitySource;
@@ -143,7 +143,7 @@ pub fn check_process_options(
         }
     })?;
     if spawns {
-        crate::participant::runner::find_bin_dir(bin_dir)?;
+        crate::runner::find_bin_dir(bin_dir)?;
     }
     Ok(())
 }

@@ -70,10 +70,10 @@ pub struct RunSpec {
     pub wheel_lift_q_n: f64,
     /// What an unconverged coupling does: `warn` (default) or `fail` (exit 1, valid MCAP).
     #[serde(default)]
-    pub on_unconverged_coupling: crate::observers::coupling::OnUnconverged,
+    pub on_unconverged_coupling: cosim::observers::coupling::OnUnconverged,
     /// Thresholds of the coupling-error monitor (`[run.coupling]`).
     #[serde(default)]
-    pub coupling: crate::observers::coupling::CouplingLimits,
+    pub coupling: cosim::observers::coupling::CouplingLimits,
 }
 
 fn default_name() -> String {

@@ -16,9 +16,9 @@
 //!   fitted from the response's peaks ([`fit_growth`]); the nonlinear critical speed where the
 //!   fitted growth rate of the leading wheelset crosses zero or a limit cycle remains.
 
-use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
-use crate::participant::runner::{RunOptions, RunnerError, run_scenario};
+use crate::runner::{RunOptions, RunnerError, run_scenario};
 use crate::scenario::Scenario;
+use cosim::observers::{Observer, Outcome, RunInfo, StepRecord};
 use damper_proc::DamperConfig;
 use damper_proc::bench::{BenchPoint, analyze, run_in_process};
 use std::sync::Arc;

@@ -3,7 +3,7 @@
 use crate::cli::BenchArgs;
 use crate::commands::{bad_input, preflight, stop_flag};
 use damper_proc::bench::{BenchFile, default_bench};
-use orchestrator::participant::runner::RunOptions;
+use orchestrator::runner::RunOptions;
 use std::process::ExitCode;
 
 pub(crate) fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
@@ -36,7 +36,7 @@ pub(crate) fn run(a: BenchArgs) -> anyhow::Result<ExitCode> {
     ) {
         return Ok(bad_input(e));
     }
-    let _lock = match orchestrator::outfile::lock_dir(&a.out) {
+    let _lock = match cosim::outfile::lock_dir(&a.out) {
         Ok(l) => l,
         Err(e) => return Ok(bad_input(format!("--out {e}"))),
     };

@@ -1,12 +1,12 @@
 //! `orchestrator recover BROKEN.mcap [-o FIXED.mcap]`: rebuilds a valid MCAP from the log of a
 //! killed run (issue 20 item 5). The recovery itself is
-//! [`orchestrator::observers::mcap_recover`]; here the arguments are checked, the output reserved
+//! [`cosim::observers::mcap_recover`]; here the arguments are checked, the output reserved
 //! (written under its `.partial` name, renamed when whole) and the result printed.
 
 use crate::cli::RecoverArgs;
 use crate::commands::bad_input;
-use orchestrator::observers::mcap_recover::recover_into;
-use orchestrator::outfile::{Reserved, same_file};
+use cosim::observers::mcap_recover::recover_into;
+use cosim::outfile::{Reserved, same_file};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 

@@ -3,14 +3,14 @@
 use crate::cli::RunArgs;
 use crate::commands::{EXIT_INTERRUPTED, bad_input, preflight, stop_flag};
 use crate::output::clean;
+use cosim::observers::Observer;
+use cosim::observers::coupling::CouplingObserver;
+use cosim::observers::mcap_log::McapLogger;
+use cosim::observers::progress::Progress;
+use cosim::outfile::{Reserved, partial_path};
 use orchestrator::RunError;
-use orchestrator::observers::Observer;
-use orchestrator::observers::coupling::CouplingObserver;
-use orchestrator::observers::mcap_log::McapLogger;
 use orchestrator::observers::metrics_obs::{MetricsAndLog, MetricsObserver};
-use orchestrator::observers::progress::Progress;
-use orchestrator::outfile::{Reserved, partial_path};
-use orchestrator::participant::runner::{RunOptions, RunnerError, run_scenario};
+use orchestrator::runner::{RunOptions, RunnerError, run_scenario};
 use orchestrator::scenario::RunOverrides;
 use std::process::ExitCode;
 

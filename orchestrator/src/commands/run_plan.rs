@@ -7,7 +7,7 @@
 
 use crate::cli::RunPlanArgs;
 use crate::commands::{EXIT_INTERRUPTED, bad_input, preflight, stop_flag};
-use orchestrator::participant::runner::RunOptions;
+use orchestrator::runner::RunOptions;
 use orchestrator::studies::plan::{Plan, binaries_for, link_if_finished, run_entry};
 use std::process::ExitCode;
 use std::sync::atomic::Ordering;

@@ -2,7 +2,7 @@
 
 use crate::cli::StabilityArgs;
 use crate::commands::{EXIT_INTERRUPTED, bad_input, preflight, stop_flag};
-use orchestrator::outfile::write_atomic;
+use cosim::outfile::write_atomic;
 use orchestrator::scenario::RunOverrides;
 use orchestrator::stability::{
     Kick, LinearContact, LinearMode, NonlinearPoint, critical_speed, linear_point, nonlinear_point,

@@ -8,8 +8,8 @@
 
 use crate::cli::StudyArgs;
 use crate::commands::{bad_input, preflight, stop_flag};
-use orchestrator::outfile::{lock_dir, partial_path, write_atomic};
-use orchestrator::participant::runner::RunOptions;
+use cosim::outfile::{lock_dir, partial_path, write_atomic};
+use orchestrator::runner::RunOptions;
 use orchestrator::studies::collect::{How, read_finished, study_outputs, write_outputs};
 use orchestrator::studies::plan::{Mode, Plan, binaries_for, link_entry, plan_in, run_entry};
 use orchestrator::studies::study::{EMBEDDED_SCENARIOS, RunFailure, RunResult, StudyFile};
@@ -123,7 +123,7 @@ pub(crate) fn run(a: StudyArgs) -> anyhow::Result<ExitCode> {
         placement: if jobs == 1 {
             a.process.placement
         } else {
-            orchestrator::participant::placement::Placement::Off
+            cosim::participant::placement::Placement::Off
         },
         ..opts
     };

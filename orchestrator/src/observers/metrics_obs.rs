@@ -4,10 +4,11 @@
 //! run's MCAP, so the log alone reproduces them exactly. [`MetricsAndLog`] puts it in front of
 //! the MCAP logger, which records the metrics in `/metrics` when it closes.
 
-use crate::observers::coupling::CouplingSummary;
-use crate::observers::mcap_log::McapLogger;
-use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
-use crate::outfile::{Reserved, partial_path};
+use crate::observers::metrics_file::MetricsFile;
+use cosim::observers::coupling::CouplingSummary;
+use cosim::observers::mcap_log::McapLogger;
+use cosim::observers::{Observer, Outcome, RunInfo, StepRecord};
+use cosim::outfile::{Reserved, partial_path};
 use schemas::wire::DamperSignals;
 use std::io::Write;
 use std::path::PathBuf;
@@ -171,18 +172,11 @@ impl Observer for MetricsAndLog<'_> {
         if let Some(m) = self.metrics.as_deref_mut() {
             m.finish(outcome);
         }
-        self.log.close(
-            outcome,
-            self.metrics.as_deref().and_then(MetricsObserver::metrics),
-        );
+        let last = self
+            .metrics
+            .as_deref()
+            .and_then(MetricsObserver::metrics)
+            .map(|m| MetricsFile::final_record(*m));
+        self.log.close(outcome, last);
     }
-}
-
-/// The metrics JSON a run writes (`run --metrics`, the study's `<name>.metrics.json`): the
-/// vehicle metrics, and the coupling monitor's verdict as `coupling`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
-pub struct MetricsFile {
-    #[serde(flatten)]
-    pub metrics: Metrics,
-    pub coupling: Option<crate::observers::coupling::CouplingSummary>,
 }

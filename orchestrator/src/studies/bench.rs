@@ -6,12 +6,12 @@
 
 pub mod output;
 
-use crate::observers::mcap_log::McapLogger;
-use crate::observers::{Observer, Recorder};
-use crate::participant::runner::{RunOptions, run_scenario};
+use crate::runner::{RunOptions, run_scenario};
 use crate::scenario::{RunSpec, Scenario};
 use crate::studies::jobs::run_parallel;
 use crate::studies::study::RunFailure;
+use cosim::observers::mcap_log::McapLogger;
+use cosim::observers::{Observer, Recorder};
 use damper_proc::bench::{BenchFile, BenchPoint, PointResult, Trace, analyze_all};
 use schemas::{Algorithm, Position};
 use std::collections::BTreeMap;
@@ -84,7 +84,7 @@ pub fn run_point(
     let mut opts = opts.clone();
     opts.run_id = Some(format!(
         "{}-{}",
-        crate::participant::runner::new_run_id(),
+        crate::runner::new_run_id(),
         p.label.replace('.', "_")
     ));
     let result = {
@@ -116,7 +116,7 @@ pub fn bench_outputs(file: &BenchFile, out: &Path) -> Vec<(String, std::path::Pa
     let mut v = vec![
         (
             "the bench's results.csv (its temporary name)".to_string(),
-            crate::outfile::partial_path(&results),
+            cosim::outfile::partial_path(&results),
         ),
         ("the bench's results.csv".to_string(), results),
     ];
@@ -124,19 +124,19 @@ pub fn bench_outputs(file: &BenchFile, out: &Path) -> Vec<(String, std::path::Pa
         let csv = out.join("loops").join(format!("{}.csv", p.label));
         v.push((
             format!("the loop CSV of point `{}` (its temporary name)", p.label),
-            crate::outfile::partial_path(&csv),
+            cosim::outfile::partial_path(&csv),
         ));
         v.push((format!("the loop CSV of point `{}`", p.label), csv));
         let log = out.join("runs").join(format!("{}.mcap", p.label));
         v.push((
             format!("the log of point `{}` (its temporary name)", p.label),
-            crate::outfile::partial_path(&log),
+            cosim::outfile::partial_path(&log),
         ));
         v.push((format!("the log of point `{}`", p.label), log));
     }
     v.push((
         "the bench's lock".into(),
-        out.join(crate::outfile::DIR_LOCK),
+        out.join(cosim::outfile::DIR_LOCK),
     ));
     v
 }
@@ -151,7 +151,7 @@ pub enum BenchError {
     Points { failed: usize, errors: String },
     /// Its files could not be written.
     #[error(transparent)]
-    Output(#[from] crate::outfile::WriteError),
+    Output(#[from] cosim::outfile::WriteError),
 }
 
 pub fn run_bench(

@@ -4,11 +4,11 @@
 //! through a temporary name. [`study_outputs`] names every file a study writes, so that the CLI
 //! can check them against the inputs before anything runs.
 
-use crate::outfile::{partial_path, write_atomic};
 use crate::scenario::Scenario;
 use crate::studies::plan::{Plan, plan_in};
 use crate::studies::report::{Column, RunSeries, read_series, thin, up_to};
 use crate::studies::study::{RunPaths, RunResult, StudyRun, Table, finished_run};
+use cosim::outfile::{partial_path, write_atomic};
 use plot::{Figure, Series};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -20,7 +20,7 @@ use vehicle_proc::metrics::{Metrics, yq_of};
 pub enum CollectError {
     /// An output file could not be written (the message names it).
     #[error(transparent)]
-    Write(#[from] crate::outfile::WriteError),
+    Write(#[from] cosim::outfile::WriteError),
     /// Formatting the report failed.
     #[error(transparent)]
     Format(#[from] std::fmt::Error),
@@ -154,7 +154,7 @@ pub fn write_outputs(
     let tables = write_tables(out, &done, &unconverged)?;
     let mut notes = Vec::new();
     if unconverged.is_empty() {
-        notes.push("Coupling: the monitor (energy residual and spectral check, `orchestrator/src/observers/coupling.rs`) judged every run converged (`coupling_converged` = yes in the tables).".to_string());
+        notes.push("Coupling: the monitor (energy residual and spectral check, `cosim/src/observers/coupling.rs`) judged every run converged (`coupling_converged` = yes in the tables).".to_string());
     } else {
         notes.push(format!("Coupling NOT converged in {} run(s) (`coupling_converged` = NO; their figures are coupling artefacts until re-run with a smaller step): {}", unconverged.len(), unconverged.join("; ")));
     }
@@ -1166,7 +1166,7 @@ pub fn study_outputs(out: &Path, plan: &Plan) -> Vec<(String, PathBuf)> {
     }
     v.push((
         "the study's lock".into(),
-        out.join(crate::outfile::DIR_LOCK),
+        out.join(cosim::outfile::DIR_LOCK),
     ));
     let same = plan.same_as();
     for (e, same) in plan.entries.iter().zip(same) {

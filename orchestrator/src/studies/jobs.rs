@@ -59,7 +59,7 @@ pub fn run_parallel<T: Send, E: Send + std::fmt::Display>(
         }
     };
     let workers = jobs.max(1).min(n.max(1));
-    let cpus = worker_cpus(workers, &crate::participant::placement::allowed_cpus());
+    let cpus = worker_cpus(workers, &cosim::participant::placement::allowed_cpus());
     std::thread::scope(|s| {
         for w in 0..workers {
             let cpu = cpus.get(w).copied();
@@ -69,7 +69,7 @@ pub fn run_parallel<T: Send, E: Send + std::fmt::Display>(
             s.spawn(move || {
                 if let Some(c) = cpu {
                     // Best effort: a refused mask leaves the worker where the scheduler puts it.
-                    let _ = crate::participant::placement::pin(0, &[c]);
+                    let _ = cosim::participant::placement::pin(0, &[c]);
                 }
                 loop {
                     let i = next.fetch_add(1, Ordering::Relaxed);
@@ -166,7 +166,7 @@ mod tests {
     /// workers on different ones (the kernel's own record of each thread's mask).
     #[test]
     fn each_worker_runs_its_jobs_on_a_cpu_of_its_own() {
-        let allowed = crate::participant::placement::allowed_cpus();
+        let allowed = cosim::participant::placement::allowed_cpus();
         if allowed.len() < 2 {
             eprintln!("skipped: {} CPU(s) allowed", allowed.len());
             return;
@@ -179,7 +179,7 @@ mod tests {
             |_| {
                 // Long enough that both workers take jobs.
                 std::thread::sleep(std::time::Duration::from_millis(20));
-                Ok::<_, String>(crate::participant::placement::allowed_cpus())
+                Ok::<_, String>(cosim::participant::placement::allowed_cpus())
             },
         );
         let masks: Vec<Vec<usize>> = masks.into_iter().map(Result::unwrap).collect();

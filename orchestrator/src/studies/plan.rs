@@ -8,9 +8,9 @@
 //! resolved scenario, the mode and the binaries). An entry whose scenario does not resolve keeps
 //! the error instead: it is a failed run of the study.
 
-use crate::participant::runner::RunOptions;
+use crate::runner::RunOptions;
 use crate::scenario::Scenario;
-use crate::studies::study::{BinariesError, RunFailure};
+use crate::studies::study::{BinariesError, EntryError, RunFailure};
 use crate::studies::study::{
     RunPaths, RunResult, StudyFile, StudyRun, binaries_signature, finished_run, link_run, run_key,
     run_one,
@@ -91,19 +91,6 @@ pub struct Plan {
     /// The binaries' signature the keys hold (size and modification time of each executable).
     pub binaries: String,
     pub entries: Vec<PlanEntry>,
-}
-
-/// Why a plan entry gives no scenario ([`PlanEntry::scenario`]).
-#[derive(Debug, thiserror::Error)]
-pub enum EntryError {
-    /// Its resolved scenario does not parse back.
-    #[error(transparent)]
-    Scenario(#[from] crate::scenario::ScenarioError),
-    /// The run did not resolve when the plan was made: the error then, as the plan keeps it.
-    #[error("{0}")]
-    Unresolved(String),
-    #[error("plan entry {index} `{name}`: no scenario")]
-    NoScenario { index: usize, name: String },
 }
 
 /// Why a run plan is not read. Each names the file (and the field and value).

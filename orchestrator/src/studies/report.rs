@@ -3,12 +3,12 @@
 //! `scenario.toml` (metrics options). The computation is the [`crate::observers::metrics_obs`] one on the
 //! same series, so a complete log reproduces the run's own metrics exactly.
 
+use crate::scenario::Scenario;
 #[cfg(doc)]
-use crate::observers::mcap_log::VehicleRecord;
-use crate::observers::mcap_log::{
+use cosim::observers::mcap_log::VehicleRecord;
+use cosim::observers::mcap_log::{
     DamperRecord, METRICS_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC,
 };
-use crate::scenario::Scenario;
 use plot::{Figure, Series};
 use schemas::Position;
 use schemas::wire::{DamperSignals, VehicleSignals};
@@ -268,7 +268,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
 
     let topic_pos: BTreeMap<String, Position> = Position::ALL
         .into_iter()
-        .map(|p| (crate::observers::mcap_log::damper_topic(p), p))
+        .map(|p| (cosim::observers::mcap_log::damper_topic(p), p))
         .collect();
     let mut vehicle: Vec<(u64, f64, VehicleSignals)> = Vec::new();
     let mut dampers: BTreeMap<u64, [DamperSignals; 4]> = BTreeMap::new();
@@ -583,7 +583,7 @@ pub fn report_outputs(out: &Path) -> Vec<(String, PathBuf)> {
     let mut v = vec![
         (
             "the report's metrics.json (its temporary name)".to_string(),
-            crate::outfile::partial_path(&m),
+            cosim::outfile::partial_path(&m),
         ),
         ("the report's metrics.json".to_string(), m),
     ];
@@ -614,7 +614,7 @@ pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
     if let Some(Ok(m)) = &metrics {
         let mpath = out.join("metrics.json");
         let json = serde_json::to_string_pretty(m).map_err(|e| werr(&mpath, &e))?;
-        crate::outfile::write_atomic(&mpath, (json + "\n").as_bytes())
+        cosim::outfile::write_atomic(&mpath, (json + "\n").as_bytes())
             .map_err(|e| werr(&mpath, &e))?;
         files.push(mpath);
     }

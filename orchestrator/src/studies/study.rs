@@ -21,12 +21,13 @@
 //! damper_params = { "fsd_rebound.spring_preload_n" = 80.0 }
 //! ```
 
-use crate::observers::Observer;
-use crate::observers::coupling::CouplingObserver;
-use crate::observers::mcap_log::McapLogger;
-use crate::observers::metrics_obs::{MetricsAndLog, MetricsFile, MetricsObserver};
-use crate::participant::runner::{RunOptions, run_scenario};
+use crate::observers::metrics_file::MetricsFile;
+use crate::observers::metrics_obs::{MetricsAndLog, MetricsObserver};
+use crate::runner::{RunOptions, run_scenario};
 use crate::scenario::Scenario;
+use cosim::observers::Observer;
+use cosim::observers::coupling::CouplingObserver;
+use cosim::observers::mcap_log::McapLogger;
 use damper_proc::DamperConfig;
 use schemas::validate::Validate;
 use serde::{Deserialize, Serialize};
@@ -489,7 +490,7 @@ pub enum BinariesError {
     #[error("current executable: {0}")]
     CurrentExe(#[source] std::io::Error),
     #[error(transparent)]
-    BinDir(#[from] crate::participant::runner::BinDirError),
+    BinDir(#[from] crate::runner::BinDirError),
     /// A binary's metadata cannot be read.
     #[error("{}: {source}", path.display())]
     Metadata {
@@ -501,7 +502,7 @@ pub enum BinariesError {
 /// Size and modification time of the orchestrator, damper-proc and vehicle-proc executables.
 pub fn binaries_signature(bin_dir: Option<&Path>) -> Result<String, BinariesError> {
     let exe = std::env::current_exe().map_err(BinariesError::CurrentExe)?;
-    let dir = crate::participant::runner::find_bin_dir(bin_dir)?;
+    let dir = crate::runner::find_bin_dir(bin_dir)?;
     let mut s = String::new();
     for p in [exe, dir.join("damper-proc"), dir.join("vehicle-proc")] {
         let md = std::fs::metadata(&p).map_err(|source| BinariesError::Metadata {
@@ -559,7 +560,7 @@ pub struct RunResult {
     pub metrics: Option<Metrics>,
     /// The coupling monitor's verdict (`None` for a skipped run whose file predates it, or
     /// without metrics JSON).
-    pub coupling: Option<crate::observers::coupling::CouplingSummary>,
+    pub coupling: Option<cosim::observers::coupling::CouplingSummary>,
     /// The run was skipped: its key matched and its outputs were present.
     pub skipped: bool,
 }
@@ -591,6 +592,20 @@ pub fn finished_run(sc: &Scenario, key: &str, paths: &RunPaths) -> Option<RunRes
     })
 }
 
+/// Why a plan entry gives no scenario ([`crate::studies::plan::PlanEntry::scenario`]; defined
+/// here, not in `plan`, so that `plan` imports `study` and not the other way round).
+#[derive(Debug, thiserror::Error)]
+pub enum EntryError {
+    /// Its resolved scenario does not parse back.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// The run did not resolve when the plan was made: the error then, as the plan keeps it.
+    #[error("{0}")]
+    Unresolved(String),
+    #[error("plan entry {index} `{name}`: no scenario")]
+    NoScenario { index: usize, name: String },
+}
+
 /// Why one run of a study, a plan entry or a bench point gave no result. The write errors
 /// ([`RunFailure::is_write`], their messages start with `write error: `) stop the whole study or
 /// bench at once (its runs share the stop flag).
@@ -603,36 +618,36 @@ pub enum RunFailure {
     #[error("{}: {source}", path.display())]
     Reserve {
         path: PathBuf,
-        source: Box<crate::outfile::ReserveError>,
+        source: Box<cosim::outfile::ReserveError>,
     },
     /// Writing the log failed during the run, which was stopped (`stopped` says when).
     #[error("write error: MCAP log {}: {failure}; the run was stopped {stopped}; what was written is kept in {}", partial.display(), partial.display())]
     LogWrite {
         partial: PathBuf,
-        failure: Box<crate::observers::mcap_log::WriteFailure>,
+        failure: Box<cosim::observers::mcap_log::WriteFailure>,
         stopped: String,
     },
     /// Writing a bench point's log failed during the run.
     #[error("write error: MCAP log {}: {failure}; what was written is kept there", partial.display())]
     PointLogWrite {
         partial: PathBuf,
-        failure: Box<crate::observers::mcap_log::WriteFailure>,
+        failure: Box<cosim::observers::mcap_log::WriteFailure>,
     },
     /// Finishing the log failed (its message names the file).
     #[error("write error: MCAP log: {0}")]
-    LogFinish(#[source] Box<crate::observers::mcap_log::LogError>),
+    LogFinish(#[source] Box<cosim::observers::mcap_log::LogError>),
     /// Writing the metrics JSON or the key failed.
     #[error("write error: {0}")]
-    Output(#[source] Box<crate::outfile::WriteError>),
+    Output(#[source] Box<cosim::outfile::WriteError>),
     /// The run failed; its log (of the completed steps) is kept.
     #[error("{source}; log of the completed steps: {}", log.display())]
     Run {
-        source: Box<crate::participant::runner::RunnerError>,
+        source: Box<crate::runner::RunnerError>,
         log: PathBuf,
     },
     /// A bench point's run failed.
     #[error(transparent)]
-    Point(Box<crate::participant::runner::RunnerError>),
+    Point(Box<crate::runner::RunnerError>),
     /// The metrics could not be computed.
     #[error("metrics: {0}")]
     Metrics(#[source] vehicle_proc::metrics::MetricsError),
@@ -647,7 +662,7 @@ pub enum RunFailure {
     NoEntry { index: usize, entries: usize },
     /// The plan entry has no resolved scenario.
     #[error(transparent)]
-    Unresolved(#[from] crate::studies::plan::EntryError),
+    Unresolved(#[from] EntryError),
     /// The plan entry has no key.
     #[error("plan entry {index} `{name}`: no key")]
     NoKey { index: usize, name: String },
@@ -716,7 +731,7 @@ pub fn run_one(
     let name = sc.run.name.replace('.', "_");
     opts.run_id = Some(match &opts.run_id {
         Some(base) => format!("{base}-{name}"),
-        None => format!("{}-{name}", crate::participant::runner::new_run_id()),
+        None => format!("{}-{name}", crate::runner::new_run_id()),
     });
     let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
@@ -730,9 +745,8 @@ pub fn run_one(
     if let Some(f) = logger.failure() {
         let stopped = match &result {
             Ok(s) => format!("after its last step ({})", s.completed_steps),
-            Err(crate::participant::runner::RunnerError::Run(crate::RunError::Interrupted {
-                steps,
-                ..
+            Err(crate::runner::RunnerError::Run(crate::RunError::Interrupted {
+                steps, ..
             })) => format!("after step {steps}"),
             Err(e) => format!("({e})"),
         };
@@ -750,7 +764,7 @@ pub fn run_one(
         return Err(RunFailure::LogFinish(Box::new(e.clone())));
     }
     let write = |p: &Path, bytes: &[u8]| {
-        crate::outfile::write_atomic(p, bytes).map_err(|e| RunFailure::Output(Box::new(e)))
+        cosim::outfile::write_atomic(p, bytes).map_err(|e| RunFailure::Output(Box::new(e)))
     };
     if !with_metrics {
         let _ = std::fs::remove_file(&paths.metrics);
@@ -802,14 +816,14 @@ pub fn link_run(
         move |source| RunFailure::Link { from, to, source }
     }
     // Through a temporary name, so that the run's log is either the old one or the whole new one.
-    let partial = crate::outfile::partial_path(&to.mcap);
+    let partial = cosim::outfile::partial_path(&to.mcap);
     let _ = std::fs::remove_file(&partial);
     if std::fs::hard_link(&from.mcap, &partial).is_err() {
         std::fs::copy(&from.mcap, &partial).map_err(link_err(&from.mcap, &partial))?;
     }
     std::fs::rename(&partial, &to.mcap).map_err(link_err(&partial, &to.mcap))?;
     let write = |p: &Path, bytes: &[u8]| {
-        crate::outfile::write_atomic(p, bytes).map_err(|e| RunFailure::Output(Box::new(e)))
+        cosim::outfile::write_atomic(p, bytes).map_err(|e| RunFailure::Output(Box::new(e)))
     };
     if has_metrics(sc) {
         let bytes = std::fs::read(&from.metrics).map_err(link_err(&from.metrics, &to.metrics))?;

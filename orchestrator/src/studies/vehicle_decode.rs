@@ -1,4 +1,4 @@
-//! One-pass decoding of a `/vehicle` record ([`crate::observers::mcap_log::VehicleRecord`]): its
+//! One-pass decoding of a `/vehicle` record ([`cosim::observers::mcap_log::VehicleRecord`]): its
 //! step, time and [`VehicleSignals`] read straight from the JSON object, optionally only some of
 //! the signals' fields. Decoding a `VehicleRecord` itself costs more: its `#[serde(flatten)]`
 //! buffers every value of the object (serde's `Content`) before the signals are built from them.
@@ -346,7 +346,7 @@ impl<'de, E: serde::de::Error> SeqAccess<'de> for NanSeq<E> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::observers::mcap_log::VehicleRecord;
+    use cosim::observers::mcap_log::VehicleRecord;
 
     /// A record whose every value differs (and is not a round decimal), as the log writes it.
     fn record() -> (VehicleRecord, Vec<u8>) {

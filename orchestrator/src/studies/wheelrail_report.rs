@@ -4,7 +4,7 @@
 //! temporary name and renamed when complete (`outfile::write_atomic` for the text files,
 //! `outfile::write_through_partial` for the PNGs), so a reader never sees a half-written file.
 
-use crate::outfile::{write_atomic, write_through_partial};
+use cosim::outfile::{write_atomic, write_through_partial};
 use plot::{Figure, Series, draw_grid};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -19,7 +19,7 @@ use vehicle_proc::wheelrail::irregularity::{
 pub enum ReportError {
     /// A file could not be written (the message names it and gives the cause).
     #[error(transparent)]
-    Write(#[from] crate::outfile::WriteError),
+    Write(#[from] cosim::outfile::WriteError),
     /// The output directory could not be created.
     #[error("cannot write {}: {source}", dir.display())]
     CreateDir {

@@ -1,7 +1,7 @@
 //! The damper bench through the co-simulation.
 
 use damper_proc::bench::{BenchFile, run_in_process};
-use orchestrator::participant::runner::RunOptions;
+use orchestrator::runner::RunOptions;
 use std::time::Duration;
 use tests::{TestRun, bin_dir, output_within, read_mcap};
 

@@ -1,7 +1,7 @@
 //! End-to-end tests of the coupled run with five participant processes.
 
-use orchestrator::observers::{Observer, Recorder};
-use orchestrator::participant::runner::{RunOptions, run_scenario};
+use cosim::observers::{Observer, Recorder};
+use orchestrator::runner::{RunOptions, run_scenario};
 use orchestrator::scenario::Scenario;
 use schemas::{Algorithm, Position};
 use std::time::Duration;

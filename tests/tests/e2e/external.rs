@@ -853,7 +853,7 @@ fn foxglove_layout_plots_fields_the_run_logs_have() {
         } else if let Some(topic) = cfg["topicPath"].as_str() {
             // `/metrics` is logged by locomotive runs (and `--metrics`) only, not by this
             // test-bogie run: it must be the logger's metrics topic.
-            if topic != orchestrator::observers::mcap_log::METRICS_TOPIC {
+            if topic != cosim::observers::mcap_log::METRICS_TOPIC {
                 schema(topic);
             }
         }

@@ -280,7 +280,7 @@ fn a_killed_rerun_keeps_the_earlier_log_and_recover_rebuilds_its_own() {
         .unwrap();
     // Half a chunk's uncompressed size on disk holds at least one whole chunk: the test bogie's
     // records compress by more than 2 (zstd 1), and `recover` keeps only whole chunks.
-    let size = orchestrator::observers::mcap_log::CHUNK_SIZE / 2;
+    let size = cosim::observers::mcap_log::CHUNK_SIZE / 2;
     assert!(
         wait_for_size(&partial(&out), size, Duration::from_secs(60)),
         "the rerun's log did not grow to {size} bytes"

@@ -6,7 +6,7 @@
 //! a half-written file and a failed bench leaves the earlier files as they were. `results.csv`
 //! is written last: its presence means every other file of the bench is complete.
 
-use crate::outfile::{WriteError, write_atomic, write_through_partial};
+use cosim::outfile::{WriteError, write_atomic, write_through_partial};
 use damper_proc::DamperConfig;
 use damper_proc::bench::{BenchPoint, PointResult, SAMPLES_PER_CYCLE, Trace, resample};
 use std::fmt::Write as _;

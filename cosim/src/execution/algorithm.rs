@@ -153,7 +153,7 @@ pub(crate) fn damper_command(
 
 /// The forces the vehicle applied at fraction `frac` of the step given by `cmd` (by position),
 /// where its own damper strokes and velocities were those of `at` (the same rule the vehicle
-/// uses, [`vehicle_proc::ForceInput::applied`]).
+/// uses, [`schemas::wire::ForceInput::applied`]).
 pub(crate) fn applied_forces(cmd: &VehicleCommand, frac: f64, at: &VehicleSignals) -> [f64; 4] {
     let f = &cmd.forces;
     std::array::from_fn(|k| {

@@ -1,12 +1,12 @@
 //! One participant as the execution sees it, whichever way it runs: in-process (the model's
 //! protocol handler called directly) or a child process reached through iceoryx2.
 //!
-//! [`runner`] builds the participants of a scenario (in-process handlers or spawned
-//! `damper-proc` / `vehicle-proc` processes) and runs the execution with them; [`placement`]
-//! decides on which CPUs the processes run and how each waits.
+//! The application builds the participants of a scenario (the orchestrator's `runner`:
+//! in-process handlers or spawned `damper-proc` / `vehicle-proc` processes) and runs the
+//! execution with them; [`placement`] decides on which CPUs the processes run and how each
+//! waits.
 
 pub mod placement;
-pub mod runner;
 
 use schemas::wire::Direction;
 use std::fmt::Debug;

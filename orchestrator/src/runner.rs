@@ -1,14 +1,14 @@
 //! Builds the participants of a scenario (child processes over iceoryx2, or in-process) and
 //! runs the execution with the observers.
 
-use crate::execution::{
+use crate::scenario::Scenario;
+use cosim::execution::{
     Coupled, DamperParticipant, ExecOptions, RunError, Summary, VehicleParticipant, WheelLift,
     execute,
 };
-use crate::observers::{Observer, Outcome, RunInfo};
-use crate::participant::placement::{self, Placement};
-use crate::participant::{Fault, InProcess, Remote};
-use crate::scenario::Scenario;
+use cosim::observers::{Observer, Outcome, RunInfo};
+use cosim::participant::placement::{self, Placement};
+use cosim::participant::{Fault, InProcess, Remote};
 use damper_proc::DamperConfig;
 use damper_proc::participant::DamperHandler;
 use schemas::wire::{DamperCommand, DamperReply, VehicleCommand, VehicleReply};
@@ -145,6 +145,8 @@ pub fn run_scenario(
         participants: vec![],
         initial: None,
         coupling: sc.run.coupling,
+        program_version: env!("CARGO_PKG_VERSION").into(),
+        git_commit: env!("YAWDAMP_GIT_COMMIT").into(),
     };
     let exec = ExecOptions {
         algorithm: sc.run.algorithm,

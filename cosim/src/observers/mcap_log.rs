@@ -14,6 +14,7 @@
 //! `/run/status` (one [`StatusRecord`] at the end), `/coupling/summary` (the monitor's verdict,
 //! [`crate::observers::coupling::CouplingSummary`], at the end).
 
+use crate::observers::coupling::CouplingSummary;
 use crate::observers::{Observer, Outcome, RunInfo, StepRecord};
 use crate::outfile::{ReserveError, Reserved};
 use schemars::JsonSchema;
@@ -28,7 +29,6 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use vehicle_proc::metrics::Metrics;
 
 /// `/vehicle`: the vehicle's outputs at the end of a step.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -135,8 +135,9 @@ impl Default for LogOptions {
 enum Msg {
     Start(Box<RunInfo>),
     Steps(Vec<StepRecord>),
-    /// The outcome, and the run's metrics for `/metrics` (computed before the log closes).
-    Finish(Outcome, Option<Box<Metrics>>),
+    /// The outcome, and the run's last record (its metrics for `/metrics`, computed before the
+    /// log closes).
+    Finish(Outcome, Option<FinalRecord>),
 }
 
 /// Writes the run to an MCAP file (see the module docs). The file is written as
@@ -329,17 +330,16 @@ impl McapLogger {
         self.send(Msg::Steps(full));
     }
 
-    /// Finishes the log with the run's `outcome` and, for a run that computed them, its
-    /// `metrics` (written to [`METRICS_TOPIC`] with the coupling monitor's verdict); the log is
-    /// then renamed to its final name. [`Observer::finish`] is this without metrics; a logger
-    /// finished once ignores further calls. [`MetricsAndLog`](crate::observers::metrics_obs::MetricsAndLog)
-    /// finishes the metrics observer first and then calls this.
-    pub fn close(&mut self, outcome: &Outcome, metrics: Option<&Metrics>) {
+    /// Finishes the log with the run's `outcome` and, for a run that computed them, a `last`
+    /// record (the application's metrics, written to its topic with the coupling monitor's
+    /// verdict); the log is then renamed to its final name. [`Observer::finish`] is this without
+    /// a last record; a logger finished once ignores further calls.
+    pub fn close(&mut self, outcome: &Outcome, last: Option<FinalRecord>) {
         if self.result.is_some() {
             return;
         }
         self.flush();
-        self.send(Msg::Finish(outcome.clone(), metrics.copied().map(Box::new)));
+        self.send(Msg::Finish(outcome.clone(), last));
         self.tx = None;
         let r = match self.handle.take().map(|h| h.join()) {
             Some(Ok(r)) => r,
@@ -403,7 +403,32 @@ impl Drop for McapLogger {
     }
 }
 
-fn schema_json<T: JsonSchema>() -> Vec<u8> {
+/// The last record of a run, written when its log closes: one message on `topic` (JSON, schema
+/// `schema_name` with the JSON Schema `schema`), built by `json` from the coupling monitor's
+/// verdict (`None` without a monitor). The application's run metrics are one
+/// (`orchestrator::observers::metrics_obs::MetricsAndLog`), so that the log needs no model type.
+pub struct FinalRecord {
+    pub topic: &'static str,
+    pub schema_name: &'static str,
+    pub schema: Vec<u8>,
+    pub json: FinalJson,
+}
+
+/// Builds a [`FinalRecord`]'s message from the coupling verdict.
+pub type FinalJson =
+    Box<dyn FnOnce(Option<CouplingSummary>) -> Result<Vec<u8>, serde_json::Error> + Send>;
+
+impl std::fmt::Debug for FinalRecord {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FinalRecord")
+            .field("topic", &self.topic)
+            .field("schema_name", &self.schema_name)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The JSON Schema of `T`, as the log's schemas are written.
+pub fn schema_json<T: JsonSchema>() -> Vec<u8> {
     serde_json::to_vec_pretty(&schemars::schema_for!(T)).expect("schema serialises")
 }
 
@@ -487,7 +512,7 @@ fn write_log(
     let mut seq: u32 = 0;
     let mut buf: Vec<u8> = Vec::with_capacity(4096);
     let mut outcome = None;
-    let mut metrics: Option<Metrics> = None;
+    let mut last: Option<FinalRecord> = None;
     let mut last_t: u64 = 0;
     let mut monitor: Option<crate::observers::coupling::CouplingMonitor> = None;
     for m in rx.iter() {
@@ -568,12 +593,9 @@ fn write_log(
                 );
                 run.insert(
                     "orchestrator_version".to_string(),
-                    env!("CARGO_PKG_VERSION").to_string(),
+                    info.program_version.clone(),
                 );
-                run.insert(
-                    "git_commit".to_string(),
-                    env!("YAWDAMP_GIT_COMMIT").to_string(),
-                );
+                run.insert("git_commit".to_string(), info.git_commit.clone());
                 w.write_metadata(&mcap::records::Metadata {
                     name: "run".into(),
                     metadata: run,
@@ -666,7 +688,7 @@ fn write_log(
             }
             Msg::Finish(o, m) => {
                 outcome = Some(o);
-                metrics = m.map(|b| *b);
+                last = m;
                 break;
             }
         }
@@ -734,23 +756,15 @@ fn write_log(
             )
             .map_err(e)?;
         }
-        if let Some(mt) = metrics {
+        if let Some(rec) = last {
             let sid = w
-                .add_schema(
-                    "yawdamp.Metrics",
-                    "jsonschema",
-                    &schema_json::<crate::observers::metrics_obs::MetricsFile>(),
-                )
+                .add_schema(rec.schema_name, "jsonschema", &rec.schema)
                 .map_err(e)?;
             let cid = w
-                .add_channel(sid, METRICS_TOPIC, "json", &BTreeMap::new())
+                .add_channel(sid, rec.topic, "json", &BTreeMap::new())
                 .map_err(e)?;
-            // The same record as the run's metrics JSON: the metrics and the coupling verdict.
-            let file = crate::observers::metrics_obs::MetricsFile {
-                metrics: mt,
-                coupling: monitor.as_ref().map(|m| m.summary()),
-            };
-            let body = serde_json::to_vec(&file).map_err(|x| x.to_string())?;
+            let body =
+                (rec.json)(monitor.as_ref().map(|m| m.summary())).map_err(|x| x.to_string())?;
             w.write_to_known_channel(
                 &mcap::records::MessageHeader {
                     channel_id: cid,

@@ -1,0 +1,29 @@
+//! The record of a run's metrics: the `--metrics` JSON, the study's `<name>.metrics.json` and
+//! the MCAP `/metrics` topic. Its own module, which both the metrics observer
+//! ([`crate::observers::metrics_obs`]) and the MCAP log ([`crate::observers::mcap_log`]) import,
+//! so that neither imports the other for it.
+
+use cosim::observers::mcap_log::{FinalRecord, METRICS_TOPIC, schema_json};
+use vehicle_proc::metrics::Metrics;
+
+/// The metrics JSON a run writes (`run --metrics`, the study's `<name>.metrics.json`): the
+/// vehicle metrics, and the coupling monitor's verdict as `coupling`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+pub struct MetricsFile {
+    #[serde(flatten)]
+    pub metrics: Metrics,
+    pub coupling: Option<cosim::observers::coupling::CouplingSummary>,
+}
+
+impl MetricsFile {
+    /// The run's `/metrics` message as the MCAP log's last record: these metrics with the log's
+    /// coupling verdict, the same record as the run's metrics JSON.
+    pub fn final_record(metrics: Metrics) -> FinalRecord {
+        FinalRecord {
+            topic: METRICS_TOPIC,
+            schema_name: "yawdamp.Metrics",
+            schema: schema_json::<MetricsFile>(),
+            json: Box::new(move |coupling| serde_json::to_vec(&MetricsFile { metrics, coupling })),
+        }
+    }
+}

@@ -152,9 +152,11 @@ pub struct McapLogger {
     batch: Vec<StepRecord>,
     /// Emptied batches coming back from the writer.
     spare: Receiver<Vec<StepRecord>>,
-    handle: Option<JoinHandle<Result<(), WriteFailure>>>,
+    handle: Option<JoinHandle<Result<Option<CouplingSummary>, WriteFailure>>>,
     result: Option<Result<(), LogError>>,
     failure: Option<WriteFailure>,
+    /// The coupling monitor's verdict over the run, once the log is finished.
+    coupling: Option<CouplingSummary>,
     reserved: Option<Reserved>,
     stop: Arc<Mutex<Option<Arc<AtomicBool>>>>,
     /// The run started (`Observer::start`): a log with a run in it is written. A logger
@@ -266,6 +268,7 @@ impl McapLogger {
             handle: Some(handle),
             result: None,
             failure: None,
+            coupling: None,
             reserved: Some(reserved),
             stop,
             started: false,
@@ -303,6 +306,13 @@ impl McapLogger {
     /// The writer's result, once `finish` ran: `Err` names what failed (disk full, …).
     pub fn result(&self) -> Option<&Result<(), LogError>> {
         self.result.as_ref()
+    }
+
+    /// The coupling monitor's verdict over the run (the log's `/coupling/summary`), once the log
+    /// is finished: the run's one coupling monitor, whose per-step samples are the log's
+    /// `/coupling` topic.
+    pub fn coupling_summary(&self) -> Option<&CouplingSummary> {
+        self.coupling.as_ref()
     }
 
     fn send(&mut self, m: Msg) {
@@ -349,8 +359,11 @@ impl McapLogger {
                 what: "the log".into(),
                 error: "the MCAP writer thread panicked".into(),
             }),
-            None => Ok(()),
+            None => Ok(None),
         };
+        let r = r.map(|summary| {
+            self.coupling = summary;
+        });
         // Finished: renamed to the final name. Failed: what was written stays in the .partial
         // (`orchestrator recover` rebuilds a valid file from it), an earlier log is untouched.
         let r = match (r, self.reserved.take()) {
@@ -472,7 +485,7 @@ fn writer_thread(
     options: LogOptions,
     rx: Receiver<Msg>,
     spare: SyncSender<Vec<StepRecord>>,
-) -> Result<(), WriteFailure> {
+) -> Result<Option<CouplingSummary>, WriteFailure> {
     let mut ctx = Ctx {
         step: None,
         t_s: None,
@@ -492,7 +505,7 @@ fn write_log(
     rx: Receiver<Msg>,
     spare: SyncSender<Vec<StepRecord>>,
     ctx: &mut Ctx,
-) -> Result<(), String> {
+) -> Result<Option<CouplingSummary>, String> {
     let e = mcap_error_text;
     let opts = mcap::WriteOptions::new()
         .library(format!(
@@ -781,7 +794,7 @@ fn write_log(
     let inner = w.into_inner();
     let file = inner.into_inner().map_err(|x| x.error().to_string())?;
     file.sync_all().map_err(|x| x.to_string())?;
-    Ok(())
+    Ok(monitor.as_ref().map(|m| m.summary()))
 }
 
 /// The JSON of the per-step messages (`/vehicle`, `/damper/<position>`, `/coupling`), written

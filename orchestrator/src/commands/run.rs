@@ -4,7 +4,6 @@ use crate::cli::RunArgs;
 use crate::commands::{EXIT_INTERRUPTED, bad_input, preflight, stop_flag};
 use crate::output::clean;
 use cosim::observers::Observer;
-use cosim::observers::coupling::CouplingObserver;
 use cosim::observers::mcap_log::McapLogger;
 use cosim::observers::progress::Progress;
 use cosim::outfile::{Reserved, partial_path};
@@ -141,14 +140,15 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     if let Some(w) = sc.track_end_warning() {
         eprintln!("warning: {w}");
     }
-    let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
         let mut progress = Progress::new();
         let mut log = MetricsAndLog {
             metrics: metrics.as_mut(),
             log: &mut logger,
         };
-        let mut observers: Vec<&mut dyn Observer> = vec![&mut coupling, &mut log, &mut progress];
+        // The log runs the run's coupling monitor (its `/coupling` topic); its verdict is
+        // `logger.coupling_summary()` once the run is over.
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut log, &mut progress];
         run_scenario(&sc, &opts, &mut observers)
     };
     // A write error of the log ends the run at once (the writer set the stop flag): exit 1 with
@@ -179,7 +179,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // A requested metrics file that is not written fails the run (exit 1), with the reason.
     let mut metrics_failed = false;
     if let (Some(m), Some(res)) = (metrics, metrics_res) {
-        match m.write_file(res, coupling.summary.clone()) {
+        match m.write_file(res, logger.coupling_summary().cloned()) {
             Ok(path) => eprintln!("metrics: {}", path.display()),
             Err(e) => {
                 eprintln!("error: metrics: {}", clean(&e.to_string()));
@@ -193,7 +193,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // The coupling verdict of a completed run: printed, a warning or (on_unconverged_coupling =
     // "fail") exit 1 when not converged.
     let mut coupling_failed = false;
-    if let (Ok(_), Some(c)) = (&result, &coupling.summary) {
+    if let (Ok(_), Some(c)) = (&result, logger.coupling_summary()) {
         let v = c.verdict(sc.run.on_unconverged_coupling);
         eprintln!("{}", v.summary);
         if let Some(note) = &v.note {

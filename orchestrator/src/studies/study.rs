@@ -26,7 +26,6 @@ use crate::observers::metrics_obs::{MetricsAndLog, MetricsObserver};
 use crate::runner::{RunOptions, run_scenario};
 use crate::scenario::Scenario;
 use cosim::observers::Observer;
-use cosim::observers::coupling::CouplingObserver;
 use cosim::observers::mcap_log::McapLogger;
 use damper_proc::DamperConfig;
 use schemas::validate::Validate;
@@ -733,13 +732,13 @@ pub fn run_one(
         Some(base) => format!("{base}-{name}"),
         None => format!("{}-{name}", crate::runner::new_run_id()),
     });
-    let mut coupling = CouplingObserver::new(sc.run.coupling);
     let result = {
         let mut log = MetricsAndLog {
             metrics: with_metrics.then_some(&mut metrics),
             log: &mut logger,
         };
-        let mut obs: Vec<&mut dyn Observer> = vec![&mut coupling, &mut log];
+        // The log runs the run's coupling monitor; its verdict: `logger.coupling_summary()`.
+        let mut obs: Vec<&mut dyn Observer> = vec![&mut log];
         run_scenario(sc, &opts, &mut obs)
     };
     if let Some(f) = logger.failure() {
@@ -771,7 +770,7 @@ pub fn run_one(
         write(&paths.key, key.as_bytes())?;
         return Ok(RunResult {
             metrics: None,
-            coupling: coupling.summary,
+            coupling: logger.coupling_summary().cloned(),
             skipped: false,
         });
     }
@@ -782,7 +781,7 @@ pub fn run_one(
     };
     let file = MetricsFile {
         metrics: m,
-        coupling: coupling.summary,
+        coupling: logger.coupling_summary().cloned(),
     };
     let json = serde_json::to_string_pretty(&file)?;
     write(&paths.metrics, (json + "\n").as_bytes())?;

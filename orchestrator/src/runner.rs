@@ -1,11 +1,13 @@
 //! Builds the participants of a scenario (child processes over iceoryx2, or in-process) and
 //! runs the execution with the observers.
 
+use crate::observers::metrics_obs::{MetricsAndLog, MetricsObserver};
 use crate::scenario::Scenario;
 use cosim::execution::{
     Coupled, DamperParticipant, ExecOptions, RunError, Summary, VehicleParticipant, WheelLift,
     execute,
 };
+use cosim::observers::mcap_log::McapLogger;
 use cosim::observers::{Observer, Outcome, RunInfo};
 use cosim::participant::placement::{self, Placement};
 use cosim::participant::{Fault, InProcess, Remote};
@@ -121,6 +123,35 @@ pub fn find_bin_dir(bin_dir: Option<&Path>) -> Result<PathBuf, BinDirError> {
         }
     }
     Ok(dir)
+}
+
+/// Runs a scenario with its standard outputs, as `run`, the study and the run plan do: the MCAP
+/// `log` (which runs the run's coupling monitor: its verdict is [`McapLogger::coupling_summary`]
+/// afterwards) with, when given, the `metrics` observer in front of it (finished first, so that
+/// the log's `/metrics` holds its result), and any `extra` observers (a progress bar).
+pub fn run_logged(
+    sc: &Scenario,
+    opts: &RunOptions,
+    log: &mut McapLogger,
+    metrics: Option<&mut MetricsObserver>,
+    extra: &mut [&mut dyn Observer],
+) -> Result<Summary, RunnerError> {
+    let mut both = MetricsAndLog { metrics, log };
+    let mut observers: Vec<&mut dyn Observer> = vec![&mut both];
+    observers.extend(extra.iter_mut().map(|o| &mut **o as &mut dyn Observer));
+    run_scenario(sc, opts, &mut observers)
+}
+
+/// How far a run got, for the message of a log that could not be written: `after its last step
+/// (N)`, `after step N` (interrupted by the log's stop), or the run's own error in parentheses.
+pub fn stopped_at(result: &Result<Summary, RunnerError>) -> String {
+    match result {
+        Ok(s) => format!("after its last step ({})", s.completed_steps),
+        Err(RunnerError::Run(cosim::RunError::Interrupted { steps, .. })) => {
+            format!("after step {steps}")
+        }
+        Err(e) => format!("({e})"),
+    }
 }
 
 /// Runs a scenario to its end (or its first fault) with the given observers.

@@ -3,13 +3,12 @@
 use crate::cli::RunArgs;
 use crate::commands::{EXIT_INTERRUPTED, bad_input, preflight, stop_flag};
 use crate::output::clean;
-use cosim::observers::Observer;
 use cosim::observers::mcap_log::McapLogger;
 use cosim::observers::progress::Progress;
 use cosim::outfile::{Reserved, partial_path};
 use orchestrator::RunError;
-use orchestrator::observers::metrics_obs::{MetricsAndLog, MetricsObserver};
-use orchestrator::runner::{RunOptions, RunnerError, run_scenario};
+use orchestrator::observers::metrics_obs::MetricsObserver;
+use orchestrator::runner::{RunOptions, RunnerError, run_logged, stopped_at};
 use orchestrator::scenario::RunOverrides;
 use std::process::ExitCode;
 
@@ -140,17 +139,14 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     if let Some(w) = sc.track_end_warning() {
         eprintln!("warning: {w}");
     }
-    let result = {
-        let mut progress = Progress::new();
-        let mut log = MetricsAndLog {
-            metrics: metrics.as_mut(),
-            log: &mut logger,
-        };
-        // The log runs the run's coupling monitor (its `/coupling` topic); its verdict is
-        // `logger.coupling_summary()` once the run is over.
-        let mut observers: Vec<&mut dyn Observer> = vec![&mut log, &mut progress];
-        run_scenario(&sc, &opts, &mut observers)
-    };
+    let mut progress = Progress::new();
+    let result = run_logged(
+        &sc,
+        &opts,
+        &mut logger,
+        metrics.as_mut(),
+        &mut [&mut progress],
+    );
     // A write error of the log ends the run at once (the writer set the stop flag): exit 1 with
     // the OS error and the step, what was written kept in the .partial; no `done:` line.
     if let Some(f) = logger.failure() {
@@ -159,13 +155,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             logger.partial_path().display(),
             clean(&f.to_string())
         );
-        let stopped = match &result {
-            Ok(s) => format!("after its last step ({})", s.completed_steps),
-            Err(RunnerError::Run(RunError::Interrupted { steps, .. })) => {
-                format!("after step {steps}")
-            }
-            Err(e) => format!("({})", clean(&e.to_string())),
-        };
+        let stopped = clean(&stopped_at(&result));
         eprintln!(
             "the run was stopped {stopped}; what was written is kept in {} (`orchestrator recover {}` rebuilds a valid log from it)",
             logger.partial_path().display(),

@@ -22,10 +22,9 @@
 //! ```
 
 use crate::observers::metrics_file::MetricsFile;
-use crate::observers::metrics_obs::{MetricsAndLog, MetricsObserver};
-use crate::runner::{RunOptions, run_scenario};
+use crate::observers::metrics_obs::MetricsObserver;
+use crate::runner::RunOptions;
 use crate::scenario::Scenario;
-use cosim::observers::Observer;
 use cosim::observers::mcap_log::McapLogger;
 use damper_proc::DamperConfig;
 use schemas::validate::Validate;
@@ -732,23 +731,15 @@ pub fn run_one(
         Some(base) => format!("{base}-{name}"),
         None => format!("{}-{name}", crate::runner::new_run_id()),
     });
-    let result = {
-        let mut log = MetricsAndLog {
-            metrics: with_metrics.then_some(&mut metrics),
-            log: &mut logger,
-        };
-        // The log runs the run's coupling monitor; its verdict: `logger.coupling_summary()`.
-        let mut obs: Vec<&mut dyn Observer> = vec![&mut log];
-        run_scenario(sc, &opts, &mut obs)
-    };
+    let result = crate::runner::run_logged(
+        sc,
+        &opts,
+        &mut logger,
+        with_metrics.then_some(&mut metrics),
+        &mut [],
+    );
     if let Some(f) = logger.failure() {
-        let stopped = match &result {
-            Ok(s) => format!("after its last step ({})", s.completed_steps),
-            Err(crate::runner::RunnerError::Run(crate::RunError::Interrupted {
-                steps, ..
-            })) => format!("after step {steps}"),
-            Err(e) => format!("({e})"),
-        };
+        let stopped = crate::runner::stopped_at(&result);
         return Err(RunFailure::LogWrite {
             partial: logger.partial_path(),
             failure: Box::new(f.clone()),

@@ -534,7 +534,7 @@ fn main() {
 /// Writes `<stem>_contact.csv`, `<stem>_conicity.csv` and their `.meta.json` sidecars for the
 /// shipped files (re-read).
 fn write_curves(out: &std::path::Path, rail: &Profile) {
-    use orchestrator::studies::wheelrail_report::*;
+    use orchestrator::reports::wheelrail::*;
     use vehicle_proc::wheelrail::conicity::standard_amplitudes_m;
     for name in [
         "wheel_low_0p04.prw",

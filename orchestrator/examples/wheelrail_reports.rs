@@ -2,7 +2,7 @@
 //! conicity of plain S1002/UIC60 1:40 (flange back 1353 and 1360 mm), of the three shipped
 //! states, and TB/T 3352 / German irregularities with their PSDs.
 //! Run: `cargo run --release -p orchestrator --example wheelrail_reports [DIR]`.
-use orchestrator::studies::wheelrail_report::*;
+use orchestrator::reports::wheelrail::*;
 use vehicle_proc::wheelrail::{
     conicity::standard_amplitudes_m, contact::*, irregularity::Spectrum, states,
 };

@@ -7,7 +7,8 @@
 //! * [`runner`]: how the participants of a scenario are built (in-process handlers of the model
 //!   crates) or spawned (child processes), for [`cosim::execution::execute`];
 //! * [`observers`]: the run's ride and safety metrics as an observer of the engine;
-//! * [`studies`]: studies, run plans, the job pool, the bench, the reports and their files;
+//! * [`studies`]: studies, run plans, the job pool, the study's tables and report, the bench;
+//! * [`reports`]: one run's report from its MCAP log, the wheel–rail tools' files;
 //! * [`preflight`]: the checks made before a run starts anything (names, inputs, outputs);
 //! * [`stability`]: running stability, linear (eigenvalues over speed) and nonlinear (a kick on
 //!   perfect track), for `orchestrator stability`.
@@ -16,6 +17,7 @@ pub mod fmu;
 pub mod input;
 pub mod observers;
 pub mod preflight;
+pub mod reports;
 pub mod runner;
 pub mod scenario;
 pub mod stability;

@@ -2,13 +2,13 @@
 
 use crate::cli::ReportArgs;
 use crate::commands::{bad_input, preflight};
-use orchestrator::studies::report::{read_run, write_report};
+use orchestrator::reports::run::{read_run, write_report};
 use std::process::ExitCode;
 
 pub(crate) fn run(a: ReportArgs) -> anyhow::Result<ExitCode> {
     // No output may be the input log (exit 2, nothing written).
     if let Err(e) = preflight::check_distinct(
-        &orchestrator::studies::report::report_outputs(&a.out),
+        &orchestrator::reports::run::report_outputs(&a.out),
         &[("the input log".to_string(), a.mcap.clone())],
     ) {
         return Ok(bad_input(e));

@@ -2,7 +2,7 @@
 
 use crate::cli::{ConicityArgs, IrregularityArgs};
 use crate::commands::bad_input;
-use orchestrator::studies::wheelrail_report::{ConicitySource, write_conicity, write_irregularity};
+use orchestrator::reports::wheelrail::{ConicitySource, write_conicity, write_irregularity};
 use schemas::validate::Validate;
 use std::process::ExitCode;
 use vehicle_proc::wheelrail::conicity::{DeltaR, standard_amplitudes_m};

@@ -4,9 +4,9 @@
 //! through a temporary name. [`study_outputs`] names every file a study writes, so that the CLI
 //! can check them against the inputs before anything runs.
 
+use crate::reports::run::{Column, RunSeries, read_series, thin, up_to};
 use crate::scenario::Scenario;
 use crate::studies::plan::{Plan, plan_in};
-use crate::studies::report::{Column, RunSeries, read_series, thin, up_to};
 use crate::studies::study::{RunPaths, RunResult, StudyRun, Table, finished_run};
 use cosim::outfile::{partial_path, write_atomic};
 use plot::{Figure, Series};
@@ -907,7 +907,7 @@ fn figures(
                 "time (s)",
                 "Y/Q (-)",
             );
-            if let Some((lo, hi)) = crate::studies::report::y_extent(&series) {
+            if let Some((lo, hi)) = crate::reports::run::y_extent(&series) {
                 fig = fig.y_range(lo, hi);
             }
             panels.push((fig, series));

@@ -2,7 +2,7 @@
 //! study` runs a small study in parallel, skips unchanged runs, redoes them with `--force`, and
 //! reports a failed run without stopping the others.
 
-use orchestrator::studies::report::{Column, read_run, read_series};
+use orchestrator::reports::run::{Column, read_run, read_series};
 use std::path::Path;
 use std::time::Duration;
 use tests::{TestRun, output_within, read_mcap};

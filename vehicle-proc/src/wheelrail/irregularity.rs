@@ -364,7 +364,7 @@ impl Irregularity {
 
     /// Writes `s_m, alignment_mm, vertical_mm, cross_level_mm, gauge_mm`: one plain header line
     /// (units in the column names), no comment lines (the description is the report's
-    /// `irregularity.meta.json`, see `orchestrator::studies::wheelrail_report::write_irregularity_of`).
+    /// `irregularity.meta.json`, see `orchestrator::reports::wheelrail::write_irregularity_of`).
     pub fn to_csv(&self) -> String {
         let mut out = String::from("s_m,alignment_mm,vertical_mm,cross_level_mm,gauge_mm\n");
         for i in 0..self.len() {

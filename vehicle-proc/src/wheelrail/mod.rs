@@ -8,7 +8,7 @@
 //! [`conicity`] (EN 15302), [`creep`] (Kalker + Shen–Hedrick–Elkins), [`track`] (design line,
 //! S-curve, frame), [`irregularity`] (spectra, synthesis, measured files), [`states`] (the
 //! three shipped wheel–rail states). Nothing here writes a file: the CSV/PNG reports of the CLI
-//! are `orchestrator::studies::wheelrail_report`'s.
+//! are `orchestrator::reports::wheelrail`'s.
 
 // `!(x > 0.0)` is used on purpose: it is true for NaN, so bad input falls on the safe branch.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]

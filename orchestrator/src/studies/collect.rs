@@ -211,21 +211,18 @@ fn write_tables(
         }
     };
     let mut markdown = Vec::new();
-    // A table's CSV and its Markdown (`md`: another Markdown than the CSV's, e.g. the means
-    // with their intervals in one column; an empty one keeps the table out of the report).
-    let mut write = |name: &str,
-                     header: &[&str],
-                     rows: Vec<Vec<String>>,
-                     md: Option<String>|
-     -> Result<(), CollectError> {
-        let (csv, plain) = csv_and_md(header, &rows);
-        write_atomic(&out.join(name), csv.as_bytes()).map_err(CollectError::Write)?;
-        let md = md.unwrap_or(plain);
-        if !md.is_empty() {
-            markdown.push((name.to_string(), md));
-        }
-        Ok(())
-    };
+    // A table's CSV and, in the report, its Markdown ([`Md`]).
+    let mut write =
+        |name: &str, header: &[&str], rows: Vec<Vec<String>>, md: Md| -> Result<(), CollectError> {
+            let (csv, plain) = csv_and_md(header, &rows);
+            write_atomic(&out.join(name), csv.as_bytes()).map_err(CollectError::Write)?;
+            match md {
+                Md::Plain => markdown.push((name.to_string(), plain)),
+                Md::Own(md) => markdown.push((name.to_string(), md)),
+                Md::Omit => {}
+            }
+            Ok(())
+        };
     let of = |t: Table| done.iter().filter(move |(j, _)| j.run.table == t);
     let cone = |j: &Job| j.conicity().map_or("-".to_string(), |c| format!("{c}"));
     // The straight table: one row per group of realisations (one run without `seeds`), each
@@ -240,7 +237,7 @@ fn write_tables(
         STRAIGHT_METRICS,
         &conv,
     );
-    write("straight.csv", &header_of(&t.columns), t.csv, Some(t.md))?;
+    write("straight.csv", &header_of(&t.columns), t.csv, Md::Own(t.md))?;
     // Paired differences between the dampers at each conicity, over the realisations both
     // have (the same seeds: common random numbers).
     let diff_rows =
@@ -248,9 +245,9 @@ fn write_tables(
     let differences = (!diff_rows.is_empty()).then(|| differences_md(&diff_rows, ""));
     write(
         "straight_differences.csv",
-        &differences_header("damper"),
+        &differences_header("damper_a", "damper_b"),
         diff_rows,
-        None,
+        Md::Plain,
     )?;
     // The boss-height table: the same over the realisations of each boss height, and the
     // paired differences between the boss heights at each conicity.
@@ -263,7 +260,12 @@ fn write_tables(
         &metrics_named(BOSS_METRICS),
         &conv,
     );
-    write("boss_height.csv", &header_of(&t.columns), t.csv, Some(t.md))?;
+    write(
+        "boss_height.csv",
+        &header_of(&t.columns),
+        t.csv,
+        Md::Own(t.md),
+    )?;
     let diff_rows = paired_differences(
         &groups,
         boss_key,
@@ -273,9 +275,9 @@ fn write_tables(
     // Its 15 pairs per conicity and metric are in the report in words only.
     write(
         "boss_height_differences.csv",
-        &differences_header("boss_height_mm"),
+        &differences_header("boss_height_a_mm", "boss_height_b_mm"),
         diff_rows,
-        Some(String::new()),
+        Md::Omit,
     )?;
     let front = |m: &Metrics| m.yaw_damper_force_max_n[0].max(m.yaw_damper_force_max_n[1]);
     let rear = |m: &Metrics| m.yaw_damper_force_max_n[2].max(m.yaw_damper_force_max_n[3]);
@@ -305,7 +307,7 @@ fn write_tables(
                 ]
             })
             .collect(),
-        None,
+        Md::Plain,
     )?;
     Ok(Tables {
         markdown,
@@ -381,12 +383,18 @@ fn grouped_table(
     }
 }
 
-/// The columns of a differences table whose groups are told apart by `what`.
-fn differences_header(what: &str) -> Vec<&'static str> {
-    let (a, b): (&'static str, &'static str) = match what {
-        "damper" => ("damper_a", "damper_b"),
-        _ => ("boss_height_a_mm", "boss_height_b_mm"),
-    };
+/// How a table written by `write_tables` appears in the report.
+enum Md {
+    /// As its CSV, in Markdown.
+    Plain,
+    /// Another Markdown than the CSV's (e.g. the means with their intervals in one column).
+    Own(String),
+    /// Not as a table (the report says it in words).
+    Omit,
+}
+
+/// The columns of a differences table whose two groups are named by the columns `a` and `b`.
+fn differences_header(a: &'static str, b: &'static str) -> Vec<&'static str> {
     vec![
         "conicity",
         a,

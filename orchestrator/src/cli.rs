@@ -1,6 +1,7 @@
 //! Command-line interface (clap derive).
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::builder::{PossibleValuesParser, TypedValueParser};
+use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 /// `--version`: the crate version and the git commit it was built from (build.rs).
@@ -94,21 +95,50 @@ pub(crate) struct StabilityArgs {
     pub out: PathBuf,
 }
 
-#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AlgorithmArg {
-    Jacobi,
-    GaussSeidel,
-    /// Jacobi schedule with the dampers' interface Jacobians applied inside the vehicle.
-    InterfaceJacobian,
+/// `--algorithm`: the values are `Algorithm::name()` of `Algorithm::ALL` (one spelling, listed by
+/// `--help` and in clap's error for a wrong value).
+fn algorithm_parser() -> impl TypedValueParser<Value = schemas::Algorithm> {
+    PossibleValuesParser::new(schemas::Algorithm::ALL.map(schemas::Algorithm::name))
+        .map(|s| schemas::Algorithm::parse(&s).expect("one of the possible values"))
 }
 
-impl From<AlgorithmArg> for schemas::Algorithm {
-    fn from(a: AlgorithmArg) -> Self {
-        match a {
-            AlgorithmArg::Jacobi => schemas::Algorithm::Jacobi,
-            AlgorithmArg::GaussSeidel => schemas::Algorithm::GaussSeidel,
-            AlgorithmArg::InterfaceJacobian => schemas::Algorithm::InterfaceJacobian,
+/// `--inject-nan`: which participant returns NaN, from which step on (a fault test hook).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum InjectNan {
+    Vehicle {
+        step: u64,
+    },
+    Damper {
+        position: schemas::Position,
+        step: u64,
+    },
+}
+
+/// A `--inject-nan` value that is not `POSITION:STEP` or `vehicle:STEP` (clap prints it with
+/// the option's name).
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub(crate) enum InjectNanError {
+    #[error("`{0}`: expected POSITION:STEP or vehicle:STEP")]
+    Form(String),
+    #[error("`{0}`: no such position (front-left, front-right, rear-left, rear-right or vehicle)")]
+    Position(String),
+    #[error("`{0}`: the step is not a whole number")]
+    Step(String),
+}
+
+impl std::str::FromStr for InjectNan {
+    type Err = InjectNanError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let (who, n) = s
+            .split_once(':')
+            .ok_or_else(|| InjectNanError::Form(s.into()))?;
+        let step = n.parse().map_err(|_| InjectNanError::Step(s.into()))?;
+        if who == "vehicle" {
+            return Ok(InjectNan::Vehicle { step });
         }
+        let position =
+            schemas::Position::parse(who).ok_or_else(|| InjectNanError::Position(s.into()))?;
+        Ok(InjectNan::Damper { position, step })
     }
 }
 
@@ -152,8 +182,8 @@ pub(crate) struct RunArgs {
     #[arg(long, default_value = "out/run.mcap")]
     pub out: PathBuf,
     /// Coupling algorithm (overrides the scenario's).
-    #[arg(long, value_enum)]
-    pub algorithm: Option<AlgorithmArg>,
+    #[arg(long, value_parser = algorithm_parser())]
+    pub algorithm: Option<schemas::Algorithm>,
     /// Damper model at a position, e.g. `front-left=c200` or `all=c800` (repeatable).
     #[arg(long = "damper", value_name = "POSITION=MODEL")]
     pub dampers: Vec<String>,
@@ -173,8 +203,8 @@ pub(crate) struct RunArgs {
     #[arg(long)]
     pub metrics: Option<PathBuf>,
     /// Test hook: the damper at POSITION (or the vehicle, `vehicle:STEP`) returns NaN from STEP on (`front-left:100`).
-    #[arg(long, hide = true)]
-    pub inject_nan: Option<String>,
+    #[arg(long, hide = true, value_name = "POSITION:STEP")]
+    pub inject_nan: Option<InjectNan>,
     #[command(flatten)]
     pub process: ProcessArgs,
 }
@@ -347,8 +377,46 @@ mod tests {
         let Command::Run(r) = c.command else { panic!() };
         assert_eq!(r.scenario.unwrap().to_str(), Some("s.toml"));
         assert!(r.process.in_process);
-        assert_eq!(r.algorithm, Some(AlgorithmArg::GaussSeidel));
+        assert_eq!(r.algorithm, Some(schemas::Algorithm::GaussSeidel));
         assert_eq!(r.dampers, vec!["all=c800", "front-left=c200"]);
         assert!(Cli::try_parse_from(["orchestrator", "run", "--algorithm", "newton"]).is_err());
+        // Every algorithm by its one name.
+        for alg in schemas::Algorithm::ALL {
+            let c =
+                Cli::try_parse_from(["orchestrator", "run", "--algorithm", alg.name()]).unwrap();
+            let Command::Run(r) = c.command else { panic!() };
+            assert_eq!(r.algorithm, Some(alg));
+        }
+    }
+
+    #[test]
+    fn inject_nan_names_what_is_wrong() {
+        use schemas::Position;
+        assert_eq!(
+            "rear-left:100".parse(),
+            Ok(InjectNan::Damper {
+                position: Position::RearLeft,
+                step: 100
+            })
+        );
+        assert_eq!("vehicle:7".parse(), Ok(InjectNan::Vehicle { step: 7 }));
+        assert_eq!(
+            "front".parse::<InjectNan>(),
+            Err(InjectNanError::Form("front".into()))
+        );
+        assert_eq!(
+            "middle:3".parse::<InjectNan>(),
+            Err(InjectNanError::Position("middle:3".into()))
+        );
+        assert_eq!(
+            "vehicle:x".parse::<InjectNan>(),
+            Err(InjectNanError::Step("vehicle:x".into()))
+        );
+        let e =
+            Cli::try_parse_from(["orchestrator", "run", "--inject-nan", "middle:3"]).unwrap_err();
+        assert!(
+            e.to_string().contains("--inject-nan") && e.to_string().contains("no such position"),
+            "{e}"
+        );
     }
 }

@@ -8,7 +8,7 @@ use cosim::execution::{
     execute,
 };
 use cosim::observers::mcap_log::McapLogger;
-use cosim::observers::{Observer, Outcome, RunInfo};
+use cosim::observers::{Mode, Observer, Outcome, RunInfo};
 use cosim::participant::placement::{self, Placement};
 use cosim::participant::{Fault, InProcess, Remote};
 use damper_proc::DamperConfig;
@@ -41,6 +41,17 @@ pub struct RunOptions {
     pub inject_nan_vehicle: Option<u64>,
     /// CPU placement and per-process wait strategy of a multi-process run ([`Placement`]).
     pub placement: Placement,
+}
+
+impl RunOptions {
+    /// How this run's models run.
+    pub fn mode(&self) -> Mode {
+        if self.in_process {
+            Mode::InProcess
+        } else {
+            Mode::MultiProcess
+        }
+    }
 }
 
 impl Default for RunOptions {
@@ -166,13 +177,9 @@ pub fn run_scenario(
         run_id: run_id.clone(),
         name: sc.run.name.clone(),
         scenario_toml: sc.to_toml(),
-        algorithm: sc.run.algorithm.name().into(),
+        algorithm: sc.run.algorithm,
         clock,
-        mode: if opts.in_process {
-            "in-process".into()
-        } else {
-            "multi-process".into()
-        },
+        mode: opts.mode(),
         participants: vec![],
         initial: None,
         coupling: sc.run.coupling,

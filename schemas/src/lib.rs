@@ -13,6 +13,7 @@ pub mod time;
 pub mod validate;
 pub mod wire;
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Version of the wire layout. A participant whose `hello` carries another version is refused.
@@ -75,7 +76,7 @@ impl std::fmt::Display for Position {
 }
 
 /// Coupling algorithm of the lockstep loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Algorithm {
     /// All participants step in parallel on the outputs of t_n; the dampers see the stroke
@@ -95,12 +96,31 @@ pub enum Algorithm {
 }
 
 impl Algorithm {
+    /// Every algorithm, in the order the CLI lists them.
+    pub const ALL: [Algorithm; 3] = [
+        Algorithm::Jacobi,
+        Algorithm::GaussSeidel,
+        Algorithm::InterfaceJacobian,
+    ];
+
+    /// The one spelling of the name: scenario files (serde's kebab-case, checked equal by a
+    /// test), the CLI's `--algorithm` values, the log's metadata and the coupling verdict.
     pub fn name(self) -> &'static str {
         match self {
             Algorithm::Jacobi => "jacobi",
             Algorithm::GaussSeidel => "gauss-seidel",
             Algorithm::InterfaceJacobian => "interface-jacobian",
         }
+    }
+
+    pub fn parse(s: &str) -> Option<Algorithm> {
+        Algorithm::ALL.into_iter().find(|a| a.name() == s)
+    }
+}
+
+impl std::fmt::Display for Algorithm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -118,6 +138,34 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_algorithm_has_one_name_in_files_cli_and_logs() {
+        for a in Algorithm::ALL {
+            // serde's spelling (scenario files, JSON) is `name()`, and `parse` inverts it.
+            let json = serde_json_like(a);
+            assert_eq!(json, a.name(), "{a:?}");
+            assert_eq!(Algorithm::parse(a.name()), Some(a));
+            let back: Algorithm = toml::from_str::<AlgOnly>(&format!("a = \"{}\"", a.name()))
+                .unwrap()
+                .a;
+            assert_eq!(back, a);
+        }
+        assert_eq!(Algorithm::parse("jacobbi"), None);
+    }
+
+    #[derive(Serialize, Deserialize)]
+    struct AlgOnly {
+        a: Algorithm,
+    }
+
+    fn serde_json_like(a: Algorithm) -> String {
+        let t = toml::to_string(&AlgOnly { a }).unwrap();
+        t.trim()
+            .trim_start_matches("a = ")
+            .trim_matches('"')
+            .to_string()
+    }
 
     #[test]
     fn fnv1a64_matches_published_test_vectors() {

@@ -118,7 +118,7 @@ pub struct CouplingSummary {
     /// Every position within both limits.
     pub converged: bool,
     /// The coupling algorithm and step of the run.
-    pub algorithm: String,
+    pub algorithm: schemas::Algorithm,
     pub step_s: f64,
     /// Per position (kebab-case name).
     pub energy_residual: BTreeMap<String, f64>,
@@ -141,10 +141,11 @@ impl CouplingSummary {
             .filter(|(_, s)| s.energy_residual > l.max_energy_residual || s.hf_fraction > l.max_hf_fraction)
             .map(|(p, s)| format!("{p}: energy residual {:.4} (limit {}), force variance above {} Hz {:.3} (limit {})", s.energy_residual, l.max_energy_residual, l.hf_cutoff_hz, s.hf_fraction, l.max_hf_fraction))
             .collect();
-        let hint = if self.algorithm == "interface-jacobian" {
-            "a smaller run.step_s"
+        let ij = schemas::Algorithm::InterfaceJacobian;
+        let hint = if self.algorithm == ij {
+            "a smaller run.step_s".to_string()
         } else {
-            "algorithm = \"interface-jacobian\" or a smaller run.step_s"
+            format!("algorithm = \"{ij}\" or a smaller run.step_s")
         };
         Some(format!(
             "the coupling is not converged ({} at {} s): {}; use {hint}",
@@ -265,7 +266,7 @@ struct Acc {
 pub struct CouplingMonitor {
     limits: CouplingLimits,
     dt_s: f64,
-    algorithm: String,
+    algorithm: schemas::Algorithm,
     settle_steps: u64,
     prev: Option<StepRecord>,
     acc: [Acc; 4],
@@ -289,7 +290,7 @@ impl CouplingMonitor {
         Self {
             limits,
             dt_s,
-            algorithm: info.algorithm.clone(),
+            algorithm: info.algorithm,
             settle_steps,
             prev: info.initial,
             acc: [acc; 4],
@@ -344,7 +345,7 @@ impl CouplingMonitor {
     pub fn summary(&self) -> CouplingSummary {
         let mut s = CouplingSummary {
             converged: true,
-            algorithm: self.algorithm.clone(),
+            algorithm: self.algorithm,
             step_s: self.dt_s,
             energy_residual: BTreeMap::new(),
             hf_fraction: BTreeMap::new(),
@@ -442,7 +443,7 @@ mod tests {
         };
         RunInfo {
             clock,
-            algorithm: "jacobi".into(),
+            algorithm: schemas::Algorithm::Jacobi,
             initial: Some(initial),
             ..RunInfo::default()
         }
@@ -534,7 +535,7 @@ mod tests {
         };
         let mut c = CouplingSummary {
             converged: false,
-            algorithm: "jacobi".into(),
+            algorithm: schemas::Algorithm::Jacobi,
             step_s: 0.001,
             energy_residual: BTreeMap::new(),
             hf_fraction: BTreeMap::new(),

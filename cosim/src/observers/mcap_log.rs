@@ -459,12 +459,24 @@ struct Ctx {
     what: &'static str,
 }
 
-/// The error text of the mcap crate's error: the OS error itself for I/O (the crate's own
-/// text for it says only "I/O error from writing, …").
-fn mcap_error_text(x: mcap::McapError) -> String {
-    match x {
-        mcap::McapError::Io(e) => e.to_string(),
-        other => other.to_string(),
+/// Why a write of the log failed: the OS error itself for I/O (the mcap crate's own text for it
+/// says only "I/O error from writing, …").
+#[derive(Debug, thiserror::Error)]
+pub enum WriteCause {
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    #[error("{0}")]
+    Mcap(mcap::McapError),
+    #[error("encoding a record as JSON: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+impl From<mcap::McapError> for WriteCause {
+    fn from(x: mcap::McapError) -> Self {
+        match x {
+            mcap::McapError::Io(e) => WriteCause::Io(e),
+            other => WriteCause::Mcap(other),
+        }
     }
 }
 
@@ -491,11 +503,11 @@ fn writer_thread(
         t_s: None,
         what: "the file header",
     };
-    write_log(file, options, rx, spare, &mut ctx).map_err(|error| WriteFailure {
+    write_log(file, options, rx, spare, &mut ctx).map_err(|cause| WriteFailure {
         step: ctx.step,
         t_s: ctx.t_s,
         what: ctx.what.into(),
-        error,
+        error: cause.to_string(),
     })
 }
 
@@ -505,8 +517,7 @@ fn write_log(
     rx: Receiver<Msg>,
     spare: SyncSender<Vec<StepRecord>>,
     ctx: &mut Ctx,
-) -> Result<Option<CouplingSummary>, String> {
-    let e = mcap_error_text;
+) -> Result<Option<CouplingSummary>, WriteCause> {
     let opts = mcap::WriteOptions::new()
         .library(format!(
             "yawdamp-orchestrator {}",
@@ -520,7 +531,7 @@ fn write_log(
         .compression_level(options.compression_level)
         .compression_threads(options.compression_threads)
         .chunk_size(Some(options.chunk_size_bytes));
-    let mut w = opts.create(BufWriter::new(file)).map_err(e)?;
+    let mut w = opts.create(BufWriter::new(file))?;
     let mut ch: Option<Channels> = None;
     let mut seq: u32 = 0;
     let mut buf: Vec<u8> = Vec::with_capacity(4096);
@@ -532,34 +543,26 @@ fn write_log(
         match m {
             Msg::Start(info) => {
                 ctx.what = "the run's schemas, metadata and scenario";
-                let vs = w
-                    .add_schema(
-                        "yawdamp.VehicleRecord",
-                        "jsonschema",
-                        &schema_json::<VehicleRecord>(),
-                    )
-                    .map_err(e)?;
-                let ds = w
-                    .add_schema(
-                        "yawdamp.DamperRecord",
-                        "jsonschema",
-                        &schema_json::<DamperRecord>(),
-                    )
-                    .map_err(e)?;
-                let ss = w
-                    .add_schema(
-                        "yawdamp.StatusRecord",
-                        "jsonschema",
-                        &schema_json::<StatusRecord>(),
-                    )
-                    .map_err(e)?;
-                let cs = w
-                    .add_schema(
-                        "yawdamp.CouplingSample",
-                        "jsonschema",
-                        &schema_json::<crate::observers::coupling::CouplingSample>(),
-                    )
-                    .map_err(e)?;
+                let vs = w.add_schema(
+                    "yawdamp.VehicleRecord",
+                    "jsonschema",
+                    &schema_json::<VehicleRecord>(),
+                )?;
+                let ds = w.add_schema(
+                    "yawdamp.DamperRecord",
+                    "jsonschema",
+                    &schema_json::<DamperRecord>(),
+                )?;
+                let ss = w.add_schema(
+                    "yawdamp.StatusRecord",
+                    "jsonschema",
+                    &schema_json::<StatusRecord>(),
+                )?;
+                let cs = w.add_schema(
+                    "yawdamp.CouplingSample",
+                    "jsonschema",
+                    &schema_json::<crate::observers::coupling::CouplingSample>(),
+                )?;
                 monitor = Some(crate::observers::coupling::CouplingMonitor::new(
                     info.coupling,
                     &info,
@@ -569,7 +572,7 @@ fn write_log(
                 if let Some(v) = vehicle_id {
                     md.insert("implementation".to_string(), v.implementation.clone());
                 }
-                let vehicle = w.add_channel(vs, VEHICLE_TOPIC, "json", &md).map_err(e)?;
+                let vehicle = w.add_channel(vs, VEHICLE_TOPIC, "json", &md)?;
                 let mut dampers = [0u16; 4];
                 for p in Position::ALL {
                     let mut md = BTreeMap::new();
@@ -577,16 +580,10 @@ fn write_log(
                         md.insert("implementation".to_string(), id.implementation.clone());
                     }
                     md.insert("position".to_string(), p.name().to_string());
-                    dampers[p.index()] = w
-                        .add_channel(ds, &damper_topic(p), "json", &md)
-                        .map_err(e)?;
+                    dampers[p.index()] = w.add_channel(ds, &damper_topic(p), "json", &md)?;
                 }
-                let status = w
-                    .add_channel(ss, STATUS_TOPIC, "json", &BTreeMap::new())
-                    .map_err(e)?;
-                let coupling = w
-                    .add_channel(cs, COUPLING_TOPIC, "json", &BTreeMap::new())
-                    .map_err(e)?;
+                let status = w.add_channel(ss, STATUS_TOPIC, "json", &BTreeMap::new())?;
+                let coupling = w.add_channel(cs, COUPLING_TOPIC, "json", &BTreeMap::new())?;
                 ch = Some(Channels {
                     vehicle,
                     dampers,
@@ -596,10 +593,10 @@ fn write_log(
                 let mut run = BTreeMap::new();
                 run.insert("run_id".to_string(), info.run_id.clone());
                 run.insert("name".to_string(), info.name.clone());
-                run.insert("algorithm".to_string(), info.algorithm.clone());
+                run.insert("algorithm".to_string(), info.algorithm.name().to_string());
                 run.insert("step_ns".to_string(), info.clock.dt.as_ns().to_string());
                 run.insert("steps".to_string(), info.clock.steps.to_string());
-                run.insert("mode".to_string(), info.mode.clone());
+                run.insert("mode".to_string(), info.mode.name().to_string());
                 run.insert(
                     "schema_version".to_string(),
                     schemas::SCHEMA_VERSION.to_string(),
@@ -612,8 +609,7 @@ fn write_log(
                 w.write_metadata(&mcap::records::Metadata {
                     name: "run".into(),
                     metadata: run,
-                })
-                .map_err(e)?;
+                })?;
                 for id in &info.participants {
                     let mut m = BTreeMap::new();
                     m.insert("role".to_string(), id.role.clone());
@@ -624,8 +620,7 @@ fn write_log(
                     w.write_metadata(&mcap::records::Metadata {
                         name: format!("participant/{}", id.participant),
                         metadata: m,
-                    })
-                    .map_err(e)?;
+                    })?;
                 }
                 w.attach(&mcap::Attachment {
                     log_time: 0,
@@ -633,8 +628,7 @@ fn write_log(
                     name: "scenario.toml".into(),
                     media_type: "application/toml".into(),
                     data: std::borrow::Cow::Owned(info.scenario_toml.clone().into_bytes()),
-                })
-                .map_err(e)?;
+                })?;
             }
             Msg::Steps(mut batch) => {
                 let Some(c) = &ch else { continue };
@@ -654,8 +648,7 @@ fn write_log(
                             publish_time: t,
                         },
                         &buf,
-                    )
-                    .map_err(e)?;
+                    )?;
                     for p in Position::ALL {
                         if let Some(d) = &r.dampers[p.index()] {
                             buf.clear();
@@ -668,8 +661,7 @@ fn write_log(
                                     publish_time: t,
                                 },
                                 &buf,
-                            )
-                            .map_err(e)?;
+                            )?;
                         }
                     }
                     if let Some(m) = monitor.as_mut() {
@@ -683,8 +675,7 @@ fn write_log(
                                 publish_time: t,
                             },
                             &buf,
-                        )
-                        .map_err(e)?;
+                        )?;
                     }
                     seq = seq.wrapping_add(1);
                     // Give the CPU to whatever else is runnable on it after each step's
@@ -726,7 +717,7 @@ fn write_log(
             completed_steps: o.steps(),
             message: msg.clone(),
         };
-        let body = serde_json::to_vec(&rec).map_err(|x| x.to_string())?;
+        let body = serde_json::to_vec(&rec)?;
         w.write_to_known_channel(
             &mcap::records::MessageHeader {
                 channel_id: c.status,
@@ -735,8 +726,7 @@ fn write_log(
                 publish_time: last_t,
             },
             &body,
-        )
-        .map_err(e)?;
+        )?;
         let mut m = BTreeMap::new();
         m.insert("outcome".to_string(), o.label().to_string());
         m.insert("completed_steps".to_string(), o.steps().to_string());
@@ -744,20 +734,15 @@ fn write_log(
         w.write_metadata(&mcap::records::Metadata {
             name: "outcome".into(),
             metadata: m,
-        })
-        .map_err(e)?;
+        })?;
         if let Some(m) = &monitor {
-            let sid = w
-                .add_schema(
-                    "yawdamp.CouplingSummary",
-                    "jsonschema",
-                    &schema_json::<crate::observers::coupling::CouplingSummary>(),
-                )
-                .map_err(e)?;
-            let cid = w
-                .add_channel(sid, COUPLING_SUMMARY_TOPIC, "json", &BTreeMap::new())
-                .map_err(e)?;
-            let body = serde_json::to_vec(&m.summary()).map_err(|x| x.to_string())?;
+            let sid = w.add_schema(
+                "yawdamp.CouplingSummary",
+                "jsonschema",
+                &schema_json::<crate::observers::coupling::CouplingSummary>(),
+            )?;
+            let cid = w.add_channel(sid, COUPLING_SUMMARY_TOPIC, "json", &BTreeMap::new())?;
+            let body = serde_json::to_vec(&m.summary())?;
             w.write_to_known_channel(
                 &mcap::records::MessageHeader {
                     channel_id: cid,
@@ -766,18 +751,12 @@ fn write_log(
                     publish_time: last_t,
                 },
                 &body,
-            )
-            .map_err(e)?;
+            )?;
         }
         if let Some(rec) = last {
-            let sid = w
-                .add_schema(rec.schema_name, "jsonschema", &rec.schema)
-                .map_err(e)?;
-            let cid = w
-                .add_channel(sid, rec.topic, "json", &BTreeMap::new())
-                .map_err(e)?;
-            let body =
-                (rec.json)(monitor.as_ref().map(|m| m.summary())).map_err(|x| x.to_string())?;
+            let sid = w.add_schema(rec.schema_name, "jsonschema", &rec.schema)?;
+            let cid = w.add_channel(sid, rec.topic, "json", &BTreeMap::new())?;
+            let body = (rec.json)(monitor.as_ref().map(|m| m.summary()))?;
             w.write_to_known_channel(
                 &mcap::records::MessageHeader {
                     channel_id: cid,
@@ -786,14 +765,13 @@ fn write_log(
                     publish_time: last_t,
                 },
                 &body,
-            )
-            .map_err(e)?;
+            )?;
         }
     }
-    w.finish().map_err(e)?;
+    w.finish()?;
     let inner = w.into_inner();
-    let file = inner.into_inner().map_err(|x| x.error().to_string())?;
-    file.sync_all().map_err(|x| x.to_string())?;
+    let file = inner.into_inner().map_err(|x| x.into_error())?;
+    file.sync_all()?;
     Ok(monitor.as_ref().map(|m| m.summary()))
 }
 

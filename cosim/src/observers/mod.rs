@@ -29,16 +29,40 @@ pub struct Identity {
     pub mode: String,
 }
 
+/// How a run's models run: the log's `mode` metadata, a study plan's `mode`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// Every model inside the orchestrator process.
+    InProcess,
+    /// Four damper processes and one vehicle process over iceoryx2.
+    #[default]
+    MultiProcess,
+}
+
+impl Mode {
+    pub fn in_process(self) -> bool {
+        self == Mode::InProcess
+    }
+    /// serde's spelling (checked by a test).
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::InProcess => "in-process",
+            Mode::MultiProcess => "multi-process",
+        }
+    }
+}
+
 /// What observers learn at the start of a run.
 #[derive(Debug, Clone, Default)]
 pub struct RunInfo {
     pub run_id: String,
     pub name: String,
     pub scenario_toml: String,
-    pub algorithm: String,
+    pub algorithm: schemas::Algorithm,
     /// The coupling step and the number of steps.
     pub clock: schemas::time::StepClock,
-    pub mode: String,
+    pub mode: Mode,
     pub participants: Vec<Identity>,
     /// The outputs at t = 0 after initialisation (`step` = 0, `t_ns` = 0).
     pub initial: Option<StepRecord>,

@@ -1,6 +1,6 @@
 //! `orchestrator run`: one coupled scenario, logged to MCAP.
 
-use crate::cli::RunArgs;
+use crate::cli::{InjectNan, RunArgs};
 use crate::commands::{EXIT_INTERRUPTED, bad_input, preflight, stop_flag};
 use crate::output::clean;
 use cosim::observers::mcap_log::McapLogger;
@@ -25,7 +25,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         Err(e) => return Ok(bad_input(e)),
     };
     let overrides = RunOverrides {
-        algorithm: a.algorithm.map(Into::into),
+        algorithm: a.algorithm,
         step_s: a.step,
         duration_s: a.duration,
         dampers: a.dampers.clone(),
@@ -37,15 +37,9 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         out_raw!("{}", sc.to_toml());
         return Ok(ExitCode::SUCCESS);
     }
-    let (inject_nan, inject_nan_vehicle) = match a.inject_nan.as_deref() {
-        Some(s) if s.starts_with("vehicle:") => match s["vehicle:".len()..].parse() {
-            Ok(n) => (None, Some(n)),
-            Err(_) => return Ok(bad_input(format!("--inject-nan {s}: bad step"))),
-        },
-        Some(s) => match parse_inject(s) {
-            Ok(v) => (Some(v), None),
-            Err(e) => return Ok(bad_input(e)),
-        },
+    let (inject_nan, inject_nan_vehicle) = match a.inject_nan {
+        Some(InjectNan::Vehicle { step }) => (None, Some(step)),
+        Some(InjectNan::Damper { position, step }) => (Some((position, step)), None),
         None => (None, None),
     };
     let mut inputs = match preflight::check_referenced_files(&sc) {
@@ -120,11 +114,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     };
     let mut metrics = (sc.vehicle.has_ride_metrics() || a.metrics.is_some())
         .then(|| MetricsObserver::new(sc.metrics));
-    let mode = if opts.in_process {
-        "in-process"
-    } else {
-        "multi-process"
-    };
+    let mode = opts.mode().name();
     eprintln!(
         "running `{}`: {} steps of {} s ({}, {mode}) -> {}",
         clean(&sc.run.name),
@@ -241,16 +231,4 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::FAILURE)
         }
     }
-}
-
-fn parse_inject(s: &str) -> Result<(schemas::Position, u64), String> {
-    let (p, n) = s
-        .split_once(':')
-        .ok_or_else(|| format!("--inject-nan {s}: expected POSITION:STEP"))?;
-    let p =
-        schemas::Position::parse(p).ok_or_else(|| format!("--inject-nan {s}: no such position"))?;
-    let n = n
-        .parse()
-        .map_err(|_| format!("--inject-nan {s}: bad step"))?;
-    Ok((p, n))
 }

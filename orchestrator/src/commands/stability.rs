@@ -13,9 +13,22 @@ use std::fmt::Write as _;
 use std::process::ExitCode;
 use std::sync::atomic::Ordering;
 
+/// A `--speeds` value that is no grid of speeds.
+#[derive(Debug, thiserror::Error)]
+#[error("{option} {text}: {why}")]
+struct SpeedGridError {
+    option: &'static str,
+    text: String,
+    why: &'static str,
+}
+
 /// `FROM:TO:STEP` as the speeds it stands for (FROM and TO included).
-fn speed_grid(option: &str, text: &str) -> Result<Vec<f64>, String> {
-    let bad = |why: &str| format!("{option} {text}: {why}");
+fn speed_grid(option: &'static str, text: &str) -> Result<Vec<f64>, SpeedGridError> {
+    let bad = |why: &'static str| SpeedGridError {
+        option,
+        text: text.to_string(),
+        why,
+    };
     let parts: Vec<f64> = text
         .split(':')
         .map(|p| p.trim().parse::<f64>())

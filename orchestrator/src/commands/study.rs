@@ -317,6 +317,20 @@ fn finish(out: &Path, t0: std::time::Instant, failures: &[String]) -> anyhow::Re
     }
 }
 
+/// A file a study reads is not a file it can read.
+#[derive(Debug, thiserror::Error)]
+enum StudyInputError {
+    /// A run's scenario file (the message names the run and the file).
+    #[error(transparent)]
+    Scenario(#[from] orchestrator::input::InputError),
+    /// A file a run's scenario refers to.
+    #[error("run `{run}`: {source}")]
+    Referenced {
+        run: String,
+        source: Box<orchestrator::preflight::PreflightError>,
+    },
+}
+
 /// The files a study reads besides the embedded ones, named: the study file, the scenario files
 /// its runs name, and the files the resolved scenarios read. Each existing one must be a
 /// regular file within [`orchestrator::input::MAX_INPUT_BYTES`]; each referenced file's content parses.
@@ -324,7 +338,7 @@ fn study_inputs(
     file: Option<&Path>,
     base: &Path,
     plan: &Plan,
-) -> Result<Vec<(String, PathBuf)>, String> {
+) -> Result<Vec<(String, PathBuf)>, StudyInputError> {
     let mut inputs = Vec::new();
     if let Some(f) = file {
         inputs.push(("the study file".to_string(), f.to_path_buf()));
@@ -335,14 +349,16 @@ fn study_inputs(
             orchestrator::input::check_existing_input(
                 &p,
                 &format!("scenario file of run `{}`", e.name),
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             inputs.push((format!("the scenario file of run `{}`", e.name), p));
         }
         if let Ok(sc) = e.scenario() {
-            for (what, p) in preflight::check_referenced_files(&sc)
-                .map_err(|err| format!("run `{}`: {err}", e.name))?
-            {
+            for (what, p) in preflight::check_referenced_files(&sc).map_err(|source| {
+                StudyInputError::Referenced {
+                    run: e.name.clone(),
+                    source: Box::new(source),
+                }
+            })? {
                 inputs.push((format!("{what} of run `{}`", e.name), p));
             }
         }

@@ -4,7 +4,7 @@
 //! through a temporary name. [`study_outputs`] names every file a study writes, so that the CLI
 //! can check them against the inputs before anything runs.
 
-use crate::reports::run::{Column, RunSeries, read_series, thin, up_to};
+use crate::reports::run::{Column, ReportError, RunSeries, read_series, thin, up_to};
 use crate::scenario::Scenario;
 use crate::studies::plan::{Plan, plan_in};
 use crate::studies::study::{RunPaths, RunResult, StudyRun, Table, finished_run};
@@ -653,7 +653,7 @@ struct Fig {
 
 /// Reads the asked columns of each run's log ([`read_series`]), the logs in parallel on up to
 /// [`READERS`] threads, one log at a time each; the results in the order asked.
-fn load_all(wants: &[(&Job, &[Column])]) -> Vec<Result<RunSeries, String>> {
+fn load_all(wants: &[(&Job, &[Column])]) -> Vec<Result<RunSeries, ReportError>> {
     let readers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(READERS)
@@ -664,7 +664,7 @@ fn load_all(wants: &[(&Job, &[Column])]) -> Vec<Result<RunSeries, String>> {
     let size = |i: usize| std::fs::metadata(&wants[i].0.paths.mcap).map_or(0, |m| m.len());
     order.sort_by_key(|i| std::cmp::Reverse(size(*i)));
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let results: std::sync::Mutex<Vec<Option<Result<RunSeries, String>>>> =
+    let results: std::sync::Mutex<Vec<Option<Result<RunSeries, ReportError>>>> =
         std::sync::Mutex::new(wants.iter().map(|_| None).collect());
     std::thread::scope(|s| {
         for _ in 0..readers {
@@ -673,7 +673,7 @@ fn load_all(wants: &[(&Job, &[Column])]) -> Vec<Result<RunSeries, String>> {
                     order.get(next.fetch_add(1, std::sync::atomic::Ordering::Relaxed))
                 {
                     let (j, cols) = wants[i];
-                    let r = read_series(&j.paths.mcap, cols).map_err(|e| e.to_string());
+                    let r = read_series(&j.paths.mcap, cols);
                     results.lock().unwrap_or_else(|p| p.into_inner())[i] = Some(r);
                 }
             });
@@ -683,7 +683,8 @@ fn load_all(wants: &[(&Job, &[Column])]) -> Vec<Result<RunSeries, String>> {
         .into_inner()
         .unwrap_or_else(|p| p.into_inner())
         .into_iter()
-        .map(|r| r.unwrap_or_else(|| Err("not read".to_string())))
+        // Every index was taken by a reader; a reader that panicked has panicked the scope.
+        .map(|r| r.expect("every log read"))
         .collect()
 }
 
@@ -691,14 +692,18 @@ fn load_all(wants: &[(&Job, &[Column])]) -> Vec<Result<RunSeries, String>> {
 /// few series of its log).
 const READERS: usize = 2;
 
-fn grid(
-    path: &Path,
-    w: u32,
-    h: u32,
-    cols: usize,
-    panels: &[(Figure, Vec<Series>)],
-) -> Result<(), String> {
-    plot::draw_grid(path, w, h, cols, panels).map_err(|e| format!("{}: {e}", path.display()))
+/// Why the figures could not be drawn (the report names it; the tables are written all the same).
+#[derive(Debug, thiserror::Error)]
+enum FigureError {
+    /// A run's log could not be read (the message names the file).
+    #[error(transparent)]
+    Read(#[from] ReportError),
+    /// A run's spectrum could not be computed (the message names the file).
+    #[error(transparent)]
+    Series(#[from] crate::reports::run::SeriesError),
+    /// A figure could not be drawn (the message names the file).
+    #[error(transparent)]
+    Draw(#[from] plot::PlotError),
 }
 
 const TIME_POINTS: usize = 3000;
@@ -708,7 +713,7 @@ fn figures(
     out: &Path,
     done: &[(&Job, Metrics)],
     notes: &mut Vec<String>,
-) -> Result<Vec<Fig>, String> {
+) -> Result<Vec<Fig>, FigureError> {
     let mut figs = Vec::new();
     // Of a group of realisations, the figures show the first (the lowest seed): one line per
     // damper.
@@ -777,7 +782,7 @@ fn figures(
             group_of.push(g);
         }
     }
-    let mut by_group: [Vec<Result<(String, RunSeries), String>>; 3] = Default::default();
+    let mut by_group: [Vec<Result<(String, RunSeries), ReportError>>; 3] = Default::default();
     for ((r, (j, _)), g) in load_all(&wants).into_iter().zip(&wants).zip(group_of) {
         by_group[g].push(r.map(|l| (j.damper(), l)));
     }
@@ -785,7 +790,7 @@ fn figures(
     let mut load = |g: usize| {
         std::mem::take(&mut by_group[g])
             .into_iter()
-            .collect::<Result<Vec<_>, String>>()
+            .collect::<Result<Vec<_>, ReportError>>()
     };
 
     let low = load(0)?;
@@ -795,17 +800,11 @@ fn figures(
         let mut psd = Vec::new();
         for (i, (d, l)) in low.iter().enumerate() {
             time.push(Series::line(d.clone(), thin(l.series(b), TIME_POINTS)).with_color(i));
-            psd.push(
-                Series::line(
-                    d.clone(),
-                    up_to(l.psd(b).map_err(|e| e.to_string())?, PSD_MAX_HZ),
-                )
-                .with_color(i),
-            );
+            psd.push(Series::line(d.clone(), up_to(l.psd(b)?, PSD_MAX_HZ)).with_color(i));
         }
         let f = "carbody_low_conicity.png";
-        grid(
-            &out.join(f),
+        plot::draw_grid(
+            out.join(f),
             1400,
             1100,
             1,
@@ -841,17 +840,11 @@ fn figures(
         let mut psd = Vec::new();
         for (i, (d, l)) in high.iter().enumerate() {
             time.push(Series::line(d.clone(), thin(l.series(0), TIME_POINTS)).with_color(i));
-            psd.push(
-                Series::line(
-                    d.clone(),
-                    up_to(l.psd(0).map_err(|e| e.to_string())?, PSD_MAX_HZ * 2.0),
-                )
-                .with_color(i),
-            );
+            psd.push(Series::line(d.clone(), up_to(l.psd(0)?, PSD_MAX_HZ * 2.0)).with_color(i));
         }
         let f = "frame_high_conicity.png";
-        grid(
-            &out.join(f),
+        plot::draw_grid(
+            out.join(f),
             1400,
             1100,
             1,
@@ -921,7 +914,7 @@ fn figures(
             panels.push((fig, series));
         }
         let f = "s_curve_wheelsets.png";
-        grid(&out.join(f), 2000, 1300, 2, &panels)?;
+        plot::draw_grid(out.join(f), 2000, 1300, 2, &panels)?;
         figs.push(Fig {
             file: f.into(),
             caption: "S-curve: lateral force and Y/Q of wheelsets 1 and 3 in time per damper."
@@ -982,8 +975,8 @@ fn figures(
             v
         };
         let f = "boss_height.png";
-        grid(
-            &out.join(f),
+        plot::draw_grid(
+            out.join(f),
             2000,
             700,
             2,

@@ -24,27 +24,8 @@ pub const PLAN_FORMAT: &str = "yawdamp-plan/1";
 /// The name of the plan a study keeps in its output directory (read by `--collect`).
 pub const PLAN_IN_OUT_DIR: &str = "plan.json";
 
-/// How an entry's co-simulation runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Mode {
-    /// Every model inside the orchestrator process.
-    InProcess,
-    /// Four damper processes and one vehicle process over iceoryx2.
-    MultiProcess,
-}
-
-impl Mode {
-    pub fn in_process(self) -> bool {
-        self == Mode::InProcess
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::InProcess => "in-process",
-            Mode::MultiProcess => "multi-process",
-        }
-    }
-}
+/// How an entry's co-simulation runs: the engine's [`cosim::observers::Mode`].
+pub use cosim::observers::Mode;
 
 /// Output files of an entry, relative to the study's output directory.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -105,7 +105,9 @@
 // Test stand-ins (documented as such): until the real `wheelrail` parts are used.
 pub mod creep_linear;
 /// Shared test fixtures (stand-in contact, a plain Gauss-Seidel loop): for tests and benches only.
-#[cfg(any(test, feature = "test-fixture"))]
+/// Always compiled (the binaries do not use it, so it costs them nothing): behind a feature that
+/// the tests enabled, `cargo test` rebuilt this crate and every crate above it with the other
+/// feature set (85 s of the CI machine's CPU, issue 35).
 pub mod fixture;
 pub mod flanged_cone;
 pub mod linear;

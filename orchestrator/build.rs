@@ -14,8 +14,17 @@ fn git(args: &[&str]) -> Option<String> {
 fn main() {
     let id = match git(&["rev-parse", "--short=12", "HEAD"]) {
         Some(hash) if !hash.is_empty() => {
-            let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
-                .is_some_and(|s| !s.is_empty());
+            // `--no-optional-locks`: status must not refresh the index. A refreshed index is a
+            // changed index to the rerun-if-changed below, so every cargo command after this one
+            // re-ran the script and rebuilt the orchestrator library (50 s of `cargo test`'s
+            // build in CI after `cargo build`, issue 35).
+            let dirty = git(&[
+                "--no-optional-locks",
+                "status",
+                "--porcelain",
+                "--untracked-files=no",
+            ])
+            .is_some_and(|s| !s.is_empty());
             if dirty { format!("{hash}-dirty") } else { hash }
         }
         _ => "unknown".to_string(),

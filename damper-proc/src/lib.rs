@@ -8,6 +8,24 @@
 //!
 //! Conventions (see `schemas`): stroke positive in extension (rebound), force positive in
 //! tension.
+//!
+//! ```
+//! use damper_proc::{Damper, DamperConfig, StrokeInput};
+//! // The C200 comparison damper (SPEC §3) pulled out at 0.1 m/s for one 1 ms step.
+//! let mut d = DamperConfig::from_name("c200").unwrap().build().unwrap();
+//! d.initialize(0.0, 0.1);
+//! let out = d.step(
+//!     &StrokeInput {
+//!         stroke_start_m: 0.0,
+//!         stroke_end_m: 1e-4,
+//!         velocity_start_m_per_s: 0.1,
+//!         velocity_end_m_per_s: 0.1,
+//!     },
+//!     1e-3,
+//! );
+//! // Tension in rebound: the damper dissipates.
+//! assert!(out.force_n > 0.0);
+//! ```
 
 pub mod bench;
 pub mod config;

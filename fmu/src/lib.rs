@@ -7,6 +7,13 @@
 //! Which model an FMU runs is its `resources/damper.json` (a [`damper_proc::DamperConfig`]);
 //! `fmi2Instantiate` reads it and checks it against the GUID of the model description.
 //! All `unsafe` code is in the module `ffi`, the only place it is allowed.
+//!
+//! ```no_run
+//! // Not called from Rust: an importing tool loads the library and calls the FMI functions.
+//! // The model it serves is the one `orchestrator export-fmu` wrote into the FMU:
+//! let config = damper_proc::DamperConfig::from_name("fsd").unwrap();
+//! std::fs::write("resources/damper.json", config.to_json()).unwrap();
+//! ```
 
 #[allow(unsafe_code)]
 mod ffi;

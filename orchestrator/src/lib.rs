@@ -12,6 +12,19 @@
 //! * [`preflight`]: the checks made before a run starts anything (names, inputs, outputs);
 //! * [`stability`]: running stability, linear (eigenvalues over speed) and nonlinear (a kick on
 //!   perfect track), for `orchestrator stability`.
+//!
+//! ```
+//! use cosim::observers::Recorder;
+//! use orchestrator::runner::{RunOptions, run_scenario};
+//! use orchestrator::scenario::Scenario;
+//! // The README's default scenario for 20 ms, every model in this process, every step recorded.
+//! let mut sc = Scenario::default_scenario();
+//! sc.run.duration_s = 0.02;
+//! let opts = RunOptions { in_process: true, ..RunOptions::default() };
+//! let mut rec = Recorder::default();
+//! let summary = run_scenario(&sc, &opts, &mut [&mut rec]).unwrap();
+//! assert_eq!(summary.completed_steps, sc.steps());
+//! ```
 
 pub mod fmu;
 pub mod input;

@@ -7,6 +7,24 @@
 //! * damper **force** is positive in tension (the damper pulls its two ends together), so a
 //!   dissipative damper has `force_n * stroke_velocity > 0`;
 //! * vehicle lateral `y` is positive to the left looking in the running direction, `z` up.
+//!
+//! ```
+//! use schemas::wire::{ForceInput, StrokeInput};
+//! use schemas::{Algorithm, Position};
+//! // One spelling of every name, in scenario files, on the command line and in the logs.
+//! assert_eq!(Algorithm::parse("interface-jacobian"), Some(Algorithm::InterfaceJacobian));
+//! assert_eq!(Position::parse("front_left"), Some(Position::FrontLeft));
+//! // A damper extending (rebound: stroke growing) over a step, and the forces a vehicle holds.
+//! let s = StrokeInput {
+//!     stroke_start_m: 0.0,
+//!     stroke_end_m: 1e-4,
+//!     velocity_start_m_per_s: 0.1,
+//!     velocity_end_m_per_s: 0.1,
+//! };
+//! assert!(s.stroke_end_m > s.stroke_start_m);
+//! let f = ForceInput::held([1.0e3, 0.0, 0.0, 0.0]);
+//! assert_eq!(f.applied(0, 0.5, 0.0, 0.0), 1.0e3);
+//! ```
 
 pub mod protocol;
 pub mod time;

@@ -12,6 +12,21 @@
 //! * [`Ipc::sweep`]: removal of every file of a prefix that belongs to no live process, including
 //!   the nodes iceoryx2's own cleanup cannot see (a process killed while creating its node), see
 //!   [`sweep`].
+//!
+//! ```no_run
+//! use schemas::wire::{DamperCommand, DamperReply};
+//! # fn answer(_: &DamperCommand) -> (DamperReply, bool) { unimplemented!() }
+//! // A participant's whole `main`: the standard arguments (run id, prefix, position, config),
+//! // then one answer per command until the orchestrator says stop or is gone.
+//! fn main() -> std::process::ExitCode {
+//!     transport::participant_main::<DamperCommand, DamperReply, _>(
+//!         "my-damper",
+//!         "Serves my damper model to the yawdamp orchestrator",
+//!         None,
+//!         |_args| Ok(|cmd: &DamperCommand| answer(cmd)),
+//!     )
+//! }
+//! ```
 
 pub mod sweep;
 pub use sweep::Sweep;

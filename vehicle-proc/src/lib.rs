@@ -4,6 +4,18 @@
 //! A vehicle model implements [`Vehicle`]: it takes the four yaw-damper forces over one
 //! coupling step and returns, at the end of the step, the damper strokes and velocities and the
 //! vehicle's signals ([`VehicleSignals`]).
+//!
+//! ```
+//! use vehicle_proc::config::VehicleConfig;
+//! use vehicle_proc::{ForceInput, Vehicle};
+//! // The linear test bogie with its four dampers pulling 100 N, ten steps of 1 ms.
+//! let mut v = VehicleConfig::TestBogie(Default::default()).build().unwrap();
+//! let mut s = v.initialize();
+//! for _ in 0..10 {
+//!     s = v.step(&ForceInput::held([100.0; 4]), 1e-3);
+//! }
+//! assert!(s.damper_stroke_m.iter().all(|x| x.is_finite()));
+//! ```
 
 pub mod bench_rig;
 pub mod config;

@@ -655,30 +655,3 @@ mod tests {
         v
     }
 }
-
-#[cfg(test)]
-mod report {
-    use super::*;
-    use damper_proc::bench::{default_bench, parameter_study, run_bench};
-
-    /// Runs the embedded default bench and the parameter study in process and writes their
-    /// outputs under `$BENCH_OUT/default` and `$BENCH_OUT/study` (default: the temp dir).
-    #[test]
-    #[ignore = "writes the full bench report; run with --ignored"]
-    fn write_default_bench_and_parameter_study() {
-        let out = std::env::var("BENCH_OUT")
-            .map(std::path::PathBuf::from)
-            .unwrap_or_else(|_| std::env::temp_dir().join("yawdamp-bench"));
-        for (name, file) in [("default", default_bench()), ("study", parameter_study())] {
-            let t0 = std::time::Instant::now();
-            let rows = run_bench(&file).unwrap();
-            let sim: f64 = file.points.iter().map(BenchPoint::duration_s).sum();
-            println!(
-                "{name}: {} points, {sim:.1} s simulated in {:.2} s",
-                rows.len(),
-                t0.elapsed().as_secs_f64()
-            );
-            write_outputs(&out.join(name), &rows).unwrap();
-        }
-    }
-}

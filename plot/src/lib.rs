@@ -318,7 +318,10 @@ pub fn draw_grid(
         path: path.display().to_string(),
         message: m,
     };
-    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
+    // Drawn into memory, then encoded by `png` (plotters' own encoder would pull in the `image`
+    // crate and its JPEG and BMP codecs: 12 s of the CI machine's build for one format, issue 35).
+    let mut rgb = vec![0u8; width as usize * height as usize * 3];
+    let root = BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let columns = columns.max(1);
     let rows = panels.len().div_ceil(columns);
@@ -442,7 +445,19 @@ pub fn draw_grid(
         }
     }
     root.present().map_err(|e| err(e.to_string()))?;
-    Ok(())
+    drop((areas, root));
+    write_png(path, width, height, &rgb).map_err(err)
+}
+
+/// Writes 8-bit RGB pixels, row by row from the top, as a PNG file.
+fn write_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), String> {
+    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut w = enc.write_header().map_err(|e| e.to_string())?;
+    w.write_image_data(rgb).map_err(|e| e.to_string())?;
+    w.finish().map_err(|e| e.to_string())
 }
 
 #[cfg(test)]

@@ -85,21 +85,52 @@ fn run(run: &TestRun, tag: &str, scenario: &Path, args: &[&str]) -> serde_json::
     serde_json::from_str(&std::fs::read_to_string(&metrics).unwrap()).unwrap()
 }
 
+/// How much of a scenario's track the halving is run on.
+#[derive(Clone, Copy)]
+enum Record {
+    /// The whole run (the S-curve: its flange contact is in both curves, which end 1.5 s before
+    /// the run does).
+    Whole,
+    /// The shortest run that gives every metric: the settling time the metrics skip, one Welch
+    /// segment of the spectra, and 0.5 s. On straight track the irregularity is statistically
+    /// the same along the track, so a step that is converged on this record is converged on the
+    /// whole (issue 35: 11.9 s of the 17.8 s track;
+    /// the whole-track halving of every damper at the shipped steps is the convergence matrix of
+    /// docs/validation.md).
+    Shortest,
+}
+
 /// The scenario's default step and its half give the same metrics within 1 %.
-fn halving_the_default_step_moves_no_metric(file: &str, damper: &str) {
+fn halving_the_default_step_moves_no_metric(file: &str, damper: &str, record: Record) {
     let path = repo().join("scenarios").join(file);
     let sc = Scenario::load(&path).unwrap();
     let half = format!("{}", sc.run.step_s / 2.0);
+    let duration = match record {
+        Record::Whole => sc.run.duration_s,
+        Record::Shortest => sc.metrics.skip_initial_s + sc.metrics.welch_segment_s + 0.5,
+    };
+    assert!(duration <= sc.run.duration_s, "{file}: {duration} s");
+    let duration = format!("{duration}");
     let r = TestRun::new(&format!(
         "conv-{}-{damper}",
         file.replace(".toml", "").replace('_', "-")
     ));
     let dm = format!("all={damper}");
-    let a = run(&r, "default", &path, &["--damper", &dm]);
-    let b = run(&r, "half", &path, &["--damper", &dm, "--step", &half]);
+    let a = run(
+        &r,
+        "default",
+        &path,
+        &["--damper", &dm, "--duration", &duration],
+    );
+    let b = run(
+        &r,
+        "half",
+        &path,
+        &["--damper", &dm, "--step", &half, "--duration", &duration],
+    );
     let (d, worst) = max_rel_diff(&a, &b);
     println!(
-        "{file} {damper} {} at {} s vs {half} s: largest metric change {:.3} % ({worst})",
+        "{file} {damper} {} at {} s vs {half} s over {duration} s: largest metric change {:.3} % ({worst})",
         sc.run.algorithm.name(),
         sc.run.step_s,
         d * 100.0
@@ -122,17 +153,25 @@ fn halving_the_default_step_moves_no_metric(file: &str, damper: &str) {
 
 #[test]
 fn straight_low_conicity_c800_default_is_converged() {
-    halving_the_default_step_moves_no_metric("straight_low_conicity.toml", "c800");
+    halving_the_default_step_moves_no_metric(
+        "straight_low_conicity.toml",
+        "c800",
+        Record::Shortest,
+    );
 }
 
 #[test]
 fn straight_high_conicity_fsd_default_is_converged() {
-    halving_the_default_step_moves_no_metric("straight_high_conicity.toml", "fsd");
+    halving_the_default_step_moves_no_metric(
+        "straight_high_conicity.toml",
+        "fsd",
+        Record::Shortest,
+    );
 }
 
 #[test]
 fn s_curve_c200_default_is_converged() {
-    halving_the_default_step_moves_no_metric("s_curve.toml", "c200");
+    halving_the_default_step_moves_no_metric("s_curve.toml", "c200", Record::Whole);
 }
 
 /// The case issue 12 found (C800, Jacobi at 1 ms: a 26 Hz interface oscillation) is flagged by

@@ -60,6 +60,15 @@ pub struct CouplingLimits {
     /// Cutoff of the spectral check, Hz. Default 20 Hz: above the bogie and carbody modes (≤ 11 Hz
     /// in these runs), below the 26–27 Hz coupling mode.
     pub hf_cutoff_hz: f64,
+    /// Force scale below which a damper's coupling error does not matter, N: the energy residual
+    /// is taken relative to at least the work this force does along the damper's stroke path
+    /// (Σ|Δx|), and the high-frequency fraction relative to at least this force's square, so a
+    /// damper that does almost no work (an external model returning ~1e-3 N) is not called
+    /// unconverged for the round-off of nothing. Default 1 N (ASSUMED, a physical argument): 1 N
+    /// on the locomotive's 60 t carbody is 1.7e-5 m/s², 1e-4 of its smallest reported lateral
+    /// acceleration (0.22 m/s² rms, docs/validation.md); the yaw dampers' forces are 1–20 kN,
+    /// where the floor never acts (the default study's verdicts are unchanged). 0 turns it off.
+    pub force_floor_n: f64,
 }
 
 impl Default for CouplingLimits {
@@ -68,6 +77,7 @@ impl Default for CouplingLimits {
             max_energy_residual: 0.03,
             max_hf_fraction: 0.05,
             hf_cutoff_hz: 20.0,
+            force_floor_n: 1.0,
         }
     }
 }
@@ -82,7 +92,8 @@ impl Validate for CouplingLimits {
             10.0,
         )?;
         validate::in_range(path, "max_hf_fraction", self.max_hf_fraction, 0.0, 1.0)?;
-        validate::positive(path, "hf_cutoff_hz", self.hf_cutoff_hz)
+        validate::positive(path, "hf_cutoff_hz", self.hf_cutoff_hz)?;
+        validate::in_range(path, "force_floor_n", self.force_floor_n, 0.0, 1.0e4)
     }
 }
 
@@ -251,6 +262,8 @@ impl Biquad {
 #[derive(Debug, Clone, Copy, Default)]
 struct Acc {
     dissipated_j: f64,
+    /// Σ|x_{n+1} − x_n|, the stroke path, m.
+    stroke_path_m: f64,
     residual_abs_j: f64,
     residual_signed_j: f64,
     hp: [Biquad; 2],
@@ -258,6 +271,17 @@ struct Acc {
     n: f64,
     mean: f64,
     m2: f64,
+}
+
+impl Acc {
+    /// What the residual is relative to: |Σ W_d|, or the work of the floor force along the
+    /// stroke path where that is larger, J.
+    fn work_scale_j(&self, force_floor_n: f64) -> f64 {
+        self.dissipated_j
+            .abs()
+            .max(force_floor_n * self.stroke_path_m)
+            .max(f64::MIN_POSITIVE)
+    }
 }
 
 /// The monitor itself: pure, fed one [`StepRecord`] at a time (the MCAP logger runs one to
@@ -319,13 +343,14 @@ impl CouplingMonitor {
                     * (x1 - x0);
                 let w_d = 0.5 * (f0 + f1) * (d1.stroke_m - x0) + f1 * (x1 - d1.stroke_m);
                 let de = w_v - w_d;
+                let floor = self.limits.force_floor_n;
                 let a = &mut self.acc[k];
                 a.dissipated_j += w_d;
+                a.stroke_path_m += (x1 - x0).abs();
                 a.residual_abs_j += de.abs();
                 a.residual_signed_j += de;
                 out.power_residual_w[k] = de / self.dt_s;
-                out.energy_residual[k] =
-                    a.residual_abs_j / a.dissipated_j.abs().max(f64::MIN_POSITIVE);
+                out.energy_residual[k] = a.residual_abs_j / a.work_scale_j(floor);
                 let y0 = a.hp[0].run(f1);
                 let y = a.hp[1].run(y0);
                 if r.step >= self.settle_steps {
@@ -357,8 +382,12 @@ impl CouplingMonitor {
                 continue;
             }
             let a = &self.acc[p.index()];
-            let norm = a.dissipated_j.abs().max(f64::MIN_POSITIVE);
-            let hf = if a.m2 > 0.0 { a.hf_sq / a.m2 } else { 0.0 };
+            let floor = self.limits.force_floor_n;
+            let norm = a.work_scale_j(floor);
+            // Σ(F − F̄)², at least n·floor²: the variance of a force that is all below the floor
+            // is not a coupling oscillation.
+            let var = a.m2.max(a.n * floor * floor);
+            let hf = if var > 0.0 { a.hf_sq / var } else { 0.0 };
             let i = InterfaceSummary {
                 energy_residual: a.residual_abs_j / norm,
                 energy_residual_signed: a.residual_signed_j / norm,
@@ -495,6 +524,44 @@ mod tests {
         assert!(
             s.interfaces["rear-right"].energy_residual_signed < 0.0,
             "a held, rising force under-feeds the vehicle"
+        );
+    }
+
+    /// A damper that does almost no work (an external model returning ~1e-3 N, issue 30): held
+    /// forces over a 1 Hz, 1 mm stroke with a 26 Hz ripple on the force. At 1e-3 N the run is
+    /// converged under the default 1 N floor and flagged without the floor (its coupling error
+    /// relative to nothing); the same exchange at 1 kN is flagged with the floor, which therefore
+    /// hides no real coupling error.
+    #[test]
+    fn a_damper_doing_almost_no_work_is_converged_and_the_floor_hides_no_real_error() {
+        let verdict = |scale_n: f64, force_floor_n: f64| {
+            let limits = CouplingLimits {
+                force_floor_n,
+                ..CouplingLimits::default()
+            };
+            let mut m = CouplingMonitor::new(limits, &info(rec(0, 0.0, [0.0, 0.0], 0.0, 0.0)));
+            let w = |hz: f64, t: f64| (2.0 * std::f64::consts::PI * hz * t).sin();
+            let mut f_held = 0.0;
+            for n in 0..5000u64 {
+                let t = (n + 1) as f64 * 1e-3;
+                let x = 1e-3 * w(1.0, t);
+                let f = scale_n * ((2.0 * std::f64::consts::PI * t).cos() + 0.5 * w(26.0, t));
+                m.update(&rec(n, x, [f_held, f_held], f, x));
+                f_held = f;
+            }
+            m.summary()
+        };
+        let tiny = verdict(1e-3, 1.0);
+        assert!(tiny.converged, "{tiny:?}");
+        let unfloored = verdict(1e-3, 0.0);
+        assert!(!unfloored.converged, "{unfloored:?}");
+        let real = verdict(1e3, 1.0);
+        assert!(!real.converged, "{real:?}");
+        // Without the floor, the verdict does not depend on the force's scale.
+        approx::assert_relative_eq!(
+            unfloored.energy_residual["front-left"],
+            verdict(1e3, 0.0).energy_residual["front-left"],
+            max_relative = 1e-9
         );
     }
 

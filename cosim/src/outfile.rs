@@ -11,6 +11,7 @@
 
 use std::fs::{File, OpenOptions};
 use std::io;
+use std::os::unix::fs::{MetadataExt as _, OpenOptionsExt as _};
 use std::path::{Path, PathBuf};
 
 /// `DIR/NAME` → `DIR/NAME.partial`.
@@ -33,6 +34,10 @@ pub enum ReserveError {
         "{partial} holds the log of a run that was killed; rebuild it with `orchestrator recover {partial}`, or remove it, before writing {path} again"
     )]
     Stale { path: String, partial: String },
+    #[error(
+        "{partial} is a hard link to another file ({links} names): a run would write into that file; remove {partial}"
+    )]
+    Linked { partial: String, links: u64 },
 }
 
 /// An output reserved for this run: its `.partial` created (or reused when empty) and locked.
@@ -73,11 +78,23 @@ impl Reserved {
                 });
             }
             Ok(_) => {
+                // No-follow: a `.partial` swapped for a link after the check above is refused by
+                // the open itself (ELOOP).
                 let f = OpenOptions::new()
                     .read(true)
                     .write(true)
+                    .custom_flags(nix::libc::O_NOFOLLOW)
                     .open(&partial)
                     .map_err(|e| io_err(&partial, e))?;
+                // A hard link is a regular file too (issue 34: an empty `.partial` hard-linked to
+                // another file was reused, and the run wrote its log into that file).
+                let links = f.metadata().map_err(|e| io_err(&partial, e))?.nlink();
+                if links > 1 {
+                    return Err(ReserveError::Linked {
+                        partial: disp(&partial),
+                        links,
+                    });
+                }
                 match f.try_lock() {
                     Ok(()) => {}
                     Err(std::fs::TryLockError::WouldBlock) => {
@@ -463,6 +480,28 @@ mod tests {
             write_through_partial(&d, |p| std::fs::write(p, b"x")).is_err(),
             "a directory is not overwritten"
         );
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    /// Issue 34, case 8: an empty `.partial` that is a hard link to another file is refused, and
+    /// that file is left as it was (on 8d33ade it was reused and the run's log went into it); a
+    /// symbolic link in its place is refused too.
+    #[test]
+    fn a_partial_that_links_to_another_file_is_refused() {
+        let d = tmp("linked");
+        std::fs::create_dir_all(&d).unwrap();
+        let victim = d.join("victim");
+        std::fs::write(&victim, b"").unwrap();
+        let out = d.join("run.mcap");
+        std::fs::hard_link(&victim, partial_path(&out)).unwrap();
+        let e = Reserved::reserve(&out, false).unwrap_err();
+        assert!(matches!(e, ReserveError::Linked { links: 2, .. }), "{e}");
+        assert!(e.to_string().contains("hard link"), "{e}");
+        std::fs::remove_file(partial_path(&out)).unwrap();
+        std::os::unix::fs::symlink(&victim, partial_path(&out)).unwrap();
+        let e = Reserved::reserve(&out, false).unwrap_err();
+        assert!(matches!(e, ReserveError::NotRegular { .. }), "{e}");
+        assert_eq!(std::fs::read(&victim).unwrap(), b"");
         let _ = std::fs::remove_dir_all(&d);
     }
 

@@ -44,6 +44,11 @@ pub enum PreflightError {
         prefix: String,
         source: transport::TransportError,
     },
+    /// A live run under the same prefix has this run id.
+    #[error(
+        "--run-id {run_id:?}: a live run under --iox-prefix {prefix:?} has this run id; give another (or none: a generated one is unique)"
+    )]
+    RunIdInUse { run_id: String, prefix: String },
     /// The participant binaries are not found.
     #[error(transparent)]
     BinDir(#[from] BinDirError),
@@ -136,12 +141,24 @@ pub fn check_process_options(
         check_name("--run-id", id, MAX_RUN_ID_CHARS)?;
     }
     check_name("--iox-prefix", iox_prefix, MAX_IOX_PREFIX_CHARS)?;
-    transport::Ipc::new(run_id.unwrap_or("check"), iox_prefix).map_err(|source| {
+    let ipc = transport::Ipc::new(run_id.unwrap_or("check"), iox_prefix).map_err(|source| {
         PreflightError::IoxPrefix {
             prefix: iox_prefix.into(),
             source,
         }
     })?;
+    // A run id given twice under one prefix (issue 34: the second run failed after it had
+    // started, with iceoryx2's `ExceedsMaxSupportedPublishers`): refused while the first run's
+    // orchestrator node is alive. A generated id is unique.
+    if spawns
+        && let Some(id) = run_id
+        && ipc.live_node_exists(&transport::node_name(id, "orchestrator"))
+    {
+        return Err(PreflightError::RunIdInUse {
+            run_id: id.into(),
+            prefix: iox_prefix.into(),
+        });
+    }
     if spawns {
         crate::runner::find_bin_dir(bin_dir)?;
     }

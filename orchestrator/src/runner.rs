@@ -210,7 +210,7 @@ pub fn run_scenario(
     let ipc = Ipc::new(&run_id, &opts.iox_prefix)?;
     // Resources left by runs that were killed (SIGKILL leaves shared memory behind).
     ipc.cleanup_dead_nodes();
-    let node = ipc.node(&format!("yawdamp-{run_id}-orchestrator"))?;
+    let node = ipc.node(&transport::node_name(&run_id, "orchestrator"))?;
     let result = match spawn_all(sc, opts, &ipc, &node, &bin_dir) {
         Ok(mut c) => execute(&mut c, &exec, info, observers).map_err(RunnerError::Run),
         Err(e) => {

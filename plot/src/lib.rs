@@ -449,20 +449,75 @@ pub fn draw_grid(
     write_png(path, width, height, &rgb).map_err(err)
 }
 
-/// Writes 8-bit RGB pixels, row by row from the top, as a PNG file.
+/// Writes 8-bit RGB pixels, row by row from the top, as a PNG file: through `<path>.partial`,
+/// renamed when complete, so that a failed write (a full disk) leaves nothing under the final
+/// name (issue 34) and an earlier figure of that name stays as it was.
 fn write_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), String> {
-    let file = std::fs::File::create(path).map_err(|e| e.to_string())?;
-    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), width, height);
-    enc.set_color(png::ColorType::Rgb);
-    enc.set_depth(png::BitDepth::Eight);
-    let mut w = enc.write_header().map_err(|e| e.to_string())?;
-    w.write_image_data(rgb).map_err(|e| e.to_string())?;
-    w.finish().map_err(|e| e.to_string())
+    let mut partial = path.as_os_str().to_owned();
+    partial.push(".partial");
+    let partial = std::path::PathBuf::from(partial);
+    let mut bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut bytes, width, height);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        // The settings plotters' encoder (`image` 0.24's PNG encoder) used: fast compression,
+        // the adaptive filter, so that encoding costs what it did; png's own default is its
+        // slower default deflate level.
+        enc.set_compression(png::Compression::Fast);
+        enc.set_filter(png::FilterType::Sub);
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+        let mut w = enc.write_header().map_err(|e| e.to_string())?;
+        w.write_image_data(rgb).map_err(|e| e.to_string())?;
+        w.finish().map_err(|e| e.to_string())?;
+    }
+    let write = || -> Result<(), String> {
+        use std::io::Write as _;
+        let mut file = std::fs::File::create(&partial).map_err(|e| e.to_string())?;
+        file.write_all(&bytes).map_err(|e| e.to_string())?;
+        file.sync_all().map_err(|e| e.to_string())?;
+        std::fs::rename(&partial, path).map_err(|e| e.to_string())
+    };
+    write().inspect_err(|_| {
+        let _ = std::fs::remove_file(&partial);
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A figure is a complete PNG under its name and nothing else (its 8-byte signature and the
+    /// size asked for in the header); a write that fails at the end (the name is taken by a
+    /// directory) leaves no `.partial` and the directory as it was (issue 34).
+    #[test]
+    fn a_figure_is_written_whole_or_not_at_all() {
+        let d = std::env::temp_dir().join(format!("yawdamp-plot-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        let fig = || {
+            vec![(
+                Figure::new("t", "x", "y"),
+                vec![Series::line("a", vec![(0.0, 0.0), (1.0, 1.0)])],
+            )]
+        };
+        let ok = d.join("ok.png");
+        draw_grid(&ok, 320, 200, 1, &fig()).unwrap();
+        let bytes = std::fs::read(&ok).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        assert_eq!(u32::from_be_bytes(bytes[16..20].try_into().unwrap()), 320);
+        assert_eq!(u32::from_be_bytes(bytes[20..24].try_into().unwrap()), 200);
+        let taken = d.join("taken.png");
+        std::fs::create_dir_all(taken.join("inside")).unwrap();
+        assert!(draw_grid(&taken, 320, 200, 1, &fig()).is_err());
+        assert!(taken.join("inside").is_dir());
+        let left: Vec<_> = std::fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(!left.iter().any(|n| n.ends_with(".partial")), "{left:?}");
+        let _ = std::fs::remove_dir_all(&d);
+    }
 
     #[test]
     fn tick_labels_are_short() {

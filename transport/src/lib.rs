@@ -208,6 +208,24 @@ impl Ipc {
         self.sweep().removed.len()
     }
 
+    /// Whether a live node under this prefix has exactly this name ([`node_name`]).
+    pub fn live_node_exists(&self, name: &str) -> bool {
+        let mut found = false;
+        let _ = Node::<ipc::Service>::list(&self.config, |state| {
+            if let NodeState::Alive(view) = &state
+                && view
+                    .details()
+                    .as_ref()
+                    .is_some_and(|d| d.name().as_str() == name)
+            {
+                found = true;
+                return CallbackProgression::Stop;
+            }
+            CallbackProgression::Continue
+        });
+        found
+    }
+
     /// Number of live nodes under this prefix whose name contains `needle`.
     pub fn live_nodes_named(&self, needle: &str) -> usize {
         let mut n = 0;
@@ -224,6 +242,11 @@ impl Ipc {
         });
         n
     }
+}
+
+/// The iceoryx2 node name of one participant of a run (`orchestrator` for the orchestrator).
+pub fn node_name(run_id: &str, participant: &str) -> String {
+    format!("yawdamp-{run_id}-{participant}")
 }
 
 /// The prefix's node counters (`*.global_mgmt`) in /dev/shm.
@@ -755,7 +778,7 @@ where
 {
     let ipc = Ipc::new(run_id, prefix)?;
     let result = {
-        let node = ipc.node(&format!("yawdamp-{run_id}-{participant}"))?;
+        let node = ipc.node(&node_name(run_id, participant))?;
         let link = Link::<R, C>::open(&node, &ipc, participant, Direction::Reply)?;
         serve(&link, opts, handler)
     };

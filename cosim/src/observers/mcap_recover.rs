@@ -81,6 +81,13 @@ fn mcap_text(x: &mcap::McapError) -> String {
 /// handed over only after the whole chunk was read and its CRC checked (`mcap`'s sans-io
 /// reader with `prevalidate_chunk_crcs`), so a chunk cut short by the kill, or damaged,
 /// contributes nothing. Returns why reading stopped (`None`: at the data section's end).
+/// The longest MCAP record (and compressed or decompressed chunk) a reader of this project takes,
+/// bytes: 256 MiB, 16 times the chunks this project writes ([`crate::observers::mcap_log::CHUNK_SIZE`])
+/// and 341 times the 768 KiB default of the other MCAP writers. A record claiming more ends the
+/// reading as a damaged file, before memory is asked for it (issue 34: a chunk header claiming
+/// 2^40 or 2^62 bytes aborted `recover` and `report`).
+pub const MAX_RECORD_BYTES: usize = 256 << 20;
+
 fn scan(
     bytes: &[u8],
     mut f: impl FnMut(mcap::records::Record<'_>) -> Result<(), RecoverError>,
@@ -89,7 +96,8 @@ fn scan(
     let mut r = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_skip_end_magic(true)
-            .with_prevalidate_chunk_crcs(true),
+            .with_prevalidate_chunk_crcs(true)
+            .with_record_length_limit(MAX_RECORD_BYTES),
     );
     let mut pos = 0usize;
     while let Some(ev) = r.next_event() {
@@ -379,6 +387,33 @@ mod tests {
         let status: serde_json::Value = serde_json::from_str(&per[STATUS_TOPIC][0]).unwrap();
         assert_eq!(status["completed_steps"], n);
         assert_eq!(status["outcome"], "failed");
+        // Issue 34, case 2: the first chunk's header claiming 2^40 or 2^62 bytes (uncompressed,
+        // then compressed size); on 8d33ade `recover` aborted asking for the memory. Now it
+        // returns (an uncompressed chunk's size field is not needed to read it, so that one may
+        // read whole), and never more messages than were written. The compressed chunks of a
+        // real run log: tests/tests/e2e/report_cli.rs.
+        let first_chunk = {
+            let mut pos = 8; // after the magic
+            loop {
+                let len = u64::from_le_bytes(full[pos + 1..pos + 9].try_into().unwrap()) as usize;
+                if full[pos] == mcap::records::op::CHUNK {
+                    break pos;
+                }
+                pos += 9 + len;
+            }
+        };
+        // A chunk's body: start and end time (u64 each), uncompressed size (u64), CRC (u32),
+        // the compression's name (u32 length, here 0), compressed size (u64).
+        for (field, claim) in [(16usize, 1u64 << 40), (16 + 8 + 4 + 4, 1u64 << 62)] {
+            let mut bad = full.clone();
+            let at = first_chunk + 9 + field;
+            bad[at..at + 8].copy_from_slice(&claim.to_le_bytes());
+            match recover(&bad, "bad.mcap", Cursor::new(Vec::new())) {
+                Ok((r, _)) => assert!(r.steps.unwrap_or(0) <= 1000, "{claim}: {r:?}"),
+                Err(RecoverError::NoRecord { stopped }) => assert!(!stopped.is_empty()),
+                Err(e) => panic!("{claim}: {e}"),
+            }
+        }
         // Nothing readable: not an MCAP at all.
         assert!(recover(b"not an mcap file at all", "x", Cursor::new(Vec::new())).is_err());
     }

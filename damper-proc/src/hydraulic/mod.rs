@@ -113,7 +113,7 @@
 //! steps 0.1 ms and 1 ms agree within 1 % on peak forces, first-harmonic damping and energy,
 //! DVR within 1 point (tests `same_result_for_coupling_steps_0_1_and_1_ms`,
 //! `integrator_is_stable_for_coupling_steps_0_05_to_1_ms` for 0.05, 0.13, 0.37, 0.7, 1 ms).
-//! Cost (criterion, `cargo bench -p damper-proc --bench fsd`, the default `fsd` damper with
+//! Cost (criterion, `cargo bench -p benches --bench fsd`, the default `fsd` damper with
 //! heating on, i.e. the oil properties re-evaluated every coupling step): one simulated second
 //! at a 1 ms coupling step in 2.24 ms at 25 mm / 0.637 Hz (≈ 450× real time) and 2.81 ms at
 //! 2 mm / 10 Hz (≈ 360×), measured with `-- --measurement-time 4 --warm-up-time 1` on the

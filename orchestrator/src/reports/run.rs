@@ -76,15 +76,20 @@ struct LogHead {
     step_ns: i64,
 }
 
-/// Reads `len` bytes at `offset` of `file`.
+/// Reads `len` bytes at `offset` of `file`: at most what the file holds there and at most
+/// [`cosim::observers::mcap_recover::MAX_RECORD_BYTES`], checked before the buffer is made (an
+/// index of a damaged file can claim any length, issue 34).
 fn read_at(file: &mut std::fs::File, offset: u64, len: u64) -> std::io::Result<Vec<u8>> {
     use std::io::{Read, Seek};
+    let size = file.metadata()?.len();
+    let max = cosim::observers::mcap_recover::MAX_RECORD_BYTES as u64;
+    if len > max || offset.checked_add(len).is_none_or(|end| end > size) {
+        return Err(std::io::Error::other(format!(
+            "a record of {len} bytes at offset {offset}: more than the file's {size} bytes hold there or than the limit of {max}"
+        )));
+    }
     file.seek(std::io::SeekFrom::Start(offset))?;
-    let mut buf = vec![
-        0u8;
-        usize::try_from(len)
-            .map_err(|_| std::io::Error::other("record longer than memory"))?
-    ];
+    let mut buf = vec![0u8; len as usize];
     file.read_exact(&mut buf)?;
     Ok(buf)
 }
@@ -206,7 +211,9 @@ fn for_each_message(
     // The reader asks for a record's header, then its body: buffered, not a read each.
     let mut file = std::io::BufReader::with_capacity(1 << 20, file);
     let mut r = LinearReader::new_with_options(
-        LinearReaderOptions::default().with_validate_chunk_crcs(true),
+        LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(cosim::observers::mcap_recover::MAX_RECORD_BYTES),
     );
     while let Some(ev) = r.next_event() {
         match ev.map_err(|e| bad(&e))? {

@@ -187,6 +187,9 @@ impl Plan {
             )));
         }
         for (i, e) in p.entries.iter().enumerate() {
+            if let Err(why) = crate::studies::study::check_run_name(&e.name) {
+                return Err(bad(format!("entries[{i}].name = {:?}: {why}", e.name)));
+            }
             if e.index != i {
                 return Err(bad(format!(
                     "entries[{i}].index = {}: must be {i}",
@@ -463,6 +466,24 @@ mod tests {
                 .to_string()
                 .contains("entries[0].outputs")
         );
+        // Issue 34, case 3: an entry named `../../x` (whose outputs, derived from the name, are
+        // then `runs/../../x.mcap`) is refused by name before anything is written; on 8d33ade
+        // `run-plan` wrote its log and key outside `--out`.
+        for name in ["../../x", "..", "a/b"] {
+            let mut bad = plan.clone();
+            bad.entries[0].name = name.into();
+            let expected = RunPaths::new(Path::new(""), name);
+            bad.entries[0].outputs.mcap = rel(&expected.mcap, Path::new(""));
+            bad.entries[0].outputs.metrics = rel(&expected.metrics, Path::new(""));
+            bad.entries[0].outputs.key = rel(&expected.key, Path::new(""));
+            let e = Plan::parse(&bad.to_json(), "p.json")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains(&format!("entries[0].name = {name:?}")),
+                "{name}: {e}"
+            );
+        }
         let mut bad = plan;
         bad.entries[0].index = 3;
         assert!(

@@ -299,18 +299,8 @@ impl StudyFile {
                 file: file.into(),
                 message: format!("runs[{i}].{field} = {value}: {why}"),
             };
-            if r.name.is_empty()
-                || r.name.len() > 64
-                || !r
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
-            {
-                return Err(bad(
-                    "name",
-                    &format!("{:?}", r.name),
-                    "must have 1 to 64 characters out of A-Z a-z 0-9 - _ .",
-                ));
+            if let Err(why) = check_run_name(&r.name) {
+                return Err(bad("name", &format!("{:?}", r.name), why));
             }
             if !seen.insert(r.name.clone()) {
                 return Err(bad("name", &format!("{:?}", r.name), "appears twice"));
@@ -529,6 +519,23 @@ pub fn run_key(sc: &Scenario, in_process: bool, binaries: &str) -> String {
         "scenario_fnv1a64 = {:016x}\nin_process = {in_process}\n{binaries}",
         fnv1a(toml.as_bytes())
     )
+}
+
+/// The one rule for a run's name, which names its output files under `runs/` (study files and run
+/// plans both): 1 to 64 characters out of A-Z a-z 0-9 - _ . and not only dots, so that no name
+/// is a path (no `/`) and none is `.` or `..` (issue 34: a plan entry named `../../x` wrote its log
+/// outside `--out`).
+pub(crate) fn check_run_name(name: &str) -> Result<(), &'static str> {
+    let chars_ok = name
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+    if name.is_empty() || name.len() > 64 || !chars_ok {
+        return Err("must have 1 to 64 characters out of A-Z a-z 0-9 - _ .");
+    }
+    if name.chars().all(|c| c == '.') {
+        return Err("must not be only dots");
+    }
+    Ok(())
 }
 
 /// Where a run's outputs go.

@@ -349,3 +349,56 @@ fn a_participant_still_building_its_model_exits_when_the_orchestrator_dies() {
         run.processes()
     );
 }
+
+/// Issue 34, case 9: a second run with the run id and prefix of a live run is refused before it
+/// starts anything (exit 2, naming the run id and the prefix), and the first run goes on. On
+/// 8d33ade the second run started its participants and failed after the start with iceoryx2's
+/// `ExceedsMaxSupportedPublishers`.
+#[test]
+fn a_second_run_with_a_live_runs_id_is_refused_before_it_starts() {
+    let run = TestRun::new("idclash");
+    let sc = run.scenario("long.toml", LONG);
+    let first = run
+        .orchestrator(&[
+            "run",
+            sc.to_str().unwrap(),
+            "--out",
+            run.path("first.mcap").to_str().unwrap(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_participant(&run, "rear-right", Duration::from_secs(20))
+        .expect("the first run's rear-right damper process");
+    let procs = run.processes().len();
+    let second = run.path("second.mcap");
+    let o = output_within(
+        run.orchestrator(&[
+            "run",
+            sc.to_str().unwrap(),
+            "--out",
+            second.to_str().unwrap(),
+        ]),
+        Duration::from_secs(20),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("--run-id \"{}\"", run.run_id))
+            && err.contains(&run.prefix)
+            && err.contains("a live run"),
+        "{err}"
+    );
+    assert_eq!(
+        run.processes().len(),
+        procs,
+        "the second run started a process"
+    );
+    assert!(!second.exists(), "the refused run wrote its log");
+    kill(first.id(), libc::SIGINT);
+    let o = wait_output(first, Duration::from_secs(30));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "the first run: {err}");
+    run.assert_clean();
+}

@@ -104,3 +104,77 @@ fn report_of_a_file_that_is_not_a_run_log_exits_2_naming_it_once() {
     assert_eq!(code, Some(2), "{err}");
     assert_eq!(err.matches("not-a-log.mcap").count(), 1, "{err}");
 }
+
+/// Issue 34, case 2: a run log whose first chunk claims 2^40 bytes uncompressed, or 2^62 bytes
+/// compressed. On 8d33ade `report` and `recover` aborted (exit 134) asking for that memory; now
+/// both end with their error status naming the file, and take no more memory than the log.
+#[test]
+fn report_and_recover_of_a_log_claiming_a_huge_chunk_exit_with_an_error() {
+    let run = TestRun::new("report-huge");
+    let mcap = run.path("bogie.mcap");
+    let sc = repo().join("scenarios/test_bogie.toml");
+    let o = output_within(
+        run.orchestrator(&[
+            "run",
+            sc.to_str().unwrap(),
+            "--duration",
+            "0.2",
+            "--out",
+            mcap.to_str().unwrap(),
+        ]),
+        Duration::from_secs(120),
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let full = std::fs::read(&mcap).unwrap();
+    // The first chunk record (opcode 0x06) after the 8-byte magic; each record is its opcode,
+    // its length (u64) and its body.
+    let mut chunk = 8;
+    while full[chunk] != 0x06 {
+        chunk += 9 + u64::from_le_bytes(full[chunk + 1..chunk + 9].try_into().unwrap()) as usize;
+    }
+    // A chunk's body: start and end time (u64 each), uncompressed size (u64), CRC (u32), the
+    // compression's name (u32 length and the name), compressed size (u64).
+    let name_len = u32::from_le_bytes(full[chunk + 9 + 28..chunk + 9 + 32].try_into().unwrap());
+    for (what, at, claim) in [
+        ("uncompressed", 16, 1u64 << 40),
+        ("compressed", 32 + name_len as usize, 1u64 << 62),
+    ] {
+        let mut bad = full.clone();
+        let at = chunk + 9 + at;
+        bad[at..at + 8].copy_from_slice(&claim.to_le_bytes());
+        let file = run.path(&format!("{what}.mcap"));
+        std::fs::write(&file, &bad).unwrap();
+        let (code, err) = report(&run, &file, &run.path(&format!("rep-{what}")));
+        assert!(
+            matches!(code, Some(1 | 2)),
+            "report, {what}: {code:?} {err}"
+        );
+        assert!(
+            err.contains(&format!("{what}.mcap")),
+            "report, {what}: {err}"
+        );
+        let o = output_within(
+            run.tool(&[
+                "recover",
+                file.to_str().unwrap(),
+                "-o",
+                run.path(&format!("{what}.recovered.mcap"))
+                    .to_str()
+                    .unwrap(),
+            ]),
+            Duration::from_secs(60),
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            matches!(o.status.code(), Some(0..=2)),
+            "recover, {what}: {:?} {err}",
+            o.status
+        );
+    }
+    run.assert_clean();
+}

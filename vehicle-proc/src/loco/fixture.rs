@@ -1,5 +1,5 @@
 //! Test fixtures of the locomotive, shared by vehicle-proc's unit tests (`loco/tests.rs`), the
-//! tests crate (`tests/tests/e2e/loco_dampers.rs`) and the orchestrator's `loco` bench: the
+//! tests crate (`tests/tests/e2e/loco_dampers.rs`) and the `loco` bench (`benches/`): the
 //! stand-in contact and track geometries that no
 //! scenario file expresses, and a plain Gauss-Seidel loop with dampers in it. Not a coupling
 //! algorithm: the coupling is the co-simulation engine's (the engine crate's `execution`).

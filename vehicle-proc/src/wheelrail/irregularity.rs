@@ -264,6 +264,12 @@ pub struct Irregularity {
     pub values_m: [Vec<f64>; 4],
 }
 
+/// The most samples per component a measured irregularity file may resample to: 4 000 000, a
+/// 1000 km record at the 0.25 m spacing of track recording cars (32 MB per component). A
+/// file whose `s_m` column spans more, at its own mean spacing, is refused before any memory is
+/// taken (issue 34: two points at 1e9 m and 1e9 + 0.001 m asked for 8 TB).
+pub const MAX_RESAMPLED_POINTS: usize = 4_000_000;
+
 impl Irregularity {
     /// Synthesises the four components (see the module docs).
     pub fn synthesize(p: &IrregularityParams) -> Result<Self, IrregularityError> {
@@ -308,7 +314,8 @@ impl Irregularity {
         })
     }
 
-    /// Reads a measured irregularity CSV: column `s_m` (distance, increasing) and any of
+    /// Reads a measured irregularity CSV (at most [`MAX_RESAMPLED_POINTS`] samples once
+    /// resampled): column `s_m` (distance, increasing) and any of
     /// `alignment_mm`, `vertical_mm`, `cross_level_mm`, `gauge_mm` (or the same with `_m`);
     /// missing components are zero. Resampled linearly at the mean point spacing.
     pub fn parse_csv(name: &str, text: &str) -> Result<Self, IrregularityError> {
@@ -337,6 +344,15 @@ impl Irregularity {
             )));
         }
         let step = (s[s.len() - 1] - s[0]) / (s.len() - 1) as f64;
+        // Bounded before anything is allocated (issue 34): the samples from s = 0 to the last
+        // point at the mean spacing.
+        let samples = s[s.len() - 1] / step + 1.0;
+        if !(samples <= MAX_RESAMPLED_POINTS as f64) {
+            return Err(IrregularityError::Invalid(format!(
+                "{name}: `s_m` from 0 to {} m at its mean spacing of {step} m is {samples:.3e} samples, more than the limit of {MAX_RESAMPLED_POINTS} (a 1000 km record at 0.25 m); give the distances from the record's start, or a record with a coarser spacing",
+                s[s.len() - 1]
+            )));
+        }
         let n = ((s[s.len() - 1]) / step).floor() as usize + 1;
         let mut values: [Vec<f64>; 4] = Default::default();
         for (ci, col) in cols.iter().enumerate() {
@@ -615,6 +631,12 @@ mod tests {
         assert_eq!(user.value_slope(0, 1.0).0, 0.0);
         assert!(Irregularity::parse_csv("u", "s_m,foo\n0,0\n1,1\n").is_err());
         assert!(Irregularity::parse_csv("u", "s_m,vertical_mm\n1,0\n0,1\n").is_err());
+        // Issue 34, case 1: two points at 1e9 m and 1e9 + 0.001 m resample to 1e12 samples
+        // (8 TB; on 8d33ade the process aborted asking for it): refused, naming the limit.
+        let far = Irregularity::parse_csv("far", "s_m,vertical_mm\n1e9,0\n1000000000.001,1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(far.contains("far:") && far.contains("4000000"), "{far}");
         assert!(
             Irregularity::synthesize(&IrregularityParams {
                 min_wavelength_m: 0.1,

@@ -1,5 +1,6 @@
 //! Per-step costs of the wheel–rail models: one contact-geometry evaluation from the lookup
-//! table (target: well under 1 µs) and one creep-force evaluation.
+//! table (target: well under 1 µs) and one creep-force evaluation. `cargo bench -p benches
+//! --bench contact`.
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use vehicle_proc::wheelrail::creep::KalkerShe;

@@ -6,8 +6,8 @@
 //! irregularities, cone λ = 0.04, creep stand-in: the work per step is that of the real run
 //! (the contact table and the TB/T 3352 track of `wheelrail` may cost a little more per call).
 //!
-//! `cargo bench -p orchestrator --bench loco` (here, not in vehicle-proc, since the vehicle
-//! models do not depend on the damper models).
+//! `cargo bench -p benches --bench loco` (in the `benches` crate: the vehicle models do not
+//! depend on the damper models).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use damper_proc::Damper;

@@ -23,6 +23,30 @@ fn report(run: &TestRun, mcap: &std::path::Path, out: &std::path::Path) -> (Opti
     )
 }
 
+/// The shipped test-bogie scenario run for `duration` seconds: its log `bogie.mcap`.
+fn bogie_log(run: &TestRun, duration: &str) -> std::path::PathBuf {
+    let mcap = run.path("bogie.mcap");
+    let sc = repo().join("scenarios/test_bogie.toml");
+    let o = output_within(
+        run.orchestrator(&[
+            "run",
+            sc.to_str().unwrap(),
+            "--duration",
+            duration,
+            "--out",
+            mcap.to_str().unwrap(),
+        ]),
+        Duration::from_secs(120),
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    mcap
+}
+
 /// A 1.5 s locomotive run (shorter than the 2 s skip plus one Welch segment): the report writes
 /// the vehicle and damper plots of the logged steps, no metrics.json, exits 1 naming the reason.
 #[test]
@@ -63,25 +87,7 @@ fn report_of_a_too_short_locomotive_log_writes_the_plots_and_exits_1() {
 #[test]
 fn report_of_a_test_bogie_log_writes_the_damper_plots() {
     let run = TestRun::new("report-bogie");
-    let mcap = run.path("bogie.mcap");
-    let sc = repo().join("scenarios/test_bogie.toml");
-    let o = output_within(
-        run.orchestrator(&[
-            "run",
-            sc.to_str().unwrap(),
-            "--duration",
-            "2",
-            "--out",
-            mcap.to_str().unwrap(),
-        ]),
-        Duration::from_secs(120),
-    );
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let mcap = bogie_log(&run, "2");
     let out = run.path("rep");
     let (code, err) = report(&run, &mcap, &out);
     assert_eq!(code, Some(0), "{err}");
@@ -111,25 +117,7 @@ fn report_of_a_file_that_is_not_a_run_log_exits_2_naming_it_once() {
 #[test]
 fn report_and_recover_of_a_log_claiming_a_huge_chunk_exit_with_an_error() {
     let run = TestRun::new("report-huge");
-    let mcap = run.path("bogie.mcap");
-    let sc = repo().join("scenarios/test_bogie.toml");
-    let o = output_within(
-        run.orchestrator(&[
-            "run",
-            sc.to_str().unwrap(),
-            "--duration",
-            "0.2",
-            "--out",
-            mcap.to_str().unwrap(),
-        ]),
-        Duration::from_secs(120),
-    );
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let mcap = bogie_log(&run, "0.2");
     let full = std::fs::read(&mcap).unwrap();
     // The first chunk record (opcode 0x06) after the 8-byte magic; each record is its opcode,
     // its length (u64) and its body.

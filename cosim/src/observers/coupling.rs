@@ -65,8 +65,8 @@ pub struct CouplingLimits {
     /// (Σ|Δx|), and the high-frequency fraction relative to at least this force's square, so a
     /// damper that does almost no work (an external model returning ~1e-3 N) is not called
     /// unconverged for the round-off of nothing. Default 1 N (ASSUMED, a physical argument): 1 N
-    /// on the locomotive's 60 t carbody is 1.7e-5 m/s², 1e-4 of its smallest reported lateral
-    /// acceleration (0.22 m/s² rms, docs/validation.md); the yaw dampers' forces are 1–20 kN,
+    /// on the locomotive's 41.9 t carbody is 2.4e-5 m/s², 1.1e-4 of its smallest reported
+    /// lateral acceleration (0.22 m/s² rms, docs/validation.md); the yaw dampers' forces are 1–20 kN,
     /// where the floor never acts (the default study's verdicts are unchanged). 0 turns it off.
     pub force_floor_n: f64,
 }

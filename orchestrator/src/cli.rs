@@ -205,6 +205,9 @@ pub(crate) struct RunArgs {
     /// Test hook: the damper at POSITION (or the vehicle, `vehicle:STEP`) returns NaN from STEP on (`front-left:100`).
     #[arg(long, hide = true, value_name = "POSITION:STEP")]
     pub inject_nan: Option<InjectNan>,
+    /// Test hook: the orchestrator SIGKILLs itself at this point of a multi-process run.
+    #[arg(long, hide = true, value_enum)]
+    pub inject_kill: Option<orchestrator::runner::KillPoint>,
     #[command(flatten)]
     pub process: ProcessArgs,
 }

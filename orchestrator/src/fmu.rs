@@ -20,12 +20,25 @@ pub enum ExportError {
         "the FMU library {0} is missing (build it with `cargo build --release` at the workspace root)"
     )]
     MissingLibrary(PathBuf),
-    #[error("{0}: {1}")]
-    Io(PathBuf, String),
+    /// The library could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    ReadLibrary {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// The archive could not be assembled (in memory, before anything is written).
+    #[error("assembling the FMU: {0}")]
+    Zip(#[source] zip::result::ZipError),
+    /// The FMU could not be written: the file and the OS error; nothing is left under its name
+    /// (issue 34, case 10: a full disk left an empty `.partial` and two messages on one line).
+    #[error(transparent)]
+    Write(#[from] cosim::outfile::WriteError),
 }
 
 /// Writes the FMU of `config` (named `model_name` in its description) to `out`, with the shared
-/// library `library` as `binaries/linux64/yawdamp_damper.so`.
+/// library `library` as `binaries/linux64/yawdamp_damper.so`. The archive is assembled in memory
+/// and written as every output is ([`cosim::outfile::write_atomic`]: its `.partial`, synced,
+/// renamed when whole).
 pub fn write_fmu(
     config: &DamperConfig,
     model_name: &str,
@@ -35,14 +48,11 @@ pub fn write_fmu(
     if !library.is_file() {
         return Err(ExportError::MissingLibrary(library.to_path_buf()));
     }
-    let io = |p: &Path, e: &dyn std::fmt::Display| ExportError::Io(p.to_path_buf(), e.to_string());
-    let so = std::fs::read(library).map_err(|e| io(library, &e))?;
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| io(dir, &e))?;
-    }
-    let tmp = out.with_extension("fmu.partial");
-    let file = std::fs::File::create(&tmp).map_err(|e| io(&tmp, &e))?;
-    let mut zip = zip::ZipWriter::new(file);
+    let so = std::fs::read(library).map_err(|source| ExportError::ReadLibrary {
+        path: library.to_path_buf(),
+        source,
+    })?;
+    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
     let opts = zip::write::SimpleFileOptions::default()
         .compression_method(zip::CompressionMethod::Deflated);
     let md = model_description(config, model_name);
@@ -54,10 +64,19 @@ pub fn write_fmu(
     ];
     for (name, bytes) in entries {
         zip.start_file(name.as_str(), opts)
-            .map_err(|e| io(&tmp, &e))?;
-        zip.write_all(bytes).map_err(|e| io(&tmp, &e))?;
+            .map_err(ExportError::Zip)?;
+        zip.write_all(bytes)
+            .map_err(|e| ExportError::Zip(e.into()))?;
     }
-    zip.finish().map_err(|e| io(&tmp, &e))?;
-    std::fs::rename(&tmp, out).map_err(|e| io(out, &e))?;
+    let bytes = zip.finish().map_err(ExportError::Zip)?.into_inner();
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| {
+            cosim::outfile::WriteError::CannotWriteHere {
+                path: dir.to_path_buf(),
+                source,
+            }
+        })?;
+    }
+    cosim::outfile::write_atomic(out, &bytes)?;
     Ok(())
 }

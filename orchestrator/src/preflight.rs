@@ -159,6 +159,18 @@ pub fn check_process_options(
             prefix: iox_prefix.into(),
         });
     }
+    // Files of the run another user created beforehand (its wake segments are named by the run
+    // id, the node counters by the prefix): refused here, naming the file and its owner, not at
+    // the participant's start (issue 34, case 11).
+    if spawns {
+        let mut names: Vec<&str> = schemas::Position::ALL.iter().map(|p| p.name()).collect();
+        names.push("vehicle");
+        ipc.check_run_files_own(&names)
+            .map_err(|source| PreflightError::IoxPrefix {
+                prefix: iox_prefix.into(),
+                source,
+            })?;
+    }
     if spawns {
         crate::runner::find_bin_dir(bin_dir)?;
     }

@@ -41,6 +41,31 @@ pub struct RunOptions {
     pub inject_nan_vehicle: Option<u64>,
     /// CPU placement and per-process wait strategy of a multi-process run ([`Placement`]).
     pub placement: Placement,
+    /// Test hook: the orchestrator SIGKILLs itself at this point of a multi-process run.
+    pub inject_kill: Option<KillPoint>,
+}
+
+/// Where a multi-process run's orchestrator SIGKILLs itself, for the tests of what a killed
+/// orchestrator leaves behind (issue 34: killed during finalisation it left all of the run's
+/// shared memory, killed during start-up some of it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum KillPoint {
+    /// Its node created, no participant spawned yet.
+    Node,
+    /// The vehicle spawned, the dampers not yet (the vehicle may still be building its model).
+    Vehicle,
+    /// Every participant spawned and connected, before step 0.
+    Spawned,
+    /// After the last step, the participants stopped and the transport released, where the
+    /// outputs are finalised (the log's last chunk, index and rename).
+    Finalise,
+}
+
+/// [`RunOptions::inject_kill`] at `point`.
+fn kill_at(opts: &RunOptions, point: KillPoint) {
+    if opts.inject_kill == Some(point) {
+        let _ = nix::sys::signal::raise(nix::sys::signal::Signal::SIGKILL);
+    }
 }
 
 impl RunOptions {
@@ -67,6 +92,7 @@ impl Default for RunOptions {
             inject_nan: None,
             inject_nan_vehicle: None,
             placement: Placement::Off,
+            inject_kill: None,
         }
     }
 }
@@ -201,8 +227,8 @@ pub fn run_scenario(
         }),
     };
     if opts.in_process {
-        let mut c = in_process(sc, opts)?;
-        return Ok(execute(&mut c, &exec, info, observers)?);
+        let c = in_process(sc, opts)?;
+        return Ok(execute(c, &exec, info, observers)?);
     }
     let bin_dir = find_bin_dir(opts.bin_dir.as_deref())?;
     // The calling thread may be pinned for the run ([`Placement::Auto`]); it gets its CPUs back.
@@ -211,8 +237,25 @@ pub fn run_scenario(
     // Resources left by runs that were killed (SIGKILL leaves shared memory behind).
     ipc.cleanup_dead_nodes();
     let node = ipc.node(&transport::node_name(&run_id, "orchestrator"))?;
-    let result = match spawn_all(sc, opts, &ipc, &node, &bin_dir) {
-        Ok(mut c) => execute(&mut c, &exec, info, observers).map_err(RunnerError::Run),
+    kill_at(opts, KillPoint::Node);
+    let spawned = spawn_all(sc, opts, &ipc, &node, &bin_dir);
+    kill_at(opts, KillPoint::Spawned);
+    let result = match spawned {
+        Ok(mut c) => {
+            // The node and the run's files go once the participants have ended, before the
+            // observers finalise the outputs (issue 34).
+            let positions: Vec<&'static str> = sc.positions().iter().map(|p| p.name()).collect();
+            let ipc = ipc.clone();
+            let inject_kill = opts.inject_kill;
+            c.release = Some(Box::new(move || {
+                drop(node);
+                release(&ipc, &positions);
+                if inject_kill == Some(KillPoint::Finalise) {
+                    let _ = nix::sys::signal::raise(nix::sys::signal::Signal::SIGKILL);
+                }
+            }));
+            execute(c, &exec, info, observers).map_err(RunnerError::Run)
+        }
         Err(e) => {
             // A participant that never came (or could not start): the log still says which
             // and why, with zero completed steps.
@@ -225,6 +268,11 @@ pub fn run_scenario(
                 message: e.to_string(),
                 participant,
             };
+            drop(node);
+            release(
+                &ipc,
+                &sc.positions().iter().map(|p| p.name()).collect::<Vec<_>>(),
+            );
             for o in observers.iter_mut() {
                 o.start(&info);
                 o.finish(&outcome);
@@ -232,12 +280,20 @@ pub fn run_scenario(
             Err(e)
         }
     };
-    drop(node);
-    ipc.cleanup_dead_nodes();
     if opts.placement == Placement::Auto {
         let _ = placement::pin(0, &cpus_before);
     }
     result
+}
+
+/// The end of a multi-process run's transport, its node dropped and its participants ended:
+/// the files of dead nodes and, when no other run of the prefix is alive, every file of the
+/// prefix; this run's wake segments in any case (their names hold the run id).
+fn release(ipc: &Ipc, positions: &[&str]) {
+    ipc.cleanup_dead_nodes();
+    let mut names = positions.to_vec();
+    names.push("vehicle");
+    ipc.remove_run_wake_files(&names);
 }
 
 fn in_process(sc: &Scenario, opts: &RunOptions) -> Result<Coupled, RunnerError> {
@@ -278,6 +334,7 @@ fn in_process(sc: &Scenario, opts: &RunOptions) -> Result<Coupled, RunnerError> 
         vehicle_digest: Some(sc.vehicle.digest()),
         dampers,
         parker: None,
+        release: None,
     })
 }
 
@@ -336,6 +393,7 @@ fn spawn_all(
     )
     .map_err(|f| fault("vehicle", f))?;
     pin(vehicle.pid(), &places.vehicle);
+    kill_at(opts, KillPoint::Vehicle);
     // Position, its process, its expected parameter digest, its attach timeout.
     type Spawned = (
         schemas::Position,
@@ -411,5 +469,6 @@ fn spawn_all(
             .map(|(p, d, g, _)| (p, Box::new(d) as DamperParticipant, g))
             .collect(),
         parker: Some(parker),
+        release: None,
     })
 }

@@ -74,9 +74,40 @@ pub enum TransportError {
         detail: String,
     },
     #[error(
-        "the iceoryx2 node counter {path} of this prefix belongs to uid {owner}, not to this process's uid {me}: another user could disturb the run through it; use another --iox-prefix (or remove the file as root)"
+        "the {what} {path} of this run belongs to {}, not to this process's user (uid {me}): another user could disturb the run through it; use another --iox-prefix or --run-id (or remove the file as root)",
+        user_of(*owner)
     )]
-    ForeignSegment { path: String, owner: u32, me: u32 },
+    ForeignSegment {
+        /// What the file is (`iceoryx2 node counter`, `wake segment`).
+        what: &'static str,
+        path: String,
+        owner: u32,
+        me: u32,
+    },
+}
+
+/// `user NAME (uid N)`, or `uid N` when the uid has no name on this machine.
+pub fn user_of(uid: u32) -> String {
+    match nix::unistd::User::from_uid(nix::unistd::Uid::from_raw(uid)) {
+        Ok(Some(u)) => format!("user {} (uid {uid})", u.name),
+        _ => format!("uid {uid}"),
+    }
+}
+
+/// A file of this user's run must be its own: [`TransportError::ForeignSegment`] when `path`
+/// exists (not followed if a link) and another uid owns it.
+pub fn check_own(what: &'static str, path: &StdPath) -> Result<(), TransportError> {
+    use std::os::unix::fs::MetadataExt;
+    let me = sweep::my_uid();
+    match std::fs::symlink_metadata(path) {
+        Ok(m) if m.uid() != me => Err(TransportError::ForeignSegment {
+            what,
+            path: path.display().to_string(),
+            owner: m.uid(),
+            me,
+        }),
+        _ => Ok(()),
+    }
 }
 
 fn ipc_err(what: &'static str, name: &str, e: impl Debug) -> TransportError {
@@ -162,6 +193,7 @@ impl Ipc {
             };
             if m.uid() != me {
                 return Err(TransportError::ForeignSegment {
+                    what: "iceoryx2 node counter",
                     path: p.display().to_string(),
                     owner: m.uid(),
                     me,
@@ -206,6 +238,36 @@ impl Ipc {
     /// [`Self::sweep`], for callers that need no report: how many files it removed.
     pub fn cleanup_dead_nodes(&self) -> usize {
         self.sweep().removed.len()
+    }
+
+    /// Removes the wake segments of this run's `participants` and of the orchestrator (their
+    /// names hold the run id, so no other run's are touched), for the end of a run whose
+    /// participants are gone: a participant removes its own when it ends, one that was killed
+    /// cannot (issue 34). Returns the files removed.
+    pub fn remove_run_wake_files(&self, participants: &[&str]) -> Vec<PathBuf> {
+        let mut removed = Vec::new();
+        for name in participants.iter().copied().chain([ORCHESTRATOR]) {
+            let p = wake::segment_path(&self.prefix, &wake_name(&self.run_id, name));
+            if std::fs::remove_file(&p).is_ok() {
+                removed.push(p);
+            }
+        }
+        removed
+    }
+
+    /// The files of this run that another user could have created beforehand (the prefix's node
+    /// counters, the wake segments of the orchestrator and of `participants`): the first one
+    /// another uid owns, for the check before a run starts (issue 34, case 11: a planted wake
+    /// segment failed the run after its start).
+    pub fn check_run_files_own(&self, participants: &[&str]) -> Result<(), TransportError> {
+        for p in global_mgmt_files(&self.prefix) {
+            check_own("iceoryx2 node counter", &p)?;
+        }
+        for name in participants.iter().copied().chain([ORCHESTRATOR]) {
+            let p = wake::segment_path(&self.prefix, &wake_name(&self.run_id, name));
+            check_own("wake segment", &p)?;
+        }
+        Ok(())
     }
 
     /// Whether a live node under this prefix has exactly this name ([`node_name`]).

@@ -13,7 +13,10 @@
 //! Each waiter owns one 64-byte segment, `/dev/shm/<prefix><40 hex digits>.wake` (the name
 //! hashed from the event's name, so that [`crate::sweep`] recognises it as a file of the
 //! prefix and removes it with the run's other files), mode 0600 and refused if another user owns
-//! it. It holds two `u32` words:
+//! it. The waiter removes its segment when it is dropped (issue 34: a finished run left its wake
+//! files for as long as another run of the prefix was alive, since the sweep keeps a prefix's
+//! files while any of its nodes lives); a peer that still has it mapped keeps its mapping. It
+//! holds two `u32` words:
 //!
 //! * `seq`, the futex word: every sender increments it after publishing its message;
 //! * `waiting`: set by the waiter before it parks, cleared after.
@@ -61,6 +64,9 @@ pub fn segment_path(prefix: &str, name: &str) -> PathBuf {
 struct Segment {
     map: memmap2::MmapMut,
     path: PathBuf,
+    /// Device and inode of the file mapped: the waiter removes the path only while it is still
+    /// this file.
+    id: (u64, u64),
 }
 
 impl Segment {
@@ -85,6 +91,7 @@ impl Segment {
         let me = crate::sweep::my_uid();
         if meta.uid() != me {
             return Err(TransportError::ForeignSegment {
+                what: "wake segment",
                 path: path.display().to_string(),
                 owner: meta.uid(),
                 me,
@@ -108,7 +115,22 @@ impl Segment {
                 std::io::Error::other("shorter than its two words"),
             ));
         }
-        Ok(Self { map, path })
+        Ok(Self {
+            map,
+            path,
+            id: (meta.dev(), meta.ino()),
+        })
+    }
+
+    /// Removes the segment's file if the path still names the file this segment mapped (not one
+    /// created under the name since).
+    fn unlink(&self) {
+        use std::os::unix::fs::MetadataExt;
+        if let Ok(m) = std::fs::symlink_metadata(&self.path)
+            && (m.dev(), m.ino()) == self.id
+        {
+            let _ = std::fs::remove_file(&self.path);
+        }
     }
 
     fn words(&self) -> &WakeWords {
@@ -190,6 +212,13 @@ impl Waiter {
     }
 }
 
+impl Drop for Waiter {
+    /// The waiter owns its segment: its file goes with it (a peer's mapping stays valid).
+    fn drop(&mut self) {
+        self.segment.unlink();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -238,7 +267,28 @@ mod tests {
         let t0 = Instant::now();
         waiter.park(Duration::from_millis(20));
         assert!(t0.elapsed() >= Duration::from_millis(15));
-        std::fs::remove_file(path).unwrap();
+        // The waiter removes its segment's file when dropped; the waker's mapping outlives it.
+        drop(waiter);
+        assert!(!path.exists(), "{} left after its waiter", path.display());
+        waker.wake();
+    }
+
+    /// A waiter's drop removes only the file it mapped: a file created under the same name after
+    /// the first was removed (a later run's) stays.
+    #[test]
+    fn a_dropped_waiter_removes_its_own_segment_only() {
+        let prefix = format!("ydwk{}b_", std::process::id());
+        let first = Waiter::open(&prefix, "w").unwrap();
+        let path = first.path().to_path_buf();
+        std::fs::remove_file(&path).unwrap();
+        let second = Waiter::open(&prefix, "w").unwrap();
+        drop(first);
+        assert!(
+            path.exists(),
+            "the first waiter removed the second's segment"
+        );
+        drop(second);
+        assert!(!path.exists());
     }
 
     /// The segment's name is one the sweep recognises as a file of the prefix.

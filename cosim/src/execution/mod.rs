@@ -94,6 +94,10 @@ pub struct Coupled {
     pub dampers: Vec<(Position, DamperParticipant, Option<u64>)>,
     /// Where the orchestrator blocks between polls (its wake segment); `None` in-process.
     pub parker: Option<transport::Parker>,
+    /// Called once the participants are shut down and their links dropped, before the observers
+    /// finish: a multi-process run releases its shared memory here (drops its node and sweeps),
+    /// so that an orchestrator killed while the log is finalised leaves none (issue 34).
+    pub release: Option<Box<dyn FnOnce()>>,
 }
 
 impl Coupled {
@@ -150,7 +154,7 @@ pub(crate) use schemas::time::StepClock as Clock;
 /// `finish` on every exit path (completed, failed or interrupted). Participants are sent STOP
 /// after a completed or interrupted run and shut down in every case.
 pub fn execute(
-    c: &mut Coupled,
+    mut c: Coupled,
     opts: &ExecOptions,
     info: RunInfo,
     observers: &mut [&mut dyn Observer],
@@ -159,16 +163,22 @@ pub fn execute(
     let mut summary = Summary::default();
     let mut info = info;
     let mut begun = false;
-    let result = run_loop(c, opts, &mut info, observers, &mut summary, &mut begun);
+    let result = run_loop(&mut c, opts, &mut info, observers, &mut summary, &mut begun);
     let graceful = match &result {
         Ok(()) | Err(RunError::Interrupted { .. }) => {
-            let _ = send_stop(c, opts, summary.completed_steps);
+            let _ = send_stop(&mut c, opts, summary.completed_steps);
             true
         }
         Err(_) => false,
     };
     c.shutdown(graceful);
     summary.wall_s = started.elapsed().as_secs_f64();
+    // The run's transport is released before its outputs are finalised.
+    let release = c.release.take();
+    drop(c);
+    if let Some(release) = release {
+        release();
+    }
     let outcome = match &result {
         Ok(()) => Outcome::Completed {
             steps: summary.completed_steps,

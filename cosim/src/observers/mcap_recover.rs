@@ -20,7 +20,7 @@
 use crate::observers::mcap_log::{COUPLING_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC};
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::fs::File;
-use std::io::{BufWriter, Seek, Write};
+use std::io::{BufReader, BufWriter, Read, Seek, SeekFrom, Write};
 
 /// Why nothing could be recovered, or the rebuilt log not written. The messages are those the
 /// command prints after `nothing is readable: `; each keeps its cause as `source()`.
@@ -88,25 +88,36 @@ fn mcap_text(x: &mcap::McapError) -> String {
 /// 2^40 or 2^62 bytes aborted `recover` and `report`).
 pub const MAX_RECORD_BYTES: usize = 256 << 20;
 
-fn scan(
-    bytes: &[u8],
+fn scan<R: Read + Seek>(
+    input: &mut R,
     mut f: impl FnMut(mcap::records::Record<'_>) -> Result<(), RecoverError>,
 ) -> Result<Option<String>, RecoverError> {
     use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    if let Err(e) = input.seek(SeekFrom::Start(0)) {
+        return Ok(Some(format!("the input cannot be read: {e}")));
+    }
     let mut r = LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_skip_end_magic(true)
             .with_prevalidate_chunk_crcs(true)
             .with_record_length_limit(MAX_RECORD_BYTES),
     );
-    let mut pos = 0usize;
     while let Some(ev) = r.next_event() {
         match ev {
+            // The reader asks for at most one record (or chunk) at a time, bounded by
+            // MAX_RECORD_BYTES: memory does not grow with the file (issue 34, case 7).
             Ok(LinearReadEvent::ReadRequest(n)) => {
-                let k = n.min(bytes.len() - pos);
-                r.insert(k).copy_from_slice(&bytes[pos..pos + k]);
+                // In pieces of at most 1 MiB: what a record or chunk may claim is bounded by the
+                // reader's own limit, not by the size of one buffer asked for here.
+                let want = n.min(1 << 20);
+                let k = loop {
+                    match input.read(r.insert(want)) {
+                        Ok(k) => break k,
+                        Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                        Err(e) => return Ok(Some(format!("the input cannot be read: {e}"))),
+                    }
+                };
                 r.notify_read(k);
-                pos += k;
             }
             Ok(LinearReadEvent::Record { data, opcode }) => {
                 match mcap::parse_record(opcode, data) {
@@ -124,11 +135,12 @@ fn scan(
     ))
 }
 
-/// Rebuilds `bytes` (a possibly truncated MCAP) into `out`; `source` names it in the added
-/// status. `Err` when not even the header is readable ([`RecoverError::NoRecord`]) or the
-/// writer fails.
-pub fn recover<W: Write + Seek>(
-    bytes: &[u8],
+/// Rebuilds `input` (a possibly truncated MCAP, read twice from its start, one record at a
+/// time) into `out`; `source` names it in the added status. `Err` when not even the header is
+/// readable ([`RecoverError::NoRecord`]) or the writer fails (every other variant: the output's
+/// fault, never the input's — a read error of the input ends the reading like damage).
+pub fn recover<R: Read + Seek, W: Write + Seek>(
+    input: &mut R,
     source: &str,
     out: W,
 ) -> Result<(Recovered, W), RecoverError> {
@@ -137,7 +149,7 @@ pub fn recover<W: Write + Seek>(
     let mut topics: HashMap<u16, String> = HashMap::new();
     let mut counts: HashMap<u16, u64> = HashMap::new();
     let mut status_seen = false;
-    rec.stopped = scan(bytes, |r| {
+    rec.stopped = scan(input, |r| {
         rec.records += 1;
         match r {
             mcap::records::Record::Channel(c) => {
@@ -194,7 +206,7 @@ pub fn recover<W: Write + Seek>(
     let mut msgs: BTreeMap<String, usize> = BTreeMap::new();
     let mut dropped: BTreeMap<String, usize> = BTreeMap::new();
     let mut last_t = 0u64;
-    scan(bytes, |r| {
+    scan(input, |r| {
         if left == 0 {
             return Ok(());
         }
@@ -309,10 +321,11 @@ pub fn recover<W: Write + Seek>(
     Ok((rec, w.into_inner()))
 }
 
-/// [`recover`] into `file` (buffered, flushed at the end): what the command writes into the
-/// `.partial` it reserved.
-pub fn recover_into(bytes: &[u8], source: &str, file: File) -> Result<Recovered, RecoverError> {
-    let (r, w) = recover(bytes, source, BufWriter::new(file))?;
+/// [`recover`] of the file `input` (buffered) into `file` (buffered, flushed at the end): what
+/// the command writes into the `.partial` it reserved.
+pub fn recover_into(input: File, source: &str, file: File) -> Result<Recovered, RecoverError> {
+    let mut input = BufReader::with_capacity(1 << 20, input);
+    let (r, w) = recover(&mut input, source, BufWriter::new(file))?;
     w.into_inner()
         .map_err(|x| RecoverError::Flush(x.into_error()))?;
     Ok(r)
@@ -364,7 +377,7 @@ mod tests {
         w.finish().unwrap();
         let full = w.into_inner().into_inner();
         let cut = &full[..full.len() * 6 / 10];
-        let (r, out) = recover(cut, "cut.mcap", Cursor::new(Vec::new())).unwrap();
+        let (r, out) = recover(&mut Cursor::new(cut), "cut.mcap", Cursor::new(Vec::new())).unwrap();
         let bytes = out.into_inner();
         let n = r.steps.unwrap();
         assert!(n > 100 && n < 1000, "{n} whole steps");
@@ -408,13 +421,20 @@ mod tests {
             let mut bad = full.clone();
             let at = first_chunk + 9 + field;
             bad[at..at + 8].copy_from_slice(&claim.to_le_bytes());
-            match recover(&bad, "bad.mcap", Cursor::new(Vec::new())) {
+            match recover(&mut Cursor::new(&bad), "bad.mcap", Cursor::new(Vec::new())) {
                 Ok((r, _)) => assert!(r.steps.unwrap_or(0) <= 1000, "{claim}: {r:?}"),
                 Err(RecoverError::NoRecord { stopped }) => assert!(!stopped.is_empty()),
                 Err(e) => panic!("{claim}: {e}"),
             }
         }
         // Nothing readable: not an MCAP at all.
-        assert!(recover(b"not an mcap file at all", "x", Cursor::new(Vec::new())).is_err());
+        assert!(
+            recover(
+                &mut Cursor::new(b"not an mcap file at all"),
+                "x",
+                Cursor::new(Vec::new())
+            )
+            .is_err()
+        );
     }
 }

@@ -34,6 +34,7 @@ pub(crate) fn run(a: ExportFmuArgs) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Err(e @ orchestrator::fmu::ExportError::MissingLibrary(_)) => Ok(bad_input(e)),
+        // Reading the library or writing the FMU failed: exit 1, the file and the OS error.
         Err(e) => Err(e.into()),
     }
 }

@@ -5,7 +5,7 @@
 
 use crate::cli::RecoverArgs;
 use crate::commands::bad_input;
-use cosim::observers::mcap_recover::recover_into;
+use cosim::observers::mcap_recover::{RecoverError, recover_into};
 use cosim::outfile::{Reserved, same_file};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -35,9 +35,10 @@ pub(crate) fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
             out.display()
         )));
     }
-    let bytes = match std::fs::metadata(&a.mcap) {
-        Ok(m) if m.is_file() => match std::fs::read(&a.mcap) {
-            Ok(b) => b,
+    // Opened, not read into memory: the recovery streams it (issue 34, case 7).
+    let input = match std::fs::metadata(&a.mcap) {
+        Ok(m) if m.is_file() => match std::fs::File::open(&a.mcap) {
+            Ok(f) => f,
             Err(e) => return Ok(bad_input(format!("{}: cannot read: {e}", a.mcap.display()))),
         },
         Ok(_) => {
@@ -54,10 +55,14 @@ pub(crate) fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
     };
     let file = res.file().try_clone()?;
     let source = a.mcap.display().to_string();
-    let rebuilt = recover_into(&bytes, &source, file);
+    let rebuilt = recover_into(input, &source, file);
     match rebuilt {
         Ok(r) if r.messages.values().sum::<usize>() > 0 => {
-            res.commit()?;
+            let partial = res.partial.clone();
+            if let Err(e) = res.commit() {
+                let _ = std::fs::remove_file(&partial);
+                return Err(written_err(&out, e.to_string()));
+            }
             eprintln!("recovered {} -> {}", a.mcap.display(), out.display());
             for (t, n) in &r.messages {
                 let dropped = r
@@ -96,7 +101,7 @@ pub(crate) fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::FAILURE)
         }
-        Err(e) => {
+        Err(e @ RecoverError::NoRecord { .. }) => {
             res.abandon();
             eprintln!(
                 "error: {}: nothing is readable: {e}; nothing written",
@@ -104,5 +109,17 @@ pub(crate) fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::FAILURE)
         }
+        // The output's fault (a full disk, …), not the input's (issue 34, case 10: this was
+        // reported as the input being unreadable).
+        Err(e) => {
+            res.abandon();
+            Err(written_err(&out, e.to_string()))
+        }
     }
+}
+
+/// A write error of the rebuilt log: the file and the OS error (exit 1, nothing left under its
+/// name: the `.partial` is removed).
+fn written_err(out: &Path, e: String) -> anyhow::Error {
+    anyhow::anyhow!("{}: writing failed: {e}; nothing written", out.display())
 }

@@ -110,6 +110,7 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         inject_nan,
         inject_nan_vehicle,
         placement: a.process.placement,
+        inject_kill: a.inject_kill,
         ..RunOptions::default()
     };
     let mut metrics = (sc.vehicle.has_ride_metrics() || a.metrics.is_some())

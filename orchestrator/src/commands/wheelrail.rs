@@ -2,7 +2,9 @@
 
 use crate::cli::{ConicityArgs, IrregularityArgs};
 use crate::commands::bad_input;
-use orchestrator::reports::wheelrail::{ConicitySource, write_conicity, write_irregularity};
+use orchestrator::reports::wheelrail::{
+    ConicitySource, ReportError, write_conicity, write_irregularity,
+};
 use schemas::validate::Validate;
 use std::process::ExitCode;
 use vehicle_proc::wheelrail::conicity::{DeltaR, standard_amplitudes_m};
@@ -107,6 +109,10 @@ pub(crate) fn irregularity(a: IrregularityArgs) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Err(e) => Ok(bad_input(e)),
+        // The realisation asked for is not possible: bad input.
+        Err(e @ ReportError::Irregularity(_)) => Ok(bad_input(e)),
+        // A file or the directory could not be written (a full disk, …): exit 1 with the OS
+        // error and the file, as every other output (issue 34, case 10).
+        Err(e) => Err(e.into()),
     }
 }

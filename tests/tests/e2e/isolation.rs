@@ -372,10 +372,10 @@ fn a_node_counter_planted_by_another_user_is_refused() {
         Duration::from_secs(30),
     );
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_ne!(o.status.code(), Some(0), "{err}");
+    assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
         err.contains(&planted.display().to_string())
-            && err.contains(&format!("belongs to uid {uid}")),
+            && err.contains(&format!("belongs to user yawdamp-probe (uid {uid})")),
         "{err}"
     );
     assert!(
@@ -388,9 +388,55 @@ fn a_node_counter_planted_by_another_user_is_refused() {
         "exit {:?}, refused: {}",
         o.status.code(),
         err.lines()
-            .find(|l| l.contains("belongs to uid"))
+            .find(|l| l.contains("belongs to user"))
             .unwrap_or("")
     );
+}
+
+/// Issue 34, case 11: a wake segment of the run (`/dev/shm/<prefix><hash>.wake`, named by the run
+/// id and the participant) created beforehand by another user is refused before any process
+/// starts (exit 2), naming the file and its owner by name and uid. On 8d33ade the run failed
+/// after its start (exit 1) and the message named a uid only.
+#[test]
+fn a_wake_segment_planted_by_another_user_is_refused_before_the_start_naming_the_owner() {
+    let Some((uid, gid)) = probe_user() else {
+        return;
+    };
+    let run = TestRun::new("plantwake");
+    let planted =
+        transport::wake::segment_path(&run.prefix, &transport::wake_name(&run.run_id, "vehicle"));
+    let o = output_within(
+        as_user(
+            uid,
+            gid,
+            &["sh", "-c", &format!("umask 0; : > '{}'", planted.display())],
+        ),
+        Duration::from_secs(10),
+    );
+    assert!(
+        o.status.success() && planted.exists(),
+        "could not plant {}: {}",
+        planted.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let sc = run.scenario("s.toml", SCENARIO);
+    let out = run.path("run.mcap");
+    let o = output_within(
+        run.orchestrator(&["run", sc.to_str().unwrap(), "--out", out.to_str().unwrap()]),
+        Duration::from_secs(30),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&planted.display().to_string())
+            && err.contains("wake segment")
+            && err.contains(&format!("belongs to user yawdamp-probe (uid {uid})")),
+        "{err}"
+    );
+    assert!(!err.contains("running `"), "the run started: {err}");
+    assert!(run.processes().is_empty(), "{:?}", run.processes());
+    assert!(!out.exists() && !run.path("run.mcap.partial").exists());
+    std::fs::remove_file(&planted).unwrap();
 }
 
 /// A STEP reply in a data segment: kind STEP (3) and status OK (0) at +0, schema version 3 and

@@ -26,5 +26,6 @@ mod stability;
 mod startup_kill;
 mod study;
 mod study_outputs;
+mod tool_outputs;
 mod version;
 mod wheelrail_cli;

@@ -227,3 +227,161 @@ fn the_next_run_removes_start_up_leftovers_and_leaves_no_file() {
         before.len()
     );
 }
+
+/// A short multi-process run of the test bogie.
+const SHORT: &str = "[run]\nname = \"short\"\nduration_s = 0.2\nstep_s = 0.001\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"c800\"\n";
+
+/// Waits (up to 10 s) until no process of the run is left: a participant whose orchestrator was
+/// killed notices within its idle poll and sweeps before it exits.
+fn wait_no_process(run: &TestRun) {
+    let t0 = Instant::now();
+    while !run.processes().is_empty() && t0.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        run.processes().is_empty(),
+        "processes left: {:?}",
+        run.processes()
+    );
+}
+
+/// Issue 34, case 5: the orchestrator SIGKILLed at each point of its start-up and at its
+/// finalisation (`--inject-kill`, a hidden test hook that raises SIGKILL there). On 8d33ade a kill
+/// at the final rename of the log (`strace -e inject=rename:signal=SIGKILL`, the issue's
+/// reproduction) left all 66 of the run's shared-memory files, a kill during start-up 2–7.
+/// Now the run releases its node and sweeps as soon as its participants have ended, before its
+/// outputs are finalised, and participants of a killed orchestrator sweep when they notice:
+/// once the run's processes are gone, no file of the prefix is left (the node counter
+/// `*.global_mgmt` included). At `node` (the orchestrator's node made, no participant spawned)
+/// no process remains that could remove the orchestrator's own node files: `clean` (or the next
+/// run of the prefix) removes them, and nothing else is there.
+#[test]
+fn an_orchestrator_killed_in_start_up_or_finalisation_leaves_no_shared_memory() {
+    for point in ["vehicle", "spawned", "finalise", "node"] {
+        let run = TestRun::new(&format!("ok{point}"));
+        let sc = run.scenario("s.toml", SHORT);
+        let out = run.path("run.mcap");
+        let o = output_within(
+            run.orchestrator(&[
+                "run",
+                sc.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--inject-kill",
+                point,
+            ]),
+            Duration::from_secs(30),
+        );
+        use std::os::unix::process::ExitStatusExt;
+        assert_eq!(
+            o.status.signal(),
+            Some(libc::SIGKILL),
+            "{point}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        wait_no_process(&run);
+        let left = files(&run.prefix);
+        if point == "node" {
+            let (code, said) = clean(&run, &run.prefix);
+            assert_eq!(code, Some(0), "{said}");
+            assert!(
+                files(&run.prefix).is_empty(),
+                "node: left after clean: {:?}",
+                files(&run.prefix)
+            );
+            println!(
+                "| kill at {point} | {} file(s) of the orchestrator's node, removed by clean |",
+                left.len()
+            );
+        } else {
+            assert!(left.is_empty(), "{point}: left behind {left:?}");
+            println!("| kill at {point} | 0 files |");
+        }
+        if point == "finalise" {
+            assert!(
+                std::path::PathBuf::from(format!("{}.partial", out.display())).is_file(),
+                "the log was being finalised: its .partial stays for `recover`"
+            );
+        }
+    }
+}
+
+/// Issue 34, case 6: a run that ends while another run of the same prefix is alive leaves none of
+/// its files: the prefix holds exactly the live run's files before and after. On 8d33ade the
+/// finished run's 6 `*.wake` files stayed for as long as the other run lived (the sweep keeps a
+/// prefix's files while any of its nodes is alive; the wake files are now removed by their
+/// waiters and, for a participant that could not, by the orchestrator at the run's end).
+#[test]
+fn a_run_that_ends_beside_a_live_run_of_its_prefix_leaves_none_of_its_files() {
+    let run = TestRun::new("beside");
+    let long = run.scenario(
+        "long.toml",
+        &SHORT.replace("duration_s = 0.2", "duration_s = 600.0"),
+    );
+    let sc = run.scenario("s.toml", SHORT);
+    let live = run
+        .orchestrator(&[
+            "run",
+            long.to_str().unwrap(),
+            "--out",
+            run.path("live.mcap").to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    tests::wait_for_participant(&run, "rear-right", Duration::from_secs(20))
+        .expect("the live run's rear-right damper");
+    // Its files are all there once its first steps are logged.
+    let partial = run.path("live.mcap.partial");
+    let t0 = Instant::now();
+    while std::fs::metadata(&partial).map_or(0, |m| m.len()) < 16 * 1024 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the live run did not start"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let before = files(&run.prefix);
+    let other_id = format!("{}-b", run.run_id);
+    let o = output_within(
+        {
+            let mut c = run.tool(&[
+                "run",
+                sc.to_str().unwrap(),
+                "--out",
+                run.path("short.mcap").to_str().unwrap(),
+                "--run-id",
+                &other_id,
+                "--iox-prefix",
+                &run.prefix,
+            ]);
+            c.stdout(Stdio::null());
+            c
+        },
+        Duration::from_secs(30),
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let after = files(&run.prefix);
+    let added: Vec<_> = after.difference(&before).collect();
+    let gone: Vec<_> = before.difference(&after).collect();
+    assert!(
+        added.is_empty() && gone.is_empty(),
+        "left by the finished run: {added:?}; the live run's files removed: {gone:?}"
+    );
+    kill(live.id(), libc::SIGINT);
+    let o = tests::wait_output(live, Duration::from_secs(30));
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    run.assert_clean();
+    assert!(files(&run.prefix).is_empty(), "{:?}", files(&run.prefix));
+}

@@ -270,6 +270,13 @@ pub struct Irregularity {
 /// taken (issue 34: two points at 1e9 m and 1e9 + 0.001 m asked for 8 TB).
 pub const MAX_RESAMPLED_POINTS: usize = 4_000_000;
 
+/// The largest irregularity a measured file may give, in any component, m: 0.1 m (100 mm).
+/// EN 13848-5's immediate-action limits for isolated track-geometry defects are a few tens of
+/// millimetres, and the wheel–rail contact tables cover lateral shifts of ±20 mm, so a larger
+/// value is a unit or file error, not track: refused before the run (issue 34, case 11: a value
+/// of 1e308 failed the run after its start, exit 1).
+pub const MAX_IRREGULARITY_M: f64 = 0.1;
+
 impl Irregularity {
     /// Synthesises the four components (see the module docs).
     pub fn synthesize(p: &IrregularityParams) -> Result<Self, IrregularityError> {
@@ -342,6 +349,30 @@ impl Irregularity {
             return Err(IrregularityError::Invalid(format!(
                 "{name}: no irregularity column (alignment_mm, vertical_mm, cross_level_mm, gauge_mm)"
             )));
+        }
+        for (c, col) in Component::ALL.iter().zip(&cols) {
+            let Some((ci, f)) = col else { continue };
+            let name_c = t.columns.get(*ci).map_or(c.name(), String::as_str);
+            if let Some((row, v)) = t
+                .rows
+                .iter()
+                .enumerate()
+                .map(|(i, r)| (i, r[*ci]))
+                .find(|(_, v)| v.abs() * f > MAX_IRREGULARITY_M)
+            {
+                // As written in the file for a huge value (1e308, not 309 digits).
+                let v = if v.abs() < 1e9 {
+                    v.to_string()
+                } else {
+                    format!("{v:e}")
+                };
+                return Err(IrregularityError::Invalid(format!(
+                    "{name}: `{name_c}` = {v} at s_m = {} (data row {}): beyond ±{} mm, the limit of a measured irregularity (a unit or file error?)",
+                    s[row],
+                    row + 1,
+                    MAX_IRREGULARITY_M * 1e3
+                )));
+            }
         }
         let step = (s[s.len() - 1] - s[0]) / (s.len() - 1) as f64;
         // Bounded before anything is allocated (issue 34): the samples from s = 0 to the last
@@ -637,6 +668,22 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(far.contains("far:") && far.contains("4000000"), "{far}");
+        // Issue 34, case 11: a value of 1e308 (on 8d33ade the run failed after its start, exit
+        // 1) is refused naming the column, the value and where, in mm or m columns; 100 mm is
+        // accepted. (Non-finite values are refused by the CSV reader, naming the line.)
+        for (text, expect) in [
+            (
+                "s_m,alignment_mm\n0,0\n1,1e308\n",
+                "`alignment_mm` = 1e308 at s_m = 1",
+            ),
+            ("s_m,gauge_m\n0,0.2\n1,0\n", "`gauge_m` = 0.2 at s_m = 0"),
+        ] {
+            let e = Irregularity::parse_csv("big", text)
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with("big:") && e.contains(expect), "{e}");
+        }
+        assert!(Irregularity::parse_csv("ok", "s_m,vertical_mm\n0,-100\n1,100\n").is_ok());
         assert!(
             Irregularity::synthesize(&IrregularityParams {
                 min_wavelength_m: 0.1,

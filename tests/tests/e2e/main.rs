@@ -13,6 +13,7 @@ mod external;
 mod extreme_inputs;
 mod faults;
 mod fmi;
+mod fuzz;
 mod isolation;
 mod loco_dampers;
 mod locomotive;

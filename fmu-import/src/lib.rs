@@ -21,10 +21,12 @@
 //! [`DamperSignals`] (`oil_temperature_c`, `dforce_dstroke_n_per_m`, …, what this project's
 //! exported FMUs provide) is reported in it; the others are 0.
 //!
-//! Files: the check before a run ([`check`]) reads the archive's directory and
-//! `modelDescription.xml` only; building the damper unpacks the binary for this platform and
-//! `resources/` (at most [`archive::MAX_UNPACKED_BYTES`]) into a temporary folder that is removed
-//! when the damper is dropped.
+//! Files: the check before a run ([`check`]) reads the archive's directory, `modelDescription.xml`
+//! and the library's header only (it must be this platform's shared object, not a link);
+//! building the damper unpacks the binary for this platform and `resources/` (at most
+//! [`archive::MAX_UNPACKED_BYTES`], declared and counted) once, into a folder that is removed
+//! when the damper is dropped: under the run's own directory ([`RUN_DIR_ENV`], which the
+//! orchestrator removes at the run's end whatever its outcome) or the temporary directory.
 //!
 //! Threads: an FMU instance is a C pointer that FMI 2.0 does not promise may move between
 //! threads, while a [`Damper`] must be `Send`; so the FMU lives on its own worker thread, which
@@ -41,6 +43,9 @@ use damper_proc::{Damper, DamperSignals, StrokeInput};
 use description::{Causality, Kind, ModelDescription};
 use std::path::PathBuf;
 use std::sync::mpsc;
+
+/// The run's own directory, where FMUs are unpacked ([`schemas::RUN_DIR_ENV`]).
+pub use schemas::RUN_DIR_ENV;
 
 /// Installs this crate as the program's FMU host (see [`damper_proc::fmu_import::FmuHost`]).
 pub fn install() {
@@ -86,6 +91,8 @@ fn resolve(p: &FmuParams) -> Result<(archive::Archive, Resolved), String> {
             "no binary for this platform: {lib} is missing in the FMU"
         ));
     }
+    zip.check_library(&lib)?;
+    zip.check_declared_size()?;
     let find = |name: &str, causality: Causality, role: &str| -> Result<(u32, Kind), String> {
         let v = md
             .variable(name)
@@ -217,10 +224,15 @@ impl std::fmt::Debug for FmuDamper {
 /// instance: it must outlive it (dropped after it).
 fn open(p: &FmuParams) -> Result<(ffi::Instance, Resolved, tempfile::TempDir), String> {
     let (mut zip, r) = resolve(p)?;
-    let dir = tempfile::Builder::new()
-        .prefix("yawdamp-fmu-")
-        .tempdir()
-        .map_err(|e| format!("a temporary folder for the FMU: {e}"))?;
+    // In the run's own directory when the orchestrator gives one (it removes that directory at
+    // the run's end, whatever the outcome, so not even a SIGKILLed damper process leaves its
+    // folder: issue 34, case 4), else in the temporary directory.
+    let builder = tempfile::Builder::new().prefix("yawdamp-fmu-").clone();
+    let dir = match std::env::var_os(RUN_DIR_ENV) {
+        Some(run_dir) => builder.tempdir_in(run_dir),
+        None => builder.tempdir(),
+    }
+    .map_err(|e| format!("a folder for the unpacked FMU: {e}"))?;
     zip.unpack_runtime(dir.path())?;
     let lib = dir.path().join(archive::library_entry(&r.model_identifier));
     let resources = format!("file://{}", dir.path().join("resources").display());

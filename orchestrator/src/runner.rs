@@ -118,6 +118,53 @@ pub enum RunnerError {
     ExternalInProcess { position: String },
     #[error(transparent)]
     Run(#[from] RunError),
+    /// The run's own directory could not be made.
+    #[error("the run's directory {}: {source}", path.display())]
+    RunDir {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// A multi-process run's own directory, `<temporary directory>/yawdamp-run-<run id>` (mode
+/// 0700): its damper processes unpack FMUs there ([`schemas::RUN_DIR_ENV`]). Removed when
+/// dropped, which the run does once its participants have ended, whatever the outcome: even a
+/// damper process killed by SIGKILL leaves nothing (issue 34, case 4).
+struct RunDir(PathBuf);
+
+impl RunDir {
+    fn create(run_id: &str) -> Result<Self, RunnerError> {
+        use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+        let path = std::env::temp_dir().join(format!("yawdamp-run-{run_id}"));
+        let err = |source| RunnerError::RunDir {
+            path: path.clone(),
+            source,
+        };
+        let mk = || std::fs::DirBuilder::new().mode(0o700).create(&path);
+        match mk() {
+            Ok(()) => {}
+            // Left by a killed run with this run id: this user's own directory is replaced;
+            // anything else (a link, another user's) is refused.
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                let m = std::fs::symlink_metadata(&path).map_err(err)?;
+                if !m.is_dir() || m.uid() != nix::unistd::getuid().as_raw() {
+                    return Err(err(std::io::Error::other(
+                        "exists and is not this user's directory",
+                    )));
+                }
+                std::fs::remove_dir_all(&path).map_err(err)?;
+                mk().map_err(err)?;
+            }
+            Err(e) => return Err(err(e)),
+        }
+        Ok(Self(path))
+    }
+}
+
+impl Drop for RunDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
 
 /// The participant binaries are not found.
@@ -238,7 +285,8 @@ pub fn run_scenario(
     ipc.cleanup_dead_nodes();
     let node = ipc.node(&transport::node_name(&run_id, "orchestrator"))?;
     kill_at(opts, KillPoint::Node);
-    let spawned = spawn_all(sc, opts, &ipc, &node, &bin_dir);
+    let run_dir = RunDir::create(&run_id)?;
+    let spawned = spawn_all(sc, opts, &ipc, &node, &bin_dir, &run_dir.0);
     kill_at(opts, KillPoint::Spawned);
     let result = match spawned {
         Ok(mut c) => {
@@ -250,6 +298,7 @@ pub fn run_scenario(
             c.release = Some(Box::new(move || {
                 drop(node);
                 release(&ipc, &positions);
+                drop(run_dir);
                 if inject_kill == Some(KillPoint::Finalise) {
                     let _ = nix::sys::signal::raise(nix::sys::signal::Signal::SIGKILL);
                 }
@@ -273,6 +322,7 @@ pub fn run_scenario(
                 &ipc,
                 &sc.positions().iter().map(|p| p.name()).collect::<Vec<_>>(),
             );
+            drop(run_dir);
             for o in observers.iter_mut() {
                 o.start(&info);
                 o.finish(&outcome);
@@ -344,6 +394,7 @@ fn spawn_all(
     ipc: &Ipc,
     node: &transport::IpcNode,
     bin_dir: &Path,
+    run_dir: &Path,
 ) -> Result<Coupled, RunnerError> {
     let common = |name: &str| {
         vec![
@@ -378,6 +429,13 @@ fn spawn_all(
         }
     };
     pin(None, &places.orchestrator);
+    // Every participant knows the run's directory: a damper unpacks FMUs there, and the last
+    // one out of a run whose orchestrator died removes it.
+    let mut vehicle_env = places.vehicle.env();
+    vehicle_env.push((
+        schemas::RUN_DIR_ENV.to_string(),
+        run_dir.display().to_string(),
+    ));
     let mut vargs = common("vehicle");
     vargs.extend(["--config-json".into(), sc.vehicle.to_json()]);
     if let Some(step) = opts.inject_nan_vehicle {
@@ -389,7 +447,7 @@ fn spawn_all(
         "vehicle",
         &bin_dir.join("vehicle-proc"),
         &vargs,
-        &places.vehicle.env(),
+        &vehicle_env,
     )
     .map_err(|f| fault("vehicle", f))?;
     pin(vehicle.pid(), &places.vehicle);
@@ -402,6 +460,11 @@ fn spawn_all(
         Duration,
     );
     let mut dampers: Vec<Spawned> = Vec::new();
+    let mut damper_env = places.dampers.env();
+    damper_env.push((
+        schemas::RUN_DIR_ENV.to_string(),
+        run_dir.display().to_string(),
+    ));
     for p in sc.positions() {
         let cfg = sc.damper(p).expect("position has a damper");
         let name = p.name();
@@ -444,7 +507,7 @@ fn spawn_all(
                         name,
                         &bin_dir.join("damper-proc"),
                         &args,
-                        &places.dampers.env(),
+                        &damper_env,
                     )
                     .map_err(|f| fault(name, f))?,
                     Some(cfg.digest()),

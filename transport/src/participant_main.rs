@@ -77,7 +77,15 @@ where
         )?;
         Ok(())
     };
-    match run() {
+    let result = run();
+    // The model (and a damper's unpacked FMU folder) is gone. An orchestrator that died cannot
+    // remove the run's own directory: the last participant out does, once it is empty.
+    if std::os::unix::process::parent_id() != opts.parent_pid
+        && let Some(dir) = std::env::var_os(schemas::RUN_DIR_ENV)
+    {
+        let _ = std::fs::remove_dir(dir);
+    }
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e)
             if matches!(

@@ -395,7 +395,71 @@ fn bad_fmus_exit_2_naming_file_and_problem_before_any_process_starts() {
         stroke_input: "force_n".into(),
         ..FmuParams::new(&good)
     };
-    let cases: [(&str, FmuParams, &str); 5] = [
+    // Issue 34, cases 4 and 11 (on 8d33ade these failed only after the start, or unpacked
+    // without a limit): a library that is not a shared object, a library that is a symbolic
+    // link (here to /etc/passwd), a resource that declares 2 GiB (the declared size patched in
+    // the archive's directory: a zip bomb's honest header, refused before anything is written).
+    let lib = "binaries/linux64/yawdamp_damper.so";
+    let notlib = run.path("notlib.fmu");
+    rewrite_fmu(&good, &notlib, |n, b| {
+        Some(if n == lib {
+            b"#!/bin/sh\necho hi\n".to_vec()
+        } else {
+            b
+        })
+    });
+    let link = run.path("link.fmu");
+    {
+        let mut zin = zip::ZipArchive::new(std::fs::File::open(&good).unwrap()).unwrap();
+        let mut zout = zip::ZipWriter::new(std::fs::File::create(&link).unwrap());
+        for i in 0..zin.len() {
+            let f = zin.by_index(i).unwrap();
+            let name = f.name().unwrap().to_string();
+            if name == lib {
+                zout.add_symlink(
+                    name.as_str(),
+                    "/etc/passwd",
+                    zip::write::SimpleFileOptions::default(),
+                )
+                .unwrap();
+            } else {
+                drop(f);
+                zout.raw_copy_file(zin.by_index_raw(i).unwrap()).unwrap();
+            }
+        }
+        zout.finish().unwrap();
+    }
+    let bomb = run.path("bomb.fmu");
+    rewrite_fmu(&good, &bomb, |_, b| Some(b));
+    {
+        let mut z = zip::ZipWriter::new_append(
+            std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .open(&bomb)
+                .unwrap(),
+        )
+        .unwrap();
+        z.start_file(
+            "resources/bomb.bin",
+            zip::write::SimpleFileOptions::default(),
+        )
+        .unwrap();
+        z.write_all(&[0u8; 4096]).unwrap();
+        z.finish().unwrap();
+        let mut bytes = std::fs::read(&bomb).unwrap();
+        // The central-directory record of the entry: signature PK\x01\x02, the uncompressed
+        // size at +24 (u32), the name at +46.
+        let name = b"resources/bomb.bin";
+        let at = (0..bytes.len() - name.len())
+            .find(|&i| {
+                &bytes[i..i + 4] == b"PK\x01\x02" && &bytes[i + 46..i + 46 + name.len()] == name
+            })
+            .expect("the entry's central-directory record");
+        bytes[at + 24..at + 28].copy_from_slice(&(2u32 << 30).to_le_bytes());
+        std::fs::write(&bomb, bytes).unwrap();
+    }
+    let cases: [(&str, FmuParams, &str); 8] = [
         ("corrupt", FmuParams::new(&corrupt), "not a readable FMU"),
         (
             "nobin",
@@ -413,6 +477,17 @@ fn bad_fmus_exit_2_naming_file_and_problem_before_any_process_starts() {
             causality,
             "stroke_input `force_n`: causality output, expected input",
         ),
+        (
+            "notlib",
+            FmuParams::new(&notlib),
+            "binaries/linux64/yawdamp_damper.so is not a loadable library: no ELF header",
+        ),
+        (
+            "link",
+            FmuParams::new(&link),
+            "binaries/linux64/yawdamp_damper.so is a symbolic link",
+        ),
+        ("bomb", FmuParams::new(&bomb), "more than 1024 MiB"),
     ];
     for (name, p, problem) in cases {
         let file = p.path.display().to_string();
@@ -438,7 +513,10 @@ fn bad_fmus_exit_2_naming_file_and_problem_before_any_process_starts() {
 
 /// An FMU that crashes mid-run (the test hook of the exported FMU aborts its process at
 /// t = 0.2 s) fails the run with exit 1 naming the position and the step, and leaves a valid
-/// MCAP (checked by tools/mcap_check.py) with the run marked failed.
+/// MCAP (checked by tools/mcap_check.py) with the run marked failed. The crashed damper process
+/// could not remove its unpacked FMU: it was in the run's own directory, which the orchestrator
+/// removes at the run's end (issue 34, case 4: on 8d33ade every FMU run left its folder in
+/// /tmp, a crashed one too): the run's temporary directory (a private `TMPDIR`) is empty after it.
 #[test]
 fn fmu_crashing_mid_run_exits_1_naming_position_and_step_with_a_valid_log() {
     let Some(py) = python() else { return };
@@ -448,13 +526,24 @@ fn fmu_crashing_mid_run_exits_1_naming_position_and_step_with_a_valid_log() {
         Position::RearRight,
         DamperConfig::Fmu(FmuParams::new(&fmu)),
     )));
+    let tmp = run.path("tmp");
+    std::fs::create_dir_all(&tmp).unwrap();
     let (code, err, out) = run_scenario(
         &run,
         "crash",
         &sc,
         &[],
-        &[("YAWDAMP_FMU_TEST_ABORT_AT_S", "0.2")],
+        &[
+            ("YAWDAMP_FMU_TEST_ABORT_AT_S", "0.2"),
+            ("TMPDIR", tmp.to_str().unwrap()),
+        ],
     );
+    let left: Vec<_> = std::fs::read_dir(&tmp)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    assert!(left.is_empty(), "left in the run's TMPDIR: {left:?}");
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("rear-right"), "names the position: {err}");
     assert!(

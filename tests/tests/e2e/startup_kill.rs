@@ -252,7 +252,7 @@ fn wait_no_process(run: &TestRun) {
 /// Now the run releases its node and sweeps as soon as its participants have ended, before its
 /// outputs are finalised, and participants of a killed orchestrator sweep when they notice:
 /// once the run's processes are gone, no file of the prefix is left (the node counter
-/// `*.global_mgmt` included). At `node` (the orchestrator's node made, no participant spawned)
+/// `*.global_mgmt` included), nor the run's own directory (issue 34, case 4). At `node` (the orchestrator's node made, no participant spawned)
 /// no process remains that could remove the orchestrator's own node files: `clean` (or the next
 /// run of the prefix) removes them, and nothing else is there.
 #[test]
@@ -280,6 +280,10 @@ fn an_orchestrator_killed_in_start_up_or_finalisation_leaves_no_shared_memory() 
             String::from_utf8_lossy(&o.stderr)
         );
         wait_no_process(&run);
+        // The run's own directory (FMUs are unpacked there): removed by the last participant out
+        // (at `node` it was not made yet).
+        let run_dir = std::env::temp_dir().join(format!("yawdamp-run-{}", run.run_id));
+        assert!(!run_dir.exists(), "{point}: {} left", run_dir.display());
         let left = files(&run.prefix);
         if point == "node" {
             let (code, said) = clean(&run, &run.prefix);

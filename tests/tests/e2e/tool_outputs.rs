@@ -1,5 +1,5 @@
-//! Issue 34, cases 7 and 10: the tools that write one output from an input (`irregularity`,
-//! `recover -o`, `export-fmu`) on a write error exit 1 with the OS error and the file named,
+//! Issue 34, cases 7 and 10: the tools that write their outputs from an input (`irregularity`,
+//! `recover -o`, `export-fmu`, `report`) on a write error exit 1 with the OS error and the file named,
 //! nothing left under the final name and no `.partial`; `recover` streams its input (memory
 //! independent of the log's size).
 
@@ -115,6 +115,40 @@ fn tools_on_a_full_disk_exit_1_naming_the_file_and_leave_nothing() {
         Duration::from_secs(120),
     );
     assert_write_error("export-fmu", &o, &fs.0, &fmu);
+    // report: several files; the one the disk could not take is named, none is left empty or
+    // half-written under its final name (on 8d33ade an empty PNG was).
+    let rep = fs.0.join("rep");
+    let o = output_within(
+        run.tool(&[
+            "report",
+            log.to_str().unwrap(),
+            "--out",
+            rep.to_str().unwrap(),
+        ]),
+        Duration::from_secs(60),
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "report: {err}");
+    assert!(
+        err.contains("No space left on device") && err.contains(&rep.display().to_string()),
+        "report: {err}"
+    );
+    for f in files_under(&rep) {
+        let n = std::fs::metadata(&f).unwrap().len();
+        assert!(
+            n > 0 && !f.to_string_lossy().contains(".partial"),
+            "report left {} ({n} bytes)",
+            f.display()
+        );
+        if f.extension().is_some_and(|e| e == "png") {
+            let b = std::fs::read(&f).unwrap();
+            assert!(
+                b.ends_with(&[0xae, 0x42, 0x60, 0x82]),
+                "{}: no IEND",
+                f.display()
+            );
+        }
+    }
     run.assert_clean();
 }
 

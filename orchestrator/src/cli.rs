@@ -47,6 +47,26 @@ pub(crate) enum Command {
     /// locus, linear critical speed) and nonlinear runs after a kick on perfect track (growth
     /// rate, limit cycle, nonlinear critical speed).
     Stability(StabilityArgs),
+    /// Print the shell completion script for SHELL to stdout (bash, zsh, fish, elvish,
+    /// powershell), e.g. `orchestrator completions bash > ~/.local/share/bash-completion/completions/orchestrator`.
+    Completions(CompletionsArgs),
+    /// Write the man pages (roff) of the orchestrator and of each subcommand into a directory,
+    /// e.g. `orchestrator man --out ~/.local/share/man/man1` then `man orchestrator-run`.
+    Man(ManArgs),
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct ManArgs {
+    /// Output directory (created): orchestrator.1 and orchestrator-<subcommand>.1.
+    #[arg(long, default_value = "out/man")]
+    pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -196,6 +216,10 @@ pub(crate) struct RunArgs {
     /// Print the per-step wall-time statistics at the end.
     #[arg(long)]
     pub timing: bool,
+    /// No progress: neither the bar (on a terminal) nor the progress line printed every 5 s when
+    /// stderr is not a terminal (piped, in CI, under a batch system).
+    #[arg(long, short)]
+    pub quiet: bool,
     /// Print the resolved scenario (every parameter, defaults included) as TOML and exit.
     #[arg(long)]
     pub print_scenario: bool,

@@ -2,6 +2,7 @@
 
 pub(crate) mod bench;
 pub(crate) mod clean;
+pub(crate) mod docs;
 pub(crate) mod export_fmu;
 pub(crate) mod preflight;
 pub(crate) mod recover;
@@ -35,6 +36,8 @@ pub(crate) fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::RunPlan(a) => run_plan::run(a),
         Command::ExportFmu(a) => export_fmu::run(a),
         Command::Stability(a) => stability::run(a),
+        Command::Completions(a) => docs::completions(a),
+        Command::Man(a) => docs::man(a),
     }
 }
 

@@ -130,7 +130,11 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     if let Some(w) = sc.track_end_warning() {
         eprintln!("warning: {w}");
     }
-    let mut progress = Progress::new();
+    let mut progress = if a.quiet {
+        Progress::quiet()
+    } else {
+        Progress::new()
+    };
     let result = run_logged(
         &sc,
         &opts,

@@ -5,6 +5,7 @@
 
 mod bench;
 mod cli_exit;
+mod completions;
 mod convergence;
 mod coupling;
 mod csv_files;

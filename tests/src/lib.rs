@@ -348,6 +348,31 @@ pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// The shipped test-bogie scenario run (multi-process) for `duration` seconds: its log
+/// `bogie.mcap` in the run's directory; panics with the run's stderr if it did not complete.
+pub fn bogie_log(run: &TestRun, duration: &str) -> PathBuf {
+    let mcap = run.path("bogie.mcap");
+    let sc = repo().join("scenarios/test_bogie.toml");
+    let o = output_within(
+        run.orchestrator(&[
+            "run",
+            sc.to_str().unwrap(),
+            "--duration",
+            duration,
+            "--out",
+            mcap.to_str().unwrap(),
+        ]),
+        Duration::from_secs(120),
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    mcap
+}
+
 /// The Python interpreter of the venv the tests use (`YAWDAMP_PYTHON`, default
 /// `<repo>/.venv/bin/python3`). Without one: `None` with the reason printed (the caller skips),
 /// or a panic when `YAWDAMP_REQUIRE_PYTHON` is set (as in CI, so CI never skips).

@@ -318,6 +318,25 @@ fn another_user_cannot_open_write_or_remove_any_file_of_a_live_run() {
     );
 }
 
+/// Creates the empty file `path` (mode 0666) as the user `uid`: what another user could plant
+/// before a run.
+fn plant_as(uid: u32, gid: u32, path: &Path) {
+    let o = output_within(
+        as_user(
+            uid,
+            gid,
+            &["sh", "-c", &format!("umask 0; : > '{}'", path.display())],
+        ),
+        Duration::from_secs(10),
+    );
+    assert!(
+        o.status.success() && path.exists(),
+        "could not plant {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 fn still_running(child: &std::process::Child) -> bool {
     // The child's /proc entry exists and it is not a zombie.
     std::fs::read_to_string(format!("/proc/{}/stat", child.id())).is_ok_and(|s| {
@@ -350,20 +369,7 @@ fn a_node_counter_planted_by_another_user_is_refused() {
             .to_string_lossy()
             .replacen(&probe.prefix, &run.prefix, 1);
     let planted = learned.with_file_name(name);
-    let o = output_within(
-        as_user(
-            uid,
-            gid,
-            &["sh", "-c", &format!("umask 0; : > '{}'", planted.display())],
-        ),
-        Duration::from_secs(10),
-    );
-    assert!(
-        o.status.success() && planted.exists(),
-        "could not plant {}: {}",
-        planted.display(),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    plant_as(uid, gid, &planted);
     assert_eq!(std::fs::metadata(&planted).unwrap().uid(), uid);
     let sc = run.scenario("s.toml", SCENARIO);
     let out = run.path("run.mcap");
@@ -405,20 +411,7 @@ fn a_wake_segment_planted_by_another_user_is_refused_before_the_start_naming_the
     let run = TestRun::new("plantwake");
     let planted =
         transport::wake::segment_path(&run.prefix, &transport::wake_name(&run.run_id, "vehicle"));
-    let o = output_within(
-        as_user(
-            uid,
-            gid,
-            &["sh", "-c", &format!("umask 0; : > '{}'", planted.display())],
-        ),
-        Duration::from_secs(10),
-    );
-    assert!(
-        o.status.success() && planted.exists(),
-        "could not plant {}: {}",
-        planted.display(),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    plant_as(uid, gid, &planted);
     let sc = run.scenario("s.toml", SCENARIO);
     let out = run.path("run.mcap");
     let o = output_within(

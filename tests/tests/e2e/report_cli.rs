@@ -5,7 +5,7 @@
 //! when the file is not a run log (README "Exit status").
 
 use std::time::Duration;
-use tests::{TestRun, output_within, repo};
+use tests::{TestRun, bogie_log, output_within};
 
 fn report(run: &TestRun, mcap: &std::path::Path, out: &std::path::Path) -> (Option<i32>, String) {
     let o = output_within(
@@ -21,30 +21,6 @@ fn report(run: &TestRun, mcap: &std::path::Path, out: &std::path::Path) -> (Opti
         o.status.code(),
         String::from_utf8_lossy(&o.stderr).into_owned(),
     )
-}
-
-/// The shipped test-bogie scenario run for `duration` seconds: its log `bogie.mcap`.
-fn bogie_log(run: &TestRun, duration: &str) -> std::path::PathBuf {
-    let mcap = run.path("bogie.mcap");
-    let sc = repo().join("scenarios/test_bogie.toml");
-    let o = output_within(
-        run.orchestrator(&[
-            "run",
-            sc.to_str().unwrap(),
-            "--duration",
-            duration,
-            "--out",
-            mcap.to_str().unwrap(),
-        ]),
-        Duration::from_secs(120),
-    );
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    mcap
 }
 
 /// A 1.5 s locomotive run (shorter than the 2 s skip plus one Welch segment): the report writes

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Output, Stdio};
 use std::time::Duration;
-use tests::{SmallFs, TestRun, bin_dir, output_within, repo};
+use tests::{SmallFs, TestRun, bin_dir, output_within};
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
@@ -48,25 +48,6 @@ fn assert_write_error(what: &str, o: &Output, dir: &Path, file: &Path) {
     );
 }
 
-/// A short test-bogie log on the normal disk.
-fn bogie_log(run: &TestRun) -> PathBuf {
-    let mcap = run.path("bogie.mcap");
-    let sc = repo().join("scenarios/test_bogie.toml");
-    let o = output_within(
-        run.orchestrator(&[
-            "run",
-            sc.to_str().unwrap(),
-            "--duration",
-            "0.5",
-            "--out",
-            mcap.to_str().unwrap(),
-        ]),
-        Duration::from_secs(120),
-    );
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    mcap
-}
-
 /// Issue 34, case 10, on a 64 KiB filesystem (tmpfs; skipped where mounting is not permitted).
 /// On 8d33ade `irregularity` exited 2 (bad input) on a full disk, `recover -o` blamed its input
 /// ("nothing is readable"), `export-fmu` printed two messages on one line and left an empty
@@ -74,7 +55,7 @@ fn bogie_log(run: &TestRun) -> PathBuf {
 #[test]
 fn tools_on_a_full_disk_exit_1_naming_the_file_and_leave_nothing() {
     let run = TestRun::new("toolfull");
-    let log = bogie_log(&run);
+    let log = tests::bogie_log(&run, "0.5");
     let Some(fs) = SmallFs::mount(run.path("fs"), "64k") else {
         return;
     };

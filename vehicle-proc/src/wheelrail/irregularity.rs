@@ -272,9 +272,9 @@ pub const MAX_RESAMPLED_POINTS: usize = 4_000_000;
 
 /// The largest irregularity a measured file may give, in any component, m: 0.1 m (100 mm).
 /// EN 13848-5's immediate-action limits for isolated track-geometry defects are a few tens of
-/// millimetres, and the wheel–rail contact tables cover lateral shifts of ±20 mm, so a larger
-/// value is a unit or file error, not track: refused before the run (issue 34, case 11: a value
-/// of 1e308 failed the run after its start, exit 1).
+/// millimetres, and the wheel–rail contact tables span ±12 mm of lateral shift by default
+/// (±30 mm at most, `y_range_m`), so a larger value is a unit or file error, not track: refused
+/// before the run (issue 34, case 11: a value of 1e308 failed the run after its start, exit 1).
 pub const MAX_IRREGULARITY_M: f64 = 0.1;
 
 impl Irregularity {

@@ -165,7 +165,8 @@ impl Scenario {
             .collect()
     }
 
-    /// Applies `--damper POSITION=MODEL` (POSITION may be `all`).
+    /// Applies `--damper POSITION=MODEL` (POSITION may be `all`); a misspelled position or model
+    /// gets the closest name suggested.
     pub fn override_damper(&mut self, spec: &str) -> Result<(), ConfigError> {
         let (pos, model) = spec.split_once('=').ok_or_else(|| {
             ConfigError::new(
@@ -179,10 +180,14 @@ impl Scenario {
         } else {
             Position::parse(pos)
                 .ok_or_else(|| {
+                    let names = Position::ALL.iter().map(|p| p.name()).chain(["all"]);
                     ConfigError::new(
                         "--damper",
                         pos,
-                        "no such position (front-left, front-right, rear-left, rear-right, all)",
+                        format!(
+                            "no such position (front-left, front-right, rear-left, rear-right, all){}",
+                            did_you_mean(pos, names)
+                        ),
                     )
                 })?
                 .name()
@@ -193,8 +198,9 @@ impl Scenario {
                 "--damper",
                 model,
                 format!(
-                    "unknown damper model (known: {})",
-                    DamperConfig::names_list()
+                    "unknown damper model (known: {}){}",
+                    DamperConfig::names_list(),
+                    did_you_mean(model, DamperConfig::names())
                 ),
             )
         })?;
@@ -398,6 +404,17 @@ impl Validate for Scenario {
     }
 }
 
+/// `; did you mean `NAME`?` for the name closest to `given` (Jaro–Winkler similarity above 0.8,
+/// as clap suggests subcommands), else nothing.
+fn did_you_mean<'a>(given: &str, names: impl Iterator<Item = &'a str>) -> String {
+    names
+        .map(|n| (strsim::jaro_winkler(given, n), n))
+        .filter(|(score, _)| *score > 0.8)
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, n)| format!("; did you mean `{n}`?"))
+        .unwrap_or_default()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -485,6 +502,26 @@ mod tests {
                 .starts_with("--damper = middle: no such position"),
             "{e}"
         );
+        assert!(!e.to_string().contains("did you mean"), "{e}");
+        // Misspellings get the closest name (issue 33).
+        for (spec, expect) in [
+            (
+                "front-lft=c200",
+                "--damper = front-lft: no such position (front-left, front-right, rear-left, rear-right, all); did you mean `front-left`?",
+            ),
+            ("rear-rigth=c200", "did you mean `rear-right`?"),
+            ("all=c8000", "--damper = c8000: unknown damper model"),
+            ("all=hydraulc", "did you mean `hydraulic`?"),
+        ] {
+            let e = s
+                .apply_overrides(&RunOverrides {
+                    dampers: vec![spec.into()],
+                    ..RunOverrides::default()
+                })
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(expect), "{spec}: {e}");
+        }
     }
 
     /// The track-end warning appears only for a run longer than the track: the embedded

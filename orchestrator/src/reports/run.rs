@@ -119,6 +119,17 @@ fn read_summary(file: &mut std::fs::File) -> mcap::McapResult<Option<mcap::Summa
 /// Opens a finished run log: its summary, the `run` metadata (step) and the attached
 /// `scenario.toml`, each read from where the summary's indexes point; checks it has a
 /// `/vehicle` channel.
+/// Opens a run log for reading: a directory or another non-file is named as such (issue 33:
+/// `report /tmp` said "invalid MCAP summary: I/O error …").
+fn open_log(path: &Path) -> Result<std::fs::File, ReportError> {
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_dir() => return Err(log_err(path, "is a directory, not a run log")),
+        Ok(m) if !m.is_file() => return Err(log_err(path, "not a regular file")),
+        _ => {}
+    }
+    std::fs::File::open(path).map_err(|e| log_err(path, format!("cannot read: {e}")))
+}
+
 fn read_head(path: &Path, file: &mut std::fs::File) -> Result<LogHead, ReportError> {
     let summary = read_summary(file)
         .map_err(|e| log_err(path, format!("invalid MCAP summary: {e}")))?
@@ -269,8 +280,7 @@ fn check_steps(path: &Path, steps: impl Iterator<Item = u64>) -> Result<(), Repo
 
 /// Reads a run's MCAP (every chunk CRC checked), chunk by chunk.
 pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
-    let mut file =
-        std::fs::File::open(path).map_err(|e| log_err(path, format!("cannot read: {e}")))?;
+    let mut file = open_log(path)?;
     let head = read_head(path, &mut file)?;
 
     let topic_pos: BTreeMap<String, Position> = Position::ALL
@@ -377,8 +387,7 @@ pub struct RunSeries {
 /// of the records only the fields the columns read), in step order: the values [`read_run`]'s
 /// `signals` give, from the same per-record decode.
 pub fn read_series(path: &Path, columns: &[Column]) -> Result<RunSeries, ReportError> {
-    let mut file =
-        std::fs::File::open(path).map_err(|e| log_err(path, format!("cannot read: {e}")))?;
+    let mut file = open_log(path)?;
     let head = read_head(path, &mut file)?;
     let mut keep: Vec<&str> = columns
         .iter()

@@ -77,7 +77,7 @@ fn report_of_a_test_bogie_log_writes_the_damper_plots() {
     run.assert_clean();
 }
 
-/// Not a run log: exit 2, the path named once.
+/// Not a run log: exit 2, the path named once; a directory: exit 2, said so.
 #[test]
 fn report_of_a_file_that_is_not_a_run_log_exits_2_naming_it_once() {
     let run = TestRun::new("report-bad");
@@ -85,6 +85,11 @@ fn report_of_a_file_that_is_not_a_run_log_exits_2_naming_it_once() {
     let (code, err) = report(&run, &bad, &run.path("rep"));
     assert_eq!(code, Some(2), "{err}");
     assert_eq!(err.matches("not-a-log.mcap").count(), 1, "{err}");
+    // A directory is named as one (issue 33: it was "invalid MCAP summary: I/O error from
+    // writing, or reading a compression stream").
+    let (code, err) = report(&run, &run.dir, &run.path("rep-dir"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("is a directory, not a run log"), "{err}");
 }
 
 /// Issue 34, case 2: a run log whose first chunk claims 2^40 bytes uncompressed, or 2^62 bytes

@@ -404,12 +404,12 @@ impl Validate for Scenario {
     }
 }
 
-/// `; did you mean `NAME`?` for the name closest to `given` (Jaro–Winkler similarity above 0.8,
-/// as clap suggests subcommands), else nothing.
+/// `; did you mean `NAME`?` for the name closest to `given` (Jaro similarity above 0.7: what
+/// clap uses to suggest subcommands), else nothing.
 fn did_you_mean<'a>(given: &str, names: impl Iterator<Item = &'a str>) -> String {
     names
-        .map(|n| (strsim::jaro_winkler(given, n), n))
-        .filter(|(score, _)| *score > 0.8)
+        .map(|n| (strsim::jaro(given, n), n))
+        .filter(|(score, _)| *score > 0.7)
         .max_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, n)| format!("; did you mean `{n}`?"))
         .unwrap_or_default()

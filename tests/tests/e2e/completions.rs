@@ -111,7 +111,7 @@ fn man_pages_are_written_for_the_program_and_every_subcommand() {
     );
 }
 
-/// A run whose stderr is a pipe prints a progress line every interval (here 0.05 s, through
+/// A run whose stderr is a pipe prints a progress line every interval (here 0.01 s, through
 /// `YAWDAMP_PROGRESS_INTERVAL_S`) with the step, simulated time and real-time factor; `--quiet`
 /// prints none. On 8d33ade a piped run printed nothing between its start and end lines.
 #[test]
@@ -125,7 +125,7 @@ fn a_piped_run_prints_progress_lines_and_quiet_silences_them() {
             "run",
             sc.to_str().unwrap(),
             "--duration",
-            "4",
+            "10",
             "--out",
             out.to_str().unwrap(),
         ];
@@ -133,7 +133,7 @@ fn a_piped_run_prints_progress_lines_and_quiet_silences_them() {
             args.push("--quiet");
         }
         let mut c = run.orchestrator(&args);
-        c.env("YAWDAMP_PROGRESS_INTERVAL_S", "0.05");
+        c.env("YAWDAMP_PROGRESS_INTERVAL_S", "0.01");
         let o = output_within(c, Duration::from_secs(120));
         let err = String::from_utf8_lossy(&o.stderr).into_owned();
         assert_eq!(o.status.code(), Some(0), "{err}");
@@ -146,7 +146,7 @@ fn a_piped_run_prints_progress_lines_and_quiet_silences_them() {
             let first = lines[0];
             assert!(
                 first.contains("`test-bogie` step ")
-                    && first.contains(" of 4000 (")
+                    && first.contains(" of 10000 (")
                     && first.contains("x real time"),
                 "{first}"
             );

@@ -170,8 +170,6 @@ pub fn check_process_options(
                 prefix: iox_prefix.into(),
                 source,
             })?;
-    }
-    if spawns {
         crate::runner::find_bin_dir(bin_dir)?;
     }
     Ok(())

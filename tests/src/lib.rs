@@ -92,6 +92,15 @@ impl TestRun {
             .collect()
     }
 
+    /// Waits up to `timeout` until no process mentioning this run id is left; whether none is.
+    pub fn wait_no_process(&self, timeout: Duration) -> bool {
+        let t0 = Instant::now();
+        while !self.processes().is_empty() && t0.elapsed() < timeout {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        self.processes().is_empty()
+    }
+
     /// Asserts the run left no process and no iceoryx2 resource behind (waiting a little for
     /// processes that are exiting).
     pub fn assert_clean(&self) {

@@ -224,10 +224,7 @@ fn after_a_run_killed_with_sigkill_the_next_run_cleans_up_and_succeeds() {
         kill(pid, libc::SIGKILL);
     }
     let _ = wait_output(child, Duration::from_secs(5));
-    let t0 = Instant::now();
-    while !run.processes().is_empty() && t0.elapsed() < Duration::from_secs(5) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    run.wait_no_process(Duration::from_secs(5));
     assert!(
         !run.leftovers().is_empty(),
         "a SIGKILLed run should leave resources for this test to be meaningful"

@@ -234,12 +234,8 @@ const SHORT: &str = "[run]\nname = \"short\"\nduration_s = 0.2\nstep_s = 0.001\n
 /// Waits (up to 10 s) until no process of the run is left: a participant whose orchestrator was
 /// killed notices within its idle poll and sweeps before it exits.
 fn wait_no_process(run: &TestRun) {
-    let t0 = Instant::now();
-    while !run.processes().is_empty() && t0.elapsed() < Duration::from_secs(10) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
     assert!(
-        run.processes().is_empty(),
+        run.wait_no_process(Duration::from_secs(10)),
         "processes left: {:?}",
         run.processes()
     );

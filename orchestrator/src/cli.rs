@@ -35,6 +35,9 @@ pub(crate) enum Command {
     Study(StudyArgs),
     /// Metrics and plots of one run computed only from its MCAP log.
     Report(ReportArgs),
+    /// Every channel of a run log as a table (CSV or Parquet) for pandas, polars or a
+    /// spreadsheet: arrays as numbered columns, units in the names, `columns.csv` describing each.
+    Export(ExportArgs),
     /// Rebuild a valid MCAP (summary, index, run status) from the readable chunks of the log of
     /// a killed run (`RUN.mcap.partial`).
     Recover(RecoverArgs),
@@ -350,6 +353,23 @@ pub(crate) struct ReportArgs {
     pub mcap: PathBuf,
     /// Output directory: metrics.json and the plots.
     #[arg(long, default_value = "out/report")]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct ExportArgs {
+    /// The run's MCAP log.
+    pub mcap: PathBuf,
+    /// Channels to export, comma-separated or repeated (`/vehicle,/damper/front_left`; the
+    /// leading `/` may be left out); default: every channel.
+    #[arg(long, value_delimiter = ',', value_name = "TOPIC")]
+    pub topics: Vec<String>,
+    /// Table format: one file per channel.
+    #[arg(long, value_enum, default_value = "csv")]
+    pub format: orchestrator::reports::export::Format,
+    /// Output directory (created): `<channel>.csv` or `.parquet` per channel (`/damper/front_left`
+    /// → `damper_front_left.csv`), `columns.csv` and `metadata.csv`.
+    #[arg(long, default_value = "out/export")]
     pub out: PathBuf,
 }
 

@@ -406,7 +406,7 @@ impl Validate for Scenario {
 
 /// `; did you mean `NAME`?` for the name closest to `given` (Jaro similarity above 0.7: what
 /// clap uses to suggest subcommands), else nothing.
-fn did_you_mean<'a>(given: &str, names: impl Iterator<Item = &'a str>) -> String {
+pub(crate) fn did_you_mean<'a>(given: &str, names: impl Iterator<Item = &'a str>) -> String {
     names
         .map(|n| (strsim::jaro(given, n), n))
         .filter(|(score, _)| *score > 0.7)

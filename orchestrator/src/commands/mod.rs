@@ -3,6 +3,7 @@
 pub(crate) mod bench;
 pub(crate) mod clean;
 pub(crate) mod docs;
+pub(crate) mod export;
 pub(crate) mod export_fmu;
 pub(crate) mod preflight;
 pub(crate) mod recover;
@@ -32,6 +33,7 @@ pub(crate) fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Clean(a) => clean::run(a),
         Command::Study(a) => study::run(a),
         Command::Report(a) => report::run(a),
+        Command::Export(a) => export::run(a),
         Command::Recover(a) => recover::run(a),
         Command::RunPlan(a) => run_plan::run(a),
         Command::ExportFmu(a) => export_fmu::run(a),

@@ -36,7 +36,7 @@ pub enum SeriesError {
     Psd { file: PathBuf, source: MetricsError },
 }
 
-fn log_err(file: &Path, message: impl Into<String>) -> ReportError {
+pub(super) fn log_err(file: &Path, message: impl Into<String>) -> ReportError {
     ReportError::Log {
         file: file.display().to_string(),
         message: message.into(),
@@ -79,7 +79,7 @@ struct LogHead {
 /// Reads `len` bytes at `offset` of `file`: at most what the file holds there and at most
 /// [`cosim::observers::mcap_recover::MAX_RECORD_BYTES`], checked before the buffer is made (an
 /// index of a damaged file can claim any length, issue 34).
-fn read_at(file: &mut std::fs::File, offset: u64, len: u64) -> std::io::Result<Vec<u8>> {
+pub(super) fn read_at(file: &mut std::fs::File, offset: u64, len: u64) -> std::io::Result<Vec<u8>> {
     use std::io::{Read, Seek};
     let size = file.metadata()?.len();
     let max = cosim::observers::mcap_recover::MAX_RECORD_BYTES as u64;
@@ -95,7 +95,7 @@ fn read_at(file: &mut std::fs::File, offset: u64, len: u64) -> std::io::Result<V
 }
 
 /// Reads the summary section of a log (from its footer, seeking), without reading its data.
-fn read_summary(file: &mut std::fs::File) -> mcap::McapResult<Option<mcap::Summary>> {
+pub(super) fn read_summary(file: &mut std::fs::File) -> mcap::McapResult<Option<mcap::Summary>> {
     use mcap::sans_io::summary_reader::{SummaryReadEvent, SummaryReader, SummaryReaderOptions};
     use std::io::{Read, Seek};
     let size = file.metadata()?.len();
@@ -121,7 +121,7 @@ fn read_summary(file: &mut std::fs::File) -> mcap::McapResult<Option<mcap::Summa
 /// `/vehicle` channel.
 /// Opens a run log for reading: a directory or another non-file is named as such (issue 33:
 /// `report /tmp` said "invalid MCAP summary: I/O error …").
-fn open_log(path: &Path) -> Result<std::fs::File, ReportError> {
+pub(super) fn open_log(path: &Path) -> Result<std::fs::File, ReportError> {
     match std::fs::metadata(path) {
         Ok(m) if m.is_dir() => return Err(log_err(path, "is a directory, not a run log")),
         Ok(m) if !m.is_file() => return Err(log_err(path, "not a regular file")),
@@ -200,17 +200,16 @@ fn read_head(path: &Path, file: &mut std::fs::File) -> Result<LogHead, ReportErr
 /// calling `on(topic, data)` for those on the channels whose topic `want` accepts; the others
 /// are skipped undecoded. Chunks are decompressed one at a time (the file is never held
 /// whole) and their CRCs checked.
-fn for_each_message(
+pub(super) fn for_each_message(
     path: &Path,
     file: &mut std::fs::File,
-    head: &LogHead,
+    summary: &mcap::Summary,
     want: impl Fn(&str) -> bool,
     mut on: impl FnMut(&str, &[u8]) -> Result<(), ReportError>,
 ) -> Result<(), ReportError> {
     use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
     use std::io::{Read, Seek};
-    let topics: BTreeMap<u16, &str> = head
-        .summary
+    let topics: BTreeMap<u16, &str> = summary
         .channels
         .iter()
         .filter(|(_, c)| want(&c.topic))
@@ -296,7 +295,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
     for_each_message(
         path,
         &mut file,
-        &head,
+        &head.summary,
         |_| true,
         |topic, data| {
             let bad =
@@ -400,7 +399,7 @@ pub fn read_series(path: &Path, columns: &[Column]) -> Result<RunSeries, ReportE
     for_each_message(
         path,
         &mut file,
-        &head,
+        &head.summary,
         |t| t == VEHICLE_TOPIC,
         |topic, data| {
             let (step, t, s) = super::vehicle_decode::decode(data, Some(&keep))

@@ -1,5 +1,5 @@
 //! Issue 34, cases 7 and 10: the tools that write their outputs from an input (`irregularity`,
-//! `recover -o`, `export-fmu`, `report`) on a write error exit 1 with the OS error and the file named,
+//! `recover -o`, `export-fmu`, `report`, `export`) on a write error exit 1 with the OS error and the file named,
 //! nothing left under the final name and no `.partial`; `recover` streams its input (memory
 //! independent of the log's size).
 
@@ -96,6 +96,32 @@ fn tools_on_a_full_disk_exit_1_naming_the_file_and_leave_nothing() {
         Duration::from_secs(120),
     );
     assert_write_error("export-fmu", &o, &fs.0, &fmu);
+    // export (issue 33): one table per channel; exit 1 (not bad input), the table named, no
+    // `.partial` left, every file left complete.
+    let exp = fs.0.join("exp");
+    let o = output_within(
+        run.tool(&[
+            "export",
+            log.to_str().unwrap(),
+            "--out",
+            exp.to_str().unwrap(),
+        ]),
+        Duration::from_secs(60),
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "export: {err}");
+    assert!(
+        err.contains("No space left on device") && err.contains(&exp.display().to_string()),
+        "export: {err}"
+    );
+    for f in files_under(&exp) {
+        assert!(
+            !f.to_string_lossy().contains(".partial"),
+            "export left {}",
+            f.display()
+        );
+    }
+    std::fs::remove_dir_all(&exp).unwrap();
     // report: several files; the one the disk could not take is named, none is left empty or
     // half-written under its final name (on 8d33ade an empty PNG was).
     let rep = fs.0.join("rep");

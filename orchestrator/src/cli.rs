@@ -35,6 +35,9 @@ pub(crate) enum Command {
     Study(StudyArgs),
     /// Metrics and plots of one run computed only from its MCAP log.
     Report(ReportArgs),
+    /// What differs between two runs (metrics; every signal with --signals) or two study
+    /// directories (table by table): exit status 0 same, 1 different.
+    Diff(DiffArgs),
     /// Every channel of a run log as a table (CSV or Parquet) for pandas, polars or a
     /// spreadsheet: arrays as numbered columns, units in the names, `columns.csv` describing each.
     Export(ExportArgs),
@@ -354,6 +357,26 @@ pub(crate) struct ReportArgs {
     /// Output directory: metrics.json and the plots.
     #[arg(long, default_value = "out/report")]
     pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct DiffArgs {
+    /// A run (its MCAP log, or a metrics JSON file) or a study's output directory.
+    pub a: PathBuf,
+    /// The run or study to compare with A (of the same kind).
+    pub b: PathBuf,
+    /// Relative tolerance: numbers differ when |B − A| > TOLERANCE · max(|A|, |B|) (a signal
+    /// column: when its largest |B − A| exceeds TOLERANCE times its largest |A|). 0: any
+    /// difference (a reproduced run is bit-identical).
+    #[arg(long, default_value_t = 0.0, value_name = "REL")]
+    pub tolerance: f64,
+    /// Also compare every logged channel of two run logs, column by column (largest and rms
+    /// difference, and the step of the largest).
+    #[arg(long)]
+    pub signals: bool,
+    /// Print at most N differences per section (metrics, channel or table).
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    pub max_lines: usize,
 }
 
 #[derive(Args, Debug)]

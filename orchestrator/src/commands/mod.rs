@@ -2,6 +2,7 @@
 
 pub(crate) mod bench;
 pub(crate) mod clean;
+pub(crate) mod diff;
 pub(crate) mod docs;
 pub(crate) mod export;
 pub(crate) mod export_fmu;
@@ -33,6 +34,7 @@ pub(crate) fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Clean(a) => clean::run(a),
         Command::Study(a) => study::run(a),
         Command::Report(a) => report::run(a),
+        Command::Diff(a) => diff::run(a),
         Command::Export(a) => export::run(a),
         Command::Recover(a) => recover::run(a),
         Command::RunPlan(a) => run_plan::run(a),

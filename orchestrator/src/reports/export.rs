@@ -165,7 +165,7 @@ pub fn export(
             |t| selected.contains(t),
             |topic, data| {
                 let sink = sinks.get_mut(topic).expect("filtered by topic");
-                sink.push(log, data, &mut cells).map_err(|e| match e {
+                sink.push(data, &mut cells).map_err(|e| match e {
                     SinkError::Record(message) => {
                         log_err(log, format!("{topic}, record {}: {message}", sink.rows + 1))
                     }
@@ -256,7 +256,7 @@ fn field_descriptions(channel: &mcap::Channel) -> BTreeMap<String, String> {
 
 /// The type of a column, from the first record that holds a value there.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Kind {
+pub(super) enum Kind {
     Int,
     Float,
     Bool,
@@ -275,16 +275,16 @@ impl Kind {
 }
 
 #[derive(Debug, Clone)]
-struct Column {
-    name: String,
+pub(super) struct Column {
+    pub(super) name: String,
     /// The record's top-level field the column comes from.
-    field: String,
-    kind: Kind,
+    pub(super) field: String,
+    pub(super) kind: Kind,
 }
 
 /// One value of a flattened record.
 #[derive(Debug, Clone, PartialEq)]
-enum Cell {
+pub(super) enum Cell {
     Null,
     Int(i64),
     Float(f64),
@@ -364,6 +364,35 @@ impl Flattener<'_> {
             }
         };
         self.cells.push(cell);
+    }
+}
+
+/// Flattens the JSON record `data` into `cells` (cleared first). `learn`: the record defines
+/// `columns` (appended); otherwise it must match them (see [`Flattener`]).
+pub(super) fn flatten_record(
+    data: &[u8],
+    columns: &mut Vec<Column>,
+    learn: bool,
+    cells: &mut Vec<Cell>,
+) -> Result<(), String> {
+    cells.clear();
+    let mut fl = Flattener {
+        columns,
+        learn,
+        cells,
+        name: String::new(),
+        field: String::new(),
+        depth: 0,
+        error: None,
+    };
+    let mut de = serde_json::Deserializer::from_slice(data);
+    Node(&mut fl)
+        .deserialize(&mut de)
+        .and_then(|()| de.end())
+        .map_err(|e| format!("not JSON: {e}"))?;
+    match fl.error {
+        Some(e) => Err(e),
+        None => Ok(()),
     }
 }
 
@@ -511,26 +540,9 @@ impl Sink {
             .unwrap_or_default()
     }
 
-    fn push(&mut self, _log: &Path, data: &[u8], cells: &mut Vec<Cell>) -> Result<(), SinkError> {
-        cells.clear();
+    fn push(&mut self, data: &[u8], cells: &mut Vec<Cell>) -> Result<(), SinkError> {
         let learn = self.rows == 0;
-        let mut fl = Flattener {
-            columns: &mut self.columns,
-            learn,
-            cells,
-            name: String::new(),
-            field: String::new(),
-            depth: 0,
-            error: None,
-        };
-        let mut de = serde_json::Deserializer::from_slice(data);
-        Node(&mut fl)
-            .deserialize(&mut de)
-            .and_then(|()| de.end())
-            .map_err(|e| SinkError::Record(format!("not JSON: {e}")))?;
-        if let Some(e) = fl.error {
-            return Err(SinkError::Record(e));
-        }
+        flatten_record(data, &mut self.columns, learn, cells).map_err(SinkError::Record)?;
         if learn {
             let mut seen = HashSet::new();
             if let Some(dup) = self.columns.iter().find(|c| !seen.insert(c.name.as_str())) {

@@ -3,6 +3,7 @@
 //! [`vehicle_decode`]) and [`wheelrail`] (the files and plots of the wheel–rail tools,
 //! `orchestrator conicity` and `orchestrator irregularity`).
 
+pub mod diff;
 pub mod export;
 pub mod run;
 pub mod vehicle_decode;

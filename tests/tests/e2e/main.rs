@@ -10,6 +10,7 @@ mod convergence;
 mod coupling;
 mod csv_files;
 mod dask;
+mod diff;
 mod export;
 mod external;
 mod extreme_inputs;

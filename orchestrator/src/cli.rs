@@ -357,6 +357,10 @@ pub(crate) struct ReportArgs {
     /// Output directory: metrics.json and the plots.
     #[arg(long, default_value = "out/report")]
     pub out: PathBuf,
+    /// Also write `report.html`: the run's metadata, coupling verdict, metrics and figures in
+    /// one self-contained page (figures inlined) to open in a browser or send on.
+    #[arg(long)]
+    pub html: bool,
 }
 
 #[derive(Args, Debug)]

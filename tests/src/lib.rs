@@ -458,3 +458,117 @@ impl Drop for SmallFs {
         let _ = Command::new("umount").arg("-l").arg(&self.0).status();
     }
 }
+
+/// Debian's Chromium (`YAWDAMP_CHROMIUM`, default `/usr/bin/chromium`), as [`python`] finds the
+/// venv: `None` with the reason printed (the caller skips), or a panic when
+/// `YAWDAMP_REQUIRE_CHROMIUM` is set (as in CI, which installs it).
+pub fn chromium() -> Option<PathBuf> {
+    let p = std::env::var_os("YAWDAMP_CHROMIUM")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/usr/bin/chromium"));
+    if p.is_file() {
+        Some(p)
+    } else if std::env::var_os("YAWDAMP_REQUIRE_CHROMIUM").is_some() {
+        panic!(
+            "YAWDAMP_REQUIRE_CHROMIUM is set but there is no Chromium at {}",
+            p.display()
+        );
+    } else {
+        println!(
+            "SKIP: no Chromium at {} (apt-get install chromium, or set YAWDAMP_CHROMIUM)",
+            p.display()
+        );
+        None
+    }
+}
+
+/// What headless Chromium saw of a page ([`render_page`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PageCheck {
+    /// `<img>` elements, and those that did not load or decode (`naturalWidth` 0).
+    pub images: usize,
+    pub broken_images: usize,
+    pub tables: usize,
+    /// Every console message of the page (errors, warnings, logs), as Chromium printed them.
+    pub console: Vec<String>,
+}
+
+/// Loads `page` in headless Chromium, inside a checker page of its own next to it (an iframe,
+/// same directory, `--allow-file-access-from-files`), which counts the page's images that did
+/// not decode and its tables once it has loaded; every console message of the page is
+/// collected from Chromium's log.
+pub fn render_page(chromium: &Path, page: &Path) -> PageCheck {
+    let dir = page.parent().expect("a page in a directory");
+    let checker = dir.join(format!("yawdamp-check-{}.html", std::process::id()));
+    let name = page.file_name().unwrap().to_string_lossy();
+    std::fs::write(
+        &checker,
+        format!(
+            r#"<!DOCTYPE html><html><body><iframe id="f" src="{name}" style="width:1280px;height:3000px"></iframe>
+<script>
+document.getElementById("f").onload = () => {{
+  const d = document.getElementById("f").contentDocument;
+  const imgs = [...d.images];
+  const broken = imgs.filter(i => !i.complete || i.naturalWidth === 0).length;
+  console.log("YAWDAMP-CHECK images=" + imgs.length + " broken=" + broken + " tables=" + d.querySelectorAll("table").length);
+}};
+</script></body></html>"#
+        ),
+    )
+    .unwrap();
+    let profile = dir.join(format!("yawdamp-chromium-profile-{}", std::process::id()));
+    let o = output_within(
+        {
+            let mut c = Command::new(chromium);
+            c.args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--allow-file-access-from-files",
+                "--enable-logging=stderr",
+                "--v=0",
+                "--virtual-time-budget=10000",
+                "--dump-dom",
+            ])
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .arg(format!("file://{}", checker.display()))
+            .stdin(Stdio::null());
+            c
+        },
+        Duration::from_secs(120),
+    );
+    let _ = std::fs::remove_file(&checker);
+    let _ = std::fs::remove_dir_all(&profile);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let console: Vec<String> = err
+        .lines()
+        .filter(|l| l.contains(":CONSOLE"))
+        .map(str::to_string)
+        .collect();
+    let check = console
+        .iter()
+        .find_map(|l| l.split("YAWDAMP-CHECK ").nth(1))
+        .unwrap_or_else(|| {
+            panic!(
+                "Chromium did not run the checker on {}: {err}",
+                page.display()
+            )
+        });
+    let field = |k: &str| -> usize {
+        check
+            .split_whitespace()
+            .find_map(|w| w.strip_prefix(&format!("{k}=")))
+            .and_then(|v| v.trim_end_matches(['"', ',']).parse().ok())
+            .unwrap_or_else(|| panic!("{k} in {check}"))
+    };
+    PageCheck {
+        images: field("images"),
+        broken_images: field("broken"),
+        tables: field("tables"),
+        console: console
+            .iter()
+            .filter(|l| !l.contains("YAWDAMP-CHECK"))
+            .cloned()
+            .collect(),
+    }
+}

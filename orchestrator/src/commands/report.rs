@@ -2,7 +2,7 @@
 
 use crate::cli::ReportArgs;
 use crate::commands::{bad_input, preflight};
-use orchestrator::reports::run::{read_run, write_report};
+use orchestrator::reports::run::{read_run, write_html_report, write_report};
 use std::process::ExitCode;
 
 pub(crate) fn run(a: ReportArgs) -> anyhow::Result<ExitCode> {
@@ -38,6 +38,15 @@ pub(crate) fn run(a: ReportArgs) -> anyhow::Result<ExitCode> {
     for f in &report.files {
         eprintln!("wrote {}", f.display());
     }
+    if a.html {
+        match write_html_report(&log, &report, &a.out) {
+            Ok(p) => eprintln!("wrote {}", p.display()),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return Ok(ExitCode::FAILURE);
+            }
+        }
+    }
     let m = match report.metrics {
         None => {
             eprintln!(
@@ -54,7 +63,7 @@ pub(crate) fn run(a: ReportArgs) -> anyhow::Result<ExitCode> {
         }
         Some(Ok(m)) => m,
     };
-    out!("{}", serde_json::to_string_pretty(&m)?);
+    out!("{}", serde_json::to_string_pretty(&log.metrics_file(&m))?);
     match log.logged_metrics {
         Some(l) if l == m => {
             eprintln!("the metrics equal the run's own /metrics record exactly");

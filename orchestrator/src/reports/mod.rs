@@ -5,6 +5,7 @@
 
 pub mod diff;
 pub mod export;
+pub mod html;
 pub mod run;
 pub mod vehicle_decode;
 pub mod wheelrail;

@@ -4,10 +4,11 @@
 //! same series, so a complete log reproduces the run's own metrics exactly.
 
 use crate::scenario::Scenario;
+use cosim::observers::coupling::CouplingSummary;
 #[cfg(doc)]
 use cosim::observers::mcap_log::VehicleRecord;
 use cosim::observers::mcap_log::{
-    DamperRecord, METRICS_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC,
+    COUPLING_SUMMARY_TOPIC, DamperRecord, METRICS_TOPIC, STATUS_TOPIC, StatusRecord, VEHICLE_TOPIC,
 };
 use plot::{Figure, Series};
 use schemas::Position;
@@ -66,6 +67,10 @@ pub struct RunLog {
     /// The metrics the run itself logged on `/metrics`, if any.
     pub logged_metrics: Option<Metrics>,
     pub status: Option<StatusRecord>,
+    /// The coupling monitor's verdict the run logged on `/coupling/summary`, if any.
+    pub coupling: Option<CouplingSummary>,
+    /// The log's `run` metadata (algorithm, mode, step, commit, run id, …).
+    pub run_metadata: BTreeMap<String, String>,
 }
 
 /// What a finished log holds besides its records: its summary, the `run` metadata's step and
@@ -74,6 +79,7 @@ struct LogHead {
     summary: mcap::Summary,
     scenario: Scenario,
     step_ns: i64,
+    run_metadata: BTreeMap<String, String>,
 }
 
 /// Reads `len` bytes at `offset` of `file`: at most what the file holds there and at most
@@ -193,6 +199,7 @@ fn read_head(path: &Path, file: &mut std::fs::File) -> Result<LogHead, ReportErr
         summary,
         scenario,
         step_ns,
+        run_metadata: run_md,
     })
 }
 
@@ -292,6 +299,7 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
     let mut logged_metrics = None;
     let mut aux_travel_max_m = 0.0f64;
     let mut status = None;
+    let mut coupling = None;
     for_each_message(
         path,
         &mut file,
@@ -315,12 +323,17 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
                 logged_metrics = Some(serde_json::from_slice(data).map_err(bad)?);
             } else if topic == STATUS_TOPIC {
                 status = Some(serde_json::from_slice(data).map_err(bad)?);
+            } else if topic == COUPLING_SUMMARY_TOPIC {
+                coupling = Some(serde_json::from_slice(data).map_err(bad)?);
             }
             Ok(())
         },
     )?;
     let LogHead {
-        scenario, step_ns, ..
+        scenario,
+        step_ns,
+        run_metadata,
+        ..
     } = head;
     vehicle.sort_by_key(|v| v.0);
     check_steps(path, vehicle.iter().map(|v| v.0))?;
@@ -356,6 +369,8 @@ pub fn read_run(path: &Path) -> Result<RunLog, ReportError> {
         aux_travel_max_m,
         logged_metrics,
         status,
+        coupling,
+        run_metadata,
     })
 }
 
@@ -477,6 +492,15 @@ impl RunSeries {
 }
 
 impl RunLog {
+    /// The metrics JSON of this run as `run --metrics` writes it: `metrics` and the coupling
+    /// verdict the run logged.
+    pub fn metrics_file(&self, metrics: &Metrics) -> crate::observers::metrics_file::MetricsFile {
+        crate::observers::metrics_file::MetricsFile {
+            metrics: *metrics,
+            coupling: self.coupling.clone(),
+        }
+    }
+
     /// The metrics computed from the logged series (the `MetricsObserver`'s stream fed with the
     /// vehicle signals and the damper outputs, `damper_signals`, in step order).
     pub fn metrics(&self) -> Result<Metrics, SeriesError> {
@@ -602,6 +626,12 @@ pub fn report_outputs(out: &Path) -> Vec<(String, PathBuf)> {
         ),
         ("the report's metrics.json".to_string(), m),
     ];
+    let h = out.join("report.html");
+    v.push((
+        "the report's report.html (its temporary name)".to_string(),
+        cosim::outfile::partial_path(&h),
+    ));
+    v.push(("the report's report.html".to_string(), h));
     for f in [
         "carbody_lateral_accel.png",
         "frame_lateral_accel.png",
@@ -628,7 +658,8 @@ pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
     let mut files = Vec::new();
     if let Some(Ok(m)) = &metrics {
         let mpath = out.join("metrics.json");
-        let json = serde_json::to_string_pretty(m).map_err(|e| werr(&mpath, &e))?;
+        let json =
+            serde_json::to_string_pretty(&log.metrics_file(m)).map_err(|e| werr(&mpath, &e))?;
         cosim::outfile::write_atomic(&mpath, (json + "\n").as_bytes())
             .map_err(|e| werr(&mpath, &e))?;
         files.push(mpath);
@@ -793,6 +824,184 @@ pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
         files.push(p);
     }
     Ok(Report { metrics, files })
+}
+
+/// Captions of the report's figures, by file name.
+const FIGURE_CAPTIONS: [(&str, &str); 5] = [
+    (
+        "carbody_lateral_accel.png",
+        "Carbody floor lateral acceleration above each bogie, and its PSD (Welch).",
+    ),
+    (
+        "frame_lateral_accel.png",
+        "Bogie frame lateral acceleration (raw; the metric takes its 0.5–10 Hz band).",
+    ),
+    (
+        "wheelset_forces.png",
+        "Wheelset lateral (axle-box H) force and Y/Q of the leading wheel of each wheelset.",
+    ),
+    (
+        "yaw_damper_forces.png",
+        "Yaw damper force at each position (tension +).",
+    ),
+    (
+        "damper_force_stroke.png",
+        "Force–stroke loops at each position over the measured record.",
+    ),
+];
+
+/// The Markdown of one run's report: its metadata and outcome, the coupling verdict, the
+/// metrics (one row per value, per-position and per-wheelset entries numbered as in the JSON
+/// arrays) and the figures written into the same directory.
+pub fn report_markdown(log: &RunLog, report: &Report) -> String {
+    use super::html::escape;
+    use std::fmt::Write as _;
+    let mut md = String::new();
+    let name = &log.scenario.run.name;
+    let _ = writeln!(md, "# Run report: {}\n", escape(name));
+    let _ = writeln!(
+        md,
+        "From the log `{}` alone (`orchestrator report --html`).\n",
+        escape(&log.path.display().to_string())
+    );
+    md.push_str("## Run\n\n| item | value |\n| --- | --- |\n");
+    if let Some(s) = &log.status {
+        let _ = writeln!(
+            md,
+            "| outcome | {} after {} steps{} |",
+            escape(&s.outcome),
+            s.completed_steps,
+            if s.message.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", escape(&s.message))
+            }
+        );
+    }
+    let _ = writeln!(
+        md,
+        "| simulated | {:.3} s at a {} ms coupling step |",
+        log.t_s.last().copied().unwrap_or(0.0),
+        log.dt_s * 1e3
+    );
+    for (k, v) in &log.run_metadata {
+        let _ = writeln!(md, "| {} | {} |", escape(k), escape(v));
+    }
+    md.push_str("\n## Coupling\n\n");
+    match &log.coupling {
+        None => md.push_str("The log holds no coupling verdict (`/coupling/summary`).\n"),
+        Some(c) => {
+            let _ = writeln!(
+                md,
+                "<span class=\"{}\">{}</span> ({} at {} ms): the monitor's verdict as the run logged it. Converged means every interface's energy residual and its force variance above 20 Hz are within the monitor's limits.\n",
+                if c.converged {
+                    "verdict-ok"
+                } else {
+                    "verdict-bad"
+                },
+                if c.converged {
+                    "Converged"
+                } else {
+                    "NOT converged"
+                },
+                escape(&c.algorithm.to_string()),
+                c.step_s * 1e3
+            );
+            md.push_str("| interface | energy residual | force variance above 20 Hz |\n| --- | --- | --- |\n");
+            for (pos, r) in &c.energy_residual {
+                let hf = c.hf_fraction.get(pos).copied().unwrap_or(f64::NAN);
+                let _ = writeln!(md, "| {} | {r:.3e} | {hf:.3e} |", escape(pos));
+            }
+        }
+    }
+    md.push_str("\n## Metrics\n\n");
+    match &report.metrics {
+        None => md.push_str("No ride metrics: the vehicle of this run is not the locomotive.\n"),
+        Some(Err(e)) => {
+            let _ = writeln!(md, "Metrics not computed: {}.", escape(&e.to_string()));
+        }
+        Some(Ok(m)) => {
+            md.push_str("Computed from the logged signals (equal to the run's own `/metrics` record when the log is complete).\n\n| metric | value |\n| --- | --- |\n");
+            // In the order of the metrics record (serde_json's map would sort the names).
+            let order: Vec<String> = serde_json::to_vec(m)
+                .ok()
+                .and_then(|bytes| {
+                    let (mut columns, mut cells) = (Vec::new(), Vec::new());
+                    super::export::flatten_record(&bytes, &mut columns, true, &mut cells).ok()?;
+                    let mut fields: Vec<String> = columns.into_iter().map(|c| c.field).collect();
+                    fields.dedup();
+                    Some(fields)
+                })
+                .unwrap_or_default();
+            if let Ok(serde_json::Value::Object(mut map)) = serde_json::to_value(m) {
+                // Then any field the flattening left out (an empty array).
+                let rest: Vec<String> =
+                    map.keys().filter(|k| !order.contains(k)).cloned().collect();
+                for k in order.iter().chain(&rest) {
+                    let Some(v) = map.remove(k) else { continue };
+                    let value = match &v {
+                        serde_json::Value::Array(a) => a
+                            .iter()
+                            .enumerate()
+                            .map(|(i, x)| format!("{}: {}", i + 1, x))
+                            .collect::<Vec<_>>()
+                            .join(" · "),
+                        v => v.to_string(),
+                    };
+                    let _ = writeln!(md, "| `{}` | {} |", escape(k), escape(&value));
+                }
+            }
+        }
+    }
+    let figures: Vec<&PathBuf> = report
+        .files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "png"))
+        .collect();
+    if !figures.is_empty() {
+        md.push_str("\n## Figures\n\n");
+    }
+    for f in figures {
+        let file = f
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let caption = FIGURE_CAPTIONS
+            .iter()
+            .find(|(n, _)| *n == file)
+            .map_or("", |(_, c)| c);
+        // The caption is also the figure's text alternative (read aloud, shown if it cannot load).
+        let _ = writeln!(
+            md,
+            "{}\n\n![{}]({})\n",
+            escape(caption),
+            escape(caption),
+            file
+        );
+    }
+    md
+}
+
+/// Writes `report.html` into `out` (beside the figures [`write_report`] wrote there): the
+/// report as one self-contained page ([`super::html`]).
+pub fn write_html_report(
+    log: &RunLog,
+    report: &Report,
+    out: &Path,
+) -> Result<PathBuf, ReportError> {
+    let path = out.join("report.html");
+    let md = report_markdown(log, report);
+    super::html::write(
+        &path,
+        &format!("Run report: {}", log.scenario.run.name),
+        &md,
+        out,
+    )
+    .map_err(|e| ReportError::Write {
+        file: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    Ok(path)
 }
 
 #[cfg(test)]

@@ -24,6 +24,9 @@ pub enum CollectError {
     /// Formatting the report failed.
     #[error(transparent)]
     Format(#[from] std::fmt::Error),
+    /// The report's HTML could not be written (a figure unreadable, or the file).
+    #[error(transparent)]
+    Html(#[from] crate::reports::html::HtmlError),
 }
 
 /// One entry of the plan, resolved, with where its outputs are.
@@ -1134,6 +1137,9 @@ fn write_report_md(
         }
     }
     write_atomic(&out.join("report.md"), s.as_bytes()).map_err(CollectError::Write)?;
+    // The same report as one self-contained page (figures inlined), to open in a browser or
+    // send on.
+    crate::reports::html::write(&out.join("report.html"), "Study report", &s, out)?;
     Ok(())
 }
 
@@ -1153,6 +1159,7 @@ pub fn study_outputs(out: &Path, plan: &Plan) -> Vec<(String, PathBuf)> {
         "boss_height_differences.csv",
         "s_curve.csv",
         "report.md",
+        "report.html",
         "bench/results.csv",
     ] {
         add(&mut v, format!("the study's {f}"), out.join(f));

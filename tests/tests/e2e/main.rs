@@ -17,6 +17,7 @@ mod extreme_inputs;
 mod faults;
 mod fmi;
 mod fuzz;
+mod html_report;
 mod isolation;
 mod loco_dampers;
 mod locomotive;

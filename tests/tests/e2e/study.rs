@@ -400,6 +400,19 @@ fn a_small_study_runs_skips_unchanged_runs_and_reports_a_failed_one() {
             && out.join("carbody_low_conicity.png").is_file(),
         "{report}"
     );
+    // The same report as one page, its figures inlined, rendered by Chromium without errors.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let figures = report.matches("![").count();
+    assert!(figures > 0, "{report}");
+    assert_eq!(
+        html.matches("<img src=\"data:image/png;base64,").count(),
+        figures
+    );
+    if let Some(chromium) = tests::chromium() {
+        let c = tests::render_page(&chromium, &out.join("report.html"));
+        assert_eq!((c.images, c.broken_images), (figures, 0), "{c:?}");
+        assert!(c.console.is_empty(), "console messages: {c:?}");
+    }
 
     // Unchanged: both runs skipped (their MCAPs untouched), the failed one reported again.
     let t_low = mtime(&out.join("runs/low_c200.mcap"));

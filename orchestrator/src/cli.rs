@@ -427,6 +427,10 @@ pub(crate) struct ExportFmuArgs {
 pub(crate) struct CleanArgs {
     #[arg(long, default_value = transport::DEFAULT_PREFIX)]
     pub iox_prefix: String,
+    /// Also other users' leftovers (root only). Without it, only the files of the calling
+    /// user's dead runs are removed, whoever calls (root included).
+    #[arg(long)]
+    pub all: bool,
 }
 
 #[cfg(test)]

@@ -218,11 +218,25 @@ impl Ipc {
     /// it removed and kept ([`sweep`]): first iceoryx2's own cleanup of dead nodes, then the
     /// nodes it cannot see (killed while being created), then, when no node of the prefix is
     /// alive, the services, shared memory, event sockets and the node counter.
+    ///
+    /// Only this user's files: another user's dead nodes are left to that user (root included:
+    /// `orchestrator clean` run by root must not take other users' leftovers unasked, issue 33).
     pub fn sweep(&self) -> Sweep {
-        let mut s = sweep::sweep(&self.prefix, || {
+        self.sweep_scoped(false)
+    }
+
+    /// [`Self::sweep`] over every user's files of this prefix (root's `orchestrator clean --all`).
+    pub fn sweep_all_users(&self) -> Sweep {
+        self.sweep_scoped(true)
+    }
+
+    fn sweep_scoped(&self, all_users: bool) -> Sweep {
+        let prefix = self.prefix.clone();
+        let mut s = sweep::sweep(&self.prefix, all_users, || {
             let mut n = 0;
             let _ = Node::<ipc::Service>::list(&self.config, |state| {
                 if let NodeState::Dead(view) = state
+                    && (all_users || sweep::node_is_own(&prefix, view.id().value()))
                     && view.try_remove_stale_resources().is_ok()
                 {
                     n += 1;
@@ -231,7 +245,7 @@ impl Ipc {
             });
             n
         });
-        s.empty_node_dirs = sweep::remove_empty_dead_node_dirs();
+        s.empty_node_dirs = sweep::remove_empty_dead_node_dirs(all_users);
         s
     }
 

@@ -187,9 +187,11 @@ fn nested_pid_namespace() -> bool {
 /// node id) that hold only files of `prefix` or nothing.
 ///
 /// Files of another uid are left out (a process cannot judge another user's nodes, and must
-/// not remove their files even as root): they go to `foreign`.
+/// not remove their files even as root): they go to `foreign`; unless `all_users` (root's
+/// `clean --all`), which takes every user's files alike.
 fn collect(
     prefix: &str,
+    all_users: bool,
     foreign: &mut Vec<(PathBuf, u32)>,
 ) -> (Vec<(PathBuf, Owner)>, BTreeMap<u128, PathBuf>) {
     use std::os::unix::fs::MetadataExt;
@@ -210,7 +212,7 @@ fn collect(
                         let is_dir = e.file_type().is_ok_and(|t| t.is_dir());
                         let uid = e.metadata().map(|m| m.uid()).unwrap_or(me);
                         let name = e.file_name().to_string_lossy().into_owned();
-                        if uid != me {
+                        if uid != me && !all_users {
                             if strip(&name).is_some() {
                                 foreign.push((e.path(), uid));
                             }
@@ -284,11 +286,32 @@ fn remove(path: &Path, out: &mut Sweep) {
     }
 }
 
+/// True when the files of node `id` of `prefix` (its directory and its monitor under
+/// `<root>/nodes`) belong to this process's user, or do not exist.
+pub(crate) fn node_is_own(prefix: &str, id: u128) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    let nodes = roots().0.join("nodes");
+    let me = my_uid();
+    [
+        nodes.join(id.to_string()),
+        nodes.join(format!("{prefix}{id}.node_monitor")),
+    ]
+    .iter()
+    .filter_map(|p| std::fs::symlink_metadata(p).ok())
+    .all(|m| m.uid() == me)
+}
+
 /// Removes the files of `prefix` that belong to no live process (see the module doc), after
-/// iceoryx2's own cleanup of dead nodes (`cleaned` is how many nodes that removed).
-pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> Sweep {
+/// iceoryx2's own cleanup of dead nodes (`cleaned` is how many nodes that removed). Only this
+/// user's files unless `all_users` (the caller's iceoryx2 cleanup must keep to the same scope,
+/// [`node_is_own`]).
+pub(crate) fn sweep(
+    prefix: &str,
+    all_users: bool,
+    iceoryx2_cleanup: impl FnOnce() -> usize,
+) -> Sweep {
     let mut foreign = Vec::new();
-    let before: BTreeSet<PathBuf> = collect(prefix, &mut vec![])
+    let before: BTreeSet<PathBuf> = collect(prefix, all_users, &mut vec![])
         .0
         .into_iter()
         .map(|(p, _)| p)
@@ -300,7 +323,7 @@ pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> S
         ..Sweep::default()
     };
     out.removed.extend(unfinished);
-    let (files, dirs) = collect(prefix, &mut foreign);
+    let (files, dirs) = collect(prefix, all_users, &mut foreign);
     for (p, uid) in foreign {
         out.kept
             .push((p, format!("owned by uid {uid}, another user")));
@@ -344,7 +367,7 @@ pub(crate) fn sweep(prefix: &str, iceoryx2_cleanup: impl FnOnce() -> usize) -> S
     }
     // Prefix-wide files only when no node of the prefix is alive, checked again now (a run that
     // started meanwhile has a node before it has any service).
-    let live_now: BTreeSet<u32> = collect(prefix, &mut vec![])
+    let live_now: BTreeSet<u32> = collect(prefix, all_users, &mut vec![])
         .0
         .iter()
         .filter_map(|(_, o)| {
@@ -407,7 +430,7 @@ pub(crate) fn remove_unfinished_segments(prefix: &str) -> Vec<PathBuf> {
         return vec![];
     }
     let nobody_alive = !nested_pid_namespace()
-        && !collect(prefix, &mut vec![])
+        && !collect(prefix, false, &mut vec![])
             .0
             .iter()
             .any(|(_, o)| matches!(o, Owner::Node(id) if node_alive(*id)));
@@ -427,8 +450,10 @@ pub(crate) fn remove_unfinished_segments(prefix: &str) -> Vec<PathBuf> {
 
 /// Empty node directories (`<root>/nodes/<id>/`) whose process is gone: they carry no prefix
 /// (earlier versions removed the files inside but not the directory). Returns what it removed.
-pub fn remove_empty_dead_node_dirs() -> Vec<PathBuf> {
+pub fn remove_empty_dead_node_dirs(all_users: bool) -> Vec<PathBuf> {
+    use std::os::unix::fs::MetadataExt;
     let mut out = Sweep::default();
+    let me = my_uid();
     if nested_pid_namespace() {
         return vec![];
     }
@@ -439,6 +464,7 @@ pub fn remove_empty_dead_node_dirs() -> Vec<PathBuf> {
         };
         let p = e.path();
         if p.is_dir()
+            && (all_users || std::fs::symlink_metadata(&p).is_ok_and(|m| m.uid() == me))
             && !node_alive(id)
             && std::fs::read_dir(&p).is_ok_and(|mut rd| rd.next().is_none())
         {
@@ -521,7 +547,7 @@ mod partial_states {
         write(&other, 0o200);
         // No node alive: removed before the cleanup closure runs.
         let mut seen_by_cleanup = true;
-        let s = sweep(&prefix, || {
+        let s = sweep(&prefix, false, || {
             seen_by_cleanup = seg.exists();
             0
         });
@@ -647,7 +673,7 @@ mod partial_states {
                 .join(format!("{prefix}node.details")),
             0o400,
         );
-        let s = sweep(&prefix, || 0);
+        let s = sweep(&prefix, false, || 0);
         assert!(s.failed.is_empty(), "{:?}", s.failed);
         assert!(
             crate::leftover_files(&prefix).is_empty(),
@@ -689,7 +715,7 @@ mod partial_states {
             .join("services")
             .join(format!("{prefix}{}.service", "cd".repeat(20)));
         write(&service, 0o600);
-        let s = sweep(&prefix, || 0);
+        let s = sweep(&prefix, false, || 0);
         assert!(s.failed.is_empty(), "{:?}", s.failed);
         assert!(
             crate::leftover_files(&prefix).is_empty(),
@@ -755,7 +781,7 @@ mod partial_states {
             .join("services")
             .join(format!("{prefix}{}.service", "ab".repeat(20)));
         write(&service, 0o600);
-        let s = sweep(&prefix, || 0);
+        let s = sweep(&prefix, false, || 0);
         assert!(s.failed.is_empty(), "{:?}", s.failed);
         let left = crate::leftover_files(&prefix);
         for id in [a, b] {
@@ -789,7 +815,7 @@ mod partial_states {
             std::fs::remove_file(p).unwrap();
         }
         std::fs::remove_dir(nodes.join(live.to_string())).unwrap();
-        let s = sweep(&prefix, || 0);
+        let s = sweep(&prefix, false, || 0);
         assert_eq!(s.removed, vec![service.clone()]);
         assert!(crate::leftover_files(&prefix).is_empty());
     }

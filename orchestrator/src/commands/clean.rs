@@ -1,12 +1,23 @@
 //! `orchestrator clean`: removes every iceoryx2 file of a prefix that belongs to no live process
-//! (`transport::Ipc::sweep`) and says exactly what it removed, what it kept and why.
+//! and to the calling user (`transport::Ipc::sweep`; every user's with `--all`, root only) and
+//! says exactly what it removed, what it kept and why.
 
 use crate::cli::CleanArgs;
 use std::process::ExitCode;
 
 pub(crate) fn run(a: CleanArgs) -> anyhow::Result<ExitCode> {
+    let root = transport::sweep::my_uid() == 0;
+    if a.all && !root {
+        return Ok(crate::commands::bad_input(
+            "--all: only root may remove other users' files (without --all, clean removes your own leftovers)",
+        ));
+    }
     let ipc = transport::Ipc::new("clean", &a.iox_prefix)?;
-    let s = ipc.sweep();
+    let s = if a.all {
+        ipc.sweep_all_users()
+    } else {
+        ipc.sweep()
+    };
     let prefix = &a.iox_prefix;
     if s.removed.is_empty() && s.removed_dirs.is_empty() {
         out!("nothing to remove under prefix {prefix}");
@@ -31,11 +42,7 @@ pub(crate) fn run(a: CleanArgs) -> anyhow::Result<ExitCode> {
         let mut reasons: Vec<&str> = s.kept.iter().map(|(_, r)| r.as_str()).collect();
         reasons.sort_unstable();
         reasons.dedup();
-        out!(
-            "kept {} file(s) of live processes: {}",
-            s.kept.len(),
-            reasons.join("; ")
-        );
+        out!("kept {} file(s): {}", s.kept.len(), reasons.join("; "));
     }
     if s.failed.is_empty() {
         Ok(ExitCode::SUCCESS)

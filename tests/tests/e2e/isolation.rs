@@ -538,3 +538,109 @@ fn a_same_user_write_into_a_data_segment_is_detected_and_ends_the_run_naming_cha
     );
     run.assert_clean();
 }
+
+/// Issue 33: `clean`, even run by root, removes only the calling user's leftovers. A run killed
+/// just after its iceoryx2 node exists (`--inject-kill node`) leaves a dead node (monitor,
+/// context, owner lock, node directory and details) and the prefix's node counter; its files
+/// are then given to the probe user, as another user's dead run would be. `clean` keeps every
+/// one of them and says whose they are; `clean --all` (root) removes them all; `--all` by an
+/// ordinary user is refused. On 2fa7be7 iceoryx2's own dead-node cleanup removed the other
+/// user's node files and `clean` said "nothing to remove".
+#[test]
+fn clean_leaves_another_users_dead_run_alone_unless_all() {
+    let Some((uid, gid)) = probe_user() else {
+        return;
+    };
+    let run = TestRun::new("cleanother");
+    let sc = tests::repo().join("scenarios/test_bogie.toml");
+    let out = run.path("killed.mcap");
+    let o = output_within(
+        run.orchestrator(&[
+            "run",
+            sc.to_str().unwrap(),
+            "--inject-kill",
+            "node",
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        Duration::from_secs(60),
+    );
+    assert_eq!(o.status.code(), None, "killed by its own SIGKILL: {o:?}");
+    let files = transport::leftover_files(&run.prefix);
+    assert!(
+        files
+            .iter()
+            .any(|p| p.to_string_lossy().ends_with(".node_monitor")),
+        "the killed run left its node: {files:?}"
+    );
+    // The node's directory (named by the node id) too.
+    let mut owned: Vec<PathBuf> = files.clone();
+    for f in &files {
+        if f.file_name()
+            .is_some_and(|n| n.to_string_lossy().ends_with("node.details"))
+        {
+            owned.push(f.parent().unwrap().to_path_buf());
+        }
+    }
+    for p in &owned {
+        std::os::unix::fs::chown(p, Some(uid), Some(gid))
+            .unwrap_or_else(|e| panic!("chown {}: {e}", p.display()));
+    }
+    let clean = |extra: &[&str]| {
+        let mut a = vec!["clean", "--iox-prefix", run.prefix.as_str()];
+        a.extend_from_slice(extra);
+        output_within(run.tool(&a), Duration::from_secs(60))
+    };
+    let o = clean(&[]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{text}");
+    let left: Vec<&PathBuf> = owned.iter().filter(|p| p.exists()).collect();
+    assert_eq!(
+        left.len(),
+        owned.len(),
+        "clean removed another user's files: {text}"
+    );
+    assert!(
+        text.contains(&format!("owned by uid {uid}, another user")),
+        "clean says whose files it kept: {text}"
+    );
+    // An ordinary user may not ask for everyone's.
+    let orch = {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = std::env::temp_dir().join(format!("yawdamp-probe-{}", run.run_id));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+        let bin = dir.join("orchestrator");
+        std::fs::copy(tests::bin_dir().join("orchestrator"), &bin).unwrap();
+        std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).unwrap();
+        bin
+    };
+    let o = output_within(
+        as_user(
+            uid,
+            gid,
+            &[
+                orch.to_str().unwrap(),
+                "clean",
+                "--all",
+                "--iox-prefix",
+                &run.prefix,
+            ],
+        ),
+        Duration::from_secs(60),
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // Root with --all: everything of the dead run goes.
+    let o = clean(&["--all"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{text}");
+    let left: Vec<&PathBuf> = owned.iter().filter(|p| p.exists()).collect();
+    assert!(left.is_empty(), "clean --all left {left:?}: {text}");
+    let _ = std::fs::remove_dir_all(orch.parent().unwrap());
+    run.assert_clean();
+}

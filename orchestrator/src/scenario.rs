@@ -119,7 +119,8 @@ impl Scenario {
     pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
         let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             file: file.into(),
-            message: e.to_string().trim_end().to_string(),
+            message: unknown_field_at_key(text, e.message())
+                .unwrap_or_else(|| e.to_string().trim_end().to_string()),
         })?;
         s.validate("").map_err(|e| ScenarioError::Invalid {
             file: file.into(),
@@ -404,6 +405,71 @@ impl Validate for Scenario {
     }
 }
 
+/// An `unknown field` error pointed at the key itself. toml reports the span of the table that
+/// failed, which for the tables deserialized through a tagged enum (`[vehicle]` and the tables
+/// under it) is the table's header, tens of lines away from the misspelled key. Found again in
+/// the document (its spanned parse), the key gets the caret, its table is named, and the field
+/// closest to it is suggested instead of the list of every field. `None` when the message is
+/// another error or the key is not found once.
+fn unknown_field_at_key(text: &str, message: &str) -> Option<String> {
+    use toml::de::{DeTable, DeValue};
+    let rest = message.strip_prefix("unknown field `")?;
+    let (key, expected) = rest.split_once('`')?;
+    let names: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+    fn walk(
+        t: &DeTable<'_>,
+        path: &mut Vec<String>,
+        key: &str,
+        found: &mut Vec<(std::ops::Range<usize>, String)>,
+    ) {
+        for (k, v) in t {
+            if k.get_ref().as_ref() == key {
+                found.push((k.span(), path.join(".")));
+            }
+            path.push(k.get_ref().to_string());
+            match v.get_ref() {
+                DeValue::Table(inner) => walk(inner, path, key, found),
+                DeValue::Array(items) => {
+                    for item in items {
+                        if let DeValue::Table(inner) = item.get_ref() {
+                            walk(inner, path, key, found);
+                        }
+                    }
+                }
+                _ => {}
+            }
+            path.pop();
+        }
+    }
+    let doc = DeTable::parse(text).ok()?;
+    let mut found = Vec::new();
+    walk(doc.get_ref(), &mut Vec::new(), key, &mut found);
+    let [(span, table)] = found.as_slice() else {
+        return None;
+    };
+    let line_start = text[..span.start].rfind('\n').map_or(0, |i| i + 1);
+    let line_no = text[..span.start].matches('\n').count() + 1;
+    let column = text[line_start..span.start].chars().count() + 1;
+    let line = text[line_start..].lines().next().unwrap_or("");
+    let width = line_no.to_string().len();
+    let pad = " ".repeat(width);
+    let carets = "^".repeat(text[span.clone()].chars().count().max(1));
+    let indent = " ".repeat(column - 1);
+    let table = if table.is_empty() {
+        "the top level".to_string()
+    } else {
+        format!("[{table}]")
+    };
+    let hint = match did_you_mean(key, names.iter().copied()) {
+        s if !s.is_empty() => s,
+        _ if names.len() <= 8 => format!("; expected one of {}", names.join(", ")),
+        _ => "; `orchestrator run --print-scenario` prints every field with its default".into(),
+    };
+    Some(format!(
+        "TOML parse error at line {line_no}, column {column}\n{pad} |\n{line_no} | {line}\n{pad} | {indent}{carets}\nunknown field `{key}` in {table}{hint}"
+    ))
+}
+
 /// `; did you mean `NAME`?` for the name closest to `given` (Jaro similarity above 0.7: what
 /// clap uses to suggest subcommands), else nothing.
 pub(crate) fn did_you_mean<'a>(given: &str, names: impl Iterator<Item = &'a str>) -> String {
@@ -420,6 +486,39 @@ mod tests {
     use super::*;
 
     const OK: &str = "[run]\nduration_s = 1.0\nstep_s = 0.001\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"c800\"\n";
+
+    /// Issue 33: a misspelled key in `[vehicle.params]` (deserialized through the tagged vehicle
+    /// enum, where toml points at the `[vehicle]` header) gets the caret on its own line, its
+    /// table named and the closest field suggested.
+    #[test]
+    fn a_misspelled_vehicle_key_is_pointed_at_with_a_suggestion() {
+        let text = DEFAULT_SCENARIO.replacen("\nmax_substep_s = ", "\nmax_substepp_s = ", 1);
+        let line = text
+            .lines()
+            .position(|l| l.starts_with("max_substepp_s"))
+            .expect("the default scenario sets max_substep_s")
+            + 1;
+        let e = Scenario::parse(&text, "s.toml").unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("at line {line}, column 1")),
+            "the caret on line {line}: {e}"
+        );
+        assert!(e.contains(&format!("{line} | max_substepp_s = ")), "{e}");
+        assert!(
+            e.contains(
+                "unknown field `max_substepp_s` in [vehicle.params]; did you mean `max_substep_s`?"
+            ),
+            "{e}"
+        );
+        // Elsewhere the same rule: the [run] table.
+        let e = Scenario::parse(&OK.replace("step_s", "stepp_s"), "s.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("at line 3, column 1") && e.contains("did you mean `step_s`?"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn the_embedded_default_scenario_is_valid() {

@@ -526,6 +526,23 @@ impl RunLog {
             .collect()
     }
 
+    /// The signal of the metric `yq_max` of wheelset `k` (0-based) against time: over the
+    /// measured record (after the metrics' initial skip), the worse wheel's Y/Q averaged over
+    /// the last `yq_window_m` of track ([`vehicle_proc::metrics::yq_windowed`]); its maximum is
+    /// the metric.
+    pub fn yq_metric_series(&self, k: usize) -> Vec<(f64, f64)> {
+        let opts = &self.scenario.metrics;
+        let skip = skipped_samples(opts, self.dt_s, self.signals.len());
+        let sig = &self.signals[skip..];
+        let v = vehicle_proc::metrics::yq_windowed(sig, k, self.dt_s, opts.yq_window_m);
+        let first = skip + sig.len() - v.len();
+        v.into_iter()
+            .enumerate()
+            .map(|(i, y)| (self.t_s[first + i], y))
+            .filter(|(_, y)| y.is_finite())
+            .collect()
+    }
+
     /// Y/Q of wheelset `k` (0-based) against time; samples with both wheels unloaded are left out.
     pub fn yq_series(&self, k: usize) -> Vec<(f64, f64)> {
         self.t_s
@@ -716,10 +733,11 @@ pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
         files.push(p);
 
         let p = out.join("wheelset_forces.png");
+        let window = log.scenario.metrics.yq_window_m;
         draw_grid(
             &p,
             1400,
-            1000,
+            1500,
             1,
             &[
                 (
@@ -739,13 +757,30 @@ pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
                 ),
                 (
                     Figure::new(
-                        format!("{name}: derailment coefficient Y/Q (worse wheel)"),
+                        format!("{name}: derailment coefficient Y/Q (worse wheel), per sample"),
                         "time (s)",
                         "Y/Q (-)",
                     ),
                     (0..4)
                         .map(|k| {
                             Series::line(format!("wheelset {}", k + 1), thin(log.yq_series(k), N))
+                        })
+                        .collect(),
+                ),
+                (
+                    Figure::new(
+                        format!(
+                            "{name}: Y/Q averaged over {window} m of track (worse wheel, after the initial skip): the signal of yq_max, its maximum"
+                        ),
+                        "time (s)",
+                        "Y/Q (-)",
+                    ),
+                    (0..4)
+                        .map(|k| {
+                            Series::line(
+                                format!("wheelset {}", k + 1),
+                                thin(log.yq_metric_series(k), N),
+                            )
                         })
                         .collect(),
                 ),
@@ -838,7 +873,7 @@ const FIGURE_CAPTIONS: [(&str, &str); 5] = [
     ),
     (
         "wheelset_forces.png",
-        "Wheelset lateral (axle-box H) force and Y/Q of the leading wheel of each wheelset.",
+        "Wheelset lateral (axle-box H) force; Y/Q of the worse wheel of each wheelset per sample, and averaged over the metric's window of track (the signal whose maximum is yq_max).",
     ),
     (
         "yaw_damper_forces.png",

@@ -434,25 +434,35 @@ pub fn band_pass_max_windowed(
 /// of track (definition in [`Metrics::yq_max`]); per sample where the speed is 0 or the window
 /// shorter than one sample.
 pub fn yq_max_of(sig: &[VehicleSignals], k: usize, dt_s: f64, window_m: f64) -> f64 {
+    yq_windowed(sig, k, dt_s, window_m)
+        .into_iter()
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// The signal whose maximum is [`yq_max_of`]: at every sample from the end of the first window
+/// on, the larger over both wheels of wheelset `k` of Y/Q averaged over the `window_m` of track
+/// that end there (`sig.len() − w + 1` values for a window of `w` samples; none when the slice is
+/// shorter than one window). What the report plots as the metric's signal.
+pub fn yq_windowed(sig: &[VehicleSignals], k: usize, dt_s: f64, window_m: f64) -> Vec<f64> {
     let speed = sig.first().map_or(0.0, |s| s.speed_m_per_s);
     let w = if speed > 0.0 && window_m > 0.0 {
         ((window_m / (speed * dt_s)).round() as usize).clamp(1, sig.len().max(1))
     } else {
         1
     };
-    let mut best = f64::NEG_INFINITY;
+    let mut out = vec![f64::NEG_INFINITY; (sig.len() + 1).saturating_sub(w)];
     for side in 0..2 {
         let r: Vec<f64> = sig.iter().map(|s| yq_wheel(s, k, side)).collect();
         let mut sum: f64 = r.iter().take(w).sum();
         if r.len() >= w {
-            best = best.max(sum / w as f64);
+            out[0] = out[0].max(sum / w as f64);
         }
         for i in w..r.len() {
             sum += r[i] - r[i - w];
-            best = best.max(sum / w as f64);
+            out[i + 1 - w] = out[i + 1 - w].max(sum / w as f64);
         }
     }
-    best
+    out
 }
 
 /// Y/Q of one wheel (`side` 0 left, 1 right) of wheelset `k`, outward positive; 0 when Q < 1 kN.

@@ -382,6 +382,21 @@ pub fn bogie_log(run: &TestRun, duration: &str) -> PathBuf {
     mcap
 }
 
+/// Reports that a test (or a part of one) is skipped, with the reason, where the user sees it:
+/// written to the process's standard error directly, which libtest does not capture (it
+/// captures `print!` and `eprint!` only), so the skip of a passing test is not hidden the way
+/// the rest of its output is (issue 33). Also printed as usual, for `--nocapture` and failures.
+pub fn skip(reason: impl std::fmt::Display) {
+    use std::io::Write;
+    let name = std::thread::current()
+        .name()
+        .unwrap_or("a test")
+        .to_string();
+    let line = format!("SKIP {name}: {reason}\n");
+    let _ = std::io::stderr().lock().write_all(line.as_bytes());
+    print!("{line}");
+}
+
 /// The Python interpreter of the venv the tests use (`YAWDAMP_PYTHON`, default
 /// `<repo>/.venv/bin/python3`). Without one: `None` with the reason printed (the caller skips),
 /// or a panic when `YAWDAMP_REQUIRE_PYTHON` is set (as in CI, so CI never skips).
@@ -397,10 +412,10 @@ pub fn python() -> Option<PathBuf> {
             p.display()
         );
     } else {
-        println!(
-            "SKIP: no Python interpreter at {} (set YAWDAMP_PYTHON, or create the venv: python3 -m venv .venv && .venv/bin/pip install -r tools/requirements.txt)",
+        skip(format!(
+            "no Python interpreter at {} (set YAWDAMP_PYTHON, or create the venv: python3 -m venv .venv && .venv/bin/pip install -r tools/requirements.txt)",
             p.display()
-        );
+        ));
         None
     }
 }
@@ -439,14 +454,14 @@ impl SmallFs {
         match o {
             Ok(o) if o.status.success() => Some(Self(dir)),
             Ok(o) => {
-                println!(
-                    "SKIP: cannot mount a tmpfs (needs root): {}",
+                skip(format!(
+                    "cannot mount a tmpfs (needs root): {}",
                     String::from_utf8_lossy(&o.stderr).trim()
-                );
+                ));
                 None
             }
             Err(e) => {
-                println!("SKIP: cannot run mount: {e}");
+                skip(format!("cannot run mount: {e}"));
                 None
             }
         }
@@ -474,10 +489,10 @@ pub fn chromium() -> Option<PathBuf> {
             p.display()
         );
     } else {
-        println!(
-            "SKIP: no Chromium at {} (apt-get install chromium, or set YAWDAMP_CHROMIUM)",
+        skip(format!(
+            "no Chromium at {} (apt-get install chromium, or set YAWDAMP_CHROMIUM)",
             p.display()
-        );
+        ));
         None
     }
 }

@@ -37,7 +37,7 @@ fn dask_python() -> Option<PathBuf> {
     if std::env::var_os("YAWDAMP_REQUIRE_PYTHON").is_some() {
         panic!("YAWDAMP_REQUIRE_PYTHON is set but {why} (pip install -r tools/requirements.txt)");
     }
-    println!("SKIP: {why}");
+    tests::skip(&why);
     None
 }
 

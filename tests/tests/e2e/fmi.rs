@@ -596,10 +596,10 @@ fn a_third_party_pythonfmu_damper_runs_in_the_cosimulation_and_matches_the_close
         "import sysconfig, os; print(os.path.join(sysconfig.get_config_var('LIBDIR'), sysconfig.get_config_var('LDLIBRARY')) if sysconfig.get_config_var('Py_ENABLE_SHARED') else '')",
     );
     if libpython.is_empty() || !Path::new(&libpython).is_file() {
-        println!(
-            "SKIP: {} has no shared libpython, which pythonfmu's FMUs need in a non-Python host",
+        tests::skip(format!(
+            "{} has no shared libpython, which pythonfmu's FMUs need in a non-Python host",
             py.display()
-        );
+        ));
         return;
     }
     let site = q("import site; print(site.getsitepackages()[0])");

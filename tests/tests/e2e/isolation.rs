@@ -122,9 +122,9 @@ fn id_of(flag: &str) -> Option<u32> {
 /// when this process is not root.
 fn probe_user() -> Option<(u32, u32)> {
     if !am_root() {
-        println!(
-            "SKIP: the other-user isolation test needs root (to create the user {PROBE_USER} and run a process as it); CI runs it as root"
-        );
+        tests::skip(format!(
+            "the other-user isolation test needs root (to create the user {PROBE_USER} and run a process as it); CI runs it as root"
+        ));
         return None;
     }
     if id_of("-u").is_none() {

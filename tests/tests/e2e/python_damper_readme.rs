@@ -45,10 +45,10 @@ fn python_damper_readme_snippet_runs_as_written() {
     );
 
     if !repo().join(".venv/bin/python3").is_file() {
-        println!(
-            "SKIP the short run: no venv at {} (python3 -m venv .venv && .venv/bin/pip install -r tools/requirements.txt)",
+        tests::skip(format!(
+            "the short run: no venv at {} (python3 -m venv .venv && .venv/bin/pip install -r tools/requirements.txt)",
             repo().join(".venv").display()
-        );
+        ));
         return;
     }
     let out = run.path("python.mcap");

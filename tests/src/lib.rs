@@ -401,21 +401,32 @@ pub fn skip(reason: impl std::fmt::Display) {
 /// `<repo>/.venv/bin/python3`). Without one: `None` with the reason printed (the caller skips),
 /// or a panic when `YAWDAMP_REQUIRE_PYTHON` is set (as in CI, so CI never skips).
 pub fn python() -> Option<PathBuf> {
-    let p = std::env::var_os("YAWDAMP_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| repo().join(".venv/bin/python3"));
+    required_tool(
+        "YAWDAMP_PYTHON",
+        repo().join(".venv/bin/python3"),
+        "YAWDAMP_REQUIRE_PYTHON",
+        "Python interpreter",
+        "set YAWDAMP_PYTHON, or create the venv: python3 -m venv .venv && .venv/bin/pip install -r tools/requirements.txt",
+    )
+}
+
+/// A program the tests need from outside the repository: the path `env` names, else `default`;
+/// when it is not there, `None` with the reason given to [`skip`] (the caller skips), or a panic
+/// when `require` is set (as in CI, so CI never skips).
+fn required_tool(
+    env: &str,
+    default: PathBuf,
+    require: &str,
+    what: &str,
+    how: &str,
+) -> Option<PathBuf> {
+    let p = std::env::var_os(env).map(PathBuf::from).unwrap_or(default);
     if p.is_file() {
         Some(p)
-    } else if std::env::var_os("YAWDAMP_REQUIRE_PYTHON").is_some() {
-        panic!(
-            "YAWDAMP_REQUIRE_PYTHON is set but there is no Python interpreter at {}",
-            p.display()
-        );
+    } else if std::env::var_os(require).is_some() {
+        panic!("{require} is set but there is no {what} at {}", p.display());
     } else {
-        skip(format!(
-            "no Python interpreter at {} (set YAWDAMP_PYTHON, or create the venv: python3 -m venv .venv && .venv/bin/pip install -r tools/requirements.txt)",
-            p.display()
-        ));
+        skip(format!("no {what} at {} ({how})", p.display()));
         None
     }
 }
@@ -478,23 +489,13 @@ impl Drop for SmallFs {
 /// venv: `None` with the reason printed (the caller skips), or a panic when
 /// `YAWDAMP_REQUIRE_CHROMIUM` is set (as in CI, which installs it).
 pub fn chromium() -> Option<PathBuf> {
-    let p = std::env::var_os("YAWDAMP_CHROMIUM")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("/usr/bin/chromium"));
-    if p.is_file() {
-        Some(p)
-    } else if std::env::var_os("YAWDAMP_REQUIRE_CHROMIUM").is_some() {
-        panic!(
-            "YAWDAMP_REQUIRE_CHROMIUM is set but there is no Chromium at {}",
-            p.display()
-        );
-    } else {
-        skip(format!(
-            "no Chromium at {} (apt-get install chromium, or set YAWDAMP_CHROMIUM)",
-            p.display()
-        ));
-        None
-    }
+    required_tool(
+        "YAWDAMP_CHROMIUM",
+        PathBuf::from("/usr/bin/chromium"),
+        "YAWDAMP_REQUIRE_CHROMIUM",
+        "Chromium",
+        "apt-get install chromium, or set YAWDAMP_CHROMIUM",
+    )
 }
 
 /// What headless Chromium saw of a page ([`render_page`]).

@@ -87,18 +87,7 @@ fn report_html_is_one_page_that_chromium_renders_without_errors() {
         serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(m["coupling"]["converged"], true, "{m}");
 
-    // The Y/Q figure's second panel is the metric's own signal: its maximum is yq_max, exactly.
-    let rl = orchestrator::reports::run::read_run(&log).unwrap();
-    let metrics = rl.metrics().unwrap();
-    for k in 0..4 {
-        let peak = rl
-            .yq_metric_series(k)
-            .iter()
-            .fold(f64::NEG_INFINITY, |a, p| a.max(p.1));
-        assert_eq!(peak, metrics.yq_max[k], "wheelset {}", k + 1);
-    }
-
-    // The Y/Q figure's second panel is the metric's own signal: its maximum is yq_max, exactly.
+    // The wheelset figure's last panel is the metric's own signal: its maximum is yq_max, exactly.
     let rl = orchestrator::reports::run::read_run(&log).unwrap();
     let metrics = rl.metrics().unwrap();
     for k in 0..4 {

@@ -403,6 +403,15 @@ fn a_real_dask_cluster_loses_a_worker_mid_plan_and_matches_the_local_study_file_
         std::fs::read_to_string(dist.join("straight.csv")).unwrap(),
         std::fs::read_to_string(local.join("straight.csv")).unwrap()
     );
+    // `orchestrator diff` on two real study directories: every table the same (exit 0), as the
+    // byte comparisons above found.
+    let o = output_within(
+        run.tool(&["diff", local.to_str().unwrap(), dist.to_str().unwrap()]),
+        Duration::from_secs(60),
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}");
+    assert!(out.contains("straight.csv: same ("), "{out}");
     drop(procs);
     run.assert_clean();
 }

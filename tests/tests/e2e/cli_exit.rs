@@ -5,7 +5,7 @@ use std::process::{Command, Stdio};
 use std::time::Duration;
 use tests::{TestRun, output_within, wait_output};
 
-/// README "Exit status": 2 means bad input, nothing started. `--metrics FILE` on a 2 s run of
+/// docs/guide.md, "Exit status": 2 means bad input, nothing started. `--metrics FILE` on a 2 s run of
 /// the default locomotive scenario cannot be computed (after the 2 s `skip_initial_s` no sample
 /// is left; the Welch segment needs 8 s), so the command is refused before it starts (issue 20
 /// item 6; issue 18 made it exit 1 after the run, before that it exited 0), says why and

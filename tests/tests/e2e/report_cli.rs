@@ -2,7 +2,7 @@
 //! failed-run log was refused with a Sperling error and its path printed twice). The report
 //! writes the plots the log can give, says why there are no metrics, and exits 0 when the
 //! vehicle has none (test bogie, bench rig), 1 when a locomotive log is too short for them, 2
-//! when the file is not a run log (README "Exit status").
+//! when the file is not a run log (docs/guide.md, "Exit status").
 
 use std::time::Duration;
 use tests::{TestRun, bogie_log, output_within};

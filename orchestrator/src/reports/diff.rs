@@ -10,7 +10,7 @@
 //! times the largest `|a|` of the column; text differs when it is not the same text.
 
 use super::export::{Cell, Column, Kind, flatten_record};
-use super::run::{ReportError, for_each_message, log_err, open_log, read_summary};
+use super::run::{ReportError, for_each_message, log_err, open_log, summary_of};
 use cosim::observers::mcap_log::METRICS_TOPIC;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
@@ -164,9 +164,7 @@ fn metrics_of(input: &Input) -> Result<Option<Vec<(String, Cell)>>, DiffError> {
         }
         Input::Log(p) => {
             let mut file = open_log(p)?;
-            let summary = read_summary(&mut file)
-                .map_err(|e| log_err(p, format!("invalid MCAP summary: {e}")))?
-                .ok_or_else(|| log_err(p, "no summary section (the log was not finished)"))?;
+            let summary = summary_of(p, &mut file)?;
             let mut found = None;
             for_each_message(
                 p,
@@ -309,9 +307,7 @@ struct Acc {
 
 fn read_channels(path: &Path) -> Result<BTreeMap<String, Channel>, DiffError> {
     let mut file = open_log(path)?;
-    let summary = read_summary(&mut file)
-        .map_err(|e| log_err(path, format!("invalid MCAP summary: {e}")))?
-        .ok_or_else(|| log_err(path, "no summary section (the log was not finished)"))?;
+    let summary = summary_of(path, &mut file)?;
     let mut channels: BTreeMap<String, Channel> = BTreeMap::new();
     let mut cells = Vec::new();
     for_each_message(

@@ -14,7 +14,7 @@
 //! written under a `.partial` name and renamed when complete, so a failed export leaves no
 //! half-written table and the earlier ones untouched.
 
-use super::run::{ReportError, for_each_message, log_err, open_log, read_at, read_summary};
+use super::run::{ReportError, for_each_message, log_err, open_log, read_at, summary_of};
 use cosim::outfile::Reserved;
 use serde::de::{DeserializeSeed, Deserializer, MapAccess, SeqAccess, Visitor};
 use std::collections::{BTreeMap, HashSet};
@@ -82,14 +82,7 @@ pub fn export(
     out: &Path,
 ) -> Result<Vec<Table>, ExportError> {
     let mut file = open_log(log)?;
-    let summary = read_summary(&mut file)
-        .map_err(|e| log_err(log, format!("invalid MCAP summary: {e}")))?
-        .ok_or_else(|| {
-            log_err(
-                log,
-                "no summary section (the log was not finished; `orchestrator recover` rebuilds it)",
-            )
-        })?;
+    let summary = summary_of(log, &mut file)?;
     let channels: BTreeMap<&str, &mcap::Channel> = summary
         .channels
         .values()

@@ -136,10 +136,30 @@ pub(super) fn open_log(path: &Path) -> Result<std::fs::File, ReportError> {
     std::fs::File::open(path).map_err(|e| log_err(path, format!("cannot read: {e}")))
 }
 
+/// The summary of a finished log; a log without one (cut short, or the `.partial` of a killed
+/// run) is named as such with the way to rebuild it.
+pub(super) fn summary_of(
+    path: &Path,
+    file: &mut std::fs::File,
+) -> Result<mcap::Summary, ReportError> {
+    const REBUILD: &str = "a killed run's log can be rebuilt with `orchestrator recover`";
+    read_summary(file)
+        .map_err(|e| {
+            log_err(
+                path,
+                format!("not a finished MCAP log (its summary does not read: {e}); {REBUILD}"),
+            )
+        })?
+        .ok_or_else(|| {
+            log_err(
+                path,
+                format!("no summary section (the log was not finished); {REBUILD}"),
+            )
+        })
+}
+
 fn read_head(path: &Path, file: &mut std::fs::File) -> Result<LogHead, ReportError> {
-    let summary = read_summary(file)
-        .map_err(|e| log_err(path, format!("invalid MCAP summary: {e}")))?
-        .ok_or_else(|| log_err(path, "no summary section (the log was not finished)"))?;
+    let summary = summary_of(path, file)?;
     let mut run_md: Option<BTreeMap<String, String>> = None;
     for idx in &summary.metadata_indexes {
         if idx.name == "run" {
@@ -734,58 +754,50 @@ pub fn write_report(log: &RunLog, out: &Path) -> Result<Report, ReportError> {
 
         let p = out.join("wheelset_forces.png");
         let window = log.scenario.metrics.yq_window_m;
-        draw_grid(
-            &p,
-            1400,
-            1500,
-            1,
-            &[
-                (
-                    Figure::new(
-                        format!("{name}: wheelset lateral (axle-box H) force"),
-                        "time (s)",
-                        "force (kN)",
-                    ),
-                    (0..4)
-                        .map(|k| {
-                            Series::line(
-                                format!("wheelset {}", k + 1),
-                                thin(log.series(|s| s.wheelset_lateral_force_n[k] * 1e-3), N),
-                            )
-                        })
-                        .collect(),
+        let mut panels = vec![
+            (
+                Figure::new(
+                    format!("{name}: wheelset lateral (axle-box H) force"),
+                    "time (s)",
+                    "force (kN)",
                 ),
-                (
-                    Figure::new(
-                        format!("{name}: derailment coefficient Y/Q (worse wheel), per sample"),
-                        "time (s)",
-                        "Y/Q (-)",
-                    ),
-                    (0..4)
-                        .map(|k| {
-                            Series::line(format!("wheelset {}", k + 1), thin(log.yq_series(k), N))
-                        })
-                        .collect(),
+                (0..4)
+                    .map(|k| {
+                        Series::line(
+                            format!("wheelset {}", k + 1),
+                            thin(log.series(|s| s.wheelset_lateral_force_n[k] * 1e-3), N),
+                        )
+                    })
+                    .collect::<Vec<_>>(),
+            ),
+            (
+                Figure::new(
+                    format!("{name}: derailment coefficient Y/Q (worse wheel), per sample"),
+                    "time (s)",
+                    "Y/Q (-)",
                 ),
-                (
-                    Figure::new(
-                        format!(
-                            "{name}: Y/Q averaged over {window} m of track (worse wheel, after the initial skip): the signal of yq_max, its maximum"
-                        ),
-                        "time (s)",
-                        "Y/Q (-)",
-                    ),
-                    (0..4)
-                        .map(|k| {
-                            Series::line(
-                                format!("wheelset {}", k + 1),
-                                thin(log.yq_metric_series(k), N),
-                            )
-                        })
-                        .collect(),
+                (0..4)
+                    .map(|k| Series::line(format!("wheelset {}", k + 1), thin(log.yq_series(k), N)))
+                    .collect(),
+            ),
+        ];
+        // The metric's own signal, where the log reaches past the metrics' initial skip.
+        let metric: Vec<Vec<(f64, f64)>> = (0..4).map(|k| log.yq_metric_series(k)).collect();
+        if metric.iter().any(|m| !m.is_empty()) {
+            panels.push((
+                Figure::new(
+                    format!("{name}: Y/Q averaged over {window} m of track (worse wheel, after the initial skip): the signal of yq_max, its maximum"),
+                    "time (s)",
+                    "Y/Q (-)",
                 ),
-            ],
-        )?;
+                metric
+                    .into_iter()
+                    .enumerate()
+                    .map(|(k, m)| Series::line(format!("wheelset {}", k + 1), thin(m, N)))
+                    .collect(),
+            ));
+        }
+        draw_grid(&p, 1400, 500 * panels.len() as u32, 1, &panels)?;
         files.push(p);
     }
 

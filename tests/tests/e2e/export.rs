@@ -261,5 +261,18 @@ fn export_picks_topics_and_refuses_an_unknown_one_writing_nothing() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("is a directory, not a run log"), "{err}");
+
+    // A log cut short (as a full disk or a kill leaves one) is named as such, with the way out.
+    let cut = run.path("cut.mcap");
+    let bytes = std::fs::read(&log).unwrap();
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let o = export(&run, &cut, &["--out", none.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("not a finished MCAP log") && err.contains("orchestrator recover"),
+        "{err}"
+    );
+    assert!(!none.exists(), "nothing is written for bad input");
     run.assert_clean();
 }

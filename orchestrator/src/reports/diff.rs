@@ -433,14 +433,16 @@ fn compare_channel(name: &str, x: &Channel, y: &Channel, tolerance: f64) -> Sect
                 } else {
                     f64::INFINITY
                 };
+                // A channel of one record (a summary) has no series: no rms, no "largest at".
+                let series = rows > 1;
                 differences.push(Difference {
                     item: col.name.clone(),
                     a: format!("{}", na[acc.at_row]),
                     b: format!("{}", nb[acc.at_row]),
                     delta: Some(nb[acc.at_row] - na[acc.at_row]),
                     relative: Some(relative),
-                    rms: Some((acc.sum_sq / acc.n.max(1) as f64).sqrt()),
-                    at: Some(step_at(acc.at_row)),
+                    rms: series.then(|| (acc.sum_sq / acc.n.max(1) as f64).sqrt()),
+                    at: series.then(|| step_at(acc.at_row)),
                 });
             }
         } else {

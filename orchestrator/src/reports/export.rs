@@ -90,6 +90,15 @@ pub fn export(
         .collect();
     let mut wanted: Vec<&str> = Vec::new();
     for t in topics {
+        if t.trim().is_empty() {
+            return Err(ExportError::UnknownTopic {
+                topic: t.clone(),
+                file: log.display().to_string(),
+                available: channels.keys().copied().collect::<Vec<_>>().join(", "),
+                suggestion: "; the name is empty: leave --topics out to export every channel"
+                    .into(),
+            });
+        }
         let topic = if t.starts_with('/') {
             t.clone()
         } else {

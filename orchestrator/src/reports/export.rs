@@ -517,7 +517,7 @@ enum Buffer {
 }
 
 enum Writer {
-    Csv(BufWriter<std::fs::File>),
+    Csv(Box<csv::Writer<BufWriter<std::fs::File>>>),
     Parquet(Box<parquet::file::writer::SerializedFileWriter<BufWriter<std::fs::File>>>),
 }
 
@@ -601,10 +601,10 @@ impl Sink {
         let out = BufWriter::with_capacity(1 << 20, file);
         self.writer = Some(match self.format {
             Format::Csv => {
-                let mut w = out;
-                let header: Vec<String> = self.columns.iter().map(|c| csv_field(&c.name)).collect();
-                writeln!(w, "{}", header.join(",")).map_err(|e| SinkError::Write(e.to_string()))?;
-                Writer::Csv(w)
+                let mut w = csv::Writer::from_writer(out);
+                w.write_record(self.columns.iter().map(|c| c.name.as_str()))
+                    .map_err(|e| SinkError::Write(e.to_string()))?;
+                Writer::Csv(Box::new(w))
             }
             Format::Parquet => {
                 use parquet::basic::{
@@ -745,48 +745,39 @@ impl Sink {
     }
 }
 
-/// A CSV field, quoted when it holds a comma, quote or line break (RFC 4180).
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
-
-fn write_csv_row(w: &mut impl Write, cells: &[Cell]) -> std::io::Result<()> {
+/// One record of cells, through the csv crate (RFC 4180 quoting); numbers in shortest
+/// round-trip form, formatted without allocating.
+fn write_csv_row<W: Write>(w: &mut csv::Writer<W>, cells: &[Cell]) -> csv::Result<()> {
     let mut ints = itoa::Buffer::new();
     let mut floats = zmij::Buffer::new();
-    for (i, c) in cells.iter().enumerate() {
-        if i > 0 {
-            w.write_all(b",")?;
-        }
+    for c in cells {
         match c {
-            Cell::Null => {}
-            Cell::Int(v) => w.write_all(ints.format(*v).as_bytes())?,
+            Cell::Null => w.write_field(b"")?,
+            Cell::Int(v) => w.write_field(ints.format(*v))?,
             // A non-finite value cannot be in a JSON record; were it, it is written as pandas
-            // reads it (`nan`, `inf`).
-            Cell::Float(v) if !v.is_finite() => write!(w, "{v}")?,
-            Cell::Float(v) => w.write_all(floats.format_finite(*v).as_bytes())?,
-            Cell::Bool(v) => w.write_all(if *v { b"true" } else { b"false" })?,
-            Cell::Text(s) => w.write_all(csv_field(s).as_bytes())?,
+            // reads it (`NaN`, `inf`).
+            Cell::Float(v) if !v.is_finite() => w.write_field(v.to_string())?,
+            Cell::Float(v) => w.write_field(floats.format_finite(*v))?,
+            Cell::Bool(v) => w.write_field(if *v { "true" } else { "false" })?,
+            Cell::Text(s) => w.write_field(s)?,
         }
     }
-    w.write_all(b"\n")
+    w.write_record(None::<&[u8]>)
 }
 
 /// Writes a small table (header and rows of text fields) in one piece.
 fn write_small_csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<(), ExportError> {
-    let mut text = header.join(",");
-    text.push('\n');
-    for r in rows {
-        text.push_str(&r.iter().map(|f| csv_field(f)).collect::<Vec<_>>().join(","));
-        text.push('\n');
-    }
-    cosim::outfile::write_atomic(path, text.as_bytes()).map_err(|e| ExportError::Write {
+    let failed = |message: String| ExportError::Write {
         file: path.to_path_buf(),
-        message: e.to_string(),
-    })
+        message,
+    };
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header).map_err(|e| failed(e.to_string()))?;
+    for r in rows {
+        w.write_record(r).map_err(|e| failed(e.to_string()))?;
+    }
+    let text = w.into_inner().map_err(|e| failed(e.to_string()))?;
+    cosim::outfile::write_atomic(path, &text).map_err(|e| failed(e.to_string()))
 }
 
 /// `columns.csv`: table, column, type, description of every exported column.
@@ -924,9 +915,9 @@ mod tests {
 
     #[test]
     fn csv_rows_round_trip_numbers_and_quote_text() {
-        let mut out = Vec::new();
+        let mut w = csv::Writer::from_writer(Vec::new());
         write_csv_row(
-            &mut out,
+            &mut w,
             &[
                 Cell::Int(-3),
                 Cell::Float(0.1 + 0.2),
@@ -937,7 +928,7 @@ mod tests {
             ],
         )
         .unwrap();
-        let line = String::from_utf8(out).unwrap();
+        let line = String::from_utf8(w.into_inner().unwrap()).unwrap();
         assert_eq!(
             line,
             "-3,0.30000000000000004,1e-300,,\"a,\"\"b\"\"\",true\n"

@@ -9,6 +9,11 @@ use nalgebra::{SMatrix, SVector};
 
 type Vec5 = SVector<f64, 5>;
 type Mat5 = SMatrix<f64, 5, 5>;
+/// Sensitivities of the unknowns to the step's two end inputs (columns: end stroke, end
+/// velocity).
+type Sens5 = SMatrix<f64, 5, 2>;
+type Sens3 = SMatrix<f64, 3, 2>;
+type SensLifts = SMatrix<f64, MAX_STAGES, 2>;
 
 /// Indices of the unknowns of the implicit step.
 const PR: usize = 0;
@@ -205,6 +210,28 @@ struct State {
     y_comp: Lifts,
 }
 
+/// Forward sensitivities of one integration state to the coupling step's end stroke and end
+/// velocity (the two inputs the interface Jacobian is taken over): the discrete BDF2 recursion
+/// differentiated, every substep's Newton solution by the implicit function theorem.
+#[derive(Debug, Clone, Copy)]
+struct SensState {
+    m: Sens3,
+    u: Sens5,
+    y_reb: SensLifts,
+    y_comp: SensLifts,
+}
+
+impl SensState {
+    fn zero() -> Self {
+        Self {
+            m: Sens3::zeros(),
+            u: Sens5::zeros(),
+            y_reb: SensLifts::zeros(),
+            y_comp: SensLifts::zeros(),
+        }
+    }
+}
+
 /// The hydraulic double-cycle damper, with (`fsd`) or without (`hydraulic`) the two FSD
 /// valves.
 #[derive(Debug, Clone)]
@@ -231,6 +258,9 @@ pub struct HydraulicDamper {
     res_total_m3: f64,
     cur: State,
     prev: State,
+    /// Sensitivities of `cur` and `prev` within the current coupling step, when
+    /// [`Damper::step_with_jacobian`] asked for them (`None` in a plain step).
+    sens: Option<(SensState, SensState)>,
     /// Previous substep length (0 before the first step: backward Euler start).
     h_prev: f64,
     stroke_m: f64,
@@ -309,6 +339,7 @@ impl HydraulicDamper {
                 y_reb: [0.0; MAX_STAGES],
                 y_comp: [0.0; MAX_STAGES],
             },
+            sens: None,
             h_prev: 0.0,
             stroke_m: 0.0,
             piston_stroke_m: 0.0,
@@ -624,7 +655,11 @@ impl HydraulicDamper {
     /// One implicit substep of length h to stroke `x`: variable-step BDF2 (backward Euler on
     /// the first step after initialisation).
     /// Returns the scaled local-error estimate (≤ 1: accept) and whether Newton converged.
-    fn substep(&mut self, x: f64, h: f64) -> (f64, bool) {
+    ///
+    /// `dx` is the derivative of `x` with respect to the coupling step's end stroke and end
+    /// velocity; with sensitivities on (`self.sens`), they are carried through the substep
+    /// ([`Self::propagate_sensitivities`]).
+    fn substep(&mut self, x: f64, dx: [f64; 2], h: f64) -> (f64, bool) {
         let (a1, a2, b) = if self.h_prev > 0.0 {
             let w = h / self.h_prev;
             (
@@ -664,6 +699,9 @@ impl HydraulicDamper {
         }
         let mut jac = Mat5::zeros();
         let mut converged = false;
+        // The last iteration's factorisation and active bounds, for the sensitivities.
+        let mut last_lu = None;
+        let mut active = [false; 2];
         for it in 0..40 {
             self.newton_iterations += 1;
             // Newton can cycle between the kinks of the valve laws: damp late iterations.
@@ -679,7 +717,8 @@ impl HydraulicDamper {
             for (i, k) in [ZR, ZC].into_iter().enumerate() {
                 let at_low = u[k] <= 0.0 && r[k] >= 0.0;
                 let at_high = u[k] >= z_max[i] && r[k] <= 0.0;
-                if !self.with_fsd || at_low || at_high {
+                active[i] = !self.with_fsd || at_low || at_high;
+                if active[i] {
                     r[k] = 0.0;
                     for j in 0..5 {
                         jac[(k, j)] = 0.0;
@@ -687,7 +726,11 @@ impl HydraulicDamper {
                     jac[(k, k)] = 1.0;
                 }
             }
-            let Some(du) = jac.lu().solve(&r) else { break };
+            let lu = jac.lu();
+            let Some(du) = lu.solve(&r) else { break };
+            if self.sens.is_some() {
+                last_lu = Some(lu);
+            }
             let mut done = true;
             for k in 0..3 {
                 let step = -du[k] * damping;
@@ -758,12 +801,143 @@ impl HydraulicDamper {
                 err = err.max(c * (u[k] - predicted[k]).abs() / tol_z);
             }
         }
+        if let (Some((sc, sp)), Some(lu)) = (self.sens, last_lu) {
+            let hist = SensState {
+                m: sc.m * a1 + sp.m * a2,
+                u: sc.u * a1 + sp.u * a2,
+                y_reb: sc.y_reb * a1 + sp.y_reb * a2,
+                y_comp: sc.y_comp * a1 + sp.y_comp * a2,
+            };
+            let next = self.propagate_sensitivities(
+                &new,
+                x,
+                dx,
+                &hist,
+                (&hy_r, &hy_c),
+                bh,
+                lag,
+                &lu,
+                active,
+            );
+            self.sens = Some((next, sc));
+        }
         self.prev = std::mem::replace(&mut self.cur, new);
         self.h_prev = h;
         self.stroke_m = x;
         self.piston_stroke_m = x - self.hydraulic_force(&u) / self.p.joint_stiffness_n_per_m;
         self.fsd_flow = flows.fsd;
         (err, converged)
+    }
+
+    /// The sensitivities of the accepted substep state `new` (stroke `x`, `dx` its derivatives
+    /// with respect to the step's end stroke and end velocity), from those of the BDF history
+    /// `hist` (the same combination of the last two states as the history terms). The implicit
+    /// function theorem on the substep's residual R(u; x, m_hist, z_hist, y_hist) = 0:
+    /// `∂R/∂u · du = −(∂R/∂x dx + ∂R/∂hist · dhist)`, with ∂R/∂u the last Newton iteration's own
+    /// factorisation (one back-substitution per input; that iterate is within the Newton
+    /// tolerance of the solution, 1e-4 relative). An auxiliary piston at an end stop has du = 0.
+    /// Then the valve lifts through their lag law and the masses through the equation of state
+    /// (equal to the conservative update at the solution). The step sequence is taken as fixed
+    /// (a perturbation too small to change the error controller's choices), the temperature as
+    /// constant over the step.
+    #[allow(clippy::too_many_arguments)]
+    fn propagate_sensitivities(
+        &self,
+        new: &State,
+        x: f64,
+        dx: [f64; 2],
+        hist: &SensState,
+        hist_y: (&Lifts, &Lifts),
+        bh: f64,
+        lag: f64,
+        lu: &nalgebra::LU<f64, nalgebra::Const<5>, nalgebra::Const<5>>,
+        active: [bool; 2],
+    ) -> SensState {
+        let u = &new.u;
+        let oil = &self.p.oil;
+        let rho = oil.density_kg_per_m3;
+        let kj = self.p.joint_stiffness_n_per_m;
+        let d = u[PR] - u[PC];
+        let (sr, dsr) = oil.specific_volume(u[PR]);
+        let (sc, dsc) = oil.specific_volume(u[PC]);
+        // ∂R/∂hist_y for one stage: bh ρ ∂Q/∂y · ∂y/∂hist where the lift is inside its bounds;
+        // and the lift's own sensitivity law. `open` is the opening pressure difference (±d).
+        let stage = |s: &Stage, hy: f64, open: f64| -> Option<(f64, f64)> {
+            let (ys, dys) = s.static_lift(open);
+            let y = (hy + lag * ys) / (1.0 + lag);
+            if y <= 0.0 || y >= s.lift_bound() {
+                return None;
+            }
+            let per = s.p.flow_perimeter_m;
+            let (_, _, dqa, dqd) = variable_flow(
+                self.k.cq_max,
+                self.k.c,
+                self.k.two_over_rho,
+                per * y,
+                2.0 * y,
+                d,
+            );
+            Some((bh * rho * (dqa * per + dqd * 2.0) / (1.0 + lag), dys))
+        };
+        let g_reb: [Option<(f64, f64)>; MAX_STAGES] =
+            std::array::from_fn(|i| self.reb.get(i).and_then(|s| stage(s, hist_y.0[i], d)));
+        let g_comp: [Option<(f64, f64)>; MAX_STAGES] =
+            std::array::from_fn(|i| self.comp.get(i).and_then(|s| stage(s, hist_y.1[i], -d)));
+        let dr_dx = [-self.a_a / sr, self.a_p / sc];
+        let mut b = Sens5::zeros();
+        for j in 0..2 {
+            let mut g = 0.0;
+            for i in 0..MAX_STAGES {
+                g += g_reb[i].map_or(0.0, |(gi, _)| gi * hist.y_reb[(i, j)]);
+                g += g_comp[i].map_or(0.0, |(gi, _)| gi * hist.y_comp[(i, j)]);
+            }
+            b[(0, j)] = hist.m[(0, j)] - dr_dx[0] * dx[j] - g;
+            b[(1, j)] = hist.m[(1, j)] - dr_dx[1] * dx[j] + g;
+            b[(2, j)] = hist.m[(2, j)];
+            for (i, k) in [ZR, ZC].into_iter().enumerate() {
+                b[(k, j)] = if active[i] { 0.0 } else { hist.u[(k, j)] };
+            }
+        }
+        let du = lu.solve(&b).unwrap_or_else(Sens5::zeros);
+        let mut out = SensState {
+            u: du,
+            ..SensState::zero()
+        };
+        for j in 0..2 {
+            let dd = du[(PR, j)] - du[(PC, j)];
+            for i in 0..MAX_STAGES {
+                if let Some((_, dys)) = g_reb[i] {
+                    out.y_reb[(i, j)] = (hist.y_reb[(i, j)] + lag * dys * dd) / (1.0 + lag);
+                }
+                if let Some((_, dys)) = g_comp[i] {
+                    out.y_comp[(i, j)] = (hist.y_comp[(i, j)] - lag * dys * dd) / (1.0 + lag);
+                }
+            }
+            // Masses from the equation of state at the solution, m = V(x, u)/v(p).
+            let dvr = [
+                self.a_a * self.a_a / kj,
+                -self.a_a * self.a_p / kj,
+                0.0,
+                self.fsd_r.a1,
+                -self.fsd_c.a1,
+            ];
+            let dvc = [
+                -self.a_p * self.a_a / kj,
+                self.a_p * self.a_p / kj,
+                0.0,
+                -self.fsd_r.a1,
+                self.fsd_c.a1,
+            ];
+            let xp = x - self.hydraulic_force(u) / kj;
+            let (vr, vc) = self.volumes(xp, u[ZR], u[ZC]);
+            let col = du.column(j);
+            let dvr_j: f64 = (0..5).map(|k| dvr[k] * col[k]).sum::<f64>() - self.a_a * dx[j];
+            let dvc_j: f64 = (0..5).map(|k| dvc[k] * col[k]).sum::<f64>() + self.a_p * dx[j];
+            out.m[(0, j)] = dvr_j / sr - vr * dsr / (sr * sr) * col[PR];
+            out.m[(1, j)] = dvc_j / sc - vc * dsc / (sc * sc) * col[PC];
+            out.m[(2, j)] = self.reservoir_mass(u[PRES]).1 * col[PRES];
+        }
+        out
     }
 
     /// Flows at a state with known lifts.
@@ -909,9 +1083,16 @@ impl Damper for HydraulicDamper {
                 self.stroke_m,
                 self.piston_stroke_m,
                 self.fsd_flow,
+                self.sens,
             );
-            let (x, _) = input.at((t + h) / dt_s, dt_s);
-            let (err, ok) = self.substep(x, h);
+            let tau = (t + h) / dt_s;
+            let (x, _) = input.at(tau, dt_s);
+            // ∂x/∂(end stroke), ∂x/∂(end velocity): the Hermite basis of the stroke input.
+            let dx = [
+                tau * tau * (3.0 - 2.0 * tau),
+                tau * tau * (tau - 1.0) * dt_s,
+            ];
+            let (err, ok) = self.substep(x, dx, h);
             if (err > 1.0 || !ok) && h > h_min {
                 (
                     self.cur,
@@ -920,6 +1101,7 @@ impl Damper for HydraulicDamper {
                     self.stroke_m,
                     self.piston_stroke_m,
                     self.fsd_flow,
+                    self.sens,
                 ) = saved;
                 self.rejected_substeps += 1;
                 self.h_next =
@@ -948,10 +1130,18 @@ impl Damper for HydraulicDamper {
         self.signals()
     }
 
-    /// By [`crate::directional_jacobian`] on a copy of the state (no analytic Jacobian of the
-    /// valve network): ∂F/∂s is the discrete-step stiffness of joints and oil column in series
-    /// with the valves, ∂F/∂v = 0.
+    /// Analytic: the step with its forward sensitivities ([`Self::propagate_sensitivities`]):
+    /// ∂F/∂s and ∂F/∂v are the derivatives of the end force with respect to the step's end
+    /// stroke and end velocity (the stroke input's Hermite path), the discrete-step stiffness of
+    /// joints and oil column in series with the valves and its velocity counterpart. The step
+    /// itself is the plain step's, bit for bit.
     fn step_with_jacobian(&mut self, input: &StrokeInput, dt_s: f64) -> DamperSignals {
-        crate::directional_jacobian(self, input, dt_s)
+        self.sens = Some((SensState::zero(), SensState::zero()));
+        let mut out = self.step(input, dt_s);
+        if let Some((s, _)) = self.sens.take() {
+            out.dforce_dstroke_n_per_m = self.a_a * s.u[(PR, 0)] - self.a_p * s.u[(PC, 0)];
+            out.dforce_dvelocity_ns_per_m = self.a_a * s.u[(PR, 1)] - self.a_p * s.u[(PC, 1)];
+        }
+        out
     }
 }

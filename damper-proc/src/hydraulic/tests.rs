@@ -914,3 +914,108 @@ fn heating_stores_dissipated_minus_convected_energy() {
         d.newton_failures
     );
 }
+
+/// The analytic interface Jacobian (`step_with_jacobian`'s ∂F/∂s, ∂F/∂v from the forward
+/// sensitivities of the implicit integrator) against finite differences of the plain step on
+/// copies of the state, at 48 points of a cycle of bench points in every valve regime: closed
+/// (0.5 mm, 1 Hz), the FSD bypass opening (2 mm, 2 Hz), open (25 mm, 0.637 Hz), blow-off (25 mm,
+/// 1.911 Hz: 0.3 m/s), each through its reversals; FSD and conventional damper, coupling steps
+/// 1 ms and 0.2 ms, and 1 ms with 0.1 ms substeps (where the end velocity enters the path the
+/// substeps see, so ∂F/∂v is not 0).
+///
+/// Tolerance 1e-3 relative to |∂F/∂s| (∂F/∂v relative to |∂F/∂s|·dt, the force a velocity
+/// change gives over a step through the stroke): the sensitivities use the last Newton
+/// iteration's factorisation, at an iterate within Newton's 1e-4 relative tolerance of the
+/// solution; the differences (±1e-8 m, ±1e-8 m / dt) are exact to ≈ 1e-6. A point where the force
+/// is not differentiable at that scale — the two one-sided differences disagree by more than
+/// the tolerance: a valve or an error-controller decision switches between +δ and −δ — has no
+/// derivative to compare; such points are counted and must stay rare (≤ 3 %).
+#[test]
+fn analytic_interface_jacobian_matches_finite_differences() {
+    let cases = [(0.0005, 1.0), (0.002, 2.0), (0.025, 0.637), (0.025, 1.911)];
+    let (mut checked, mut kinks, mut nonzero_c) = (0, 0, 0);
+    let (mut worst_k, mut worst_c) = (0.0f64, 0.0f64);
+    for model in ["fsd", "hydraulic"] {
+        for &(a, f) in &cases {
+            for &(dt, substep) in &[(1e-3, 1e-3), (2e-4, 1e-3), (1e-3, 1e-4)] {
+                let pt = point(model, a, f);
+                let p = HydraulicParams {
+                    max_substep_s: substep,
+                    ..Default::default()
+                };
+                let mut d = HydraulicDamper::new(p, model == "fsd");
+                d.initialize(0.0, 0.0);
+                let per_cycle = (1.0 / (f * dt)).round() as usize;
+                // One settle cycle, then 48 points over the next cycle.
+                drive(&mut d, &pt, dt, per_cycle, 0);
+                let mut k0 = per_cycle;
+                for c in 0..48 {
+                    let k1 = per_cycle + c * per_cycle / 48;
+                    drive(&mut d, &pt, dt, k1 - k0, k0);
+                    k0 = k1;
+                    let (xa, va) = bench_stroke(&pt, k1 as f64 * dt);
+                    let (xb, vb) = bench_stroke(&pt, (k1 + 1) as f64 * dt);
+                    let inp = StrokeInput {
+                        stroke_start_m: xa,
+                        stroke_end_m: xb,
+                        velocity_start_m_per_s: va,
+                        velocity_end_m_per_s: vb,
+                    };
+                    let an = d.clone().step_with_jacobian(&inp, dt);
+                    let f0 = d.clone().step(&inp, dt).force_n;
+                    assert_eq!(f0, an.force_n, "the Jacobian changed the step");
+                    // One-sided differences (+, −) in the end stroke and the end velocity.
+                    let fd = |ds: f64, dv: f64| {
+                        let step = |sign: f64| {
+                            let q = StrokeInput {
+                                stroke_end_m: xb + sign * ds,
+                                velocity_end_m_per_s: vb + sign * dv,
+                                ..inp
+                            };
+                            d.clone().step(&q, dt).force_n
+                        };
+                        (step(1.0) - f0, f0 - step(-1.0))
+                    };
+                    let (es, ev) = (1e-8, 1e-8 / dt);
+                    let (kp, km) = fd(es, 0.0);
+                    let (cp, cm) = fd(0.0, ev);
+                    let (kp, km, cp, cm) = (kp / es, km / es, cp / ev, cm / ev);
+                    let k_fd = 0.5 * (kp + km);
+                    let scale_c = k_fd.abs() * dt;
+                    let at = format!("{model} {a} m {f} Hz dt {dt} substep {substep} point {c}");
+                    if (kp - km).abs() > 1e-3 * k_fd.abs() || (cp - cm).abs() > 1e-3 * scale_c {
+                        kinks += 1;
+                        continue;
+                    }
+                    checked += 1;
+                    let (k, cv) = (an.dforce_dstroke_n_per_m, an.dforce_dvelocity_ns_per_m);
+                    assert!(
+                        (k - k_fd).abs() <= 1e-3 * k_fd.abs(),
+                        "{at}: dF/ds {k:.6e} against {k_fd:.6e}"
+                    );
+                    let c_fd = 0.5 * (cp + cm);
+                    worst_k = worst_k.max((k - k_fd).abs() / k_fd.abs());
+                    worst_c = worst_c.max((cv - c_fd).abs() / scale_c);
+                    assert!(
+                        (cv - c_fd).abs() <= 1e-3 * scale_c,
+                        "{at}: dF/dv {cv:.6e} against {c_fd:.6e} (scale {scale_c:.3e})"
+                    );
+                    if c_fd.abs() > 1e-2 * scale_c {
+                        nonzero_c += 1;
+                    }
+                }
+            }
+        }
+    }
+    println!(
+        "checked {checked}, not differentiable {kinks}, dF/dv not negligible {nonzero_c}; \
+         largest errors: dF/ds {worst_k:.2e}, dF/dv {worst_c:.2e}"
+    );
+    assert!(
+        kinks * 100 <= 3 * (checked + kinks),
+        "{kinks} of {} points not differentiable",
+        checked + kinks
+    );
+    // The velocity sensitivity was really exercised (the substepped cases).
+    assert!(nonzero_c >= 20, "{nonzero_c}");
+}

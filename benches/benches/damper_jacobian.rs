@@ -1,0 +1,106 @@
+//! Cost of the hydraulic damper's interface Jacobian (issue 30): one FSD damper at a 1 ms
+//! coupling step, plain `step` against `step_with_jacobian` with the analytic sensitivities, and
+//! against the finite-difference Jacobian it replaced (`directional_jacobian`: a second full step
+//! on a copy).
+//!
+//! `cargo bench -p benches --bench damper_jacobian`. A bench binary, not criterion: the three
+//! variants alternate in every round (11 rounds, one simulated second each per point), so a
+//! change of the machine's load hits all three alike; printed are the median wall time per
+//! simulated second of each and the median over the rounds of each round's ratio to `step`.
+
+use damper_proc::bench::{BenchPoint, bench_stroke};
+use damper_proc::hydraulic::{HydraulicDamper, HydraulicParams};
+use damper_proc::{Damper, StrokeInput, directional_jacobian};
+use std::hint::black_box;
+use std::time::Instant;
+
+#[derive(Clone, Copy)]
+enum Variant {
+    Plain,
+    Analytic,
+    FiniteDifference,
+}
+
+fn one_second(point: &BenchPoint, dt: f64, v: Variant) -> f64 {
+    let mut d = HydraulicDamper::new(HydraulicParams::default(), true);
+    let (x0, v0) = bench_stroke(point, 0.0);
+    d.initialize(x0, v0);
+    let n = (1.0 / dt).round() as usize;
+    let mut acc = 0.0;
+    for k in 0..n {
+        let (xa, va) = bench_stroke(point, k as f64 * dt);
+        let (xb, vb) = bench_stroke(point, (k + 1) as f64 * dt);
+        let inp = StrokeInput {
+            stroke_start_m: xa,
+            stroke_end_m: xb,
+            velocity_start_m_per_s: va,
+            velocity_end_m_per_s: vb,
+        };
+        let s = match v {
+            Variant::Plain => d.step(&inp, dt),
+            Variant::Analytic => d.step_with_jacobian(&inp, dt),
+            Variant::FiniteDifference => directional_jacobian(&mut d, &inp, dt),
+        };
+        acc += s.force_n + s.dforce_dstroke_n_per_m;
+    }
+    acc
+}
+
+fn median(mut x: Vec<f64>) -> f64 {
+    x.sort_by(f64::total_cmp);
+    x[x.len() / 2]
+}
+
+fn main() {
+    // `cargo bench` passes `--bench`; a filter argument selects points by name.
+    let filter = std::env::args().skip(1).find(|a| !a.starts_with('-'));
+    let fsd = damper_proc::DamperConfig::from_name("fsd").expect("fsd is a model name");
+    let points = [
+        // SPEC §1.3 static point: blow-off and FSD switching every half cycle.
+        BenchPoint::new("static_25mm_0.637Hz", "static", fsd.clone(), 0.025, 0.637),
+        // A dynamic point.
+        BenchPoint::new("dynamic_2mm_10Hz", "dynamic", fsd.clone(), 0.002, 10.0),
+        // The strokes on the track: 0.7-1.9 mm rms at the carbody and bogie modes.
+        BenchPoint::new("track_like_2mm_1.5Hz", "dynamic", fsd, 0.002, 1.5),
+    ];
+    let dt = 1e-3;
+    let rounds = 11;
+    println!(
+        "hydraulic FSD damper, 1 ms coupling step, {rounds} alternating rounds of one simulated second"
+    );
+    println!(
+        "| point | step, ms per s | analytic Jacobian | ratio | finite-difference Jacobian | ratio |"
+    );
+    println!("| --- | ---: | ---: | ---: | ---: | ---: |");
+    for p in &points {
+        if filter.as_deref().is_some_and(|f| !p.label.contains(f)) {
+            continue;
+        }
+        black_box(one_second(p, dt, Variant::Plain)); // warm-up
+        let (mut t, mut ra, mut rf) = ([vec![], vec![], vec![]], vec![], vec![]);
+        for _ in 0..rounds {
+            let mut round = [0.0; 3];
+            for (i, v) in [Variant::Plain, Variant::Analytic, Variant::FiniteDifference]
+                .into_iter()
+                .enumerate()
+            {
+                let start = Instant::now();
+                black_box(one_second(p, dt, v));
+                round[i] = start.elapsed().as_secs_f64();
+                t[i].push(round[i]);
+            }
+            ra.push(round[1] / round[0]);
+            rf.push(round[2] / round[0]);
+        }
+        let [t0, t1, t2] = t.map(median);
+        println!(
+            "| {} | {:.2} | {:.2} | {:.3} | {:.2} | {:.3} |",
+            p.label,
+            t0 * 1e3,
+            t1 * 1e3,
+            median(ra),
+            t2 * 1e3,
+            median(rf)
+        );
+    }
+}

@@ -53,7 +53,25 @@ fn median(mut x: Vec<f64>) -> f64 {
 
 fn main() {
     // `cargo bench` passes `--bench`; a filter argument selects points by name.
-    let filter = std::env::args().skip(1).find(|a| !a.starts_with('-'));
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let variants = ["plain", "analytic", "fd"];
+    let filter = args
+        .iter()
+        .find(|a| !a.starts_with('-') && !variants.contains(&a.as_str()))
+        .cloned();
+    // `--once VARIANT`: one simulated second of the selected points with one variant (plain,
+    // analytic, fd), for an instruction count (`valgrind --tool=callgrind`), which does not
+    // depend on the machine's load.
+    let once = args
+        .iter()
+        .position(|a| a == "--once")
+        .and_then(|i| args.get(i + 1))
+        .map(|v| match v.as_str() {
+            "plain" => Variant::Plain,
+            "analytic" => Variant::Analytic,
+            "fd" => Variant::FiniteDifference,
+            other => panic!("--once {other}: expected plain, analytic or fd"),
+        });
     let fsd = damper_proc::DamperConfig::from_name("fsd").expect("fsd is a model name");
     let points = [
         // SPEC §1.3 static point: blow-off and FSD switching every half cycle.
@@ -64,6 +82,14 @@ fn main() {
         BenchPoint::new("track_like_2mm_1.5Hz", "dynamic", fsd, 0.002, 1.5),
     ];
     let dt = 1e-3;
+    if let Some(v) = once {
+        for p in &points {
+            if filter.as_deref().is_none_or(|f| p.label.contains(f)) {
+                black_box(one_second(p, dt, v));
+            }
+        }
+        return;
+    }
     let rounds = 11;
     println!(
         "hydraulic FSD damper, 1 ms coupling step, {rounds} alternating rounds of one simulated second"

@@ -232,6 +232,39 @@ impl SensState {
     }
 }
 
+/// A valve stage's terms of the sensitivities, where its lift is inside its bounds: ∂Q/∂y and
+/// the static lift's slope d y_s / d(opening Δp).
+#[derive(Debug, Clone, Copy)]
+struct StageSens {
+    dq_dy: f64,
+    dys: f64,
+}
+
+/// The inputs of one substep's sensitivities besides the factorisation.
+struct Lin<'a> {
+    x: f64,
+    dx: [f64; 2],
+    cache: &'a SensCache,
+    bh: f64,
+    lag: f64,
+    active: [bool; 2],
+    /// The coupling step's last substep: only the unknowns' sensitivities are needed.
+    last: bool,
+}
+
+/// What the sensitivities need from the last residual evaluation of a substep (at the iterate
+/// whose factorisation they use): the equation of state's slopes and the valve stages' terms.
+#[derive(Debug, Clone, Copy, Default)]
+struct SensCache {
+    sr: f64,
+    dsr: f64,
+    sc: f64,
+    dsc: f64,
+    dmres: f64,
+    reb: [Option<StageSens>; MAX_STAGES],
+    comp: [Option<StageSens>; MAX_STAGES],
+}
+
 /// The hydraulic double-cycle damper, with (`fsd`) or without (`hydraulic`) the two FSD
 /// valves.
 #[derive(Debug, Clone)]
@@ -261,6 +294,8 @@ pub struct HydraulicDamper {
     /// Sensitivities of `cur` and `prev` within the current coupling step, when
     /// [`Damper::step_with_jacobian`] asked for them (`None` in a plain step).
     sens: Option<(SensState, SensState)>,
+    /// No substep of the current coupling step accepted yet: the sensitivities are still 0.
+    sens_fresh: bool,
     /// Previous substep length (0 before the first step: backward Euler start).
     h_prev: f64,
     stroke_m: f64,
@@ -340,6 +375,7 @@ impl HydraulicDamper {
                 y_comp: [0.0; MAX_STAGES],
             },
             sens: None,
+            sens_fresh: true,
             h_prev: 0.0,
             stroke_m: 0.0,
             piston_stroke_m: 0.0,
@@ -488,8 +524,8 @@ impl HydraulicDamper {
     }
 
     /// Lifted valve flow: lift from the lag law, then the curtain flow. Returns
-    /// (Q, dQ/d(dp)) with `dp` the pressure drop across the valve and `open_dp` the pressure
-    /// difference that opens it (±dp).
+    /// (Q, dQ/d(dp), the stage's sensitivity terms) with `dp` the pressure drop across the valve
+    /// and `open_dp` the pressure difference that opens it (±dp).
     #[inline]
     #[allow(clippy::too_many_arguments)]
     fn stage_flow(
@@ -500,11 +536,12 @@ impl HydraulicDamper {
         lag: f64,
         dp: f64,
         open_sign: f64,
-    ) -> (f64, f64, f64) {
+    ) -> (f64, f64, Option<StageSens>) {
         let (ys, dys) = s.static_lift(open_sign * dp);
-        let y = ((hist + lag * ys) / (1.0 + lag)).clamp(0.0, s.lift_bound());
+        let raw = (hist + lag * ys) / (1.0 + lag);
+        let y = raw.clamp(0.0, s.lift_bound());
         if y <= 0.0 {
-            return (0.0, 0.0, 0.0);
+            return (0.0, 0.0, None);
         }
         let dy = lag / (1.0 + lag) * dys * open_sign;
         let per = s.p.flow_perimeter_m * scale;
@@ -516,7 +553,9 @@ impl HydraulicDamper {
             2.0 * y,
             dp,
         );
-        (q, dq + (dqa * per + dqd * 2.0) * dy, y)
+        let dq_dy = dqa * per + dqd * 2.0;
+        let sens = (raw < s.lift_bound()).then_some(StageSens { dq_dy, dys });
+        (q, dq + dq_dy * dy, sens)
     }
 
     /// Residual and Jacobian of the implicit step at unknowns `u` for stroke `x`.
@@ -532,6 +571,7 @@ impl HydraulicDamper {
         bh: f64,
         lag: f64,
         jac: &mut Mat5,
+        mut cache: Option<&mut SensCache>,
     ) -> Vec5 {
         let (pr, pc, pres, zr, zc) = (u[PR], u[PC], u[PRES], u[ZR], u[ZC]);
         let oil = &self.p.oil;
@@ -559,6 +599,9 @@ impl HydraulicDamper {
             self.fsd_c.a1,
         ];
         let (mres, dmres) = self.reservoir_mass(pres);
+        if let Some(c) = cache.as_deref_mut() {
+            (c.sr, c.dsr, c.sc, c.dsc, c.dmres) = (sr, dsr, sc, dsc, dmres);
+        }
 
         // Piston flow r → c.
         let d = pr - pc;
@@ -569,14 +612,20 @@ impl HydraulicDamper {
         let mut q_pc = qb;
         let mut dq_pc_dd = dqb;
         for (i, s) in self.reb.iter().enumerate() {
-            let (q, dq, _) = self.stage_flow(s, 1.0, hist_y.0[i], lag, d, 1.0);
+            let (q, dq, st) = self.stage_flow(s, 1.0, hist_y.0[i], lag, d, 1.0);
             q_pc += q;
             dq_pc_dd += dq;
+            if let Some(c) = cache.as_deref_mut() {
+                c.reb[i] = st;
+            }
         }
         for (i, s) in self.comp.iter().enumerate() {
-            let (q, dq, _) = self.stage_flow(s, 1.0, hist_y.1[i], lag, d, -1.0);
+            let (q, dq, st) = self.stage_flow(s, 1.0, hist_y.1[i], lag, d, -1.0);
             q_pc += q;
             dq_pc_dd += dq;
+            if let Some(c) = cache.as_deref_mut() {
+                c.comp[i] = st;
+            }
         }
         let mut dq_pc_dzr = 0.0;
         let mut dq_pc_dzc = 0.0;
@@ -657,9 +706,17 @@ impl HydraulicDamper {
     /// Returns the scaled local-error estimate (≤ 1: accept) and whether Newton converged.
     ///
     /// `dx` is the derivative of `x` with respect to the coupling step's end stroke and end
-    /// velocity; with sensitivities on (`self.sens`), they are carried through the substep
-    /// ([`Self::propagate_sensitivities`]).
-    fn substep(&mut self, x: f64, dx: [f64; 2], h: f64) -> (f64, bool) {
+    /// velocity; with sensitivities on (`self.sens`), the substep's are returned
+    /// ([`Self::propagate_sensitivities`], at the Newton solution with its factorisation) for
+    /// the caller to keep if it accepts the substep. `last`: the coupling step's last substep
+    /// (only the unknowns' sensitivities are needed there).
+    fn substep(
+        &mut self,
+        x: f64,
+        dx: [f64; 2],
+        h: f64,
+        last: bool,
+    ) -> (f64, bool, Option<SensState>) {
         let (a1, a2, b) = if self.h_prev > 0.0 {
             let w = h / self.h_prev;
             (
@@ -700,8 +757,19 @@ impl HydraulicDamper {
         let mut jac = Mat5::zeros();
         let mut converged = false;
         // The last iteration's factorisation and active bounds, for the sensitivities.
-        let mut last_lu = None;
         let mut active = [false; 2];
+        let mut cache = SensCache::default();
+        // The sensitivities' history (None while it is zero: the first substep of a step).
+        let sens_hist = self
+            .sens
+            .filter(|_| !self.sens_fresh)
+            .map(|(sc, sp)| SensState {
+                m: sc.m * a1 + sp.m * a2,
+                u: sc.u * a1 + sp.u * a2,
+                y_reb: sc.y_reb * a1 + sp.y_reb * a2,
+                y_comp: sc.y_comp * a1 + sp.y_comp * a2,
+            });
+        let mut sens_next = None;
         for it in 0..40 {
             self.newton_iterations += 1;
             // Newton can cycle between the kinks of the valve laws: damp late iterations.
@@ -712,7 +780,17 @@ impl HydraulicDamper {
             } else {
                 0.25
             };
-            let mut r = self.residual(&u, x, &hist_m, hist_z, (&hy_r, &hy_c), bh, lag, &mut jac);
+            let mut r = self.residual(
+                &u,
+                x,
+                &hist_m,
+                hist_z,
+                (&hy_r, &hy_c),
+                bh,
+                lag,
+                &mut jac,
+                self.sens.is_some().then_some(&mut cache),
+            );
             // End stops of the auxiliary pistons: an active bound replaces the equation.
             for (i, k) in [ZR, ZC].into_iter().enumerate() {
                 let at_low = u[k] <= 0.0 && r[k] >= 0.0;
@@ -728,9 +806,6 @@ impl HydraulicDamper {
             }
             let lu = jac.lu();
             let Some(du) = lu.solve(&r) else { break };
-            if self.sens.is_some() {
-                last_lu = Some(lu);
-            }
             let mut done = true;
             for k in 0..3 {
                 let step = -du[k] * damping;
@@ -749,6 +824,18 @@ impl HydraulicDamper {
                     done = false;
                 }
                 u[k] = (u[k] + step).clamp(0.0, z_max[i]);
+            }
+            if self.sens.is_some() && (done || it == 39) {
+                let l = Lin {
+                    x,
+                    dx,
+                    cache: &cache,
+                    bh,
+                    lag,
+                    active,
+                    last,
+                };
+                sens_next = Some(self.propagate_sensitivities(&u, sens_hist.as_ref(), &l, &lu));
             }
             if done {
                 converged = true;
@@ -801,37 +888,18 @@ impl HydraulicDamper {
                 err = err.max(c * (u[k] - predicted[k]).abs() / tol_z);
             }
         }
-        if let (Some((sc, sp)), Some(lu)) = (self.sens, last_lu) {
-            let hist = SensState {
-                m: sc.m * a1 + sp.m * a2,
-                u: sc.u * a1 + sp.u * a2,
-                y_reb: sc.y_reb * a1 + sp.y_reb * a2,
-                y_comp: sc.y_comp * a1 + sp.y_comp * a2,
-            };
-            let next = self.propagate_sensitivities(
-                &new,
-                x,
-                dx,
-                &hist,
-                (&hy_r, &hy_c),
-                bh,
-                lag,
-                &lu,
-                active,
-            );
-            self.sens = Some((next, sc));
-        }
         self.prev = std::mem::replace(&mut self.cur, new);
         self.h_prev = h;
         self.stroke_m = x;
         self.piston_stroke_m = x - self.hydraulic_force(&u) / self.p.joint_stiffness_n_per_m;
         self.fsd_flow = flows.fsd;
-        (err, converged)
+        (err, converged, sens_next)
     }
 
     /// The sensitivities of the accepted substep state `new` (stroke `x`, `dx` its derivatives
     /// with respect to the step's end stroke and end velocity), from those of the BDF history
-    /// `hist` (the same combination of the last two states as the history terms). The implicit
+    /// `hist` (the same combination of the last two states as the history terms) and `cache`
+    /// (the last residual evaluation's slopes, at the same iterate as the factorisation). The implicit
     /// function theorem on the substep's residual R(u; x, m_hist, z_hist, y_hist) = 0:
     /// `∂R/∂u · du = −(∂R/∂x dx + ∂R/∂hist · dhist)`, with ∂R/∂u the last Newton iteration's own
     /// factorisation (one back-substitution per input; that iterate is within the Newton
@@ -840,102 +908,100 @@ impl HydraulicDamper {
     /// (equal to the conservative update at the solution). The step sequence is taken as fixed
     /// (a perturbation too small to change the error controller's choices), the temperature as
     /// constant over the step.
-    #[allow(clippy::too_many_arguments)]
     fn propagate_sensitivities(
         &self,
-        new: &State,
-        x: f64,
-        dx: [f64; 2],
-        hist: &SensState,
-        hist_y: (&Lifts, &Lifts),
-        bh: f64,
-        lag: f64,
+        u: &Vec5,
+        hist: Option<&SensState>,
+        l: &Lin,
         lu: &nalgebra::LU<f64, nalgebra::Const<5>, nalgebra::Const<5>>,
-        active: [bool; 2],
     ) -> SensState {
-        let u = &new.u;
-        let oil = &self.p.oil;
-        let rho = oil.density_kg_per_m3;
-        let kj = self.p.joint_stiffness_n_per_m;
-        let d = u[PR] - u[PC];
-        let (sr, dsr) = oil.specific_volume(u[PR]);
-        let (sc, dsc) = oil.specific_volume(u[PC]);
-        // ∂R/∂hist_y for one stage: bh ρ ∂Q/∂y · ∂y/∂hist where the lift is inside its bounds;
-        // and the lift's own sensitivity law. `open` is the opening pressure difference (±d).
-        let stage = |s: &Stage, hy: f64, open: f64| -> Option<(f64, f64)> {
-            let (ys, dys) = s.static_lift(open);
-            let y = (hy + lag * ys) / (1.0 + lag);
-            if y <= 0.0 || y >= s.lift_bound() {
-                return None;
-            }
-            let per = s.p.flow_perimeter_m;
-            let (_, _, dqa, dqd) = variable_flow(
-                self.k.cq_max,
-                self.k.c,
-                self.k.two_over_rho,
-                per * y,
-                2.0 * y,
-                d,
-            );
-            Some((bh * rho * (dqa * per + dqd * 2.0) / (1.0 + lag), dys))
-        };
-        let g_reb: [Option<(f64, f64)>; MAX_STAGES] =
-            std::array::from_fn(|i| self.reb.get(i).and_then(|s| stage(s, hist_y.0[i], d)));
-        let g_comp: [Option<(f64, f64)>; MAX_STAGES] =
-            std::array::from_fn(|i| self.comp.get(i).and_then(|s| stage(s, hist_y.1[i], -d)));
+        let (x, dx, cache, bh, lag) = (l.x, l.dx, l.cache, l.bh, l.lag);
+        let rho = self.p.oil.density_kg_per_m3;
+        let (sr, dsr, sc, dsc) = (cache.sr, cache.dsr, cache.sc, cache.dsc);
         let dr_dx = [-self.a_a / sr, self.a_p / sc];
         let mut b = Sens5::zeros();
         for j in 0..2 {
-            let mut g = 0.0;
-            for i in 0..MAX_STAGES {
-                g += g_reb[i].map_or(0.0, |(gi, _)| gi * hist.y_reb[(i, j)]);
-                g += g_comp[i].map_or(0.0, |(gi, _)| gi * hist.y_comp[(i, j)]);
-            }
-            b[(0, j)] = hist.m[(0, j)] - dr_dx[0] * dx[j] - g;
-            b[(1, j)] = hist.m[(1, j)] - dr_dx[1] * dx[j] + g;
-            b[(2, j)] = hist.m[(2, j)];
-            for (i, k) in [ZR, ZC].into_iter().enumerate() {
-                b[(k, j)] = if active[i] { 0.0 } else { hist.u[(k, j)] };
+            b[(0, j)] = -dr_dx[0] * dx[j];
+            b[(1, j)] = -dr_dx[1] * dx[j];
+        }
+        if let Some(hist) = hist {
+            for j in 0..2 {
+                // ∂R/∂hist_y of a stage: bh ρ ∂Q/∂y · ∂y/∂hist where its lift is inside its
+                // bounds.
+                let mut g = 0.0;
+                for i in 0..MAX_STAGES {
+                    if let Some(t) = cache.reb[i] {
+                        g += t.dq_dy * hist.y_reb[(i, j)];
+                    }
+                    if let Some(t) = cache.comp[i] {
+                        g += t.dq_dy * hist.y_comp[(i, j)];
+                    }
+                }
+                let g = g * bh * rho / (1.0 + lag);
+                b[(0, j)] += hist.m[(0, j)] - g;
+                b[(1, j)] += hist.m[(1, j)] + g;
+                b[(2, j)] = hist.m[(2, j)];
+                for (i, k) in [ZR, ZC].into_iter().enumerate() {
+                    b[(k, j)] = if l.active[i] { 0.0 } else { hist.u[(k, j)] };
+                }
             }
         }
-        let du = lu.solve(&b).unwrap_or_else(Sens5::zeros);
+        let du = if hist.is_none() && dx[1] == 0.0 {
+            // A step's only substep: the end velocity does not enter (∂x/∂v_end = 0 at its end),
+            // one right-hand side.
+            let mut du = Sens5::zeros();
+            if let Some(c) = lu.solve(&b.column(0).into_owned()) {
+                du.set_column(0, &c);
+            }
+            du
+        } else {
+            lu.solve(&b).unwrap_or_else(Sens5::zeros)
+        };
         let mut out = SensState {
             u: du,
             ..SensState::zero()
         };
-        for j in 0..2 {
-            let dd = du[(PR, j)] - du[(PC, j)];
+        if l.last {
+            // The step's last substep: only the force's sensitivity (from u) is read.
+            return out;
+        }
+        let zero = SensState::zero();
+        let hist = hist.unwrap_or(&zero);
+        let kj = self.p.joint_stiffness_n_per_m;
+        // dV/du of the two chambers (as in the residual).
+        let dvr = [
+            self.a_a * self.a_a / kj,
+            -self.a_a * self.a_p / kj,
+            0.0,
+            self.fsd_r.a1,
+            -self.fsd_c.a1,
+        ];
+        let dvc = [
+            -self.a_p * self.a_a / kj,
+            self.a_p * self.a_p / kj,
+            0.0,
+            -self.fsd_r.a1,
+            self.fsd_c.a1,
+        ];
+        let xp = x - self.hydraulic_force(u) / kj;
+        let (vr, vc) = self.volumes(xp, u[ZR], u[ZC]);
+        for (j, dxj) in dx.into_iter().enumerate() {
+            let col = du.column(j);
+            let dd = col[PR] - col[PC];
             for i in 0..MAX_STAGES {
-                if let Some((_, dys)) = g_reb[i] {
-                    out.y_reb[(i, j)] = (hist.y_reb[(i, j)] + lag * dys * dd) / (1.0 + lag);
+                if let Some(t) = cache.reb[i] {
+                    out.y_reb[(i, j)] = (hist.y_reb[(i, j)] + lag * t.dys * dd) / (1.0 + lag);
                 }
-                if let Some((_, dys)) = g_comp[i] {
-                    out.y_comp[(i, j)] = (hist.y_comp[(i, j)] - lag * dys * dd) / (1.0 + lag);
+                if let Some(t) = cache.comp[i] {
+                    out.y_comp[(i, j)] = (hist.y_comp[(i, j)] - lag * t.dys * dd) / (1.0 + lag);
                 }
             }
             // Masses from the equation of state at the solution, m = V(x, u)/v(p).
-            let dvr = [
-                self.a_a * self.a_a / kj,
-                -self.a_a * self.a_p / kj,
-                0.0,
-                self.fsd_r.a1,
-                -self.fsd_c.a1,
-            ];
-            let dvc = [
-                -self.a_p * self.a_a / kj,
-                self.a_p * self.a_p / kj,
-                0.0,
-                -self.fsd_r.a1,
-                self.fsd_c.a1,
-            ];
-            let xp = x - self.hydraulic_force(u) / kj;
-            let (vr, vc) = self.volumes(xp, u[ZR], u[ZC]);
-            let col = du.column(j);
-            let dvr_j: f64 = (0..5).map(|k| dvr[k] * col[k]).sum::<f64>() - self.a_a * dx[j];
-            let dvc_j: f64 = (0..5).map(|k| dvc[k] * col[k]).sum::<f64>() + self.a_p * dx[j];
+            let dvr_j: f64 = (0..5).map(|k| dvr[k] * col[k]).sum::<f64>() - self.a_a * dxj;
+            let dvc_j: f64 = (0..5).map(|k| dvc[k] * col[k]).sum::<f64>() + self.a_p * dxj;
             out.m[(0, j)] = dvr_j / sr - vr * dsr / (sr * sr) * col[PR];
             out.m[(1, j)] = dvc_j / sc - vc * dsc / (sc * sc) * col[PC];
-            out.m[(2, j)] = self.reservoir_mass(u[PRES]).1 * col[PRES];
+            out.m[(2, j)] = cache.dmres * col[PRES];
         }
         out
     }
@@ -1083,7 +1149,6 @@ impl Damper for HydraulicDamper {
                 self.stroke_m,
                 self.piston_stroke_m,
                 self.fsd_flow,
-                self.sens,
             );
             let tau = (t + h) / dt_s;
             let (x, _) = input.at(tau, dt_s);
@@ -1092,7 +1157,8 @@ impl Damper for HydraulicDamper {
                 tau * tau * (3.0 - 2.0 * tau),
                 tau * tau * (tau - 1.0) * dt_s,
             ];
-            let (err, ok) = self.substep(x, dx, h);
+            let last = t + h >= dt_s * (1.0 - 1e-12);
+            let (err, ok, next) = self.substep(x, dx, h, last);
             if (err > 1.0 || !ok) && h > h_min {
                 (
                     self.cur,
@@ -1101,7 +1167,6 @@ impl Damper for HydraulicDamper {
                     self.stroke_m,
                     self.piston_stroke_m,
                     self.fsd_flow,
-                    self.sens,
                 ) = saved;
                 self.rejected_substeps += 1;
                 self.h_next =
@@ -1110,6 +1175,11 @@ impl Damper for HydraulicDamper {
             }
             t += h;
             self.h_next = h * (0.9 * err.max(1e-12).powf(-1.0 / 3.0)).clamp(0.2, 2.0);
+            // Accepted: carry the sensitivities through it (`self.cur` is its state now).
+            if let (Some((c, p)), Some(next)) = (&mut self.sens, next) {
+                *p = std::mem::replace(c, next);
+                self.sens_fresh = false;
+            }
         }
         if self.p.thermal.heating {
             // Work done on the damper over the step (trapezoid), then the lumped heat balance by
@@ -1137,6 +1207,7 @@ impl Damper for HydraulicDamper {
     /// itself is the plain step's, bit for bit.
     fn step_with_jacobian(&mut self, input: &StrokeInput, dt_s: f64) -> DamperSignals {
         self.sens = Some((SensState::zero(), SensState::zero()));
+        self.sens_fresh = true;
         let mut out = self.step(input, dt_s);
         if let Some((s, _)) = self.sens.take() {
             out.dforce_dstroke_n_per_m = self.a_a * s.u[(PR, 0)] - self.a_p * s.u[(PC, 0)];

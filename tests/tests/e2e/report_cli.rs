@@ -42,8 +42,13 @@ fn report_of_a_too_short_locomotive_log_writes_the_plots_and_exits_1() {
     let out = run.path("rep");
     let (code, err) = report(&run, &mcap, &out);
     assert_eq!(code, Some(1), "{err}");
+    // 1.5 s at the embedded default scenario's step.
+    let sc =
+        orchestrator::Scenario::parse(orchestrator::scenario::DEFAULT_SCENARIO, "default").unwrap();
+    let steps = (1.5 / sc.run.step_s).round();
     assert!(
-        err.contains("metrics not computed") && err.contains("plots of the 15000 logged steps"),
+        err.contains("metrics not computed")
+            && err.contains(&format!("plots of the {steps} logged steps")),
         "{err}"
     );
     for f in [

@@ -107,7 +107,7 @@ DASK_STATUS=0
 "$PY" python/yawdamp_dask/examples/slurm_cluster.py "$OUT/plan.json" "$OUT/dask" \
   --jobs "$JOBS" --cpus-per-job 1 --memory 4GB --interface lo >"$OUT/dask.log" 2>&1 || DASK_STATUS=$?
 grep -E '^(runs:|collected|study done)' "$OUT/dask.log" || true
-DASK_IDS=$(sed -n 's/^slurm job ids[^:]*: //p' "$OUT/dask.log" | tr '\n' ' ')
+DASK_IDS=$(sed -n 's/^slurm job ids[^:]*: //p' "$OUT/dask.log" | xargs)
 say "dask_jobqueue: exit $DASK_STATUS, $(secs "$t") s, Slurm jobs $DASK_IDS"
 
 say "3. sbatch: sbatch --wait --nodes=1 --cpus-per-task=$JOBS --mem=4G python/yawdamp_dask/examples/slurm_job.sh $STUDY $OUT/sbatch"

@@ -46,12 +46,13 @@ PACKAGES=(slurm-wlm slurmdbd munge mariadb-server)
 
 say() { echo "single_node.sh: $*"; }
 
-# The pid in a pid file, when that process is alive.
+# The pid in pid file $1, when that process is alive and is the daemon $2 (its /proc comm): a
+# daemon's pid file stays after it has stopped, and its pid may since belong to another process.
 live_pid() {
-  local f=$1 pid
+  local f=$1 comm=$2 pid
   [ -s "$f" ] || return 1
   pid=$(tr -dc 0-9 <"$f")
-  [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null && echo "$pid"
+  [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null && [ "$(cat "/proc/$pid/comm" 2>/dev/null)" = "$comm" ] && echo "$pid"
 }
 
 # Wait (up to $2 s) until the command "$3..." succeeds.
@@ -165,13 +166,13 @@ EOF
 start_daemon() {
   local name=$1 pidfile=$2 secs=$3
   shift 3
-  if live_pid "$pidfile" >/dev/null; then
-    say "$name already running (pid $(live_pid "$pidfile"))"
+  if live_pid "$pidfile" "$name" >/dev/null; then
+    say "$name already running (pid $(live_pid "$pidfile" "$name"))"
     return 0
   fi
   say "starting $name"
   "$@"
-  wait_for "$name's pid file $pidfile" "$secs" live_pid "$pidfile"
+  wait_for "$name's pid file $pidfile" "$secs" live_pid "$pidfile" "$name"
   cp "$pidfile" "$STATE/started.$name"
 }
 
@@ -185,7 +186,7 @@ start_munge() {
 start_mariadb() {
   install -d -m 0755 -o mysql -g mysql /run/mysqld
   [ -d /var/lib/mysql/mysql ] || mariadb-install-db --user=mysql --datadir=/var/lib/mysql --skip-test-db >/dev/null
-  if ! live_pid /run/mysqld/mysqld.pid >/dev/null; then
+  if ! live_pid /run/mysqld/mysqld.pid mariadbd >/dev/null; then
     say "starting mariadbd"
     # mariadbd stays in the foreground: started in the background, its output to its log.
     setsid /usr/sbin/mariadbd --user=mysql --datadir=/var/lib/mysql --socket=$DBSOCK \
@@ -194,7 +195,7 @@ start_mariadb() {
     wait_for "mariadbd" 60 mariadb-admin --socket=$DBSOCK ping
     cp /run/mysqld/mysqld.pid "$STATE/started.mariadbd"
   else
-    say "mariadbd already running (pid $(live_pid /run/mysqld/mysqld.pid))"
+    say "mariadbd already running (pid $(live_pid /run/mysqld/mysqld.pid mariadbd))"
   fi
   # The accounting database's user (root reaches MariaDB through its unix socket, no password).
   mariadb --socket=$DBSOCK <<EOF
@@ -221,7 +222,7 @@ start() {
   if ! sacctmgr -n -P show cluster format=cluster | grep -qx "$CLUSTER"; then
     sacctmgr -i add cluster "$CLUSTER"
   fi
-  if [ "$CHANGED" = 1 ] && live_pid "$STATE/slurmctld.pid" >/dev/null; then
+  if [ "$CHANGED" = 1 ] && live_pid "$STATE/slurmctld.pid" slurmctld >/dev/null; then
     say "configuration changed: scontrol reconfigure"
     scontrol reconfigure
   fi
@@ -242,7 +243,7 @@ start() {
 stop_daemon() {
   local name=$1 pid i
   [ -f "$STATE/started.$name" ] || return 0
-  pid=$(live_pid "$STATE/started.$name" || true)
+  pid=$(live_pid "$STATE/started.$name" "$name" || true)
   if [ -n "$pid" ]; then
     say "stopping $name (pid $pid)"
     kill -TERM "$pid"
@@ -267,8 +268,8 @@ stop() {
 status() {
   local name
   for name in munged mariadbd slurmdbd slurmctld slurmd; do
-    if [ -f "$STATE/started.$name" ] && live_pid "$STATE/started.$name" >/dev/null; then
-      echo "$name: running (pid $(live_pid "$STATE/started.$name"), started by this script)"
+    if [ -f "$STATE/started.$name" ] && live_pid "$STATE/started.$name" "$name" >/dev/null; then
+      echo "$name: running (pid $(live_pid "$STATE/started.$name" "$name"), started by this script)"
     else
       echo "$name: not running (as started by this script)"
     fi

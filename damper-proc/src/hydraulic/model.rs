@@ -459,6 +459,30 @@ impl HydraulicDamper {
         )
     }
 
+    /// d(V_r)/du and d(V_c)/du of the two chambers' volumes with respect to the unknowns
+    /// (p_r, p_c, p_res, z_r, z_c): the piston moves by −F/k_j with the force, the auxiliary
+    /// pistons' travel changes the volumes by their areas.
+    #[inline]
+    fn volume_slopes(&self) -> ([f64; 5], [f64; 5]) {
+        let kj = self.p.joint_stiffness_n_per_m;
+        (
+            [
+                self.a_a * self.a_a / kj,
+                -self.a_a * self.a_p / kj,
+                0.0,
+                self.fsd_r.a1,
+                -self.fsd_c.a1,
+            ],
+            [
+                -self.a_p * self.a_a / kj,
+                self.a_p * self.a_p / kj,
+                0.0,
+                -self.fsd_r.a1,
+                self.fsd_c.a1,
+            ],
+        )
+    }
+
     /// Oil mass of the reservoir at pressure `p` and d/dp.
     #[inline]
     fn reservoir_mass(&self, p: f64) -> (f64, f64) {
@@ -583,21 +607,7 @@ impl HydraulicDamper {
         let (sc, dsc) = oil.specific_volume(pc);
         let mr = vr / sr;
         let mc = vc / sc;
-        // dV/du
-        let dvr = [
-            self.a_a * self.a_a / kj,
-            -self.a_a * self.a_p / kj,
-            0.0,
-            self.fsd_r.a1,
-            -self.fsd_c.a1,
-        ];
-        let dvc = [
-            -self.a_p * self.a_a / kj,
-            self.a_p * self.a_p / kj,
-            0.0,
-            -self.fsd_r.a1,
-            self.fsd_c.a1,
-        ];
+        let (dvr, dvc) = self.volume_slopes();
         let (mres, dmres) = self.reservoir_mass(pres);
         if let Some(c) = cache.as_deref_mut() {
             (c.sr, c.dsr, c.sc, c.dsc, c.dmres) = (sr, dsr, sc, dsc, dmres);
@@ -968,21 +978,7 @@ impl HydraulicDamper {
         let zero = SensState::zero();
         let hist = hist.unwrap_or(&zero);
         let kj = self.p.joint_stiffness_n_per_m;
-        // dV/du of the two chambers (as in the residual).
-        let dvr = [
-            self.a_a * self.a_a / kj,
-            -self.a_a * self.a_p / kj,
-            0.0,
-            self.fsd_r.a1,
-            -self.fsd_c.a1,
-        ];
-        let dvc = [
-            -self.a_p * self.a_a / kj,
-            self.a_p * self.a_p / kj,
-            0.0,
-            -self.fsd_r.a1,
-            self.fsd_c.a1,
-        ];
+        let (dvr, dvc) = self.volume_slopes();
         let xp = x - self.hydraulic_force(u) / kj;
         let (vr, vc) = self.volumes(xp, u[ZR], u[ZC]);
         for (j, dxj) in dx.into_iter().enumerate() {

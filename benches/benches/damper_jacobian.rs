@@ -8,9 +8,9 @@
 //! change of the machine's load hits all three alike; printed are the median wall time per
 //! simulated second of each and the median over the rounds of each round's ratio to `step`.
 
-use damper_proc::bench::{BenchPoint, bench_stroke};
+use damper_proc::bench::{BenchPoint, bench_step_input, bench_stroke};
 use damper_proc::hydraulic::{HydraulicDamper, HydraulicParams};
-use damper_proc::{Damper, StrokeInput, directional_jacobian};
+use damper_proc::{Damper, directional_jacobian};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -28,14 +28,7 @@ fn one_second(point: &BenchPoint, dt: f64, v: Variant) -> f64 {
     let n = (1.0 / dt).round() as usize;
     let mut acc = 0.0;
     for k in 0..n {
-        let (xa, va) = bench_stroke(point, k as f64 * dt);
-        let (xb, vb) = bench_stroke(point, (k + 1) as f64 * dt);
-        let inp = StrokeInput {
-            stroke_start_m: xa,
-            stroke_end_m: xb,
-            velocity_start_m_per_s: va,
-            velocity_end_m_per_s: vb,
-        };
+        let inp = bench_step_input(point, k as u64, dt);
         let s = match v {
             Variant::Plain => d.step(&inp, dt),
             Variant::Analytic => d.step_with_jacobian(&inp, dt),

@@ -6,9 +6,9 @@
 //! simulated second, its inverse the real-time factor (target ≥ 200).
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use damper_proc::DamperConfig;
 use damper_proc::bench::BenchPoint;
-use damper_proc::bench::bench_stroke;
-use damper_proc::{DamperConfig, StrokeInput};
+use damper_proc::bench::{bench_step_input, bench_stroke};
 use std::hint::black_box;
 
 fn simulate_one_second(point: &BenchPoint, dt: f64) -> f64 {
@@ -18,19 +18,7 @@ fn simulate_one_second(point: &BenchPoint, dt: f64) -> f64 {
     let n = (1.0 / dt).round() as usize;
     let mut f = 0.0;
     for k in 0..n {
-        let (xa, va) = bench_stroke(point, k as f64 * dt);
-        let (xb, vb) = bench_stroke(point, (k + 1) as f64 * dt);
-        f += d
-            .step(
-                &StrokeInput {
-                    stroke_start_m: xa,
-                    stroke_end_m: xb,
-                    velocity_start_m_per_s: va,
-                    velocity_end_m_per_s: vb,
-                },
-                dt,
-            )
-            .force_n;
+        f += d.step(&bench_step_input(point, k as u64, dt), dt).force_n;
     }
     f
 }

@@ -322,6 +322,20 @@ pub fn bench_stroke(point: &BenchPoint, t_s: f64) -> (f64, f64) {
     )
 }
 
+/// The stroke input of coupling step `k` of `dt_s` at a bench point: the exact sinusoid's
+/// stroke and velocity at the step's two ends (Hermite interpolation inside the step, as the
+/// Gauss-Seidel coupling gives it).
+pub fn bench_step_input(point: &BenchPoint, k: u64, dt_s: f64) -> StrokeInput {
+    let (xa, va) = bench_stroke(point, k as f64 * dt_s);
+    let (xb, vb) = bench_stroke(point, (k + 1) as f64 * dt_s);
+    StrokeInput {
+        stroke_start_m: xa,
+        stroke_end_m: xb,
+        velocity_start_m_per_s: va,
+        velocity_end_m_per_s: vb,
+    }
+}
+
 /// Runs a point with the damper driven directly (no co-simulation), at `coupling_step_s`.
 /// The stroke over each step is the exact sinusoid's end values (Hermite interpolation inside
 /// the step, as the Gauss-Seidel coupling gives it).
@@ -335,23 +349,13 @@ pub fn run_in_process(point: &BenchPoint, coupling_step_s: f64) -> Result<Trace,
     let (x0, v0) = bench_stroke(point, 0.0);
     tr.push(0.0, x0, v0, d.initialize(x0, v0));
     for k in 0..n {
-        let t0 = k as f64 * coupling_step_s;
         let t1 = (k + 1) as f64 * coupling_step_s;
-        let (xa, va) = bench_stroke(point, t0);
-        let (xb, vb) = bench_stroke(point, t1);
-        let s = d.step(
-            &StrokeInput {
-                stroke_start_m: xa,
-                stroke_end_m: xb,
-                velocity_start_m_per_s: va,
-                velocity_end_m_per_s: vb,
-            },
-            coupling_step_s,
-        );
+        let inp = bench_step_input(point, k, coupling_step_s);
+        let s = d.step(&inp, coupling_step_s);
         if !s.force_n.is_finite() {
             return Err(BenchError::NonFinite(point.label.clone(), t1));
         }
-        tr.push(t1, xb, vb, s);
+        tr.push(t1, inp.stroke_end_m, inp.velocity_end_m_per_s, s);
     }
     Ok(tr)
 }

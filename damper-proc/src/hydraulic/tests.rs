@@ -4,7 +4,9 @@
 
 use super::model::static_lift_m;
 use super::*;
-use crate::bench::{BenchPoint, PointResult, analyze, bench_stroke, run_in_process};
+use crate::bench::{
+    BenchPoint, PointResult, analyze, bench_step_input, bench_stroke, run_in_process,
+};
 use crate::{Damper, DamperConfig, StrokeInput};
 use approx::assert_relative_eq;
 
@@ -41,17 +43,7 @@ fn fsd_and_conventional(a: f64, f: f64, dt: f64) -> (PointResult, PointResult) {
 /// Drives a damper over `n` coupling steps of a sinusoidal bench stroke.
 fn drive(d: &mut dyn Damper, p: &BenchPoint, dt: f64, n: usize, start: usize) {
     for k in start..start + n {
-        let (xa, va) = bench_stroke(p, k as f64 * dt);
-        let (xb, vb) = bench_stroke(p, (k + 1) as f64 * dt);
-        d.step(
-            &StrokeInput {
-                stroke_start_m: xa,
-                stroke_end_m: xb,
-                velocity_start_m_per_s: va,
-                velocity_end_m_per_s: vb,
-            },
-            dt,
-        );
+        d.step(&bench_step_input(p, k as u64, dt), dt);
     }
 }
 
@@ -953,14 +945,8 @@ fn analytic_interface_jacobian_matches_finite_differences() {
                     let k1 = per_cycle + c * per_cycle / 48;
                     drive(&mut d, &pt, dt, k1 - k0, k0);
                     k0 = k1;
-                    let (xa, va) = bench_stroke(&pt, k1 as f64 * dt);
-                    let (xb, vb) = bench_stroke(&pt, (k1 + 1) as f64 * dt);
-                    let inp = StrokeInput {
-                        stroke_start_m: xa,
-                        stroke_end_m: xb,
-                        velocity_start_m_per_s: va,
-                        velocity_end_m_per_s: vb,
-                    };
+                    let inp = bench_step_input(&pt, k1 as u64, dt);
+                    let (xb, vb) = (inp.stroke_end_m, inp.velocity_end_m_per_s);
                     let an = d.clone().step_with_jacobian(&inp, dt);
                     let f0 = d.clone().step(&inp, dt).force_n;
                     assert_eq!(f0, an.force_n, "the Jacobian changed the step");

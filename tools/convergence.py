@@ -36,11 +36,15 @@ SKIP_KEYS = ("_hz", "_window_s", "resolution")
 
 
 def flat(m, prefix=""):
-    """The numbers of a metrics JSON as {name: value} (arrays indexed, coupling left out)."""
+    """The numbers of a metrics JSON as {name: value} (per-position, -wheelset and -frame values
+    indexed from 0 in their order, as `yq_max[0]`; coupling and meta left out)."""
     out = {}
     for k, v in m.items():
-        if k == "coupling" or any(k.endswith(s) or s in k for s in SKIP_KEYS):
+        if k in ("coupling", "meta") or any(k.endswith(s) or s in k for s in SKIP_KEYS):
             continue
+        if isinstance(v, dict):
+            # An object keyed by position, wheelset or frame (files written before the keys: a list).
+            v = list(v.values())
         if isinstance(v, list):
             for i, x in enumerate(v):
                 out[f"{k}[{i}]"] = float(x)

@@ -13,7 +13,8 @@ finds every channel with its JSON Schema, and checks the run against itself:
 * `/coupling` (the coupling monitor, per step) holds N messages, numbered like `/vehicle`, and
   `/coupling/summary` exactly one message with a boolean `converged`;
 * `/metrics`, when present (completed locomotive runs), holds exactly one message, only in a
-  completed run, with every metric field;
+  completed run, with every metric field, each with a unit and definition in its `meta` block,
+  and the per-position, -wheelset and -frame metrics objects with exactly the keys meta lists;
 * the summary's statistics agree with the counted messages;
 * with `jsonschema` installed, the first, last and every k-th message of each channel validate
   against the channel's schema (the others are parsed as JSON).
@@ -206,6 +207,22 @@ def check_run(path: str, expect_outcome=None, expect_steps=None, sample_every=10
                 for k in METRIC_FIELDS:
                     if k not in body:
                         raise CheckError(f"/metrics lacks {k}")
+                # Units and definitions of every metric in `meta`; a per-position, -wheelset or
+                # -frame metric is an object with exactly the keys its meta entry lists.
+                meta = body.get("meta")
+                if not isinstance(meta, dict):
+                    raise CheckError("/metrics lacks its meta block")
+                for k, v in body.items():
+                    if k in ("meta", "coupling"):
+                        continue
+                    entry = meta.get(k)
+                    if not isinstance(entry, dict) or not entry.get("unit") or not entry.get("definition"):
+                        raise CheckError(f"/metrics: {k} has no unit and definition in meta")
+                    keys = entry.get("keys", [])
+                    if keys and (not isinstance(v, dict) or list(v) != keys):
+                        raise CheckError(f"/metrics: {k} is not an object keyed {', '.join(keys)}: {v!r}")
+                    if not keys and not isinstance(v, (int, float)):
+                        raise CheckError(f"/metrics: {k} is neither a number nor keyed in meta: {v!r}")
             elif topic == "/coupling/summary":
                 if not isinstance(body.get("converged"), bool):
                     raise CheckError("/coupling/summary lacks a boolean converged")

@@ -19,10 +19,16 @@ import math
 import re
 from pathlib import Path
 
+def dict_or_list(v):
+    """The values of a per-frame, per-wheelset or per-position metric, in order."""
+    return list(v.values()) if isinstance(v, dict) else v
+
+
 METRICS = [
     ("W", lambda m: m["ride_index_lateral"], "ride_index_lateral"),
     ("rms", lambda m: m["carbody_lateral_accel_rms_mps2"], "carbody_lateral_accel_rms_mps2"),
-    ("frame", lambda m: max(m["frame_lateral_accel_max_mps2"]), "frame_lateral_accel_max_mps2"),
+    # Per frame: an object keyed by frame (a bare list in files written before the keys).
+    ("frame", lambda m: max(dict_or_list(m["frame_lateral_accel_max_mps2"])), "frame_lateral_accel_max_mps2"),
 ]
 CASES = {"c800_low": ("c800", 0.04), "c800_high": ("c800", 0.7), "fsd_low": ("fsd", 0.04), "fsd_high": ("fsd", 0.7)}
 # t(0.975, 4): the study's five realisations.

@@ -9,18 +9,21 @@ use schemas::validate::{ConfigError, Validate};
 use serde::{Deserialize, Serialize};
 
 /// A damper model selected by name (`model = "…"`) with its parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum DamperConfig {
     /// Ideal linear dashpot.
     Linear(LinearParams),
     /// Maxwell element with blow-off, all parameters given.
     Maxwell(MaxwellParams),
-    /// Comparison presets of SPEC §1.5: 200 … 800 kN·s/m, blow-off 16 kN, series 13.8 MN/m (the
-    /// hydraulic damper's own, [`crate::maxwell::MaxwellParams::series_stiffness_n_per_m`]).
+    /// Comparison preset: 200 kN·s/m, blow-off 16 kN, series 13.8 MN/m (the hydraulic damper's
+    /// own, [`crate::maxwell::MaxwellParams::series_stiffness_n_per_m`]); `c400` … `c800` alike.
     C200(Preset),
+    /// Comparison preset: 400 kN·s/m, blow-off 16 kN, series 13.8 MN/m.
     C400(Preset),
+    /// Comparison preset: 600 kN·s/m, blow-off 16 kN, series 13.8 MN/m.
     C600(Preset),
+    /// Comparison preset: 800 kN·s/m, blow-off 16 kN, series 13.8 MN/m.
     C800(Preset),
     /// The physical-parameter hydraulic double-cycle damper with the two FSD valves
     /// (SPEC §1.1–1.2), see [`crate::hydraulic`].
@@ -39,13 +42,15 @@ pub enum DamperConfig {
 pub type MakeConfig = fn() -> DamperConfig;
 
 /// A preset takes no parameters (an empty table that refuses any field).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(deny_unknown_fields)]
 pub struct Preset {}
 
 /// An external damper: either spawned from `command` by the orchestrator, or (without a
 /// command) attached by the user to the position's services within `attach_timeout_s`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ExternalParams {
     /// Command line to spawn (program and arguments). The orchestrator appends

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 
 /// A start value for an FMU parameter (`parameters = { damping_ns_per_m = 2e5, heating = false }`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(untagged)]
 pub enum FmuStart {
     Boolean(bool),
@@ -21,7 +21,7 @@ pub enum FmuStart {
 }
 
 /// `model = "fmu"`: an FMU at `path` and how its variables map to the damper's.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FmuParams {
     /// The FMU file (relative paths from the working directory of the run).

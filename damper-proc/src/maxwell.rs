@@ -13,7 +13,7 @@ use schemas::validate::{self, ConfigError, Validate};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of a Maxwell damper. SI units.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct MaxwellParams {
     /// Linear damping coefficient below blow-off, N·s/m.
@@ -203,7 +203,7 @@ pub struct LinearDashpot {
 }
 
 /// Parameters of the linear dashpot.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LinearParams {
     /// Damping coefficient, N·s/m.

@@ -59,6 +59,17 @@ pub(crate) enum Command {
     /// Write the man pages (roff) of the orchestrator and of each subcommand into a directory,
     /// e.g. `orchestrator man --out ~/.local/share/man/man1` then `man orchestrator-run`.
     Man(ManArgs),
+    /// Print the JSON Schema of scenario files (for an editor: Taplo / Even Better TOML), or with
+    /// `--markdown` the scenario reference (docs/scenario_reference.md), both generated from the
+    /// configuration types.
+    ScenarioSchema(ScenarioSchemaArgs),
+}
+
+#[derive(Args, Debug)]
+pub(crate) struct ScenarioSchemaArgs {
+    /// The Markdown reference of every table and key instead of the JSON Schema.
+    #[arg(long)]
+    pub markdown: bool,
 }
 
 #[derive(Args, Debug)]

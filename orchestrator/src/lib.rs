@@ -33,6 +33,7 @@ pub mod preflight;
 pub mod reports;
 pub mod runner;
 pub mod scenario;
+pub mod scenario_reference;
 pub mod stability;
 pub mod studies;
 

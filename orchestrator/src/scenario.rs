@@ -29,7 +29,7 @@ use vehicle_proc::VehicleConfig;
 pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/straight_low_conicity.toml");
 
 /// A whole scenario.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct Scenario {
     pub run: RunSpec,
@@ -43,9 +43,10 @@ pub struct Scenario {
 }
 
 /// The `[run]` table.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RunSpec {
+    /// The run's name, recorded with the run (its MCAP metadata).
     #[serde(default = "default_name")]
     pub name: String,
     /// Simulated duration, s.

@@ -18,7 +18,7 @@ use schemas::validate::{self, ConfigError, Validate};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the test bogie pair.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct TestBogieParams {
     /// Frame yaw inertia J, kg·m² (SPEC §2 frame inertia about z).

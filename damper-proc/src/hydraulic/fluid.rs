@@ -6,7 +6,7 @@ use schemas::validate::{self, ConfigError, Validate};
 use serde::{Deserialize, Serialize};
 
 /// Properties of the damper oil (SPEC §1.1) and of the air entrained in it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct OilParams {
     /// Liquid density at the reference pressure, kg/m³ (SPEC §1.1: 830).
@@ -166,7 +166,7 @@ impl OilParams {
 /// `Q = Cq · A · u · sign(Δp)`, `u = √(2|Δp|/ρ)`, `Cq = Cq_max · tanh(2λ/λ_crit)`,
 /// flow number `λ = d_h u / ν`. Laminar for `λ ≪ λ_crit` (`Q ∝ Δp`), turbulent for
 /// `λ ≫ λ_crit` (`Q ∝ √Δp`).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct OrificeLaw {
     /// Turbulent discharge coefficient (SPEC §1.4 estimate: 0.7, a sharp-edged orifice).
@@ -204,7 +204,7 @@ impl Validate for OrificeLaw {
 /// `Cd_u = 0.827 − 0.0085 L/d` and `Re = d √(2Δp/ρ) / ν` (ideal jet velocity). Laminar at
 /// small Re (`Q ∝ Δp`, the entry and developing-flow losses of the bore), turbulent
 /// `Q = Cd_u A √(2Δp/ρ)` at large Re, smooth in between; the length enters both.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ShortOrificeLaw {
     /// Bore length L, m. Not disclosed: assumed 1 mm, the wall of the auxiliary piston the

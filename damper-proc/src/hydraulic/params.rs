@@ -15,7 +15,7 @@ pub const MAX_STAGES: usize = 6;
 /// stop (a backing shim) lets it lift further against `k + k_stop`:
 /// `y = y_max + (Δp A_seat − F_pre − k y_max)/(k + k_stop)`. The flow area is the curtain
 /// `perimeter × y`, hydraulic diameter `2y`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ValveStage {
     /// Spring preload, N (SPEC §1.1).
@@ -133,7 +133,7 @@ pub fn default_compression_valves() -> Vec<ValveStage> {
 }
 
 /// One FSD valve (SPEC §1.2).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct FsdParams {
     /// Auxiliary piston upper diameter d_c1 (drive face in the first chamber), m (SPEC: 12 mm).
@@ -296,7 +296,7 @@ pub fn default_compression_fsd() -> FsdParams {
 
 /// Parameters of the hydraulic double-cycle damper (SPEC §1.1), with the two FSD valves of
 /// SPEC §1.2 (used by the `fsd` model; ignored by `hydraulic`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct HydraulicParams {
     pub oil: OilParams,

@@ -21,7 +21,7 @@ use schemas::validate::{self, ConfigError, Validate};
 use serde::{Deserialize, Serialize};
 
 /// Temperature dependence of the oil's properties.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct OilTemperatureLaw {
     /// Temperature at which the SPEC §1.1 properties (density, viscosity, bulk modulus) hold,
@@ -110,7 +110,7 @@ pub fn walther_viscosity_mm2_per_s(a: f64, b: f64, t_c: f64) -> f64 {
 }
 
 /// Thermal model of the damper.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ThermalParams {
     /// Oil (and damper) temperature at the start, °C. Default 40 °C: the reference temperature

@@ -1,8 +1,10 @@
 //! `orchestrator completions SHELL` and `orchestrator man`: the shell completions
 //! (`clap_complete`) and man pages (`clap_mangen`) generated from the same clap definition the
-//! program parses with, so they cannot drift from it.
+//! program parses with, so they cannot drift from it; `orchestrator scenario-schema`: the scenario
+//! files' JSON Schema and reference, generated from the configuration types
+//! ([`orchestrator::scenario_reference`]).
 
-use crate::cli::{Cli, CompletionsArgs, ManArgs};
+use crate::cli::{Cli, CompletionsArgs, ManArgs, ScenarioSchemaArgs};
 use clap::CommandFactory;
 use std::process::ExitCode;
 
@@ -38,5 +40,16 @@ pub(crate) fn man(a: ManArgs) -> anyhow::Result<ExitCode> {
         cosim::outfile::write_atomic(&path, &roff)?;
         eprintln!("wrote {}", path.display());
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub(crate) fn scenario_schema(a: ScenarioSchemaArgs) -> anyhow::Result<ExitCode> {
+    let text = if a.markdown {
+        orchestrator::scenario_reference::markdown()
+    } else {
+        serde_json::to_string_pretty(&orchestrator::scenario_reference::json_schema())? + "\n"
+    };
+    use std::io::Write;
+    std::io::stdout().write_all(text.as_bytes())?;
     Ok(ExitCode::SUCCESS)
 }

@@ -42,6 +42,7 @@ pub(crate) fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Stability(a) => stability::run(a),
         Command::Completions(a) => docs::completions(a),
         Command::Man(a) => docs::man(a),
+        Command::ScenarioSchema(a) => docs::scenario_schema(a),
     }
 }
 

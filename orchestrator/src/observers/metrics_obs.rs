@@ -63,10 +63,7 @@ impl MetricsObserver {
                 return Err(MetricsFileError::NotComputed { path: shown() });
             }
         };
-        let json = match serde_json::to_string_pretty(&MetricsFile {
-            metrics: mt,
-            coupling,
-        }) {
+        let json = match serde_json::to_string_pretty(&MetricsFile::new(mt, coupling)) {
             Ok(j) => j + "\n",
             Err(e) => {
                 res.abandon();

@@ -4,7 +4,8 @@
 //! A run is its MCAP log (its `/metrics` record and channels) or a metrics JSON file
 //! (`run --metrics`); a study is its output directory (every `.csv` under it, by relative path).
 //! Values are compared as the tables of `orchestrator export` hold them: records flattened,
-//! arrays numbered from 1 (`wheelset_lateral_force_max_n_3`). Two numbers `a`, `b` differ when
+//! objects by key (`wheelset_lateral_force_max_n_wheelset-3`, `yaw_damper_force_max_n_front-left`),
+//! arrays numbered from 1, the metrics' `meta` block (units, definitions) left out. Two numbers `a`, `b` differ when
 //! `|b − a| > tolerance · max(|a|, |b|)` (tolerance 0: any difference, so a reproduced run must
 //! be bit-identical); a signal column differs when its largest `|b − a|` exceeds `tolerance`
 //! times the largest `|a|` of the column; text differs when it is not the same text.

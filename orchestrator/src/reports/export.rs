@@ -407,24 +407,33 @@ impl<'de> DeserializeSeed<'de> for Node<'_, '_> {
     }
 }
 
-/// Appends a map key to the current column name (and sets the field at the top level).
+/// The top-level field of a record that documents it and is no data: the metrics record's
+/// units and definitions (`orchestrator::observers::metrics_file::MetricsFile::meta`), left out
+/// of the flattened columns.
+const META_FIELD: &str = "meta";
+
+/// Appends a map key to the current column name (and sets the field at the top level); `false`
+/// for the top-level [`META_FIELD`], whose value is then skipped.
 struct Key<'f, 'a>(&'f mut Flattener<'a>);
 
 impl<'de> DeserializeSeed<'de> for Key<'_, '_> {
-    type Value = ();
-    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+    type Value = bool;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<bool, D::Error> {
         d.deserialize_str(self)
     }
 }
 
 impl<'de> Visitor<'de> for Key<'_, '_> {
-    type Value = ();
+    type Value = bool;
     fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
         f.write_str("a field name")
     }
-    fn visit_str<E: serde::de::Error>(self, k: &str) -> Result<(), E> {
+    fn visit_str<E: serde::de::Error>(self, k: &str) -> Result<bool, E> {
         let fl = self.0;
         if fl.depth == 1 {
+            if k == META_FIELD {
+                return Ok(false);
+            }
             fl.field.clear();
             fl.field.push_str(k);
         }
@@ -432,7 +441,7 @@ impl<'de> Visitor<'de> for Key<'_, '_> {
             fl.name.push('_');
         }
         fl.name.push_str(k);
-        Ok(())
+        Ok(true)
     }
 }
 
@@ -492,8 +501,12 @@ impl<'de> Visitor<'de> for Node<'_, '_> {
         let fl = self.0;
         let at = fl.name.len();
         fl.depth += 1;
-        while m.next_key_seed(Key(fl))?.is_some() {
-            m.next_value_seed(Node(fl))?;
+        while let Some(data) = m.next_key_seed(Key(fl))? {
+            if data {
+                m.next_value_seed(Node(fl))?;
+            } else {
+                m.next_value::<serde::de::IgnoredAny>()?;
+            }
             fl.name.truncate(at);
         }
         fl.depth -= 1;
@@ -898,6 +911,19 @@ mod tests {
         );
         assert_eq!(rows[0][5], Cell::Null);
         assert_eq!(rows[1][7], Cell::Text("fsd".into()));
+    }
+
+    /// The metrics record's `meta` block (units and definitions, text) is no column; a `meta`
+    /// below the top level is data like any other field.
+    #[test]
+    fn the_top_level_meta_block_is_left_out() {
+        let (cols, rows) = flatten(&[
+            r#"{"yq_max":{"wheelset-1":0.25},"meta":{"yq_max":{"unit":"1","keys":["wheelset-1"]}},"c":{"meta":2}}"#,
+        ])
+        .unwrap();
+        let names: Vec<&str> = cols.iter().map(|c| c.name.as_str()).collect();
+        assert_eq!(names, ["yq_max_wheelset-1", "c_meta"]);
+        assert_eq!(rows[0].len(), 2);
     }
 
     #[test]

@@ -515,10 +515,7 @@ impl RunLog {
     /// The metrics JSON of this run as `run --metrics` writes it: `metrics` and the coupling
     /// verdict the run logged.
     pub fn metrics_file(&self, metrics: &Metrics) -> crate::observers::metrics_file::MetricsFile {
-        crate::observers::metrics_file::MetricsFile {
-            metrics: *metrics,
-            coupling: self.coupling.clone(),
-        }
+        crate::observers::metrics_file::MetricsFile::new(*metrics, self.coupling.clone())
     }
 
     /// The metrics computed from the logged series (the `MetricsObserver`'s stream fed with the
@@ -991,6 +988,12 @@ pub fn report_markdown(log: &RunLog, report: &Report) -> String {
                             .iter()
                             .enumerate()
                             .map(|(i, x)| format!("{}: {}", i + 1, x))
+                            .collect::<Vec<_>>()
+                            .join(" · "),
+                        // Per position, wheelset or frame, in the record's key order.
+                        serde_json::Value::Object(o) => o
+                            .iter()
+                            .map(|(k, x)| format!("{k}: {x}"))
                             .collect::<Vec<_>>()
                             .join(" · "),
                         v => v.to_string(),

@@ -777,10 +777,7 @@ pub fn run_one(
         Some(Err(e)) => return Err(RunFailure::Metrics(e)),
         None => return Err(RunFailure::MetricsNotComputed),
     };
-    let file = MetricsFile {
-        metrics: m,
-        coupling: logger.coupling_summary().cloned(),
-    };
+    let file = MetricsFile::new(m, logger.coupling_summary().cloned());
     let json = serde_json::to_string_pretty(&file)?;
     write(&paths.metrics, (json + "\n").as_bytes())?;
     write(&paths.key, key.as_bytes())?;

@@ -16,13 +16,18 @@ from yawdamp_dask.sweep import designs
 HAVE_ANALYSIS = all(importlib.util.find_spec(m) for m in ("SALib", "matplotlib", "pandas"))
 
 
+def keyed(prefix, values):
+    """A per-wheelset or per-frame metric as the metrics JSON writes it: an object keyed by name."""
+    return {f"{prefix}-{i + 1}": v for i, v in enumerate(values)}
+
+
 def metrics(w, frame, force_n, yq, converged=True):
     return {
         "ride_index_lateral": w,
-        "frame_lateral_accel_max_mps2": frame,
-        "wheelset_lateral_force_max_n": force_n,
-        "yq_max": yq,
-        "fsd_bypass_open_fraction": [0.0, 0.25, 0.5, 0.0],
+        "frame_lateral_accel_max_mps2": keyed("frame", frame),
+        "wheelset_lateral_force_max_n": keyed("wheelset", force_n),
+        "yq_max": keyed("wheelset", yq),
+        "fsd_bypass_open_fraction": {"front-left": 0.0, "front-right": 0.25, "rear-left": 0.5, "rear-right": 0.0},
         "coupling": {"converged": converged},
     }
 
@@ -57,6 +62,9 @@ class TableTest(unittest.TestCase):
     def test_run_objectives_reduce_and_scale(self):
         o = run_objectives(metrics(2.3, [1.5, 2.5], [10e3, 40e3, 30e3, 20e3], [0.2, 0.1, 0.4, 0.3], converged=False))
         self.assertEqual(o, {"ride_index_w_1": 2.3, "frame_lateral_accel_max_mps2": 2.5, "wheelset_lateral_force_max_kn": 40.0, "yq_max_1": 0.4, "fsd_bypass_open_fraction_max_1": 0.5, "coupling_converged": False})
+        # Files written before the keys hold bare lists: the same objectives.
+        old = {k: (list(v.values()) if isinstance(v, dict) and k != "coupling" else v) for k, v in metrics(2.3, [1.5, 2.5], [10e3, 40e3, 30e3, 20e3], [0.2, 0.1, 0.4, 0.3], converged=False).items()}
+        self.assertEqual(run_objectives(old), o)
         with self.assertRaisesRegex(DesignError, "yq_max"):
             run_objectives({k: v for k, v in metrics(2.3, [1, 2], [1, 2, 3, 4], [0, 0, 0, 0]).items() if k != "yq_max"})
 

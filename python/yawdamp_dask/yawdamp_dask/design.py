@@ -98,6 +98,10 @@ def run_objectives(metrics: dict) -> dict:
         v = metrics.get(field)
         if v is None:
             raise DesignError(f"metrics field {field!r} missing")
+        if isinstance(v, dict):
+            # Per wheelset, frame or damper position: an object keyed by name (files written
+            # before the keys hold a bare list).
+            v = list(v.values())
         out[col] = (reduce(v) if reduce else v) * scale
     out["coupling_converged"] = bool(metrics.get("coupling", {}).get("converged", False))
     return out

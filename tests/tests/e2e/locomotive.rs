@@ -50,6 +50,26 @@ fn run_scenario_file(file: &str, extra: &[&str]) {
     ] {
         assert!(json.get(k).is_some(), "{file}: metrics lack {k}");
     }
+    // Per position and per wheelset: objects keyed by name, units and keys in `meta`.
+    for p in ["front-left", "front-right", "rear-left", "rear-right"] {
+        let f = json["yaw_damper_force_max_n"][p].as_f64();
+        assert!(
+            f.is_some_and(|f| f > 0.0),
+            "{file}: damper force at {p}: {f:?}"
+        );
+    }
+    for w in 1..=4 {
+        let yq = json["yq_max"][format!("wheelset-{w}")].as_f64();
+        assert!(
+            yq.is_some_and(|y| y > 0.0 && y < 1.0),
+            "{file}: Y/Q of wheelset {w}: {yq:?}"
+        );
+    }
+    assert_eq!(
+        json["meta"]["yaw_damper_force_max_n"]["unit"], "N",
+        "{file}"
+    );
+    assert_eq!(json["meta"]["yq_max"]["keys"][3], "wheelset-4", "{file}");
     let ri = json["ride_index_lateral"].as_f64().unwrap();
     assert!(
         ri.is_finite() && ri > 0.5 && ri < 5.0,

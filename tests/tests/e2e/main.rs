@@ -26,6 +26,7 @@ mod plan;
 mod python_damper_readme;
 mod reliability;
 mod report_cli;
+mod scenario_schema;
 mod self_contained;
 mod stability;
 mod startup_kill;

@@ -148,7 +148,7 @@ fn parent(i: usize) -> usize {
 }
 
 /// Parameters of the elastic normal contact (track and contact compliance along the normal).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ContactParams {
     /// Normal stiffness per wheel, N/m. Assumed 100 MN/m: the rail-pad/slab-track vertical

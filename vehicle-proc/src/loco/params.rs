@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 /// `x = +bogie_centre_distance_m / 2 + wheelbase_m / 2`. Every longitudinal offset of an element
 /// *within a bogie* is measured from the bogie centre and is positive toward the vehicle end
 /// (mirrored for bogie 2), so the vehicle is symmetric fore–aft.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct LocomotiveParams {
     // ---- SPEC §2 (reference values) ----

@@ -54,6 +54,7 @@ use schemas::validate::{self, ConfigError, Validate};
 use schemas::wire::DamperSignals;
 use serde::{Deserialize, Serialize};
 
+pub mod keyed;
 mod stream;
 pub use stream::MetricsStream;
 
@@ -80,7 +81,7 @@ pub enum Direction {
 }
 
 /// Options of the metrics computation (the windows are part of the definitions).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct MetricsOptions {
     /// Which carbody floor point the ride index, rms and PSD use: 1 = above the bogie 1 (leading)
@@ -94,8 +95,9 @@ pub struct MetricsOptions {
     pub sperling_window_s: f64,
     /// Welch segment length, s. Default 8 s (0.125 Hz line spacing).
     pub welch_segment_s: f64,
-    /// Band-pass of the frame acceleration maximum, Hz. Default 0.5–10 Hz.
+    /// Lower edge of the band-pass of the frame acceleration maximum, Hz. Default 0.5 Hz.
     pub band_low_hz: f64,
+    /// Upper edge of that band-pass, Hz. Default 10 Hz.
     pub band_high_hz: f64,
     /// Initial part of the record left out of every metric (transient of the start, run-in), s.
     /// Default 2 s: the start transient of the locomotive (wheel loads off their static value)
@@ -166,7 +168,8 @@ impl Validate for MetricsOptions {
 }
 
 /// Metrics of a run (issues 5, 13). Wheelsets are numbered 1–4 from the front (index 0–3), frames
-/// 1–2, dampers by `schemas::Position` index. Every metric is over the measured record: the run
+/// 1–2, dampers by `schemas::Position` index; in the JSON those are objects keyed by name
+/// (`wheelset-1` …, `frame-1`, `frame-2`, `front-left` …: [`keyed`]). Every metric is over the measured record: the run
 /// after its first `skip_initial_s` (the `[metrics]` options of the scenario; default 2 s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Metrics {
@@ -194,16 +197,24 @@ pub struct Metrics {
     /// Largest value of the Welch PSD (f > 0) of the frame lateral acceleration at the frame
     /// centre (not band-passed), (m/s²)²/Hz, frames 1 and 2; the carbody's segments and line grid
     /// (issue 29: the bogie's hunting and ride in the frequency domain).
+    #[serde(with = "keyed::per_frame")]
+    #[schemars(with = "keyed::PerFrame")]
     pub frame_lateral_accel_psd_peak: [f64; 2],
     /// Frequency of that peak, Hz, frames 1 and 2.
+    #[serde(with = "keyed::per_frame")]
+    #[schemars(with = "keyed::PerFrame")]
     pub frame_lateral_accel_psd_peak_hz: [f64; 2],
     /// Largest absolute frame lateral acceleration (frame centre) after the 0.5–10 Hz band-pass,
     /// m/s², frames 1 and 2: the largest over the windows of `sperling_window_s`, each
     /// band-passed on its own (the trailing part shorter than a window included as its own
     /// window; the whole measured record when it is 0 or longer than the record).
+    #[serde(with = "keyed::per_frame")]
+    #[schemars(with = "keyed::PerFrame")]
     pub frame_lateral_accel_max_mps2: [f64; 2],
     /// Largest absolute wheelset lateral force (axle-box "H" force on the wheelset), N,
     /// wheelsets 1–4.
+    #[serde(with = "keyed::per_wheelset")]
+    #[schemars(with = "keyed::PerWheelset")]
     pub wheelset_lateral_force_max_n: [f64; 4],
     /// Largest derailment coefficient Y/Q per wheelset over both wheels: Y is the lateral force
     /// of the wheel on its rail counted positive outward (away from the track centre, the
@@ -211,17 +222,25 @@ pub struct Metrics {
     /// unloaded) count as 0. Per wheel, Y/Q is averaged over a sliding window of
     /// [`MetricsOptions::yq_window_m`] of track (default 2 m, EN 14363) before the maximum is
     /// taken. Wheelsets 1–4.
+    #[serde(with = "keyed::per_wheelset")]
+    #[schemars(with = "keyed::PerWheelset")]
     pub yq_max: [f64; 4],
     /// Largest absolute yaw-damper force, N, per position (front-left, front-right, rear-left,
     /// rear-right), from the damper participants' force series.
+    #[serde(with = "keyed::per_position")]
+    #[schemars(with = "keyed::PerPosition")]
     pub yaw_damper_force_max_n: [f64; 4],
     /// Largest FSD auxiliary-piston travel of the two valves (rebound, compression) of the damper,
     /// m, per position (0 for dampers without FSD valves). Compare with the damper's boss height:
     /// the bypass opens only past it.
+    #[serde(with = "keyed::per_position")]
+    #[schemars(with = "keyed::PerPosition")]
     pub fsd_aux_travel_max_m: [f64; 4],
     /// Fraction (0–1) of the measured samples in which the damper's FSD bypass is open: the
     /// bypass flow of either valve exceeds `fsd_bypass_open_flow_m3_per_s` (default 1e-9 m³/s)
     /// in magnitude; per position (0 without FSD valves).
+    #[serde(with = "keyed::per_position")]
+    #[schemars(with = "keyed::PerPosition")]
     pub fsd_bypass_open_fraction: [f64; 4],
 }
 

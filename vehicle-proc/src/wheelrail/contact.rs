@@ -25,7 +25,7 @@ use schemas::validate::{ConfigError, Validate, in_range, positive};
 use serde::{Deserialize, Serialize};
 
 /// Wheelset and track parameters of the contact table.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct WheelsetParams {
     /// Track gauge, m (SPEC §6: 1435 mm).

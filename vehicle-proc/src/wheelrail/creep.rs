@@ -78,7 +78,7 @@ pub fn kalker_coefficients(a_over_b: f64, nu: f64) -> (f64, f64, f64) {
 }
 
 /// Parameters of the creep law.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct CreepParams {
     /// Wheel–rail friction coefficient μ (SPEC §6: 0.3).

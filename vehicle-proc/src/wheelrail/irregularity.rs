@@ -25,7 +25,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// The irregularity spectra available.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Spectrum {
     /// Chinese ballastless high-speed track, TB/T 3352 (SPEC §5).
@@ -183,7 +183,7 @@ impl Spectrum {
 }
 
 /// Parameters of a synthesised irregularity.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct IrregularityParams {
     pub spectrum: Spectrum,

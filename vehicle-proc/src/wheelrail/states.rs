@@ -30,7 +30,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::OnceLock;
 
 /// A wheel–rail state by its equivalent conicity at 3 mm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum WheelRailState {
     /// λe(3 mm) = 0.04.

@@ -21,21 +21,27 @@ use schemas::validate::{self, ConfigError, Validate, in_range, join, positive};
 use serde::{Deserialize, Serialize};
 
 /// One segment of the design line.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Segment {
+    /// Straight track.
     Tangent {
+        /// Length, m.
         length_m: f64,
     },
     /// Circular curve; `radius_m` > 0 curves left, < 0 right.
     Curve {
+        /// Length, m.
         length_m: f64,
+        /// Radius, m: > 0 curves left, < 0 right.
         radius_m: f64,
+        /// Cant (superelevation of the outer rail), m; default 0.
         #[serde(default)]
         cant_m: f64,
     },
     /// Clothoid: curvature and cant linear between the neighbouring segments.
     Transition {
+        /// Length, m.
         length_m: f64,
     },
 }
@@ -51,7 +57,7 @@ impl Segment {
 }
 
 /// Where the irregularities come from.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum IrregularitySource {
     /// Synthesised from a spectrum.
@@ -59,7 +65,11 @@ pub enum IrregularitySource {
     /// A measured file (CSV by distance, see [`Irregularity::parse_csv`]), its values multiplied
     /// by `scale` (default 1).
     File {
+        /// The CSV file (relative paths from the working directory of the run): column `s_m`
+        /// (distance, increasing) and any of `alignment_mm`, `vertical_mm`, `cross_level_mm`,
+        /// `gauge_mm` (or the same in m with `_m`); missing components are zero.
         path: String,
+        /// Factor on every value, dimensionless (1: the file's own level).
         #[serde(default = "unit_scale")]
         scale: f64,
     },
@@ -70,9 +80,10 @@ fn unit_scale() -> f64 {
 }
 
 /// The track of a scenario.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrackSpec {
+    /// The design line, segment after segment from the track's start.
     pub segments: Vec<Segment>,
     /// Distance between the rail centres used for cant, m (1.5 m, standard gauge practice).
     pub rail_base_m: f64,

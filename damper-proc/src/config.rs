@@ -26,9 +26,9 @@ pub enum DamperConfig {
     /// Comparison preset: 800 kN·s/m, blow-off 16 kN, series 13.8 MN/m.
     C800(Preset),
     /// The physical-parameter hydraulic double-cycle damper with the two FSD valves
-    /// (SPEC §1.1–1.2), see [`crate::hydraulic`].
+    /// of the reference damper, see [`crate::hydraulic`].
     Fsd(HydraulicParams),
-    /// The same hydraulic damper without FSD valves: the conventional reference (SPEC §1.1).
+    /// The same hydraulic damper without FSD valves: the conventional reference damper.
     /// The `fsd_*` parameters are accepted and ignored.
     Hydraulic(HydraulicParams),
     /// A damper served by a process outside this library (any language), see docs/protocol.md.

@@ -1,8 +1,8 @@
-//! A damper served by an FMU (`model = "fmu"`, issue 17): the configuration only. This crate
-//! opens no file and loads no library (issue 28): the FMU is unpacked, checked, loaded and stepped
-//! by the `fmu-import` crate, which the programs that host dampers (the `damper-proc` binary, the
-//! orchestrator) link and install as the [`FmuHost`] at start. A program without it refuses
-//! `model = "fmu"` when the damper is built, naming why.
+//! A damper served by an FMU (`model = "fmu"`): the configuration only. This crate opens no file
+//! and loads no library: the FMU is unpacked, checked, loaded and stepped by the `fmu-import`
+//! crate, which the programs that host dampers (the `damper-proc` binary, the orchestrator) link
+//! and install as the [`FmuHost`] at start. A program without it refuses `model = "fmu"` when the
+//! damper is built, naming why.
 
 use crate::Damper;
 use schemas::validate::{ConfigError, Validate};

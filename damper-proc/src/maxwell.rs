@@ -1,5 +1,6 @@
 //! Conventional comparison dampers: a linear dashpot, and a Maxwell element (a dashpot with
-//! blow-off in series with a spring), with the presets C200 … C800 of SPEC §1.5.
+//! blow-off in series with a spring), with the presets C200 … C800 of the reference
+//! study's comparison dampers.
 //!
 //! Maxwell element: the series spring of stiffness `k` (rubber joints plus oil column) carries
 //! the force `F = k (x − x_d)`; the dashpot's velocity `v_d = g⁻¹(F)` follows its force–velocity
@@ -19,7 +20,7 @@ pub struct MaxwellParams {
     /// Linear damping coefficient below blow-off, N·s/m.
     pub damping_ns_per_m: f64,
     /// Blow-off (unloading) force, N. Assumed 16 kN for every preset, the blow-off force measured
-    /// on the reference hydraulic yaw damper (SPEC §1.1).
+    /// on the reference hydraulic yaw damper.
     pub blowoff_force_n: f64,
     /// Damping coefficient past blow-off, N·s/m. Assumed 15 kN·s/m: the reference damper rises
     /// from 16 kN to ≈ 20 kN between blow-off and the fastest static test point (≈ 0.3 m/s).
@@ -27,11 +28,11 @@ pub struct MaxwellParams {
     /// Series stiffness (end joints + oil column), N/m. The presets take the physical damper's:
     /// 13.8 MN/m, the equivalent series stiffness of the hydraulic damper (its 20 MN/m end joints
     /// in series with its oil column) measured on the bench at 1 mm and 10–15 Hz
-    /// (`damper-proc/bench/dynamic_stiffness.toml`), because SPEC §1.5 has the comparison dampers
-    /// share the physical damper's end joints and oil-column compliance, so that a comparison
-    /// compares damping laws (issue 29; it was an assumed 10 MN/m before, and that difference alone
-    /// made the FSD damper look 7 % better in W at λe 0.70). Checked against the hydraulic damper
-    /// by `preset_series_stiffness_is_the_hydraulic_dampers`.
+    /// (`damper-proc/bench/dynamic_stiffness.toml`), because the reference study's comparison
+    /// dampers share the physical damper's end joints and oil-column compliance, so that a
+    /// comparison compares damping laws (it was an assumed 10 MN/m before, and that difference
+    /// alone made the FSD damper look 7 % better in W at λe 0.70). Checked against the hydraulic
+    /// damper by `preset_series_stiffness_is_the_hydraulic_dampers`.
     pub series_stiffness_n_per_m: f64,
     /// Largest internal integration step, s.
     pub max_substep_s: f64,
@@ -260,11 +261,11 @@ impl Damper for LinearDashpot {
 mod tests {
     use super::*;
 
-    /// SPEC §1.5: the presets share the physical damper's end joints and oil-column compliance.
-    /// The hydraulic damper's equivalent series stiffness, k = |K*|²/K′ from its bench dynamic
-    /// stiffness at 1 mm and 10 and 15 Hz (where it has converged with frequency), is the
-    /// presets' within 2 %: a change of the hydraulic damper's joints or oil that leaves the
-    /// presets behind fails here.
+    /// As in the reference study's comparison dampers, the presets share the physical damper's end
+    /// joints and oil-column compliance. The hydraulic damper's equivalent series stiffness, k =
+    /// |K*|²/K′ from its bench dynamic stiffness at 1 mm and 10 and 15 Hz (where it has converged
+    /// with frequency), is the presets' within 2 %: a change of the hydraulic damper's joints or
+    /// oil that leaves the presets behind fails here.
     #[test]
     fn preset_series_stiffness_is_the_hydraulic_dampers() {
         use crate::bench::{BenchPoint, analyze, run_in_process};

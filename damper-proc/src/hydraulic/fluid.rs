@@ -1,26 +1,27 @@
 //! Oil properties: the equation of state with entrained air and the orifice law with a smooth
-//! laminar–turbulent transition (SPEC §1.4).
+//! laminar–turbulent transition, as hydraulic 1-D tools model them.
 
 use super::thermal::{OilTemperatureLaw, walther_constants, walther_viscosity_mm2_per_s};
 use schemas::validate::{self, ConfigError, Validate};
 use serde::{Deserialize, Serialize};
 
-/// Properties of the damper oil (SPEC §1.1) and of the air entrained in it.
+/// Properties of the damper oil (the reference damper's) and of the air entrained in it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct OilParams {
-    /// Liquid density at the reference pressure, kg/m³ (SPEC §1.1: 830).
+    /// Liquid density at the reference pressure, kg/m³ (reference damper: 830).
     pub density_kg_per_m3: f64,
-    /// Dynamic viscosity, Pa·s (SPEC §1.1: 0.0392).
+    /// Dynamic viscosity, Pa·s (reference damper: 0.0392).
     pub viscosity_pa_s: f64,
-    /// Bulk modulus of the air-free liquid, Pa (SPEC §1.1: 17 000 bar).
+    /// Bulk modulus of the air-free liquid, Pa (reference damper: 17 000 bar).
     pub bulk_modulus_pa: f64,
-    /// Entrained air, volume fraction at the reference pressure (SPEC §1.1: 1 ‰).
+    /// Entrained air, volume fraction at the reference pressure (reference damper: 1 ‰).
     pub air_fraction: f64,
-    /// Reference pressure of the air fraction and the density, Pa absolute (assumed
-    /// atmospheric, 101 325 Pa: SPEC §1.1 gives the fraction "at atmospheric pressure").
+    /// Reference pressure of the air fraction and the density, Pa absolute (assumed atmospheric,
+    /// 101 325 Pa: the reference study's damper data give the fraction "at atmospheric pressure").
     pub reference_pressure_pa: f64,
-    /// Polytropic index of the entrained air (SPEC §1.4: ≈ 1.4).
+    /// Polytropic index of the entrained air (≈ 1.4, an estimate to start from, not a measured
+    /// value).
     pub polytropic_index: f64,
     /// Cavitation floor, Pa absolute. Assumed 2 kPa, the order of the vapour pressure of a
     /// mineral damper oil with its dissolved gas; below it the chamber holds a vapour cavity at
@@ -154,7 +155,7 @@ impl OilParams {
     }
 
     /// Effective bulk modulus of the mixture at absolute pressure `p`, `β_e = −v / (dv/dp)`, Pa.
-    /// Equals the SPEC §1.4 form `1/β_e = x/(n p) + (1 − x)/β_l` with `x` the air volume
+    /// Equals the common form `1/β_e = x/(n p) + (1 − x)/β_l` with `x` the air volume
     /// fraction at `p` (to first order in the liquid compressibility).
     pub fn effective_bulk_modulus_pa(&self, p: f64) -> f64 {
         let (v, dv) = self.specific_volume(p);
@@ -162,16 +163,17 @@ impl OilParams {
     }
 }
 
-/// The orifice law of 1-D hydraulic tools (SPEC §1.4):
+/// The orifice law of 1-D hydraulic tools:
 /// `Q = Cq · A · u · sign(Δp)`, `u = √(2|Δp|/ρ)`, `Cq = Cq_max · tanh(2λ/λ_crit)`,
 /// flow number `λ = d_h u / ν`. Laminar for `λ ≪ λ_crit` (`Q ∝ Δp`), turbulent for
 /// `λ ≫ λ_crit` (`Q ∝ √Δp`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct OrificeLaw {
-    /// Turbulent discharge coefficient (SPEC §1.4 estimate: 0.7, a sharp-edged orifice).
+    /// Turbulent discharge coefficient (0.7, a sharp-edged orifice: an estimate to start from, not
+    /// a measured value).
     pub cq_max: f64,
-    /// Critical flow number (SPEC §1.4 estimate: 1000).
+    /// Critical flow number (1000: an estimate to start from, not a measured value).
     pub critical_flow_number: f64,
 }
 
@@ -416,8 +418,9 @@ mod tests {
         assert_relative_eq!(q, 0.7 * a * (2.0 * dp / 830.0).sqrt(), max_relative = 1e-9);
     }
 
-    /// SPEC §1.4 figures: with ν ≈ 4.7e-5 m²/s the 0.45 mm orifice has Cq ≈ 0.2 at 1 bar and
-    /// ≈ 0.7 at 160 bar; the 0.2 mm one ≈ 0.09 at 1 bar and ≈ 0.65 at 160 bar.
+    /// The estimates to start from (not measured values): with ν ≈ 4.7e-5 m²/s the 0.45 mm orifice
+    /// has Cq ≈ 0.2 at 1 bar and ≈ 0.7 at 160 bar; the 0.2 mm one ≈ 0.09 at 1 bar and ≈ 0.65 at
+    /// 160 bar.
     #[test]
     fn discharge_coefficients_match_spec_examples() {
         let oil = OilParams::default();
@@ -507,8 +510,8 @@ mod tests {
         );
     }
 
-    /// SPEC §1.4 figures of the effective bulk modulus with 1 ‰ air: ≈ 0.13 GPa at 1 bar,
-    /// ≈ 1 GPa at 5 bar, ≈ 1.7 GPa at 50 bar; and the closed form
+    /// The estimated figures (not measured values) of the effective bulk modulus with 1 ‰ air:
+    /// ≈ 0.13 GPa at 1 bar, ≈ 1 GPa at 5 bar, ≈ 1.7 GPa at 50 bar; and the closed form
     /// `1/β_e = x/(n p) + (1 − x)/β_l`.
     #[test]
     fn effective_bulk_modulus_matches_spec_form() {

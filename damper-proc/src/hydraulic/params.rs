@@ -1,5 +1,6 @@
 //! Parameters of the hydraulic damper and its FSD valves. SI units; the origin of every value
-//! is in its doc comment (SPEC §1 where given, otherwise the assumption and why).
+//! is in its doc comment (the reference study's damper data where given, otherwise the
+//! assumption and why).
 
 use super::fluid::{OilParams, OrificeLaw, ShortOrificeLaw};
 use super::thermal::ThermalParams;
@@ -18,9 +19,9 @@ pub const MAX_STAGES: usize = 6;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ValveStage {
-    /// Spring preload, N (SPEC §1.1).
+    /// Spring preload, N (reference damper).
     pub preload_n: f64,
-    /// Spring stiffness, N/m (SPEC §1.1).
+    /// Spring stiffness, N/m (reference damper).
     pub stiffness_n_per_m: f64,
     /// Pressure-loaded seat area, m² (not disclosed: calibrated, see the module docs).
     pub seat_area_m2: f64,
@@ -57,11 +58,12 @@ impl Validate for ValveStage {
     }
 }
 
-/// The rebound stack of SPEC §1.1 (90 N/mm / 60 N, 100 N/mm / 180 N, 280 N/mm / 300 N) with the
-/// calibrated geometry. Seat area 60 mm² (SPEC §1.4: a 300 N preload opening at ≈ 51 bar across
-/// the annulus implies ≈ 60 mm²), so the stages open at 10, 30 and 50 bar.
+/// The rebound stack of the reference damper (90 N/mm / 60 N, 100 N/mm / 180 N, 280 N/mm / 300 N)
+/// with the calibrated geometry. Seat area 60 mm² (an estimate to start from, not a measured
+/// value: a 300 N preload opening at ≈ 51 bar across the annulus implies ≈ 60 mm²), so the stages
+/// open at 10, 30 and 50 bar.
 ///
-/// Blended stages (issue 14): with rigid stops a stage of these springs opens fully within
+/// Blended stages: with rigid stops a stage of these springs opens fully within
 /// `k y_max / A_seat` ≈ 2.5 bar and then adds nothing until the next one opens, which made a
 /// force–velocity staircase (a 9.6–10.7 kN plateau from 0.01 to 0.04 m/s, then a jump to
 /// 15.4 kN at 0.045 m/s). Here stages 1 and 2 meet an elastic stop (a backing shim) and keep
@@ -70,9 +72,9 @@ impl Validate for ValveStage {
 /// 0.001 / 1.03 mm, stop stiffnesses 0.30 / 5.3 MN/m; quasi-static force–velocity fit, perimeters
 /// ≤ 30 / 40 mm) to a curve through the former model's low-speed forces (≈ 5.3 kN at 0.004 m/s
 /// — stage 1 opens at 10 bar = 3.1 kN on the bleed — and 9.6 kN at 0.01 m/s, the 0.064 Hz
-/// point: the line 2.5 kN + 710 kN·s/m · v), blowing off
-/// onto SPEC §1.1's high-speed line 15.6 kN + 14 kN·s/m · v (≈ 16 kN, ≈ 20 kN at 0.3 m/s),
-/// knee rounded (`(L⁻⁶ + H⁻⁶)^(−1/6)` of the two lines). Test: `force_velocity_curve_is_monotone_and_smooth`.
+/// point: the line 2.5 kN + 710 kN·s/m · v), blowing off onto the reference damper's high-speed
+/// line 15.6 kN + 14 kN·s/m · v (≈ 16 kN, ≈ 20 kN at 0.3 m/s), knee rounded (`(L⁻⁶ + H⁻⁶)^(−1/6)`
+/// of the two lines). Test: `force_velocity_curve_is_monotone_and_smooth`.
 pub fn default_rebound_valves() -> Vec<ValveStage> {
     vec![
         ValveStage {
@@ -107,17 +109,17 @@ fn area_ratio() -> f64 {
     0.07f64.powi(2) / (0.07f64.powi(2) - 0.03f64.powi(2))
 }
 
-/// The compression stack: the same springs (SPEC §1.1 gives one table for both directions),
-/// designed for the same force at the same rod speed as the rebound stack ("essentially
-/// symmetric", SPEC §1.1). In compression the stack works across the full piston and carries
-/// its whole swept flow `A_p v` (all damping valves are on the piston, the bottom has only the
-/// refill check valve: the reference's Fig. 6), against `A_a v` in rebound. Same force means
-/// `Δp_c = Δp_r A_a/A_p`: seat areas larger by `r = A_p/A_a` (same lift at the same force), and
-/// curtain perimeters larger so that `r` times the flow passes at `1/r` of the pressure drop:
-/// `r²` for the small-lift stages 1 and 2 (laminar curtains, `Q ∝ A Δp`), `r^{3/2}` for stage
-/// 3 (turbulent, `Q ∝ A √Δp`). Derived, not calibrated (rebound/compression within 5 % from
-/// 0.01 m/s up; the bleed is common to both directions, so below ≈ 0.005 m/s compression is
-/// stiffer).
+/// The compression stack: the same springs (the reference study's damper data give one table for
+/// both directions), designed for the same force at the same rod speed as the rebound stack
+/// ("essentially symmetric", as the reference damper was measured). In compression the stack works
+/// across the full piston and carries its whole swept flow `A_p v` (all damping valves are on the
+/// piston, the bottom has only the refill check valve: the reference's Fig. 6), against `A_a v` in
+/// rebound. Same force means `Δp_c = Δp_r A_a/A_p`: seat areas larger by `r = A_p/A_a` (same lift
+/// at the same force), and curtain perimeters larger so that `r` times the flow passes at `1/r` of
+/// the pressure drop: `r²` for the small-lift stages 1 and 2 (laminar curtains, `Q ∝ A Δp`),
+/// `r^{3/2}` for stage 3 (turbulent, `Q ∝ A √Δp`). Derived, not calibrated (rebound/compression
+/// within 5 % from 0.01 m/s up; the bleed is common to both directions, so below ≈ 0.005 m/s
+/// compression is stiffer).
 pub fn default_compression_valves() -> Vec<ValveStage> {
     let r = area_ratio();
     let n = default_rebound_valves().len();
@@ -132,40 +134,43 @@ pub fn default_compression_valves() -> Vec<ValveStage> {
         .collect()
 }
 
-/// One FSD valve (SPEC §1.2).
+/// One FSD valve (the reference damper's FSD valve).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct FsdParams {
-    /// Auxiliary piston upper diameter d_c1 (drive face in the first chamber), m (SPEC: 12 mm).
+    /// Auxiliary piston upper diameter d_c1 (drive face in the first chamber), m (reference damper:
+    /// 12 mm).
     pub upper_diameter_m: f64,
-    /// Auxiliary piston lower diameter d_c2, m (SPEC: 20 mm, fixed by the design space). The
-    /// second chamber is swept by the step, area π(d_c2² − d_c1²)/4 (SPEC §1.4 fill estimate).
+    /// Auxiliary piston lower diameter d_c2, m (reference damper: 20 mm, fixed by the design
+    /// space). The second chamber is swept by the step, area π(d_c2² − d_c1²)/4 (as in the rough
+    /// fill-time estimate, an estimate to start from, not a measured value).
     pub lower_diameter_m: f64,
-    /// Boss height h_c: travel after which the bypass starts to open, m (SPEC: 1.4 mm).
+    /// Boss height h_c: travel after which the bypass starts to open, m (reference damper: 1.4 mm).
     pub boss_height_m: f64,
     /// Constant orifice diameter d_c3 (second chamber → downstream working chamber), m
-    /// (SPEC: 0.2 mm).
+    /// (reference damper: 0.2 mm).
     pub orifice_diameter_m: f64,
-    /// Discharge law of the constant orifice: a short drilled bore (issue 14; the former
+    /// Discharge law of the constant orifice: a short drilled bore (the former
     /// tanh law with Cq_max 1.0 / λ_crit 100 was a calibration at the physical upper bound).
     pub orifice_law: ShortOrificeLaw,
     /// Radial clearance of the auxiliary piston's lower land (d_c2) in its bore, m: an annular
     /// gap from the second chamber to the spring chamber (vented downstream), in parallel with
     /// the constant orifice, laminar `Q = π d_c2 c³ P / (12 μ L_land)`. Not disclosed:
-    /// **calibrated** to the static DVR facts (SPEC §1.3: η ≈ 0.90 at 0.064 Hz, ≈ 0.50 at
-    /// 1.911 Hz). The 0.2 mm orifice alone, with the physical short-orifice law, empties the
-    /// second chamber about half as fast as those facts need (η = 0.006 at 1.911 Hz), so some
-    /// parallel path must exist; a sliding fit's clearance is the physical one. 0 = a sealed
-    /// piston.
+    /// **calibrated** to the static DVR facts (the reference study's bench tests, EN 13802 style:
+    /// η ≈ 0.90 at 0.064 Hz, ≈ 0.50 at 1.911 Hz). The 0.2 mm orifice alone, with the physical
+    /// short-orifice law, empties the second chamber about half as fast as those facts need
+    /// (η = 0.006 at 1.911 Hz), so some parallel path must exist; a sliding fit's clearance is the
+    /// physical one. 0 = a sealed piston.
     pub clearance_m: f64,
     /// Length of the sealing land of the d_c2 diameter, m. Not disclosed: assumed 5 mm.
     pub land_length_m: f64,
-    /// Spring stiffness K_d, N/m (SPEC: 60 N/mm).
+    /// Spring stiffness K_d, N/m (reference damper: 60 N/mm).
     pub spring_stiffness_n_per_m: f64,
-    /// Spring preload F_pre, N (SPEC: 60 N).
+    /// Spring preload F_pre, N (reference damper: 60 N).
     pub spring_preload_n: f64,
-    /// Auxiliary piston mass m_c, kg (SPEC: 30 g). Enters only the quasi-static check of the
-    /// model (see the module docs): its inertia is < 0.1 % of the spring force at bench rates.
+    /// Auxiliary piston mass m_c, kg (reference damper: 30 g). Enters only the quasi-static check
+    /// of the model (see the module docs): its inertia is < 0.1 % of the spring force at bench
+    /// rates.
     pub mass_kg: f64,
     /// Bypass port width (circumferential length of the uncovered slot), m. Not disclosed:
     /// assumed 10 mm, so the port passes the static-test flow at ≈ 15 bar.
@@ -176,13 +181,13 @@ pub struct FsdParams {
     /// End stop of the auxiliary piston, m. Not disclosed: assumed 5 mm (above the largest
     /// boss height of the study, 2.6 mm, plus the port).
     pub travel_max_m: f64,
-    /// Flow area of the refill check valve, m². Not disclosed: chosen 1 mm² (a 1.1 mm seat
-    /// bore), which resets the piston from 0.8 mm in ≈ 7 ms. The former 3 mm² snapped it back
-    /// within ≈ 1 ms at the force reversal, and the oil its drive face returns (A1 z ≈ 87 mm³)
-    /// compressed the oil column: at 2 mm / 5 Hz the FSD loop then left the conventional one
-    /// by 4.4 % at the reversal (1.8 % with 1 mm²) — so this value is set against the SPEC
-    /// §1.2 fact that the FSD damper behaves as the conventional one at high frequency
-    /// (test `fsd_loop_coincides_with_conventional_at_high_frequency`): a calibration.
+    /// Flow area of the refill check valve, m². Not disclosed: chosen 1 mm² (a 1.1 mm seat bore),
+    /// which resets the piston from 0.8 mm in ≈ 7 ms. The former 3 mm² snapped it back within
+    /// ≈ 1 ms at the force reversal, and the oil its drive face returns (A1 z ≈ 87 mm³) compressed
+    /// the oil column: at 2 mm / 5 Hz the FSD loop then left the conventional one by 4.4 % at the
+    /// reversal (1.8 % with 1 mm²) — so this value is set against the reference study's finding
+    /// that the FSD damper behaves as the conventional one at high frequency (test
+    /// `fsd_loop_coincides_with_conventional_at_high_frequency`): a calibration.
     pub check_valve_area_m2: f64,
     /// Cracking pressure of the refill check valve, Pa. Not disclosed: assumed 0.2 bar.
     pub check_valve_cracking_pa: f64,
@@ -277,12 +282,12 @@ impl Validate for FsdParams {
 /// are symmetric with the valve open. Equal regulated forces need `(F_pre + K_d z)/A1`
 /// smaller by `1/r` in compression; here the factor is split evenly between the drive face
 /// and the spring: d_c1 × r^{1/4} (12.63 mm) and K_d, F_pre × r^{−1/2} (54.2 N/mm, 54.2 N).
-/// A **design assumption departing from SPEC's symmetric default** (SPEC §1.2 allows
-/// different settings; a real sample had them), and the split is a **calibration**: the whole
-/// factor on d_c1 (13.28 mm) opens the compression valve faster (η_c − η_r up to +0.15) and
-/// its larger drive face moves the loop at 4 mm / 5 Hz 3.2 % off the conventional one; the
-/// whole factor on the spring slows it (η_c − η_r down to −0.1) and puts the 2 mm switch at
-/// 1.9 Hz. Split evenly, η_c and η_r agree within 0.06 and every SPEC fact holds.
+/// A **design assumption departing from the reference damper's symmetric default** (the reference
+/// study allows different settings; a real sample had them), and the split is a **calibration**:
+/// the whole factor on d_c1 (13.28 mm) opens the compression valve faster (η_c − η_r up to +0.15)
+/// and its larger drive face moves the loop at 4 mm / 5 Hz 3.2 % off the conventional one; the
+/// whole factor on the spring slows it (η_c − η_r down to −0.1) and puts the 2 mm switch at 1.9 Hz.
+/// Split evenly, η_c and η_r agree within 0.06 and every fact of the reference study holds.
 pub fn default_compression_fsd() -> FsdParams {
     let b = FsdParams::default();
     let r = area_ratio();
@@ -294,19 +299,20 @@ pub fn default_compression_fsd() -> FsdParams {
     }
 }
 
-/// Parameters of the hydraulic double-cycle damper (SPEC §1.1), with the two FSD valves of
-/// SPEC §1.2 (used by the `fsd` model; ignored by `hydraulic`).
+/// Parameters of the hydraulic double-cycle damper (the reference damper), with its two FSD
+/// valves (used by the `fsd` model; ignored by `hydraulic`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct HydraulicParams {
     pub oil: OilParams,
-    /// Discharge law of every orifice and valve opening (SPEC §1.4 estimates).
+    /// Discharge law of every orifice and valve opening (estimates to start from, not measured
+    /// values).
     pub orifice: OrificeLaw,
-    /// Piston diameter, m (SPEC §1.1: 70 mm).
+    /// Piston diameter, m (reference damper: 70 mm).
     pub piston_diameter_m: f64,
-    /// Rod diameter, m (SPEC §1.1: 30 mm).
+    /// Rod diameter, m (reference damper: 30 mm).
     pub rod_diameter_m: f64,
-    /// Inner (pressure) tube length, m (SPEC §1.1: 340 mm).
+    /// Inner (pressure) tube length, m (reference damper: 340 mm).
     pub inner_tube_length_m: f64,
     /// Axial length of the piston, m. Not disclosed: assumed 40 mm (it carries the valve
     /// stacks and both FSD valves).
@@ -317,11 +323,11 @@ pub struct HydraulicParams {
     /// Dead volume connected to the compression chamber (foot-valve body), m³. Not disclosed:
     /// assumed 20 cm³.
     pub compression_dead_volume_m3: f64,
-    /// Constant bleed orifice in the piston, m (SPEC §1.1: 0.45 mm).
+    /// Constant bleed orifice in the piston, m (reference damper: 0.45 mm).
     pub bleed_diameter_m: f64,
-    /// Piston rebound valve stages (SPEC §1.1, geometry calibrated).
+    /// Piston rebound valve stages (reference damper, geometry calibrated).
     pub rebound_valves: Vec<ValveStage>,
-    /// Piston compression valve stages (SPEC §1.1, geometry calibrated).
+    /// Piston compression valve stages (reference damper, geometry calibrated).
     pub compression_valves: Vec<ValveStage>,
     /// Time constant of the valve discs' opening and closing (first-order lag of the lift
     /// behind its static value), s. Not disclosed: assumed 1 ms, the squeeze-film damped
@@ -329,7 +335,7 @@ pub struct HydraulicParams {
     pub valve_time_constant_s: f64,
     /// Flow area of the head valve, rebound chamber ↔ reservoir, fully open, m². All damping
     /// valves are on the piston and the bottom has only the refill check valve (the
-    /// reference's Fig. 6, issue 14); continuity then needs an outlet for the rod volume in
+    /// reference's Fig. 6); continuity then needs an outlet for the rod volume in
     /// compression that stays shut in rebound. The head valve is that outlet: a check valve
     /// piloted by the piston pressure difference: shut while `p_r ≥ p_c` (rebound), opening
     /// (smoothstep) to this area as `p_c − p_r` rises to `head_valve_pilot_pa` (compression), so
@@ -362,11 +368,11 @@ pub struct HydraulicParams {
     /// Series stiffness of the two rubber end joints together, N/m. Not disclosed: assumed
     /// 20 MN/m (two joints of ≈ 40 MN/m each, typical yaw-damper end bushes).
     pub joint_stiffness_n_per_m: f64,
-    /// The rebound FSD valve (SPEC §1.2).
+    /// The rebound FSD valve (reference damper).
     pub fsd_rebound: FsdParams,
-    /// The compression FSD valve (SPEC §1.2; the default is [`default_compression_fsd`]).
+    /// The compression FSD valve (reference damper; the default is [`default_compression_fsd`]).
     pub fsd_compression: FsdParams,
-    /// Oil temperature: initial and ambient temperatures, heating, convection (issue 14).
+    /// Oil temperature: initial and ambient temperatures, heating, convection.
     pub thermal: ThermalParams,
     /// Largest internal integration step, s (measured, see the module docs).
     pub max_substep_s: f64,

@@ -1,12 +1,12 @@
-//! Temperature of the damper oil (issue 14): the oil properties as functions of temperature
+//! Temperature of the damper oil: the oil properties as functions of temperature
 //! and a lumped thermal model of the damper.
 //!
 //! Oil. Kinematic viscosity by the Walther equation of ASTM D341,
 //! `log10 log10(ν + 0.7) = A − B log10 T` (ν in mm²/s, T in K), through two points of the oil
 //! ([`OilTemperatureLaw`]); density `ρ = ρ_ref (1 − α (T − T_ref))`; bulk modulus of the
-//! air-free liquid `β = β_ref exp(−γ (T − T_ref))`; dynamic viscosity `μ = ν ρ`. At the
-//! reference temperature (40 °C) every property equals the SPEC §1.1 value, so the damper
-//! calibrated there is unchanged.
+//! air-free liquid `β = β_ref exp(−γ (T − T_ref))`; dynamic viscosity `μ = ν ρ`. At the reference
+//! temperature (40 °C) every property equals the reference damper's value, so the damper calibrated
+//! there is unchanged.
 //!
 //! Damper. One lumped temperature for oil, pressure tube and housing (their heat capacities
 //! add), heated by the dissipated power `F ẋ` (all the work done on the damper over a cycle
@@ -24,9 +24,10 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct OilTemperatureLaw {
-    /// Temperature at which the SPEC §1.1 properties (density, viscosity, bulk modulus) hold,
-    /// °C. Assumed 40 °C, the ISO 3448 reference temperature of viscosity grades: SPEC's
-    /// 0.0392 Pa·s / 830 kg/m³ = 47.2 mm²/s lies in the ISO VG 46 band (41.4–50.6 mm²/s).
+    /// Temperature at which the reference damper's oil properties (density, viscosity, bulk
+    /// modulus) hold, °C. Assumed 40 °C, the ISO 3448 reference temperature of viscosity grades:
+    /// the reference damper's 0.0392 Pa·s / 830 kg/m³ = 47.2 mm²/s lies in the ISO VG 46 band
+    /// (41.4–50.6 mm²/s).
     pub reference_temperature_c: f64,
     /// Second point of the Walther fit: temperature, °C (ISO / ASTM D2270 use 100 °C).
     pub second_point_temperature_c: f64,

@@ -1,5 +1,6 @@
-//! The damper test bench of SPEC §1.3 as a vehicle participant: it imposes a sinusoidal stroke
-//! `x = A sin(2π f t)` on every damper and ignores the forces (they are what is measured).
+//! The damper test bench (the reference study's bench tests, EN 13802 style) as a vehicle
+//! participant: it imposes a sinusoidal stroke `x = A sin(2π f t)` on every damper and ignores the
+//! forces (they are what is measured).
 
 use crate::{ForceInput, Vehicle, VehicleSignals};
 use schemas::validate::{self, ConfigError, Validate};

@@ -19,7 +19,8 @@ pub enum VehicleConfig {
     BenchRig(BenchRigParams),
     /// The linear test vehicle used to verify the coupling.
     TestBogie(TestBogieParams),
-    /// The Bo'-Bo' locomotive on a track (SPEC §2–3).
+    /// The Bo'-Bo' locomotive on a track (the reference locomotive on the reference study's
+    /// tracks).
     Locomotive(Box<LocomotiveConfig>),
 }
 
@@ -35,7 +36,8 @@ pub struct LocomotiveConfig {
     /// The track: segments and irregularities.
     #[serde(default)]
     pub track: TrackSpec,
-    /// The multibody model's parameters (SPEC §2 and the §6 assumptions).
+    /// The multibody model's parameters (the reference locomotive's data and the ASSUMED values
+    /// typical of 200 km/h Bo'-Bo' locomotives).
     #[serde(default)]
     pub params: LocomotiveParams,
     /// Elastic normal contact (track compliance).

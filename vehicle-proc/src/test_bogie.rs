@@ -21,12 +21,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct TestBogieParams {
-    /// Frame yaw inertia J, kg·m² (SPEC §2 frame inertia about z).
+    /// Frame yaw inertia J, kg·m² (the reference locomotive's frame inertia about z).
     pub frame_yaw_inertia_kg_m2: f64,
     /// Yaw stiffness k, N·m/rad. Default: four primary longitudinal springs of 15 kN/mm at
     /// ±1.0 m lateral half-spacing (4 · 15e6 · 1.0²).
     pub yaw_stiffness_n_m_per_rad: f64,
-    /// Lateral half-spacing b of the yaw dampers, m (SPEC §6 starting value).
+    /// Lateral half-spacing b of the yaw dampers, m (ASSUMED: a typical value for 200 km/h Bo'-Bo'
+    /// locomotives).
     pub damper_half_spacing_m: f64,
     /// Initial yaw of frame 1 and frame 2, rad (released from rest).
     pub initial_yaw_rad: [f64; 2],

@@ -1,7 +1,8 @@
-//! The Bo'-Bo' locomotive (SPEC §2): carbody, two bogie frames, four wheelsets, four traction
-//! motors and four hollow shafts as rigid bodies in a track-following frame, with nonlinear wheel–rail contact taken through the
-//! `wheelrail` contract ([`ContactGeometry`], [`CreepModel`], [`TrackGeometry`]) and the four
-//! yaw dampers as external force elements whose forces come from the damper participants.
+//! The Bo'-Bo' locomotive (the reference locomotive's data): carbody, two bogie frames, four
+//! wheelsets, four traction motors and four hollow shafts as rigid bodies in a track-following
+//! frame, with nonlinear wheel–rail contact taken through the `wheelrail` contract
+//! ([`ContactGeometry`], [`CreepModel`], [`TrackGeometry`]) and the four yaw dampers as external
+//! force elements whose forces come from the damper participants.
 //!
 //! # Degrees of freedom (78)
 //! * **carbody** and **both bogie frames**: 6 each, x, y, z, roll φ, pitch θ, yaw ψ, each relative
@@ -21,9 +22,9 @@
 //!   [`LocomotiveParams::motor_mass_kg`]).
 //!
 //! With the default (ASSUMED) drive masses, 2 300 kg per motor and 500 kg per hollow shaft, the
-//! total mass is 69 718 kg (58 518 kg of SPEC §2 bodies plus 11 200 kg of drives), the static
-//! axle load 17.43 t (170.9 kN): every motor and hollow shaft is sprung on the primary
-//! suspension, the wheelset (2 434 kg) is the only unsprung mass.
+//! total mass is 69 718 kg (58 518 kg of the reference locomotive's bodies plus 11 200 kg of
+//! drives), the static axle load 17.43 t (170.9 kN): every motor and hollow shaft is sprung on the
+//! primary suspension, the wheelset (2 434 kg) is the only unsprung mass.
 //!
 //! Lumped or omitted, and why:
 //! * wheelset longitudinal translation and spin perturbation: the wheel angular speed is held at
@@ -36,7 +37,8 @@
 //!   the rotor's gyroscopic moments are neglected like the wheelsets';
 //! * the gear-unit's offset to one side of the motor: motors and hollow shafts sit on the
 //!   centre line (left/right symmetric);
-//! * the 8 axle-box swing arms: replaced by the per-axle-box primary stiffnesses of SPEC §2;
+//! * the 8 axle-box swing arms: replaced by the per-axle-box primary stiffnesses of the reference
+//!   locomotive's data;
 //! * the 2 traction rods: massless longitudinal springs between frame and carbody;
 //! * gyroscopic wheelset terms `I_y Ω φ̇` (< 0.2 kN·m on the TB/T 3352 track) and the
 //!   spin-creep moment (f33) are neglected.
@@ -107,7 +109,7 @@ pub mod creep_linear;
 /// Shared test fixtures (stand-in contact, a plain Gauss-Seidel loop): for tests and benches only.
 /// Always compiled (the binaries do not use it, so it costs them nothing): behind a feature that
 /// the tests enabled, `cargo test` rebuilt this crate and every crate above it with the other
-/// feature set (85 s of the CI machine's CPU, issue 35).
+/// feature set (85 s of the CI machine's CPU).
 pub mod fixture;
 pub mod flanged_cone;
 pub mod linear;

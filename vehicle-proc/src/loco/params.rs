@@ -1,6 +1,6 @@
-//! Parameters of the Bo'-Bo' locomotive (SPEC §2 values, SPEC §6 starting assumptions and the
-//! further assumptions this model needs). SI units throughout; every field says where its
-//! value comes from.
+//! Parameters of the Bo'-Bo' locomotive (the reference locomotive's data, starting assumptions
+//! typical of 200 km/h Bo'-Bo' locomotives and the further assumptions this model needs). SI units
+//! throughout; every field says where its value comes from.
 
 use schemas::validate::{self, ConfigError, Validate};
 use serde::{Deserialize, Serialize};
@@ -15,63 +15,72 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct LocomotiveParams {
-    // ---- SPEC §2 (reference values) ----
-    /// Carbody mass, kg (SPEC §2).
+    // ---- the reference locomotive's data ----
+    /// Carbody mass, kg (reference locomotive).
     pub carbody_mass_kg: f64,
-    /// Carbody inertia about its centre of mass, x / y / z, kg·m² (SPEC §2: 60 / 1 322 / 1 100 t·m²).
+    /// Carbody inertia about its centre of mass, x / y / z, kg·m² (reference locomotive: 60 /
+    /// 1 322 / 1 100 t·m²).
     pub carbody_inertia_kg_m2: [f64; 3],
-    /// Bogie frame mass, kg (SPEC §2). The traction motors and hollow shafts are separate bodies
-    /// (`motor_*`, `hollow_shaft_*` below), not included in it.
+    /// Bogie frame mass, kg (reference locomotive). The traction motors and hollow shafts are
+    /// separate bodies (`motor_*`, `hollow_shaft_*` below), not included in it.
     pub frame_mass_kg: f64,
-    /// Bogie frame inertia x / y / z, kg·m² (SPEC §2).
+    /// Bogie frame inertia x / y / z, kg·m² (reference locomotive).
     pub frame_inertia_kg_m2: [f64; 3],
-    /// Wheelset mass, kg (SPEC §2).
+    /// Wheelset mass, kg (reference locomotive).
     pub wheelset_mass_kg: f64,
-    /// Wheelset inertia x / y / z, kg·m² (SPEC §2; y is the spin axis).
+    /// Wheelset inertia x / y / z, kg·m² (reference locomotive; y is the spin axis).
     pub wheelset_inertia_kg_m2: [f64; 3],
     /// Primary suspension stiffness per axle box, longitudinal / lateral / vertical, N/m
-    /// (SPEC §2: 15 / 3.5 / 1.4 kN/mm).
+    /// (reference locomotive: 15 / 3.5 / 1.4 kN/mm).
     pub primary_stiffness_n_per_m: [f64; 3],
-    /// Primary vertical damping per axle box, N·s/m (SPEC §2: 60 kN·s/m).
+    /// Primary vertical damping per axle box, N·s/m (reference locomotive: 60 kN·s/m).
     pub primary_vertical_damping_ns_per_m: f64,
     /// Secondary suspension stiffness per spring, longitudinal / lateral / vertical, N/m
-    /// (SPEC §2: 0.242 / 0.242 / 0.746 kN/mm).
+    /// (reference locomotive: 0.242 / 0.242 / 0.746 kN/mm).
     pub secondary_stiffness_n_per_m: [f64; 3],
-    /// Secondary lateral damping per lateral damper, N·s/m (SPEC §2: 25 kN·s/m).
+    /// Secondary lateral damping per lateral damper, N·s/m (reference locomotive: 25 kN·s/m).
     pub secondary_lateral_damping_ns_per_m: f64,
-    /// Bogie wheel base, m (SPEC §2).
+    /// Bogie wheel base, m (reference locomotive).
     pub wheelbase_m: f64,
-    /// Distance between bogie centres, m (SPEC §2).
+    /// Distance between bogie centres, m (reference locomotive).
     pub bogie_centre_distance_m: f64,
-    /// Nominal wheel rolling radius r0, m (SPEC §2). The wheel spin speed is `V / r_c` with `r_c`
-    /// the rolling radius the contact geometry gives at the centred position.
+    /// Nominal wheel rolling radius r0, m (reference locomotive). The wheel spin speed is `V / r_c`
+    /// with `r_c` the rolling radius the contact geometry gives at the centred position.
     pub wheel_radius_m: f64,
 
-    // ---- SPEC §6 starting assumptions ----
-    /// Half distance between the contact points b0, m (SPEC §6). Used to convert the
-    /// cross-level irregularity into wheelset roll; the contact lever arms come from the contact
-    /// geometry.
+    // ---- ASSUMED: typical values for 200 km/h Bo'-Bo' locomotives ----
+    /// Half distance between the contact points b0, m (ASSUMED: a typical value for 200 km/h
+    /// Bo'-Bo' locomotives). Used to convert the cross-level irregularity into wheelset roll; the
+    /// contact lever arms come from the contact geometry.
     pub half_contact_distance_m: f64,
-    /// Lateral half-spacing of the primary springs (axle boxes), m (SPEC §6).
+    /// Lateral half-spacing of the primary springs (axle boxes), m (ASSUMED: a typical value for
+    /// 200 km/h Bo'-Bo' locomotives).
     pub primary_spring_half_spacing_m: f64,
-    /// Lateral half-spacing of the secondary springs, m (SPEC §6).
+    /// Lateral half-spacing of the secondary springs, m (ASSUMED: a typical value for 200 km/h
+    /// Bo'-Bo' locomotives).
     pub secondary_spring_half_spacing_m: f64,
-    /// Lateral half-spacing of the yaw dampers, m (SPEC §6).
+    /// Lateral half-spacing of the yaw dampers, m (ASSUMED: a typical value for 200 km/h Bo'-Bo'
+    /// locomotives).
     pub yaw_damper_half_spacing_m: f64,
-    /// Carbody centre-of-mass height above the rail top, m (SPEC §6).
+    /// Carbody centre-of-mass height above the rail top, m (ASSUMED: a typical value for 200 km/h
+    /// Bo'-Bo' locomotives).
     pub carbody_cm_height_m: f64,
-    /// Bogie frame centre-of-mass height above the rail top, m (SPEC §6).
+    /// Bogie frame centre-of-mass height above the rail top, m (ASSUMED: a typical value for
+    /// 200 km/h Bo'-Bo' locomotives).
     pub frame_cm_height_m: f64,
-    /// Secondary lateral bump-stop clearance (free play each side), m (SPEC §6).
+    /// Secondary lateral bump-stop clearance (free play each side), m (ASSUMED: a typical value for
+    /// 200 km/h Bo'-Bo' locomotives).
     pub bump_stop_clearance_m: f64,
-    /// Traction-rod longitudinal stiffness, N/m (SPEC §6: 10 MN/m), one rod per bogie.
+    /// Traction-rod longitudinal stiffness, N/m (ASSUMED: a typical value for 200 km/h Bo'-Bo'
+    /// locomotives: 10 MN/m), one rod per bogie.
     pub traction_rod_stiffness_n_per_m: f64,
-    /// Wheel–rail friction coefficient μ (SPEC §6). The locomotive does not use it itself: the
-    /// creep model passed to [`super::Locomotive::new`] must be built with it (the stand-in
+    /// Wheel–rail friction coefficient μ (ASSUMED: a typical value for 200 km/h Bo'-Bo'
+    /// locomotives). The locomotive does not use it itself: the creep model passed to
+    /// [`super::Locomotive::new`] must be built with it (the stand-in
     /// [`super::creep_linear::LinearCreep::from_params`] does).
     pub friction_coefficient: f64,
 
-    // ---- further assumptions of this model (not in SPEC) ----
+    // ---- further assumptions of this model (not in the reference study) ----
     /// Secondary springs per bogie side, count. Assumed 2 (flexicoil pairs, typical of Bo'-Bo'
     /// locomotives); gives a carbody lateral frequency of ≈ 1.1 Hz.
     pub secondary_springs_per_side: u32,
@@ -81,12 +90,12 @@ pub struct LocomotiveParams {
     /// Height above rail at which the secondary springs, lateral dampers and bump stops connect
     /// frame and carbody, m. Assumed 1.0 m (frame top / carbody underframe).
     pub secondary_height_m: f64,
-    /// Secondary lateral dampers per bogie, count. Assumed 2 (one each side); SPEC §2 gives the
-    /// coefficient of one damper.
+    /// Secondary lateral dampers per bogie, count. Assumed 2 (one each side); the reference
+    /// locomotive's data give the coefficient of one damper.
     pub secondary_lateral_dampers_per_bogie: u32,
-    /// Secondary vertical damping per bogie side, N·s/m. SPEC §2 gives none; assumed 0 (the
-    /// carbody bounce is damped only through the primary dampers in series). Set it if the real
-    /// vehicle has secondary vertical dampers.
+    /// Secondary vertical damping per bogie side, N·s/m. The reference locomotive's data give none;
+    /// assumed 0 (the carbody bounce is damped only through the primary dampers in series). Set it
+    /// if the real vehicle has secondary vertical dampers.
     pub secondary_vertical_damping_ns_per_m: f64,
     /// Lateral bump-stop stiffness past the clearance, N/m. Assumed 5 MN/m (rubber stop), one
     /// stop per bogie at the bogie centre.
@@ -105,7 +114,7 @@ pub struct LocomotiveParams {
     /// Carbody floor height above rail at which the floor accelerations are taken (above the
     /// bogie centres, on the centre line), m. Assumed 1.2 m.
     pub floor_height_m: f64,
-    // ---- traction motors and hollow-shaft drives (not in SPEC §2: ASSUMED, see each field) ----
+    // ---- traction motors and hollow-shaft drives (ASSUMED, not in the reference data) ----
     // Drive type: frame-mounted (fully suspended) traction motor with the gear unit on its
     // housing, the large gear on a hollow shaft around the axle carried in the gear-unit
     // bearings, and an elastic link coupling (rubber-bushed links at both ends) from the hollow

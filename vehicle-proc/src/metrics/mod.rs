@@ -1,4 +1,5 @@
-//! Ride and safety metrics over the time series of a run (SPEC §3 outputs, issue 5).
+//! Ride and safety metrics over the time series of a run (the outputs of the reference study's
+//! scenarios).
 //!
 //! Every function takes uniformly sampled series (sample interval `dt_s`). The vehicle-side
 //! series are [`VehicleSignals`]; the yaw-damper outputs come from the damper participants and are
@@ -11,27 +12,27 @@
 //! the tangent run-in before the measured 800 m section are left out.
 //!
 //! Definitions:
-//! * **Windows** ([`MetricsOptions::sperling_window_s`] = W, SPEC §5: "fix and state the
-//!   window"). The Sperling index and the band-limited frame maxima are computed over windows:
-//!   with W > 0 the measured record is cut into consecutive, non-overlapping windows of W from
-//!   its start, each evaluated on its own, and the largest window value is reported. A trailing
-//!   part shorter than W is left out of the Sperling index (a shorter window has another
-//!   frequency resolution) and is its own, shorter window for the frame maxima (so that every
-//!   sample's maximum counts). A measured record shorter than W is one window over the whole
-//!   record (its length is then reported as [`Metrics::ride_index_window_s`], else W). With
-//!   W = 0 the window is always the whole measured record: the metrics then depend on the run's
-//!   length, and so does the memory of their streamed computation ([`MetricsStream`]: the
-//!   decimated record and its end-of-run transforms grow with the run), while with W > 0 it is
-//!   bounded by one window. The shipped scenarios set W to their measured section (14.4 s, the
-//!   straight scenarios' 800 m at 200 km/h; 13.75 s for the S-curve), so that a run of the
-//!   scenario's own duration is one window, its whole measured record.
-//! * **Sperling ride index** (GB 5599 form, SPEC §5), over the windows above (frequency
+//! * **Windows** ([`MetricsOptions::sperling_window_s`] = W; GB 5599's Sperling sum depends on the
+//!   record length, so the window is fixed and stated). The Sperling index and the band-limited
+//!   frame maxima are computed over windows: with W > 0 the measured record is cut into
+//!   consecutive, non-overlapping windows of W from its start, each evaluated on its own, and the
+//!   largest window value is reported. A trailing part shorter than W is left out of the Sperling
+//!   index (a shorter window has another frequency resolution) and is its own, shorter window for
+//!   the frame maxima (so that every sample's maximum counts). A measured record shorter than W is
+//!   one window over the whole record (its length is then reported as
+//!   [`Metrics::ride_index_window_s`], else W). With W = 0 the window is always the whole measured
+//!   record: the metrics then depend on the run's length, and so does the memory of their streamed
+//!   computation ([`MetricsStream`]: the decimated record and its end-of-run transforms grow with
+//!   the run), while with W > 0 it is bounded by one window. The shipped scenarios set W to their
+//!   measured section (14.4 s, the straight scenarios' 800 m at 200 km/h; 13.75 s for the S-curve),
+//!   so that a run of the scenario's own duration is one window, its whole measured record.
+//! * **Sperling ride index** (GB 5599 form), over the windows above (frequency
 //!   resolution 1/window, 0.069 Hz for the 14.4 s of the straight scenarios' 800 m section at
 //!   200 km/h). In a window of N samples the single-sided amplitude
 //!   spectrum `A_i = 2 |X_i| / N` (rectangular window, mean kept) gives
 //!   `W = 3.57 (Σ A_i³ F(f_i) / f_i)^0.1` over the lines 0.5 ≤ f_i ≤ 40 Hz, which equals
 //!   `(Σ W_i¹⁰)^0.1` with `W_i = 3.57 (A_i³ F(f_i)/f_i)^0.1`. Weightings `F(f)` exactly as
-//!   SPEC §5 ([`sperling_weighting`]).
+//!   GB 5599 gives them ([`sperling_weighting`]).
 //! * **Welch PSD**: Hann window, segments of [`MetricsOptions::welch_segment_s`] (default 8 s,
 //!   0.125 Hz line spacing), 50 % overlap, the segment mean removed, one-sided density in
 //!   (m/s²)²/Hz normalised so that `Σ P Δf` is the variance. (Two sines are separated with a Hann
@@ -101,7 +102,7 @@ pub struct MetricsOptions {
     pub band_high_hz: f64,
     /// Initial part of the record left out of every metric (transient of the start, run-in), s.
     /// Default 2 s: the start transient of the locomotive (wheel loads off their static value)
-    /// has died out well within it (issue 13 measurement: ≤ 0.5 s).
+    /// has died out well within it (measured: ≤ 0.5 s).
     pub skip_initial_s: f64,
     /// Bypass flow above which an FSD bypass counts as open, m³/s. Default 1e-9 m³/s (1 mm³/s,
     /// ASSUMED: a round-off guard only; the model's bypass flow is exactly 0 while the port is
@@ -167,10 +168,10 @@ impl Validate for MetricsOptions {
     }
 }
 
-/// Metrics of a run (issues 5, 13). Wheelsets are numbered 1–4 from the front (index 0–3), frames
-/// 1–2, dampers by `schemas::Position` index; in the JSON those are objects keyed by name
-/// (`wheelset-1` …, `frame-1`, `frame-2`, `front-left` …: [`keyed`]). Every metric is over the measured record: the run
-/// after its first `skip_initial_s` (the `[metrics]` options of the scenario; default 2 s).
+/// Metrics of a run. Wheelsets are numbered 1–4 from the front (index 0–3), frames 1–2, dampers by
+/// `schemas::Position` index; in the JSON those are objects keyed by name (`wheelset-1` …,
+/// `frame-1`, `frame-2`, `front-left` …: [`keyed`]). Every metric is over the measured record: the
+/// run after its first `skip_initial_s` (the `[metrics]` options of the scenario; default 2 s).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Metrics {
     /// Sperling lateral ride index (GB 5599 weighting) of the carbody floor lateral acceleration
@@ -196,7 +197,7 @@ pub struct Metrics {
     pub psd_resolution_hz: f64,
     /// Largest value of the Welch PSD (f > 0) of the frame lateral acceleration at the frame
     /// centre (not band-passed), (m/s²)²/Hz, frames 1 and 2; the carbody's segments and line grid
-    /// (issue 29: the bogie's hunting and ride in the frequency domain).
+    /// (the bogie's hunting and ride in the frequency domain).
     #[serde(with = "keyed::per_frame")]
     #[schemars(with = "keyed::PerFrame")]
     pub frame_lateral_accel_psd_peak: [f64; 2],
@@ -244,7 +245,7 @@ pub struct Metrics {
     pub fsd_bypass_open_fraction: [f64; 4],
 }
 
-/// The Sperling weighting F(f) of SPEC §5 (f in Hz; 0 below 0.5 Hz).
+/// The Sperling weighting F(f) of GB 5599 (f in Hz; 0 below 0.5 Hz).
 pub fn sperling_weighting(direction: Direction, f_hz: f64) -> f64 {
     let f = f_hz;
     if f < 0.5 {
@@ -279,7 +280,7 @@ fn fft(x: &[f64]) -> Vec<Complex<f64>> {
     buf
 }
 
-/// Sperling index of one window of samples (the whole slice), SPEC §5 sum over 0.5–40 Hz.
+/// Sperling index of one window of samples (the whole slice), the GB 5599 sum over 0.5–40 Hz.
 pub fn sperling_window(accel_m_per_s2: &[f64], dt_s: f64, direction: Direction) -> f64 {
     let n = accel_m_per_s2.len();
     if n < 2 {
@@ -675,7 +676,7 @@ mod tests {
             .collect()
     }
 
-    /// Hand-computed Sperling values (SPEC §5): a pure sine of amplitude A at f, integer cycles in
+    /// Hand-computed Sperling values (GB 5599): a pure sine of amplitude A at f, integer cycles in
     /// the 5 s window, is one spectral line, so W = 3.57 (A³ F(f) / f)^0.1.
     /// Lateral 0.5 m/s² at 2 Hz: F = 0.8·4 = 3.2, W = 3.57 · 0.2^0.1 = 3.0393.
     /// Vertical 0.3 m/s² at 8 Hz: F = 400/64 = 6.25, W = 3.57 (0.027 · 6.25 / 8)^0.1 = 3.57 · 0.6799 = 2.4271.
@@ -858,7 +859,7 @@ mod tests {
 
     /// Default Sperling window = the whole measured record: a sine of 0.5 m/s² at 2.5 Hz has
     /// 36 whole cycles in 14.4 s (the straight scenarios' 800 m at 200 km/h), so it is one line
-    /// and W = 3.57 (A³ · 0.8 f² / f)^0.1 = 3.57 · 0.25^0.1 (SPEC §5 closed form); the window
+    /// and W = 3.57 (A³ · 0.8 f² / f)^0.1 = 3.57 · 0.25^0.1 (GB 5599 closed form); the window
     /// reported is 14.4 s. With the fixed-window option the largest window value is reported:
     /// a record whose second 5 s window carries the double amplitude gives the W of that
     /// amplitude, 3.57 (1³ · 2)^0.1, over 5 s windows.

@@ -28,12 +28,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct WheelsetParams {
-    /// Track gauge, m (SPEC §6: 1435 mm).
+    /// Track gauge, m (ASSUMED: a typical value for 200 km/h Bo'-Bo' locomotives: 1435 mm).
     pub track_gauge_m: f64,
-    /// Flange-back (back-to-back) distance of the wheelset, m (SPEC §6: 1353 mm, Chinese
-    /// practice; the Manchester benchmark uses 1360 mm).
+    /// Flange-back (back-to-back) distance of the wheelset, m (ASSUMED: a typical value for
+    /// 200 km/h Bo'-Bo' locomotives: 1353 mm, Chinese practice; the Manchester benchmark uses
+    /// 1360 mm).
     pub flange_back_m: f64,
-    /// Nominal rolling radius (at the profile's y = 0, z = 0), m (SPEC §2: 0.625 m).
+    /// Nominal rolling radius (at the profile's y = 0, z = 0), m (reference locomotive: 0.625 m).
     pub nominal_radius_m: f64,
     /// Rotation applied to the rail profiles as read (toward the track centre), rad. 0 for
     /// profiles already canted, such as the shipped UIC60 file (its header says "already

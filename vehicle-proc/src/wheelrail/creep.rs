@@ -81,7 +81,8 @@ pub fn kalker_coefficients(a_over_b: f64, nu: f64) -> (f64, f64, f64) {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct CreepParams {
-    /// Wheel–rail friction coefficient μ (SPEC §6: 0.3).
+    /// Wheel–rail friction coefficient μ (ASSUMED: a typical value for 200 km/h Bo'-Bo'
+    /// locomotives: 0.3).
     pub friction_coefficient: f64,
     /// Shear modulus of wheel and rail steel, Pa (E/(2(1+ν)) = 2.1e11/2.56 = 8.2e10).
     pub shear_modulus_pa: f64,

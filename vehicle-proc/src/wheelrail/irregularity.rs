@@ -4,11 +4,11 @@
 //!
 //! **Spectra and their units.** All spectra are handled internally as one-sided PSDs
 //! `G(f)` in m²/(1/m) over the spatial frequency f (1/m), with variance `σ² = ∫₀^∞ G df`.
-//! - TB/T 3352 (SPEC §5) is given as S(f) = A/fⁿ in mm²/(1/m) with f in 1/m: `G = 1e-6 S`.
-//! - The German spectra (SPEC §5) are given over the angular spatial frequency Ω (rad/m) in
-//!   m²/(rad/m) (A in m·rad), one-sided in Ω: σ² = ∫₀^∞ S(Ω) dΩ. That is how the public
-//!   implementations found with the search tool use them (harmonic amplitudes √(2 S(Ω) ΔΩ), and
-//!   a conversion S_f = 2π S_Ω to cycles/m in Guo–Xia–De Roeck's Sesia-viaduct model); so
+//! - TB/T 3352 is given as S(f) = A/fⁿ in mm²/(1/m) with f in 1/m: `G = 1e-6 S`.
+//! - The German spectra (low/high disturbance) are given over the angular spatial frequency
+//!   Ω (rad/m) in m²/(rad/m) (A in m·rad), one-sided in Ω: σ² = ∫₀^∞ S(Ω) dΩ. That is how the
+//!   public implementations found with the search tool use them (harmonic amplitudes √(2 S(Ω) ΔΩ),
+//!   and a conversion S_f = 2π S_Ω to cycles/m in Guo–Xia–De Roeck's Sesia-viaduct model); so
 //!   `G(f) = 2π S(2π f)`. The German cross-level formula (A_v/b²…) is the PSD of the cross-level
 //!   *angle* (1/(rad/m)); the height difference over the contact base 2b is `(2b)²` times it.
 //!
@@ -28,11 +28,11 @@ use std::f64::consts::PI;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Spectrum {
-    /// Chinese ballastless high-speed track, TB/T 3352 (SPEC §5).
+    /// Chinese ballastless high-speed track, TB/T 3352.
     Tbt3352,
-    /// German high-speed spectrum, low disturbance (SPEC §5).
+    /// German high-speed spectrum, low disturbance.
     GermanLow,
-    /// German high-speed spectrum, high disturbance (SPEC §5).
+    /// German high-speed spectrum, high disturbance.
     GermanHigh,
 }
 
@@ -76,7 +76,7 @@ impl Component {
     }
 }
 
-/// TB/T 3352 break points and (A, n) per segment (SPEC §5).
+/// TB/T 3352 break points and (A, n) per segment.
 fn tbt_table(c: Component) -> (&'static [f64], &'static [(f64, f64)]) {
     match c {
         Component::Vertical => (
@@ -187,17 +187,19 @@ impl Spectrum {
 #[serde(default, deny_unknown_fields)]
 pub struct IrregularityParams {
     pub spectrum: Spectrum,
-    /// Length of the synthesised track, m (SPEC §3: 800 m tangent).
+    /// Length of the synthesised track, m (the reference study's straight scenarios: the 800 m
+    /// tangent).
     pub length_m: f64,
     /// Seed of the random phases (fixed for reproducible runs).
     pub seed: u64,
-    /// Shortest wavelength synthesised, m (SPEC §5: the TB/T 3352 range is 2–200 m).
+    /// Shortest wavelength synthesised, m (the TB/T 3352 range is 2–200 m).
     pub min_wavelength_m: f64,
     /// Longest wavelength synthesised, m.
     pub max_wavelength_m: f64,
     /// Sampling step along the track, m (0.25 m: 8 samples per shortest wavelength).
     pub step_m: f64,
-    /// Half the lateral contact base b, m (SPEC §5: b = 0.75 m, for the German cross-level).
+    /// Half the lateral contact base b, m (b = 0.75 m, as the German spectra's cross-level formula
+    /// has it).
     pub half_base_m: f64,
     /// Excitation-level factor multiplying every component of the realisation, dimensionless
     /// (1: the spectrum's own level). The level of the reference study's measured section is the
@@ -267,14 +269,14 @@ pub struct Irregularity {
 /// The most samples per component a measured irregularity file may resample to: 4 000 000, a
 /// 1000 km record at the 0.25 m spacing of track recording cars (32 MB per component). A
 /// file whose `s_m` column spans more, at its own mean spacing, is refused before any memory is
-/// taken (issue 34: two points at 1e9 m and 1e9 + 0.001 m asked for 8 TB).
+/// taken (a file of two points at 1e9 m and 1e9 + 0.001 m once asked for 8 TB).
 pub const MAX_RESAMPLED_POINTS: usize = 4_000_000;
 
 /// The largest irregularity a measured file may give, in any component, m: 0.1 m (100 mm).
 /// EN 13848-5's immediate-action limits for isolated track-geometry defects are a few tens of
 /// millimetres, and the wheel–rail contact tables span ±12 mm of lateral shift by default
 /// (±30 mm at most, `y_range_m`), so a larger value is a unit or file error, not track: refused
-/// before the run (issue 34, case 11: a value of 1e308 failed the run after its start, exit 1).
+/// before the run (a value of 1e308 once failed the run after its start, exit 1).
 pub const MAX_IRREGULARITY_M: f64 = 0.1;
 
 impl Irregularity {
@@ -375,7 +377,7 @@ impl Irregularity {
             }
         }
         let step = (s[s.len() - 1] - s[0]) / (s.len() - 1) as f64;
-        // Bounded before anything is allocated (issue 34): the samples from s = 0 to the last
+        // Bounded before anything is allocated: the samples from s = 0 to the last
         // point at the mean spacing.
         let samples = s[s.len() - 1] / step + 1.0;
         if !(samples <= MAX_RESAMPLED_POINTS as f64) {
@@ -545,7 +547,7 @@ mod tests {
     }
 
     /// TB/T 3352 is continuous at its break points (the published fit), a check on the
-    /// transcription of SPEC §5; the German formulas give the SPEC §5 values at Ω = 1 rad/m.
+    /// transcription of its table; the German formulas give the reference values at Ω = 1 rad/m.
     #[test]
     fn spectra_match_their_formulas() {
         for c in Component::ALL {

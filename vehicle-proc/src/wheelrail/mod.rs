@@ -1,4 +1,5 @@
-//! Wheel–rail contact, equivalent conicity, track geometry and irregularities (SPEC §2–3).
+//! Wheel–rail contact, equivalent conicity, track geometry and irregularities (the reference
+//! locomotive's wheel–rail states and the reference study's tracks).
 //!
 //! [`geometry`] holds the interface the vehicle model consumes every step: the contact
 //! geometry of a wheelset as a function of its lateral displacement ([`ContactGeometry`]) and

@@ -1,13 +1,14 @@
-//! The three wheel–rail states of SPEC §3, shipped as profile files in `vehicle-proc/data/`
-//! and embedded in the binary.
+//! The three wheel–rail states of the reference study's scenarios (EN 15302 equivalent conicity
+//! 0.04, 0.10 and 0.70 at 3 mm), shipped as profile files in `vehicle-proc/data/` and embedded in
+//! the binary.
 //!
 //! All come from the Manchester-benchmark S1002 (`orchestrator/examples/design_wheel_states.rs`):
 //! low keeps the S1002 flange and flange root and replaces the tread, beyond the point where the
 //! S1002 slope equals the taper t = 0.03813 (a C¹ joint), by a cone. Normal is the S1002 itself, a
-//! real profile pair (issue 29; until then a cone tread of taper 0.09125, λe 0.0998 at every
+//! real profile pair (until then a cone tread of taper 0.09125, λe 0.0998 at every
 //! amplitude), on the same rail at its own wheelset parameters: gauge 1439 mm, flange back
 //! 1360 mm ([`WheelRailState::wheelset_params`]).
-//! High is a hollow-worn S1002 (ASSUMED construction, issue 13): a wear band is removed from
+//! High is a hollow-worn S1002 (ASSUMED construction): a wear band is removed from
 //! the radius, 0 outside −48 mm < y < +58 mm (wheel-profile y, toward the field side), rising
 //! as a half cosine from the flange flank to 4 mm at y = +12.5 mm (the running band at this
 //! flange back) and falling as a half cosine to the outer tread — a tread hollow with
@@ -59,7 +60,7 @@ impl WheelRailState {
 
     /// The wheelset and track parameters the state's conicity holds for. Low and high: gauge
     /// 1435 mm, flange back 1353 mm ([`WheelsetParams::default`]), the design parameters of their
-    /// constructed profiles. Normal: a real pair (issue 29), the new Manchester-benchmark S1002 on
+    /// constructed profiles. Normal: a real pair, the new Manchester-benchmark S1002 on
     /// the 1:40 UIC60 at the S1002 wheelset's standard back-to-back of 1360 mm on track of gauge
     /// 1439 mm (4 mm wide, within the gauge of track in service): EN 15302 conicity 0.026 /
     /// 0.031 / 0.103 / 0.107 / 0.105 at 1–5 mm (the S1002's contact jump between 2 and 3 mm).
@@ -161,10 +162,11 @@ mod tests {
     use super::*;
     use crate::wheelrail::conicity::equivalent_conicity;
 
-    /// SPEC §3: the shipped wheel profiles on the 1:40 UIC60 rail (gauge 1435 mm, flange back
-    /// 1353 mm, r0 = 0.625 m) have EN 15302 conicity 0.04 and 0.10 at 3 mm (low, normal: within
-    /// ±0.01) and, for the high state (a hollow-worn wheel, issue 13), within 0.60–0.80 at
-    /// every amplitude 1, 2, 3 and 4 mm; the shipped Δr CSV agrees with the recomputed table.
+    /// The reference study's wheel–rail states: the shipped wheel profiles on the 1:40 UIC60 rail
+    /// (gauge 1435 mm, flange back 1353 mm, r0 = 0.625 m) have EN 15302 conicity 0.04 and 0.10 at
+    /// 3 mm (low, normal: within ±0.01) and, for the high state (a hollow-worn wheel), within
+    /// 0.60–0.80 at every amplitude 1, 2, 3 and 4 mm; the shipped Δr CSV agrees with the recomputed
+    /// table.
     #[test]
     fn shipped_states_have_their_conicity() {
         for s in WheelRailState::ALL {
@@ -192,7 +194,7 @@ mod tests {
         }
     }
 
-    /// The high state has no flange step (issue 13: the former state went 0.64 → 0.70 → 1.63
+    /// The high state has no flange step (the former state went 0.64 → 0.70 → 1.63
     /// at 2, 3, 4 mm): over the EN 15302 amplitudes 0.5 … 8.0 mm in 0.5 mm steps (the orbits
     /// stay inside the flangeway clearance of about 8.4 mm, where the S1002 flange takes the
     /// contact) neighbouring conicities differ by at most 0.10, and Δr(y) never decreases for
@@ -218,10 +220,11 @@ mod tests {
     }
 
     /// Plain S1002 on the 1:40 UIC60 rail, gauge 1435 mm: EN 15302 conicity at 3 mm with the
-    /// SPEC §6 flange back (1353 mm) and the Manchester benchmark's (1360 mm, r0 = 460 mm).
-    /// Reported; only a plausibility bound is asserted at 1360 mm (0.15–0.25, the order of
-    /// values usually quoted for new S1002 on 1:40 UIC60, not a verified reference). At
-    /// 1353 mm the centred contact sits on the flatter field side of the tread.
+    /// ASSUMED flange back typical of 200 km/h Bo'-Bo' locomotives (1353 mm) and the Manchester
+    /// benchmark's (1360 mm, r0 = 460 mm). Reported; only a plausibility bound is asserted at
+    /// 1360 mm (0.15–0.25, the order of values usually quoted for new S1002 on 1:40 UIC60, not a
+    /// verified reference). At 1353 mm the centred contact sits on the flatter field side of the
+    /// tread.
     #[test]
     fn plain_s1002_conicity() {
         for (fb, r0) in [(1.353, 0.625), (1.360, 0.46), (1.360, 0.625)] {

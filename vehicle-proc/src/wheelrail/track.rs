@@ -88,7 +88,7 @@ pub struct TrackSpec {
     /// Distance between the rail centres used for cant, m (1.5 m, standard gauge practice).
     pub rail_base_m: f64,
     /// The irregularity; none when the scenario names none (not the straight track's default:
-    /// the S-curve of SPEC §3 has no irregularities, issue 29).
+    /// the reference study's S-curve has no irregularities).
     #[serde(default)]
     pub irregularity: Option<IrregularitySource>,
     /// Track coordinate at which the irregularity's distance 0 lies, m (default 0: from the track's
@@ -100,7 +100,8 @@ pub struct TrackSpec {
 }
 
 impl Default for TrackSpec {
-    /// The straight-track scenario of SPEC §3: 800 m tangent with TB/T 3352 irregularities.
+    /// The reference study's straight-track scenario: the 800 m tangent with
+    /// TB/T 3352 irregularities.
     fn default() -> Self {
         Self::straight(
             800.0,
@@ -147,10 +148,10 @@ impl TrackSpec {
         }
     }
 
-    /// The S-curve (turnout) of SPEC §3: two reverse curves of R 190 m without transitions or
-    /// cant, 6 m tangent between, 120 m in all (so 57 m per curve; first curve to the left),
-    /// with `lead_m` of tangent before and after for the vehicle to settle (an assumption of
-    /// the scenario, not in the reference), no irregularities.
+    /// The reference study's S-curve (turnout): two reverse curves of R 190 m without transitions
+    /// or cant, 6 m tangent between, 120 m in all (so 57 m per curve; first curve to the left),
+    /// with `lead_m` of tangent before and after for the vehicle to settle (an assumption of the
+    /// scenario, not in the reference), no irregularities.
     pub fn s_curve(lead_m: f64) -> Self {
         Self {
             segments: vec![
@@ -441,7 +442,7 @@ impl TrackGeometry for Track {
 mod tests {
     use super::*;
 
-    /// The S-curve of SPEC §3: 120 m between the tangents, curvature ±1/190 with a 6 m
+    /// The reference study's S-curve: 120 m between the tangents, curvature ±1/190 with a 6 m
     /// tangent between; the heading after the first curve is 57/190 rad and returns to zero
     /// after the second (closed form of a circular arc), and the lateral offset of the
     /// frame matches the arc geometry R (1 − cos θ).

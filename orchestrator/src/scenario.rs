@@ -319,7 +319,7 @@ impl Scenario {
 }
 
 /// Largest coupling step a scenario accepts, s: two samples per period of 40 Hz, the highest
-/// frequency the ride metrics (Sperling band, SPEC §5) and the coupling monitor (above 20 Hz) use.
+/// frequency the ride metrics (GB 5599 Sperling band) and the coupling monitor (above 20 Hz) use.
 pub const MAX_STEP_S: f64 = 0.0125;
 
 impl Validate for Scenario {
@@ -527,9 +527,10 @@ mod tests {
         assert_eq!(s.positions().len(), 4);
     }
 
-    /// SPEC §3: the S-curve has no irregularities, the straight tracks have theirs. A track that
-    /// names no irregularity has none (it once got the straight track's default, TB/T 3352 at
-    /// scale 1, silently: issue 29); `--print-scenario`'s text reads back the same.
+    /// As in the reference study's scenarios, the S-curve has no irregularities and the straight
+    /// tracks have theirs. A track that names no irregularity has none (it once got the straight
+    /// track's default, TB/T 3352 at scale 1, silently); `--print-scenario`'s text reads back the
+    /// same.
     #[test]
     fn a_track_without_an_irregularity_has_none() {
         let s_curve =
@@ -603,7 +604,7 @@ mod tests {
             "{e}"
         );
         assert!(!e.to_string().contains("did you mean"), "{e}");
-        // Misspellings get the closest name (issue 33).
+        // Misspellings get the closest name.
         for (spec, expect) in [
             (
                 "front-lft=c200",

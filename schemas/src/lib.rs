@@ -41,7 +41,7 @@ pub const SCHEMA_VERSION: u32 = 3;
 /// The environment variable through which the orchestrator gives its participant processes the
 /// run's own directory (`<temporary directory>/yawdamp-run-<run id>`, removed at the run's end
 /// whatever the outcome): where a damper unpacks an FMU. A participant whose orchestrator died
-/// removes it on its way out once it is empty (issue 34, case 4).
+/// removes it on its way out once it is empty.
 pub const RUN_DIR_ENV: &str = "YAWDAMP_RUN_DIR";
 
 /// The four yaw-damper positions, numbered as on the wire (index into the `[f64; 4]` arrays).

@@ -529,7 +529,7 @@ mod tests {
         );
     }
 
-    /// A damper that does almost no work (an external model returning ~1e-3 N, issue 30): held
+    /// A damper that does almost no work (an external model returning ~1e-3 N): held
     /// forces over a 1 Hz, 1 mm stroke with a 26 Hz ripple on the force. At 1e-3 N the run is
     /// converged under the default 1 N floor and flagged without the floor (its coupling error
     /// relative to nothing); the same exchange at 1 kN is flagged with the floor, which therefore

@@ -1,4 +1,4 @@
-//! Cost of the hydraulic damper's interface Jacobian (issue 30): one FSD damper at a 1 ms
+//! Cost of the hydraulic damper's interface Jacobian: one FSD damper at a 1 ms
 //! coupling step, plain `step` against `step_with_jacobian` with the analytic sensitivities, and
 //! against the finite-difference Jacobian it replaced (`directional_jacobian`: a second full step
 //! on a copy).
@@ -67,7 +67,7 @@ fn main() {
         });
     let fsd = damper_proc::DamperConfig::from_name("fsd").expect("fsd is a model name");
     let points = [
-        // SPEC §1.3 static point: blow-off and FSD switching every half cycle.
+        // The reference bench's static point: blow-off and FSD switching every half cycle.
         BenchPoint::new("static_25mm_0.637Hz", "static", fsd.clone(), 0.025, 0.637),
         // A dynamic point.
         BenchPoint::new("dynamic_2mm_10Hz", "dynamic", fsd.clone(), 0.002, 10.0),

@@ -1,8 +1,8 @@
 //! Cost of the hydraulic FSD damper: one damper driven at a 1 ms coupling step.
 //!
-//! `cargo bench -p benches --bench fsd`. Each iteration simulates one second of the SPEC
-//! §1.3 static test point 25 mm / 0.637 Hz (blow-off and FSD switching every half cycle) and
-//! of a dynamic point 2 mm / 10 Hz; criterion's time per iteration is wall seconds per
+//! `cargo bench -p benches --bench fsd`. Each iteration simulates one second of the reference
+//! study's static bench test point 25 mm / 0.637 Hz (blow-off and FSD switching every half cycle)
+//! and of a dynamic point 2 mm / 10 Hz; criterion's time per iteration is wall seconds per
 //! simulated second, its inverse the real-time factor (target ≥ 200).
 
 use criterion::{Criterion, criterion_group, criterion_main};

@@ -1,5 +1,5 @@
 //! Calibration aids of the hydraulic and FSD dampers: tables printed on the bench, not checks
-//! (the checks are `damper-proc/src/hydraulic/tests.rs`). Moved out of the test list (issue 35),
+//! (the checks are `damper-proc/src/hydraulic/tests.rs`). Moved out of the test list,
 //! where they were `#[ignore]`d tests.
 //!
 //! ```text
@@ -19,7 +19,8 @@
 //! * `fsd-sweep`: the FSD damper's DVR and opening forces against the FSD clearance (`CLEAR`, µm,
 //!   a comma-separated list; default 25) and the compression stage's upper diameter (`DC1C`, mm).
 
-// 0.318 Hz is a bench frequency of SPEC §1.3 (50 mm/s peak at ±25 mm), not 1/π.
+// 0.318 Hz is a bench frequency of the reference study's bench tests (50 mm/s peak at ±25 mm), not
+// 1/π.
 #![allow(clippy::approx_constant)]
 
 use damper_proc::StrokeInput;

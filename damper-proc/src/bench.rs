@@ -1,4 +1,4 @@
-//! The EN 13802-style damper bench of SPEC §1.3, usable on a recorded trace.
+//! The EN 13802-style damper bench of the reference study, usable on a recorded trace.
 //!
 //! A [`BenchFile`] lists test points: a damper model (with optional parameter overrides), a
 //! sinusoidal stroke `x = A sin(2π f t)` from `t = 0`, settle cycles (discarded) and measured
@@ -37,8 +37,8 @@ use std::f64::consts::PI;
 /// so memory grows with this count (≈ 0.15 KB per step in the trace, more with the MCAP log):
 /// 2 000 000 steps (≈ 0.3 GB of trace) is 2000 s at 1 ms, 32 times the slowest default point
 /// (0.064 Hz, 2 cycles at 1 ms: 31 250 steps). Beyond it a bench file is refused at
-/// validation (exit 2) instead of trying to reserve the memory (issue 20 item 1: 1e-6 s at
-/// 0.001 Hz asked for 1.66 TB).
+/// validation (exit 2) instead of trying to reserve the memory (1e-6 s at 0.001 Hz once
+/// asked for 1.66 TB).
 pub const MAX_STEPS_PER_POINT: f64 = 2e6;
 
 /// Checks a point's step count against [`MAX_STEPS_PER_POINT`], naming the coupling step.
@@ -64,10 +64,11 @@ fn check_step_count(
 /// Resampling density of the analysis, points per cycle.
 pub const SAMPLES_PER_CYCLE: usize = 2000;
 
-/// The embedded default bench: the static and dynamic example points of SPEC §1.3 for the
-/// `fsd` and the `hydraulic` damper.
+/// The embedded default bench: the static and dynamic example points of the reference study's bench
+/// tests (EN 13802 style) for the `fsd` and the `hydraulic` damper.
 pub const DEFAULT_BENCH_TOML: &str = include_str!("../bench/default.toml");
-/// The parameter study of SPEC §1.3 (h_c, d_c1, d_c3, K_d, F_pre at 25 mm, 0.637 Hz).
+/// The bench parameter study of the reference study (h_c, d_c1, d_c3, K_d, F_pre at 25 mm,
+/// 0.637 Hz).
 pub const PARAMETER_STUDY_TOML: &str = include_str!("../bench/parameter_study.toml");
 
 /// Errors of the bench.
@@ -277,13 +278,13 @@ impl BenchFile {
     }
 }
 
-/// The embedded default bench (SPEC §1.3 static and dynamic example points, `fsd` and
-/// `hydraulic`).
+/// The embedded default bench (the reference study's bench tests, EN 13802 style: static and
+/// dynamic example points, `fsd` and `hydraulic`).
 pub fn default_bench() -> BenchFile {
     BenchFile::from_toml(DEFAULT_BENCH_TOML).expect("the embedded default bench is valid (tested)")
 }
 
-/// The embedded parameter study (SPEC §1.3).
+/// The embedded parameter study (after the reference study's bench parameter study).
 pub fn parameter_study() -> BenchFile {
     BenchFile::from_toml(PARAMETER_STUDY_TOML)
         .expect("the embedded parameter study is valid (tested)")
@@ -634,20 +635,21 @@ pub fn run_bench(file: &BenchFile) -> Result<Vec<(BenchPoint, PointResult, Trace
 }
 
 #[cfg(test)]
-#[allow(clippy::approx_constant)] // 0.318 Hz is a SPEC §1.3 test frequency
+#[allow(clippy::approx_constant)] // 0.318 Hz is a test frequency of the reference bench
 mod tests {
     use super::*;
     use crate::maxwell::{LinearParams, MaxwellParams};
     use approx::assert_relative_eq;
 
-    /// The embedded default bench holds the SPEC §1.3 static (25 mm; 0.064, 0.318, 0.637, 1.237,
-    /// 1.274, 1.911 Hz) and dynamic (0.5, 1, 2, 4 mm × 0.5, 1, 2, 3, 5, 10, 15 Hz) example
-    /// points for both `fsd` and `hydraulic`, and every fsd point has its conventional partner.
+    /// The embedded default bench holds the reference study's bench tests (EN 13802 style): static
+    /// (25 mm; 0.064, 0.318, 0.637, 1.237, 1.274, 1.911 Hz) and dynamic (0.5,
+    /// 1, 2, 4 mm × 0.5, 1, 2, 3, 5, 10, 15 Hz) example points for both `fsd` and `hydraulic`, and
+    /// every fsd point has its conventional partner.
     #[test]
     fn default_bench_holds_the_spec_points_for_both_models() {
         let b = default_bench();
         assert_eq!(b.points.len(), 2 * (6 + 4 * 7) + 2 * 2 * 5);
-        // Issue 14: the temperature series at 25 mm / 0.637 Hz and 2 mm / 2 Hz, both models.
+        // The temperature series at 25 mm / 0.637 Hz and 2 mm / 2 Hz, both models.
         for (a, f) in [(0.025, 0.637), (0.002, 2.0)] {
             for m in ["fsd", "hydraulic"] {
                 let t: Vec<f64> = b
@@ -703,7 +705,7 @@ mod tests {
         assert_eq!(hc.last().copied(), Some(2.6e-3));
     }
 
-    /// Issue 20 item 1: a point whose step count exceeds MAX_STEPS_PER_POINT (1e-6 s at
+    /// A point whose step count exceeds MAX_STEPS_PER_POINT (1e-6 s at
     /// 0.001 Hz: 2e9 steps) is refused at validation, naming the field, its value and the
     /// limit, before anything is allocated; the same point at 1 ms passes; `run_in_process`
     /// refuses it too.

@@ -2,13 +2,13 @@
 //! `modelDescription.xml` generated from it, and the slave state machine that the `fmu` crate's
 //! C API (`fmi2DoStep`, `fmi2GetReal`, …) calls. Safe Rust, testable here.
 //!
-//! **One parameter list.** The FMU parameters are the leaves of the model's own configuration
-//! as it serialises ([`DamperConfig::to_json`]): `piston_diameter_m`, `oil.density_kg_per_m3`,
+//! **One parameter list.** The FMU parameters are the leaves of the model's own configuration as it
+//! serialises ([`DamperConfig::to_json`]): `piston_diameter_m`, `oil.density_kg_per_m3`,
 //! `rebound_valves[1].preload_n`, … — the same serde structs the scenario files and the
 //! `damper-proc` binary read, so the XML cannot drift from the model. The start values are the
-//! configuration's values (the SPEC defaults for `fsd`/`hydraulic`, the preset values for the
-//! C-presets). The unit of each variable comes from its name's unit suffix ([`unit_of`]), the
-//! project's naming rule.
+//! configuration's values (the defaults from the reference study for `fsd`/`hydraulic`, the preset
+//! values for the C-presets). The unit of each variable comes from its name's unit suffix
+//! ([`unit_of`]), the project's naming rule.
 //!
 //! **Inputs and stepping.** Inputs `stroke_m` (m) and `stroke_velocity_mps` (m/s) are the values
 //! at the communication point `t_n` (FMI 2.0 semantics). `fmi2DoStep(t_n, h)` drives the model

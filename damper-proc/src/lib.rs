@@ -11,7 +11,7 @@
 //!
 //! ```
 //! use damper_proc::{Damper, DamperConfig, StrokeInput};
-//! // The C200 comparison damper (SPEC §3) pulled out at 0.1 m/s for one 1 ms step.
+//! // The C200 comparison damper pulled out at 0.1 m/s for one 1 ms step.
 //! let mut d = DamperConfig::from_name("c200").unwrap().build().unwrap();
 //! d.initialize(0.0, 0.1);
 //! let out = d.step(

@@ -91,7 +91,7 @@ fn run(sc: &Scenario, in_process: bool, tag: &str) -> cosim::execution::Summary 
 const ECHO: &str = "echo";
 
 /// The echo participant `name`: replies to every command until STOP — at once (`null`), or
-/// after a step of the SPEC FSD damper model (`fsd`, the real damper work of one position).
+/// after a step of the reference FSD damper model (`fsd`, the real damper work of one position).
 fn echo_main(run_id: &str, prefix: &str, name: &str, work: &str) {
     let ipc = Ipc::new(run_id, prefix).expect("ipc");
     let node = ipc.node(&format!("yawdamp-{run_id}-{name}")).expect("node");

@@ -1,6 +1,7 @@
-//! Designs the three wheel profiles of SPEC §3 (EN 15302 conicity 0.04, 0.10, 0.70 at 3 mm on
-//! the 1:40 UIC60 rail, gauge 1435 mm, flange back 1353 mm, r0 = 0.625 m) from the S1002
-//! wheel of the Manchester benchmark, and writes them to `vehicle-proc/data/`.
+//! Designs the three wheel profiles of the reference study's wheel–rail states (EN 15302 conicity
+//! 0.04, 0.10, 0.70 at 3 mm on the 1:40 UIC60 rail, gauge 1435 mm, flange back 1353 mm,
+//! r0 = 0.625 m) from the S1002 wheel of the Manchester benchmark, and writes them to
+//! `vehicle-proc/data/`.
 //!
 //! Low and normal (profile coordinates, y toward the field side, z = radius increase): the
 //! S1002 flange and flange root are kept for y ≤ y_b, where y_b is the point at which the
@@ -493,7 +494,7 @@ fn main() {
     let (t_low, c_low) = bisect(0.02, 0.06, 0.04, |t| {
         conicity(&shape(&s1002, t, 0.0), &rail)
     });
-    // Normal (issue 29): the S1002 itself, a real profile pair at the state's gauge and flange
+    // Normal: the S1002 itself, a real profile pair at the state's gauge and flange
     // back (no construction).
     let c_nor = conicity_with(&s1002, &rail, &params_of("wheel_normal_0p10.prw"));
     let high = band_worn(

@@ -31,7 +31,8 @@ pub(crate) enum Command {
     Irregularity(IrregularityArgs),
     /// Remove iceoryx2 resources left by killed runs.
     Clean(CleanArgs),
-    /// Run a whole study (default: every SPEC §3 row and the bench) in parallel: tables, plots, report.md.
+    /// Run a whole study (default: every scenario of the reference study and the bench) in
+    /// parallel: tables, plots, report.md.
     Study(StudyArgs),
     /// Metrics and plots of one run computed only from its MCAP log.
     Report(ReportArgs),
@@ -255,9 +256,9 @@ pub(crate) struct RunArgs {
 
 #[derive(Args, Debug)]
 pub(crate) struct BenchArgs {
-    /// Bench file (TOML, a list of test points). Without it the embedded default runs (the SPEC
-    /// §1.3 static and dynamic example points for the `fsd` and `hydraulic` dampers). The
-    /// parameter study is `damper-proc/bench/parameter_study.toml`.
+    /// Bench file (TOML, a list of test points). Without it the embedded default runs (the
+    /// reference study's static and dynamic bench example points for the `fsd` and `hydraulic`
+    /// dampers). The parameter study is `damper-proc/bench/parameter_study.toml`.
     pub file: Option<PathBuf>,
     /// Output directory: results.csv, loops/*.csv, *.png, runs/*.mcap.
     #[arg(long, default_value = "out/bench")]
@@ -322,7 +323,7 @@ pub(crate) struct IrregularityArgs {
 #[derive(Args, Debug)]
 pub(crate) struct StudyArgs {
     /// Study file (TOML, a list of runs). Without it the embedded default study runs
-    /// (`studies/default.toml`: every SPEC §3 row and the SPEC §1.3 bench).
+    /// (`studies/default.toml`: every scenario of the reference study and its bench tests).
     pub file: Option<PathBuf>,
     /// Output directory: straight.csv, boss_height.csv, s_curve.csv, report.md, *.png, runs/, bench/.
     #[arg(long, default_value = "out/study")]

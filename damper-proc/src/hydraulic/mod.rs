@@ -1,5 +1,5 @@
-//! The physical-parameter hydraulic yaw damper of SPEC §1: a double-cycle damper (`hydraulic`)
-//! and the same damper with two frequency-selective (FSD) valves (`fsd`).
+//! The physical-parameter hydraulic yaw damper of the reference study: a double-cycle damper
+//! (`hydraulic`) and the same damper with two frequency-selective (FSD) valves (`fsd`).
 //!
 //! Everything here is a pure model: [`HydraulicDamper`] implements [`crate::Damper`] and is
 //! configured by [`HydraulicParams`] (SI units, every value's origin in its doc comment). The
@@ -17,7 +17,7 @@
 //!   end joints (k_j) in series with the oil column ─────────────────────────────────┘
 //! ```
 //! All damping valves are on the piston and the bottom has only the refill check valve (the
-//! reference's Fig. 6; issue 14). Rebound (extension): oil goes r → c through the rebound
+//! reference's Fig. 6). Rebound (extension): oil goes r → c through the rebound
 //! stages, the bleed and (once open) the rebound FSD bypass; the rod volume is refilled from
 //! the reservoir through the foot check valve. Compression: the whole swept flow `A_p v` goes
 //! c → r through the compression stages, the bleed and the compression FSD bypass, and the rod
@@ -39,16 +39,16 @@
 //! dead volume; `A1 z` is the oil an auxiliary piston moves from its driving chamber to the
 //! other).
 //!
-//! Oil with entrained air, per unit liquid mass (SPEC §1.4), with `x0` at `p0` = 1 atm:
-//! `v(p) = e^{−(p−p0)/β_l}/ρ0 + x0/(1−x0)/ρ0 · (p0/p)^{1/n}`, hence
-//! `1/β_e = x/(n p) + (1−x)/β_l` (0.13 GPa at 1 bar, 1 GPa at 5 bar, 1.7 GPa at 50 bar).
-//! Below the cavitation floor `p_v` a vapour cavity opens (`v` continues 1000× steeper), which
-//! pins the pressure at `p_v`. Chamber mass `m = V/v(p)`. Reservoir: gas cushion
-//! `p V_g^n = const` (`V_g0` at `p_res0`), its oil `m_res = (V_tot − V_g)/v(p_res)`.
+//! Oil with entrained air, per unit liquid mass (an estimate to start from, not a measured value),
+//! with `x0` at `p0` = 1 atm: `v(p) = e^{−(p−p0)/β_l}/ρ0 + x0/(1−x0)/ρ0 · (p0/p)^{1/n}`, hence
+//! `1/β_e = x/(n p) + (1−x)/β_l` (0.13 GPa at 1 bar, 1 GPa at 5 bar, 1.7 GPa at 50 bar). Below the
+//! cavitation floor `p_v` a vapour cavity opens (`v` continues 1000× steeper), which pins the
+//! pressure at `p_v`. Chamber mass `m = V/v(p)`. Reservoir: gas cushion `p V_g^n = const` (`V_g0`
+//! at `p_res0`), its oil `m_res = (V_tot − V_g)/v(p_res)`.
 //!
-//! Orifices and valve openings (SPEC §1.4): `Q = Cq A u sign Δp`, `u = √(2|Δp|/ρ)`,
-//! `Cq = Cq_max tanh(2λ/λ_crit)`, `λ = d_h u/ν` — laminar `Q = 4 Cq_max d_h A Δp/(μ λ_crit)`
-//! for small λ, turbulent `Q = Cq_max A u` for large λ.
+//! Orifices and valve openings (as hydraulic 1-D tools model them): `Q = Cq A u sign Δp`,
+//! `u = √(2|Δp|/ρ)`, `Cq = Cq_max tanh(2λ/λ_crit)`, `λ = d_h u/ν` — laminar
+//! `Q = 4 Cq_max d_h A Δp/(μ λ_crit)` for small λ, turbulent `Q = Cq_max A u` for large λ.
 //!
 //! Valve stage: static lift `y_s = (Δp A_seat − F_pre)/k` from `Δp = F_pre/A_seat` up to
 //! `y_max`, then against its stop: rigid (held at `y_max`) or elastic
@@ -62,24 +62,22 @@
 //! turbulent limit), in parallel with the laminar clearance gap of the d_c2 land
 //! `Q = π d_c2 c³ P/(12 μ L_land)`.
 //!
-//! FSD valve (one per direction, independent parameters). Drive `Δp_d` = driving chamber minus
-//! the other (rebound valve: `p_r − p_c`; compression valve: `p_c − p_r`). Auxiliary piston
-//! faces: `A1 = π d_c1²/4` in the first chamber (driving pressure), the second chamber swept by
-//! the step `A_2 = π(d_c2² − d_c1²)/4` (SPEC §1.4's fill estimate), the rest vented to the other
+//! FSD valve (one per direction, independent parameters). Drive `Δp_d` = driving chamber minus the
+//! other (rebound valve: `p_r − p_c`; compression valve: `p_c − p_r`). Auxiliary piston faces:
+//! `A1 = π d_c1²/4` in the first chamber (driving pressure), the second chamber swept by the step
+//! `A_2 = π(d_c2² − d_c1²)/4` (as in the rough fill-time estimate), the rest vented to the other
 //! working chamber through the spring chamber. With the mass dropped (below) the force balance
-//! gives the second-chamber pressure above the other chamber:
-//! `P = (Δp_d A1 − F_pre − K_d z)/A_2`, and `A_2 ż = Q_o(P) − Q_check(−P)`: outflow through the
-//! constant orifice d_c3 while `P > 0` (slow: this is the delay), inflow through orifice and
-//! refill check valve when the spring wins (fast reset at stroke reversal). End stops
-//! `0 ≤ z ≤ z_max`. **Assumed port geometry:** the step land of the auxiliary piston uncovers
-//! an annular groove in the d_c2 bore once `z > h_c`: a rectangular port of width
-//! `π d_c2` = 62.8 mm (the default `port_width_m`) and height 1.5 mm, area
-//! `π d_c2 · clamp(z − h_c, 0, 1.5 mm)`,
-//! `d_h = 2 w s/(w + s)`, connecting the rebound and compression chambers in parallel with the
-//! piston valves.
+//! gives the second-chamber pressure above the other chamber: `P = (Δp_d A1 − F_pre − K_d z)/A_2`,
+//! and `A_2 ż = Q_o(P) − Q_check(−P)`: outflow through the constant orifice d_c3 while `P > 0`
+//! (slow: this is the delay), inflow through orifice and refill check valve when the spring wins
+//! (fast reset at stroke reversal). End stops `0 ≤ z ≤ z_max`. **Assumed port geometry:** the step
+//! land of the auxiliary piston uncovers an annular groove in the d_c2 bore once `z > h_c`: a
+//! rectangular port of width `π d_c2` = 62.8 mm (the default `port_width_m`) and height 1.5 mm,
+//! area `π d_c2 · clamp(z − h_c, 0, 1.5 mm)`, `d_h = 2 w s/(w + s)`, connecting the rebound and
+//! compression chambers in parallel with the piston valves.
 //!
-//! **Auxiliary-piston mass dropped** (SPEC §1.4 allows it where justified; issue 14 asked for
-//! its effect: none measurable, for the reasons below, so it stays a checked simplification;
+//! **Auxiliary-piston mass dropped** (allowed where justified; its effect was checked:
+//! none measurable, for the reasons below, so it stays a checked simplification;
 //! friction of the piston is not modelled, ASSUMED negligible against the 60 N preload for a
 //! clearance fit without seal): the 30 g mass with
 //! K_d makes a 225 Hz mode and with the trapped oil a ≈ 10 kHz one, far above bench frequencies;
@@ -120,15 +118,15 @@
 //! shared 2-core machine at load average 13–16 (three helpers and the lead building); the
 //! former model measured 1.21 / 1.90 ms on the idle machine.
 //!
-//! # Parameters not given by SPEC §1, and why
+//! # Parameters the reference study does not give, and why
 //! | parameter | value | reason |
 //! | --- | --- | --- |
-//! | rebound seat areas | 60 mm² each | SPEC §1.4: 300 N opening at ≈ 51 bar across the annulus; stages open at 10/30/50 bar |
+//! | rebound seat areas | 60 mm² each | an estimate to start from (not a measured value): 300 N opening at ≈ 51 bar across the annulus; stages open at 10/30/50 bar |
 //! | compression seat areas | × A_p/A_a (73.5 mm²) | same force across the full piston: symmetric damper (derived) |
 //! | rebound stage perimeters, stops, stop stiffnesses | 1.0 / 20.6 / 37.1 mm; 0.092 / 0.001 / 1.03 mm; 0.30 / 5.3 MN/m / rigid | **calibrated**: smooth curve 9.6 kN at 0.01 m/s → knee ≈ 16 kN → ≈ 20 kN at 0.3 m/s (no staircase) |
 //! | compression perimeters | × (A_p/A_a)² stages 1–2, × (A_p/A_a)^1.5 stage 3 | the stack carries A_p v at Δp·A_a/A_p: laminar / turbulent curtains (derived) |
 //! | valve opening time constant | 1 ms | squeeze-film damped disc valves of this size |
-//! | discharge law, bleed and valves | Cq_max 0.7, λ_crit 1000 | SPEC §1.4 estimates |
+//! | discharge law, bleed and valves | Cq_max 0.7, λ_crit 1000 | estimates to start from (not measured values) |
 //! | FSD constant orifice | short-orifice law, bore 1 mm long (L/d 5) | Lichtarowicz et al. 1965; the auxiliary piston's wall |
 //! | FSD clearance gap | 27 µm radial, 5 mm land | **calibrated** to the static DVR facts (the orifice alone gives η = 0.006 at 1.911 Hz) |
 //! | compression FSD valve | d_c1 × (A_p/A_a)^¼, K_d, F_pre × (A_p/A_a)^−½ | equal open-phase force (regulated Δp × area); the split is **calibrated** |
@@ -143,20 +141,20 @@
 //! | FSD port | groove π d_c2 × 1.5 mm beyond h_c | see above |
 //! | FSD end stop | 5 mm | above the study's largest h_c (2.6 mm) plus the port |
 //!
-//! # Calibration against SPEC §1 (1 ms coupling, `cargo test --release -p damper-proc`)
-//! Figures and the before/after table of issue 14 are in `docs/validation.md`. Conventional,
-//! 25 mm: knee 16.1 kN at 0.017 m/s, fastest point 19.5 / 19.7 kN (rebound / compression),
-//! 0.064 Hz point 9.5 / 9.6 kN. FSD, valve state η 0.942 / 0.922 / 0.867 / 0.720 / 0.711 /
-//! 0.544 at 0.064 … 1.911 Hz (targets 0.90 ± 0.05 and 0.50 ± 0.05, monotone); open-phase
-//! force 4.0–4.2 kN rebound, 4.2–4.5 kN compression; switching (η < 0.05) at 2.06 Hz (2 mm)
-//! and 2.89 Hz (4 mm). Calibrated quantities: the stage geometry, the FSD clearance, the
-//! compression-valve split and the refill check-valve area (above); each is set against a
-//! SPEC fact, none against a vehicle result.
+//! # Calibration to the reference damper (1 ms coupling, `cargo test --release -p damper-proc`)
+//! Figures and the before/after table of the reference facts are in `docs/validation.md`.
+//! Conventional, 25 mm: knee 16.1 kN at 0.017 m/s, fastest point 19.5 / 19.7 kN (rebound /
+//! compression), 0.064 Hz point 9.5 / 9.6 kN. FSD, valve state η 0.942 / 0.922 / 0.867 / 0.720 /
+//! 0.711 / 0.544 at 0.064 … 1.911 Hz (targets 0.90 ± 0.05 and 0.50 ± 0.05, monotone); open-phase
+//! force 4.0–4.2 kN rebound, 4.2–4.5 kN compression; switching (η < 0.05) at 2.06 Hz (2 mm) and
+//! 2.89 Hz (4 mm). Calibrated quantities: the stage geometry, the FSD clearance, the
+//! compression-valve split and the refill check-valve area (above); each is set against a fact of
+//! the reference study, none against a vehicle result.
 //!
 //! Known asymmetry: at 0.5 mm the air in the oil makes rebound softer than compression
 //! (4.5 vs 8.5 kN at 15 Hz, conventional and FSD alike): a small stroke at the 2 bar
 //! reservoir pressure compresses the entrained air of the rebound chamber (β_e ≈ 0.3 GPa at
-//! 2 bar) before its pressure rises; not a valve effect, and not changed by issue 14.
+//! 2 bar) before its pressure rises; not a valve effect.
 
 pub mod fluid;
 pub mod model;

@@ -1,5 +1,6 @@
-//! Validation of the hydraulic damper against closed forms and the measured facts of SPEC §1.
-// 0.318 Hz is a SPEC §1.3 test frequency, not an approximation of 1/π.
+//! Validation of the hydraulic damper against closed forms and the measured facts of the reference
+//! damper.
+// 0.318 Hz is a test frequency of the reference bench, not an approximation of 1/π.
 #![allow(clippy::approx_constant)]
 
 use super::model::static_lift_m;
@@ -80,7 +81,8 @@ fn valve_opening_pressure_is_preload_over_seat_area() {
             assert_eq!(static_lift_m(s, 1e9), s.lift_max_m);
         }
     }
-    // SPEC §1.4: the 300 N stage on 60 mm² opens at 50 bar (16 kN across the annulus).
+    // The estimate to start from: the 300 N stage on 60 mm² opens at 50 bar (16 kN across the
+    // annulus).
     assert_relative_eq!(
         params::default_rebound_valves()[2].preload_n
             / params::default_rebound_valves()[2].seat_area_m2,
@@ -159,7 +161,7 @@ fn oil_mass_is_conserved_over_each_cycle() {
     assert_eq!(d.newton_failures, 0);
 }
 
-/// SPEC §1.1 measured facts, conventional damper (`hydraulic`), static test 25 mm:
+/// The reference damper's measured facts, conventional damper (`hydraulic`), static test 25 mm:
 /// blow-off at ≈ 16 kN (the knee where the high-velocity branch, fitted through the points
 /// ≥ 0.1 m/s, meets the low-velocity line through the origin and the 0.064 Hz point), then the
 /// force rises slowly to ≈ 20 kN at the fastest point (1.911 Hz); rebound and compression
@@ -211,10 +213,10 @@ fn conventional_blow_off_and_fastest_point_match_spec() {
     assert_relative_eq!(fastest.peak_force_compression_n, 20e3, max_relative = 0.05);
 }
 
-/// SPEC §1.3 measured facts, FSD damper static test 25 mm: η ≈ 90 % at 0.064 Hz and ≈ 50 %
-/// at 1.911 Hz (each within 5 points), decreasing monotonically over the static frequencies
-/// 0.064, 0.318, 0.637, 1.237, 1.274, 1.911 Hz. η from the valve state (the published model's
-/// figure); the loop DVR must follow the same trend.
+/// The reference study's bench tests (EN 13802 style), FSD damper static test 25 mm: η ≈ 90 % at
+/// 0.064 Hz and ≈ 50 % at 1.911 Hz (each within 5 points), decreasing monotonically over the static
+/// frequencies 0.064, 0.318, 0.637, 1.237, 1.274, 1.911 Hz. η from the valve state (the published
+/// model's figure); the loop DVR must follow the same trend.
 #[test]
 fn fsd_dvr_matches_spec_static_test() {
     let freqs = [0.064, 0.318, 0.637, 1.237, 1.274, 1.911];
@@ -254,7 +256,7 @@ fn fsd_dvr_matches_spec_static_test() {
     }
 }
 
-/// SPEC §1.2 working principle: at high frequency the auxiliary piston never passes h_c, so
+/// The FSD valve's working principle: at high frequency the auxiliary piston never passes h_c, so
 /// the FSD loop coincides with the conventional one. Dynamic test, 2 and 4 mm at 5, 10 and
 /// 15 Hz: DVR exactly 0, and the FSD force within 3 % of the conventional peak force at every
 /// sample of the measured cycle (and the dissipated energy within 3 %). The residual
@@ -465,8 +467,8 @@ fn signals_are_filled() {
     );
 }
 
-/// The rebound and compression FSD valves have independent parameters (SPEC §1.2): a larger
-/// compression boss height lowers only the compression DVR.
+/// The rebound and compression FSD valves have independent parameters (as the reference study
+/// allows): a larger compression boss height lowers only the compression DVR.
 #[test]
 fn rebound_and_compression_fsd_valves_are_independent() {
     let base = point("fsd", 0.025, 0.637);
@@ -489,7 +491,7 @@ fn rebound_and_compression_fsd_valves_are_independent() {
     );
 }
 
-/// Justifies dropping the auxiliary-piston mass (SPEC §1.4 allows it "where justified"):
+/// Justifies dropping the auxiliary-piston mass (allowed "where justified"):
 /// along the recorded motion of the massless model at the fastest static point (0.1 ms
 /// coupling), the inertia force m_c z̈ that the mass would need stays below 2 % of the spring
 /// preload while the piston is opening or open (z > 0.05 mm and ż ≥ 0, the phase that sets the
@@ -557,7 +559,7 @@ fn config_parses_overrides_and_names_bad_fields() {
         toml::from_str::<DamperConfig>("model = \"fsd\"\n[fsd_rebound]\nbos_height_m = 1e-3")
             .is_err()
     );
-    // Issue 14: a scenario gives the damper its temperatures in the damper table
+    // A scenario gives the damper its temperatures in the damper table
     // (`[dampers.all.thermal]`), validated with the dotted field name.
     let c: DamperConfig = toml::from_str("model = \"fsd\"\n[thermal]\ninitial_temperature_c = -10.0\nambient_temperature_c = -20.0\nair_speed_m_per_s = 30.0").unwrap();
     match &c {
@@ -601,7 +603,7 @@ fn config_parses_overrides_and_names_bad_fields() {
 // The calibration aids (tables of bench figures, the substep study, Newton statistics, the FSD
 // clearance sweep) are `damper-proc/examples/calibration_aids.rs`.
 
-// ---- issue 14: the reference facts of sections 3–5 ----
+// ---- the reference facts of sections 3–5 ----
 
 /// Steady force of the conventional damper driven at constant rod velocity `v` (positive =
 /// rebound), N: 12 mm of travel from mid-stroke −6 mm (+6 mm in compression), the force
@@ -642,7 +644,7 @@ fn staircase_riser_n(f: &[f64]) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
-/// Issue 14, reference §3 (SPEC §1.1: "loops full and smooth", blow-off ≈ 16 kN, ≈ 20 kN at the
+/// Reference §3 (the reference damper: "loops full and smooth", blow-off ≈ 16 kN, ≈ 20 kN at the
 /// fastest point): the conventional damper's steady force–velocity curve, 0.002–0.3 m/s on a
 /// ×1.25 grid, is monotone in both directions and has no staircase: no flat part followed by a
 /// rise of more than 2 kN between neighbouring grid points (the riser measure above; the
@@ -663,14 +665,14 @@ fn force_velocity_curve_is_monotone_and_smooth() {
             assert!(w[1] > w[0], "not monotone: {} then {}", w[0], w[1]);
         }
         assert!(riser <= 2e3, "staircase riser {riser} N");
-        // Blow-off reached: the curve is within 16–21 kN from 0.05 m/s up (SPEC §1.1).
+        // Blow-off reached: the curve is within 16–21 kN from 0.05 m/s up (reference damper).
         for (v, x) in vs.iter().zip(&f).filter(|(v, _)| **v >= 0.05) {
             assert!((15.5e3..21e3).contains(x), "{v} m/s: {x} N");
         }
     }
 }
 
-/// Issue 14, reference §4 (static loops symmetric with the FSD valve open): at 25 mm and
+/// Reference §4 (static loops symmetric with the FSD valve open): at 25 mm and
 /// 0.064, 0.637 and 1.237 Hz the open-phase force (median force magnitude while that
 /// direction's valve is past h_c) agrees between rebound and compression within 10 %.
 #[test]
@@ -684,7 +686,7 @@ fn open_phase_forces_are_symmetric() {
     }
 }
 
-/// Issue 14, reference §5 / SPEC §1.2 design intent: the switching frequency is 2–3 Hz at 2 and
+/// Reference §5 / the FSD valve's design intent: the switching frequency is 2–3 Hz at 2 and
 /// 4 mm. Switching frequency = the frequency above which the valve no longer opens over 5 % of
 /// the stroke (η < 0.05): η(2 Hz) ≥ 0.05 and η(3 Hz) < 0.05 at both amplitudes (the former
 /// model switched between 1 and 2 Hz at 2 mm: η 0.317 at 1 Hz, 0.004 at 2 Hz).
@@ -699,8 +701,8 @@ fn switching_frequency_is_2_to_3_hz_at_2_and_4_mm() {
     }
 }
 
-/// SPEC §1.3 parameter study, the directions the reference states (25 mm, 0.637 Hz, both
-/// valves changed together, `damper-proc/bench/parameter_study.toml`): η falls with the boss
+/// The reference study's parameter study, the directions the reference states (25 mm, 0.637 Hz,
+/// both valves changed together, `damper-proc/bench/parameter_study.toml`): η falls with the boss
 /// height h_c and with the spring stiffness K_d and preload F_pre, and rises with the drive
 /// diameter d_c1 and the orifice diameter d_c3 — monotonically along each family.
 #[test]
@@ -739,12 +741,12 @@ fn fsd_parameter_directions_match_the_reference_study() {
     }
 }
 
-// ---- issue 14: temperature ----
+// ---- temperature ----
 
-/// ASTM D341 (Walther) through the fit's two points: the oil's viscosity equals SPEC's
-/// 47.2 mm²/s (0.0392 Pa·s / 830 kg/m³) at the reference 40 °C and the ISO VG 46 datasheet
-/// value 6.8 mm²/s at 100 °C (1e-9), falls monotonically from −20 to 100 °C, and the Walther
-/// line `log log(ν + 0.7)` is linear in `log T` (a third point checked against the two-point
+/// ASTM D341 (Walther) through the fit's two points: the oil's viscosity equals the reference
+/// damper's 47.2 mm²/s (0.0392 Pa·s / 830 kg/m³) at the reference 40 °C and the ISO VG 46 datasheet
+/// value 6.8 mm²/s at 100 °C (1e-9), falls monotonically from −20 to 100 °C, and the Walther line
+/// `log log(ν + 0.7)` is linear in `log T` (a third point checked against the two-point
 /// interpolation computed here by hand). Density and bulk modulus follow their coefficients.
 #[test]
 fn viscosity_follows_the_walther_fit_through_its_two_points() {
@@ -795,7 +797,7 @@ fn viscosity_follows_the_walther_fit_through_its_two_points() {
     );
 }
 
-/// Damping force against temperature at 25 mm / 0.637 Hz and 2 mm / 2 Hz (issue 14), both
+/// Damping force against temperature at 25 mm / 0.637 Hz and 2 mm / 2 Hz, both
 /// models, −20 … 60 °C: at 40 °C the bench point equals the default (the calibration
 /// temperature); the conventional damper's peak forces fall as the oil thins (colder oil: more
 /// laminar loss in the bleed and the small valve openings) in both directions, and the FSD
@@ -851,7 +853,7 @@ fn damping_force_varies_with_temperature() {
     }
 }
 
-/// Heating energy balance (issue 14): a 25 mm / 1.911 Hz stroke for 20 s heats the damper from
+/// Heating energy balance: a 25 mm / 1.911 Hz stroke for 20 s heats the damper from
 /// 20 °C in 10 °C air (2 m/s across the body). The stored heat `C (T_end − T_0)` equals the
 /// work done on the damper minus the heat convected, within 1 %, with both terms computed here
 /// independently of the model's bookkeeping: the work as the trapezoid integral of force

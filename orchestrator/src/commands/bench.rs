@@ -1,4 +1,4 @@
-//! `orchestrator bench`: the EN 13802-style damper bench (SPEC §1.3).
+//! `orchestrator bench`: the EN 13802-style damper bench of the reference study.
 
 use crate::cli::BenchArgs;
 use crate::commands::{bad_input, preflight, stop_flag};

@@ -1,4 +1,5 @@
-//! `orchestrator conicity` and `orchestrator irregularity`: the wheel–rail tools of SPEC §2–3.
+//! `orchestrator conicity` and `orchestrator irregularity`: the wheel–rail tools (EN 15302
+//! equivalent conicity, track irregularity spectra).
 
 use crate::cli::{ConicityArgs, IrregularityArgs};
 use crate::commands::bad_input;

@@ -66,7 +66,8 @@ pub struct Plan {
     pub format: String,
     /// Where the study came from (its file, or the embedded default).
     pub study: String,
-    /// The study asks for the SPEC §1.3 bench (not a plan entry: the local `study` and `yawdamp_dask` run it into `bench/`).
+    /// The study asks for the reference study's bench tests (not a plan entry: the local `study`
+    /// and `yawdamp_dask` run it into `bench/`).
     pub bench: bool,
     pub mode: Mode,
     /// The binaries' signature the keys hold (size and modification time of each executable).
@@ -494,11 +495,11 @@ mod tests {
         );
     }
 
-    /// Validated against the default study's own definitions: the FSD's boss height is 1.4 mm
-    /// (SPEC) and both tables run seeds 1-5, so `boss_low_1.4mm_seedK` and `boss_high_1.4mm_seedK`
-    /// are `straight_low_fsd_seedK` and `straight_high_fsd_seedK` in all but their names, and
-    /// nothing else is a duplicate; the order runs every other entry once, by non-increasing step
-    /// count.
+    /// Validated against the default study's own definitions: the FSD's boss height is 1.4 mm (from
+    /// the reference study) and both tables run seeds 1-5, so `boss_low_1.4mm_seedK` and
+    /// `boss_high_1.4mm_seedK` are `straight_low_fsd_seedK` and `straight_high_fsd_seedK` in all
+    /// but their names, and nothing else is a duplicate; the order runs every other entry once, by
+    /// non-increasing step count.
     #[test]
     fn duplicate_runs_are_found_and_the_longest_run_first() {
         let f = StudyFile::default_study();

@@ -70,7 +70,7 @@ pub struct StudyFile {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StudyHeader {
-    /// Run the default bench (SPEC §1.3) into `DIR/bench`.
+    /// Run the default bench (the reference study's bench tests, EN 13802 style) into `DIR/bench`.
     #[serde(default)]
     pub bench: bool,
 }
@@ -126,7 +126,7 @@ pub struct StudyRun {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub seed: Option<u64>,
     /// Realisations: the entry stands for one run per seed, named `<name>_seed<k>`, each with
-    /// `seed = k` and `group = <name>` (issue 29: the tables give the mean and the 95 %
+    /// `seed = k` and `group = <name>` (the tables give the mean and the 95 %
     /// confidence interval over a group). Expanded when the study file is read.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub seeds: Vec<u64>,

@@ -17,11 +17,11 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use tests::{TestRun, kill, output_within, python, read_mcap, repo, wait_output};
 
-/// The scenario the comparison runs on: the straight-track scenario (SPEC §3) with the locomotive;
-/// the linear test bogie (below) is the alternative fixture:
-/// `const BASE_SCENARIO: &str = TEST_BOGIE_SCENARIO;`
-/// (the tests replace its dampers and its duration, and start its irregularity at the track's
-/// start instead of after the 150 m smooth run-in, so that the short runs are excited).
+/// The scenario the comparison runs on: the straight-track scenario (the reference study's 800 m
+/// tangent) with the locomotive; the linear test bogie (below) is the alternative fixture:
+/// `const BASE_SCENARIO: &str = TEST_BOGIE_SCENARIO;` (the tests replace its dampers and its
+/// duration, and start its irregularity at the track's start instead of after the 150 m smooth
+/// run-in, so that the short runs are excited).
 const BASE_SCENARIO: &str = include_str!("../../../scenarios/straight_low_conicity.toml");
 
 #[allow(dead_code)] // the alternative fixture named above

@@ -155,7 +155,7 @@ fn check(model: &str) {
     );
 }
 
-/// The hydraulic FSD damper (SPEC §1.1–1.2 defaults as FMU parameter start values) through
+/// The hydraulic FSD damper (the reference damper's defaults as FMU parameter start values) through
 /// FMPy against the native model (independent master: FMPy's loop, FMPy's input handling).
 #[test]
 fn exported_fsd_fmu_validates_and_matches_the_native_model_in_fmpy() {
@@ -216,8 +216,9 @@ use std::io::{Read, Write};
 use std::path::PathBuf;
 use tests::read_mcap;
 
-/// The straight-track locomotive scenario (SPEC §3), shortened for the test: 0.5 s at a 1 ms
-/// coupling step, the irregularity from the track's start (so the short run is excited).
+/// The straight-track locomotive scenario (the reference study's 800 m tangent), shortened for the
+/// test: 0.5 s at a 1 ms coupling step, the irregularity from the track's start (so the short run
+/// is excited).
 const BASE_SCENARIO: &str = include_str!("../../../scenarios/straight_low_conicity.toml");
 const RUN_DURATION_S: f64 = 0.5;
 const RUN_STEPS: usize = 500;

@@ -73,8 +73,8 @@ fn mean_of(sig: &[VehicleSignals], get: impl Fn(&VehicleSignals) -> f64) -> f64 
     sig.iter().map(&get).sum::<f64>() / sig.len() as f64
 }
 
-/// Quasi-static curving on R 190 m at 43 km/h (SPEC §3 S-curve radius and speed), no cant,
-/// C800 dampers in the loop, on the flanged-cone stand-in (λ 0.10, 8 mm flangeway clearance,
+/// Quasi-static curving on R 190 m at 43 km/h (the reference study's S-curve radius and speed), no
+/// cant, C800 dampers in the loop, on the flanged-cone stand-in (λ 0.10, 8 mm flangeway clearance,
 /// 70° flange) with the creep stand-in. Checked in the steady curve against independent
 /// quasi-static equilibria, not against the model's own equations:
 /// * the eight rail-on-wheel lateral forces sum to `M V² / R` (whole-vehicle balance), 1 %;
@@ -191,7 +191,7 @@ fn check_quasi_static_curving(
     }
 }
 
-/// The SPEC §3 S-curve (two reverse R 190 m curves of 57 m, 6 m straight between, no
+/// The reference study's S-curve (two reverse R 190 m curves of 57 m, 6 m straight between, no
 /// transitions, 120 m in all, plus 20 m tangents each end) at 43 km/h with C800 in the loop:
 /// runs to the end with finite signals, and the metrics are computed (values printed; they are
 /// stand-in figures until the real contact lands).

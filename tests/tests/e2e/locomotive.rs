@@ -1,5 +1,5 @@
-//! Every SPEC §3 scenario runs to the end with four damper processes and one vehicle process,
-//! and writes its metrics (JSON and MCAP).
+//! Every scenario of the reference study runs to the end with four damper processes and one vehicle
+//! process, and writes its metrics (JSON and MCAP).
 
 use std::time::Duration;
 use tests::{TestRun, output_within, python, read_mcap, repo};

@@ -18,7 +18,8 @@ pub struct LinearCreepParams {
     pub f22_n: f64,
     /// Lateral/spin coefficient f23, N·m. f23 = G c³ C23 with C23 = 1.47 → 18 kN·m.
     pub f23_n_m: f64,
-    /// Friction coefficient μ of the saturation (SPEC §6: 0.3).
+    /// Friction coefficient μ of the saturation (ASSUMED: a typical value for 200 km/h Bo'-Bo'
+    /// locomotives: 0.3).
     pub friction_coefficient: f64,
 }
 

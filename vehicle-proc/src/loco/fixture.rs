@@ -11,10 +11,11 @@ use crate::{ForceInput, Vehicle, VehicleSignals};
 use schemas::wire::StrokeInput;
 use std::sync::Arc;
 
-/// The stand-in contact: a cone of `conicity`, rolling radius 0.625 m (SPEC §2, as in the
-/// scenarios' `wheel_radius_m`), half contact distance b0 = 0.7465 m (ASSUMED, SPEC §6, as in
-/// the scenarios), Hertz semi-axes at 1 N of 1.3e-4 m and 1.1e-4 m (ASSUMED stand-in values, the
-/// ones the locomotive's tests and its bench have always used).
+/// The stand-in contact: a cone of `conicity`, rolling radius 0.625 m (reference locomotive, as in
+/// the scenarios' `wheel_radius_m`), half contact distance b0 = 0.7465 m (ASSUMED: a typical value
+/// for 200 km/h Bo'-Bo' locomotives, as in the scenarios), Hertz semi-axes at 1 N of 1.3e-4 m and
+/// 1.1e-4 m (ASSUMED stand-in values, the ones the locomotive's tests and its bench have always
+/// used).
 pub fn cone(conicity: f64) -> Arc<ConeContact> {
     Arc::new(ConeContact {
         conicity,

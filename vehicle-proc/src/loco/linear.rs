@@ -1,19 +1,19 @@
 //! Linearisation of the locomotive about its static state and modal analysis of the coupled
 //! vehicle–damper system (hunting stability).
 //!
-//! The state is `X = (q − q_static, q̇, F)`: the 78 coordinates, their rates and, when yaw
-//! dampers are included, the four damper forces of linear Maxwell elements
-//! `Ḟ = k_s (ẋ_stroke − F / c)` (the C-presets of SPEC §1.5 below blow-off). The Jacobian
+//! The state is `X = (q − q_static, q̇, F)`: the 78 coordinates, their rates and, when yaw dampers
+//! are included, the four damper forces of linear Maxwell elements `Ḟ = k_s (ẋ_stroke − F / c)`
+//! (the C-presets, the reference study's comparison dampers, below blow-off). The Jacobian
 //! `A = ∂Ẋ/∂X` is taken by central differences of the full nonlinear equations of motion (so it
-//! contains the contact geometry, creep law and suspension exactly as the time-domain model
-//! uses them); its eigenvalues come from nalgebra's real Schur form, the eigenvectors by
-//! inverse iteration in complex arithmetic.
+//! contains the contact geometry, creep law and suspension exactly as the time-domain model uses
+//! them); its eigenvalues come from nalgebra's real Schur form, the eigenvectors by inverse
+//! iteration in complex arithmetic.
 //!
-//! The linearisation is about the centred wheelset, so with a real profile's contact table it
-//! uses the *local* slope of Δr(y) at y = 0, which can differ widely from the equivalent
-//! conicity at 3 mm (EN 15302). For the hunting check of SPEC §3 use a [`ConeContact`] of the
-//! equivalent conicity (the usual quasi-linear approach, as the tests do), or the nonlinear
-//! run-down of the time-domain model.
+//! The linearisation is about the centred wheelset, so with a real profile's contact table it uses
+//! the *local* slope of Δr(y) at y = 0, which can differ widely from the equivalent conicity at
+//! 3 mm (EN 15302). For the hunting check of the reference study's straight scenarios use a
+//! [`ConeContact`] of the equivalent conicity (the usual quasi-linear approach, as the tests do),
+//! or the nonlinear run-down of the time-domain model.
 //!
 //! [`ConeContact`]: crate::wheelrail::ConeContact
 

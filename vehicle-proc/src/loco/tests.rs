@@ -6,12 +6,12 @@ use super::linear::{LinearMaxwell, ModeKind, modal_analysis};
 use super::*;
 use approx::assert_relative_eq;
 
-/// Static equilibrium (SPEC §2 masses plus the ASSUMED drives): the eight wheel loads sum to the
-/// vehicle weight, hand-summed as 41.9 t + 2 × 3.441 t + 4 × (2.434 t wheelset + 2.3 t motor +
-/// 0.5 t hollow shaft) = 69.718 t, and are equal, at t = 0 and after 1 s of running on perfect
-/// track, and the static state is an equilibrium (all 78 accelerations zero: this also checks
-/// that the unequal preloads of the motor mounts balance the hollow shaft's moment about the
-/// motor's centre of mass).
+/// Static equilibrium (the reference locomotive's masses plus the ASSUMED drives): the eight wheel
+/// loads sum to the vehicle weight, hand-summed as 41.9 t + 2 × 3.441 t + 4 × (2.434 t
+/// wheelset + 2.3 t motor + 0.5 t hollow shaft) = 69.718 t, and are equal, at t = 0 and after 1 s
+/// of running on perfect track, and the static state is an equilibrium (all 78 accelerations zero:
+/// this also checks that the unequal preloads of the motor mounts balance the hollow shaft's moment
+/// about the motor's centre of mass).
 #[test]
 fn static_wheel_loads_sum_to_the_vehicle_weight_and_are_balanced() {
     let mut loco = loco_on(0.10, tangent(), 200.0 / 3.6);
@@ -76,7 +76,7 @@ fn straight_perfect_track_gives_zero_lateral_response() {
     }
 }
 
-/// Klingel (SPEC §5): a free wheelset on a cone of conicity λ runs a kinematic sine of wavelength
+/// Klingel's formula: a free wheelset on a cone of conicity λ runs a kinematic sine of wavelength
 /// L = 2π √(r0 b0 / λ). Measured from the zero crossings of the wheelset's lateral displacement
 /// over three cycles, at 10 m/s with the locomotive's wheelset inertia and creep stand-in.
 #[test]
@@ -128,15 +128,16 @@ fn rk4_step_is_inside_the_stability_region() {
     assert!(h * rho < 2.5, "h·ρ = {}", h * rho);
 }
 
-/// Hunting stability at 200 km/h (SPEC §3 straight cases), C200 and C800 as linear Maxwell
-/// elements (the presets' series stiffness), conicity 0.04 and 0.70 (cones, creep stand-in). Prints
-/// the lowest-damped bogie-lateral and carbody-lateral modes. Asserts the physics the FSD damper
-/// is designed around (SPEC §1.2: low force at low frequency, conventional force at high
-/// frequency): at high conicity more yaw damping (C800) damps the high-frequency bogie hunting
-/// mode more than C200; at low conicity the lowest-damped lateral mode is a low-frequency
-/// (< 1.5 Hz) carbody/bogie mode that C800 damps *less* than C200 (carbody hunting, worsened by
-/// the stiffer coupling of bogie and carbody). Also: the bogie-lateral frequency at 0.04 lies
-/// between the rigid-bogie and free-wheelset Klingel frequencies (SPEC §5).
+/// Hunting stability at 200 km/h (the reference study's straight scenarios), C200 and C800 as
+/// linear Maxwell elements (the presets' series stiffness), conicity 0.04 and 0.70 (cones, creep
+/// stand-in). Prints the lowest-damped bogie-lateral and carbody-lateral modes. Asserts the physics
+/// the FSD damper is designed around (the FSD valve's design intent: low force at low frequency,
+/// conventional force at high frequency): at high conicity more yaw damping (C800) damps the
+/// high-frequency bogie hunting mode more than C200; at low conicity the lowest-damped lateral mode
+/// is a low-frequency (< 1.5 Hz) carbody/bogie mode that C800 damps *less* than C200 (carbody
+/// hunting, worsened by the stiffer coupling of bogie and carbody). Also: the bogie-lateral
+/// frequency at 0.04 lies between the rigid-bogie and free-wheelset Klingel frequencies (Klingel's
+/// formula).
 #[test]
 fn hunting_modes_for_c200_and_c800() {
     let v = 200.0 / 3.6;

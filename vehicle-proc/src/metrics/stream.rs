@@ -49,7 +49,7 @@ use std::f64::consts::PI;
 const STOP_BAND_DB: f64 = 90.0;
 /// Lowest ratio of the decimated sample rate to the highest frequency a metric uses.
 const MIN_RATE_RATIO: f64 = 6.25;
-/// Highest frequency of the Sperling sum, Hz (SPEC §5).
+/// Highest frequency of the Sperling sum, Hz (GB 5599).
 const SPERLING_MAX_HZ: f64 = 40.0;
 /// Decimated peaks whose full-rate neighbourhood is searched for the band-limited maximum.
 const PEAK_CANDIDATES: usize = 32;
@@ -1017,7 +1017,7 @@ mod tests {
     /// (decimated by 40), a 2.5 Hz sine (5 whole periods per window: one spectral line, left as
     /// it is by the 0.5–10 Hz brick wall) of amplitude A = 0.5 m/s² in the first window and
     /// 0.3 A in the second gives the frame maximum A and the Sperling index of the first window,
-    /// 3.57 (A³ · 0.8 f² / f)^0.1 = 3.57 · 0.25^0.1 (SPEC §5 lateral weighting, f ≤ 5.4 Hz); the
+    /// 3.57 (A³ · 0.8 f² / f)^0.1 = 3.57 · 0.25^0.1 (GB 5599 lateral weighting, f ≤ 5.4 Hz); the
     /// other frame, 0.3 A first and A second, gives A too (the maximum of the later window). The
     /// batch definition gives the same closed forms to 1e-9, the stream to 1e-4 (the decimation
     /// filter's pass-band ripple ≈ 3e-5). Over the whole record (no windows) the amplitude step

@@ -17,7 +17,7 @@ fn main() {
             // `--no-optional-locks`: status must not refresh the index. A refreshed index is a
             // changed index to the rerun-if-changed below, so every cargo command after this one
             // re-ran the script and rebuilt the orchestrator library (50 s of `cargo test`'s
-            // build in CI after `cargo build`, issue 35).
+            // build in CI after `cargo build`).
             let dirty = git(&[
                 "--no-optional-locks",
                 "status",

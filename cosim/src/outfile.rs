@@ -1,4 +1,4 @@
-//! Output files written under a temporary name and renamed on completion (issue 20).
+//! Output files written under a temporary name and renamed on completion.
 //!
 //! An output `DIR/NAME` is written as `DIR/NAME.partial` (same directory, so the rename is
 //! atomic), held under an exclusive advisory lock (`flock`, through `File::try_lock`) for as
@@ -86,7 +86,7 @@ impl Reserved {
                     .custom_flags(nix::libc::O_NOFOLLOW)
                     .open(&partial)
                     .map_err(|e| io_err(&partial, e))?;
-                // A hard link is a regular file too (issue 34: an empty `.partial` hard-linked to
+                // A hard link is a regular file too (an empty `.partial` hard-linked to
                 // another file was reused, and the run wrote its log into that file).
                 let links = f.metadata().map_err(|e| io_err(&partial, e))?.nlink();
                 if links > 1 {
@@ -483,7 +483,7 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
     }
 
-    /// Issue 34, case 8: an empty `.partial` that is a hard link to another file is refused, and
+    /// An empty `.partial` that is a hard link to another file is refused, and
     /// that file is left as it was (on 8d33ade it was reused and the run's log went into it); a
     /// symbolic link in its place is refused too.
     #[test]

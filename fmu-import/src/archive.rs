@@ -7,7 +7,7 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// The largest `modelDescription.xml` read, bytes. Large FMUs' descriptions are a few MB; the
-/// limit keeps a hostile file from sizing an allocation (issue 34).
+/// limit keeps a hostile file from sizing an allocation.
 pub(crate) const MAX_DESCRIPTION_BYTES: u64 = 64 << 20;
 /// The most bytes unpacked from one FMU (its binary for this platform and `resources/`).
 pub(crate) const MAX_UNPACKED_BYTES: u64 = 1 << 30;
@@ -99,7 +99,7 @@ impl Archive {
     /// The library entry `name` is a shared library this process can load: a regular file of
     /// the archive (not a symbolic link, which could point outside it) that starts with this
     /// platform's shared-object header. Read without unpacking or loading anything: the check
-    /// before a run (issue 34, case 11: such FMUs failed only after the run's start).
+    /// before a run (such FMUs failed only after the run's start).
     pub(crate) fn check_library(&mut self, name: &str) -> Result<(), String> {
         let mut entry = self
             .zip
@@ -207,7 +207,7 @@ fn shared_object_header(head: &[u8]) -> Result<(), String> {
 mod tests {
     use super::*;
 
-    /// Issue 34, case 4: a `modelDescription.xml` of 64 MiB + 1 byte (spaces, deflated to 64 kB) is
+    /// A `modelDescription.xml` of 64 MiB + 1 byte (spaces, deflated to 64 kB) is
     /// refused naming the limit, having read at most the limit and one byte (on 8d33ade a 1 GiB
     /// description took 1.07 GB of memory); one of the limit's size is read.
     #[test]

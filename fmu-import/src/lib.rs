@@ -1,9 +1,9 @@
 //! FMU import: any FMI 2.0 co-simulation FMU with a stroke input, optionally a stroke-velocity
-//! input, and a force output, as a yawdamp [`Damper`] (`model = "fmu"`, issue 17).
+//! input, and a force output, as a yawdamp [`Damper`] (`model = "fmu"`).
 //!
 //! The FMI 2.0 C API is declared in Rust in [`ffi`] (the standard's function types, a few dozen
 //! lines) and the FMU's library is loaded with `libloading`: no C header is parsed at build time
-//! and no system library is needed (issue 28; the crate's one C file is the variadic logger
+//! and no system library is needed (the crate's one C file is the variadic logger
 //! callback, compiled by the machine's C compiler). The damper model crate stays pure: it holds
 //! the configuration ([`damper_proc::fmu_import::FmuParams`]) and calls this crate through the
 //! [`FmuHost`] that a program installs with [`install`]:
@@ -226,7 +226,7 @@ fn open(p: &FmuParams) -> Result<(ffi::Instance, Resolved, tempfile::TempDir), S
     let (mut zip, r) = resolve(p)?;
     // In the run's own directory when the orchestrator gives one (it removes that directory at
     // the run's end, whatever the outcome, so not even a SIGKILLed damper process leaves its
-    // folder: issue 34, case 4), else in the temporary directory.
+    // folder), else in the temporary directory.
     let builder = tempfile::Builder::new().prefix("yawdamp-fmu-").clone();
     let dir = match std::env::var_os(RUN_DIR_ENV) {
         Some(run_dir) => builder.tempdir_in(run_dir),

@@ -1,7 +1,7 @@
 //! The shared library inside the FMUs of `orchestrator export-fmu`: the FMI 2.0 co-simulation C
 //! API over [`damper_proc::fmi::Slave`]. Why hand-written: the kept Rust crate for FMU export
 //! (`fmi-export` 0.3) produces FMI 3.0 only, and FMI 2.0 co-simulation is what the importing
-//! tools named in issue 17 load (Simpack, Dymola, Simulink, OMSimulator, FMPy); the C API is a
+//! tools load (Simpack, Dymola, Simulink, OMSimulator, FMPy); the C API is a
 //! flat set of functions, and the model logic stays in safe Rust in `damper_proc::fmi`.
 //!
 //! Which model an FMU runs is its `resources/damper.json` (a [`damper_proc::DamperConfig`]);

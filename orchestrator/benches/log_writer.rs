@@ -1,9 +1,9 @@
-//! The MCAP writer's CPU per step (issue 15), on the records of a real run: run with
+//! The MCAP writer's CPU per step, on the records of a real run: run with
 //! `cargo bench -p orchestrator --bench log_writer` (`YAWDAMP_BENCH_DURATION_S`, default 4 s
 //! simulated of the embedded default scenario, in-process). Documented in `BENCHMARKS.md`.
 //!
 //! 1. **encode**: the JSON of the per-step messages (`/vehicle`, four `/damper/<position>`,
-//!    `/coupling`) by `serde_json` (the writer before issue 15) and by `mcap_log::json` (now),
+//!    `/coupling`) by `serde_json` (the former writer) and by `mcap_log::json` (now),
 //!    ns per step, best of three passes; the bytes are compared.
 //! 2. **write**: the whole logger (`McapLogger`: encoding, compression, the file) for each
 //!    compression / thread / chunk-size variant: the process CPU it used (utime + stime of

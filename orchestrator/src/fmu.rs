@@ -30,7 +30,7 @@ pub enum ExportError {
     #[error("assembling the FMU: {0}")]
     Zip(#[source] zip::result::ZipError),
     /// The FMU could not be written: the file and the OS error; nothing is left under its name
-    /// (issue 34, case 10: a full disk left an empty `.partial` and two messages on one line).
+    /// (a full disk left an empty `.partial` and two messages on one line).
     #[error(transparent)]
     Write(#[from] cosim::outfile::WriteError),
 }

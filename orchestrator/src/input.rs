@@ -1,4 +1,4 @@
-//! Input files read bounded (issue 20): a scenario, a study or bench file, a referenced CSV, a
+//! Input files read bounded: a scenario, a study or bench file, a referenced CSV, a
 //! run plan must be a regular file (not a FIFO, a device such as `/dev/zero`, or a directory) of
 //! at most [`MAX_INPUT_BYTES`], and the read itself is bounded (`take`).
 

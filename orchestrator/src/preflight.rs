@@ -1,4 +1,4 @@
-//! Checks made before a run starts anything (issue 20): input files bounded and regular, the
+//! Checks made before a run starts anything: input files bounded and regular, the
 //! contents of referenced files parsed, CLI names valid, outputs distinct from each other and
 //! from the inputs. Every failure here is bad input (exit 2): [`PreflightError`] names the
 //! option or file and the value, and keeps its cause as `source()`.
@@ -147,7 +147,7 @@ pub fn check_process_options(
             source,
         }
     })?;
-    // A run id given twice under one prefix (issue 34: the second run failed after it had
+    // A run id given twice under one prefix (the second run failed after it had
     // started, with iceoryx2's `ExceedsMaxSupportedPublishers`): refused while the first run's
     // orchestrator node is alive. A generated id is unique.
     if spawns
@@ -161,7 +161,7 @@ pub fn check_process_options(
     }
     // Files of the run another user created beforehand (its wake segments are named by the run
     // id, the node counters by the prefix): refused here, naming the file and its owner, not at
-    // the participant's start (issue 34, case 11).
+    // the participant's start.
     if spawns {
         let mut names: Vec<&str> = schemas::Position::ALL.iter().map(|p| p.name()).collect();
         names.push("vehicle");

@@ -46,7 +46,7 @@ pub struct RunOptions {
 }
 
 /// Where a multi-process run's orchestrator SIGKILLs itself, for the tests of what a killed
-/// orchestrator leaves behind (issue 34: killed during finalisation it left all of the run's
+/// orchestrator leaves behind (killed during finalisation it left all of the run's
 /// shared memory, killed during start-up some of it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum KillPoint {
@@ -129,7 +129,7 @@ pub enum RunnerError {
 /// A multi-process run's own directory, `<temporary directory>/yawdamp-run-<run id>` (mode
 /// 0700): its damper processes unpack FMUs there ([`schemas::RUN_DIR_ENV`]). Removed when
 /// dropped, which the run does once its participants have ended, whatever the outcome: even a
-/// damper process killed by SIGKILL leaves nothing (issue 34, case 4).
+/// damper process killed by SIGKILL leaves nothing.
 struct RunDir(PathBuf);
 
 impl RunDir {
@@ -291,7 +291,7 @@ pub fn run_scenario(
     let result = match spawned {
         Ok(mut c) => {
             // The node and the run's files go once the participants have ended, before the
-            // observers finalise the outputs (issue 34).
+            // observers finalise the outputs.
             let positions: Vec<&'static str> = sc.positions().iter().map(|p| p.name()).collect();
             let ipc = ipc.clone();
             let inject_kill = opts.inject_kill;

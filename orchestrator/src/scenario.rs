@@ -488,7 +488,7 @@ mod tests {
 
     const OK: &str = "[run]\nduration_s = 1.0\nstep_s = 0.001\n[vehicle]\nmodel = \"test-bogie\"\n[dampers.all]\nmodel = \"c800\"\n";
 
-    /// Issue 33: a misspelled key in `[vehicle.params]` (deserialized through the tagged vehicle
+    /// A misspelled key in `[vehicle.params]` (deserialized through the tagged vehicle
     /// enum, where toml points at the `[vehicle]` header) gets the caret on its own line, its
     /// table named and the closest field suggested.
     #[test]

@@ -1,4 +1,4 @@
-//! Running stability of the locomotive with its yaw dampers (issue 29), by the two established
+//! Running stability of the locomotive with its yaw dampers, by the two established
 //! methods, so that they can be held against each other:
 //!
 //! * **linear**: the linearised 78-DOF model (`vehicle_proc::loco::linear`) on a cone of the

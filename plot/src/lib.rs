@@ -319,7 +319,7 @@ pub fn draw_grid(
         message: m,
     };
     // Drawn into memory, then encoded by `png` (plotters' own encoder would pull in the `image`
-    // crate and its JPEG and BMP codecs: 12 s of the CI machine's build for one format, issue 35).
+    // crate and its JPEG and BMP codecs: 12 s of the CI machine's build for one format).
     let mut rgb = vec![0u8; width as usize * height as usize * 3];
     let root = BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
@@ -451,7 +451,7 @@ pub fn draw_grid(
 
 /// Writes 8-bit RGB pixels, row by row from the top, as a PNG file: through `<path>.partial`,
 /// renamed when complete, so that a failed write (a full disk) leaves nothing under the final
-/// name (issue 34) and an earlier figure of that name stays as it was.
+/// name and an earlier figure of that name stays as it was.
 fn write_png(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<(), String> {
     let mut partial = path.as_os_str().to_owned();
     partial.push(".partial");
@@ -489,7 +489,7 @@ mod tests {
 
     /// A figure is a complete PNG under its name and nothing else (its 8-byte signature and the
     /// size asked for in the header); a write that fails at the end (the name is taken by a
-    /// directory) leaves no `.partial` and the directory as it was (issue 34).
+    /// directory) leaves no `.partial` and the directory as it was.
     #[test]
     fn a_figure_is_written_whole_or_not_at_all() {
         let d = std::env::temp_dir().join(format!("yawdamp-plot-{}", std::process::id()));
@@ -527,7 +527,7 @@ mod tests {
         assert_eq!(tick(&15.0), "15");
         assert_eq!(tick(&-2.125), "-2.125");
         assert_eq!(tick(&0.0), "0");
-        // The round-off zero of a computed tick is written 0 (issue 18), a small real value not.
+        // The round-off zero of a computed tick is written 0, a small real value not.
         assert_eq!(tick_on(20.0)(&-2.220446049250313e-16), "0");
         assert_eq!(tick_on(1e-5)(&2.5e-7), "2.5e-7");
     }

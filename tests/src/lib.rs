@@ -385,7 +385,7 @@ pub fn bogie_log(run: &TestRun, duration: &str) -> PathBuf {
 /// Reports that a test (or a part of one) is skipped, with the reason, where the user sees it:
 /// written to the process's standard error directly, which libtest does not capture (it
 /// captures `print!` and `eprint!` only), so the skip of a passing test is not hidden the way
-/// the rest of its output is (issue 33). Also printed as usual, for `--nocapture` and failures.
+/// the rest of its output is. Also printed as usual, for `--nocapture` and failures.
 pub fn skip(reason: impl std::fmt::Display) {
     use std::io::Write;
     let name = std::thread::current()

@@ -220,7 +220,7 @@ impl Ipc {
     /// alive, the services, shared memory, event sockets and the node counter.
     ///
     /// Only this user's files: another user's dead nodes are left to that user (root included:
-    /// `orchestrator clean` run by root must not take other users' leftovers unasked, issue 33).
+    /// `orchestrator clean` run by root must not take other users' leftovers unasked).
     pub fn sweep(&self) -> Sweep {
         self.sweep_scoped(false)
     }
@@ -257,7 +257,7 @@ impl Ipc {
     /// Removes the wake segments of this run's `participants` and of the orchestrator (their
     /// names hold the run id, so no other run's are touched), for the end of a run whose
     /// participants are gone: a participant removes its own when it ends, one that was killed
-    /// cannot (issue 34). Returns the files removed.
+    /// cannot. Returns the files removed.
     pub fn remove_run_wake_files(&self, participants: &[&str]) -> Vec<PathBuf> {
         let mut removed = Vec::new();
         for name in participants.iter().copied().chain([ORCHESTRATOR]) {
@@ -271,7 +271,7 @@ impl Ipc {
 
     /// The files of this run that another user could have created beforehand (the prefix's node
     /// counters, the wake segments of the orchestrator and of `participants`): the first one
-    /// another uid owns, for the check before a run starts (issue 34, case 11: a planted wake
+    /// another uid owns, for the check before a run starts (a planted wake
     /// segment failed the run after its start).
     pub fn check_run_files_own(&self, participants: &[&str]) -> Result<(), TransportError> {
         for p in global_mgmt_files(&self.prefix) {
@@ -741,7 +741,7 @@ pub const ORCHESTRATOR_PID_ENV: &str = "YAWDAMP_ORCHESTRATOR_PID";
 /// The orchestrator's pid as a participant should watch it: the one the orchestrator put in
 /// [`ORCHESTRATOR_PID_ENV`], else the parent's. Reading the parent alone is not enough: an
 /// orchestrator killed between `fork` and the participant's `main` has already reparented it, and
-/// the participant would watch its new parent forever (a flaky leftover process, issue 20).
+/// the participant would watch its new parent forever (a flaky leftover process).
 pub fn orchestrator_pid() -> u32 {
     std::env::var(ORCHESTRATOR_PID_ENV)
         .ok()

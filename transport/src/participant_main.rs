@@ -1,6 +1,6 @@
 //! The `main` of a participant binary (`damper-proc`, `vehicle-proc`): its command line, the
 //! signal handler, serving the model, and the exit status with a message naming the process
-//! and its position. Both binaries are this function with their own model (issue 19).
+//! and its position. Both binaries are this function with their own model.
 
 use crate::{DEFAULT_PREFIX, ServeOptions, TransportError, WireType, serve_participant};
 use clap::{CommandFactory, FromArgMatches};

@@ -1,4 +1,4 @@
-//! Removal of the iceoryx2 files of one prefix that belong to no live process (issue 20 item 2).
+//! Removal of the iceoryx2 files of one prefix that belong to no live process.
 //!
 //! iceoryx2's own dead-node cleanup (`Node::list` → `NodeState::Dead` →
 //! `try_remove_stale_resources`) only sees a node whose monitor is complete. A node is created in

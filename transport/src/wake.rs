@@ -1,4 +1,4 @@
-//! Cross-process wake-up on a shared futex (issue 15): the "I sent you something" signal of the
+//! Cross-process wake-up on a shared futex: the "I sent you something" signal of the
 //! lockstep, in place of iceoryx2's event service.
 //!
 //! iceoryx2 0.10's IPC event (a counting bit set in shared memory plus a Unix datagram socket)
@@ -13,7 +13,7 @@
 //! Each waiter owns one 64-byte segment, `/dev/shm/<prefix><40 hex digits>.wake` (the name
 //! hashed from the event's name, so that [`crate::sweep`] recognises it as a file of the
 //! prefix and removes it with the run's other files), mode 0600 and refused if another user owns
-//! it. The waiter removes its segment when it is dropped (issue 34: a finished run left its wake
+//! it. The waiter removes its segment when it is dropped (a finished run left its wake
 //! files for as long as another run of the prefix was alive, since the sweep keeps a prefix's
 //! files while any of its nodes lives); a peer that still has it mapped keeps its mapping. It
 //! holds two `u32` words:

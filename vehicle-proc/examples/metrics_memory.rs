@@ -1,16 +1,16 @@
-//! Peak memory of the streamed run metrics against the record's length (issue 20, "Memory
-//! against run length"): feeds `MetricsStream` (default `[metrics]` options, the shipped 0.1 ms
-//! step) a synthetic record of DURATION_S simulated seconds — carbody and frame lateral
+//! Peak memory of the streamed run metrics against the record's length (docs/reliability.md,
+//! "Memory against run length"): feeds `MetricsStream` (default `[metrics]` options, the shipped
+//! 0.1 ms step) a synthetic record of DURATION_S simulated seconds — carbody and frame lateral
 //! accelerations of a few sines plus pseudo-random noise, zero damper outputs — computes the
-//! metrics and prints them with the process's peak RSS (`VmHWM` of /proc/self/status). Nothing
-//! else runs in the process, so the difference between two durations is the metrics' own.
-//! An optional second argument sets `skip_initial_s` (default 2 s, the `[metrics]` default):
-//! the shipped default scenario (`scenarios/straight_low_conicity.toml`) skips 3.386 s, which
-//! makes its decimated record a prime number of samples at some durations (298 307 at 600 s),
-//! and the whole-record FFTs then take rustfft's Bluestein path (far more memory than the
-//! mixed-radix path of the 2 s default's lengths). An optional third argument sets
-//! `sperling_window_s` (default 0, the `MetricsOptions` default: the whole record; the shipped
-//! scenarios set 14.4 s, whose memory is one window's at any duration).
+//! metrics and prints them with the process's peak RSS (`VmHWM` of /proc/self/status). Nothing else
+//! runs in the process, so the difference between two durations is the metrics' own. An optional
+//! second argument sets `skip_initial_s` (default 2 s, the `[metrics]` default): the shipped
+//! default scenario (`scenarios/straight_low_conicity.toml`) skips 3.386 s, which makes its
+//! decimated record a prime number of samples at some durations (298 307 at 600 s), and the
+//! whole-record FFTs then take rustfft's Bluestein path (far more memory than the mixed-radix path
+//! of the 2 s default's lengths). An optional third argument sets `sperling_window_s` (default
+//! 0, the `MetricsOptions` default: the whole record; the shipped scenarios set 14.4 s, whose
+//! memory is one window's at any duration).
 //!
 //! ```text
 //! cargo run --release -p vehicle-proc --example metrics_memory -- 600

@@ -96,7 +96,7 @@ pub struct Coupled {
     pub parker: Option<transport::Parker>,
     /// Called once the participants are shut down and their links dropped, before the observers
     /// finish: a multi-process run releases its shared memory here (drops its node and sweeps),
-    /// so that an orchestrator killed while the log is finalised leaves none (issue 34).
+    /// so that an orchestrator killed while the log is finalised leaves none.
     pub release: Option<Box<dyn FnOnce()>>,
 }
 

@@ -7,7 +7,7 @@
 //! writer returns the emptied vector for reuse: no allocation per step). The writer encodes the
 //! JSON by hand ([`json`], the bytes serde_json writes), compresses on its own thread (no zstd
 //! workers) and yields the CPU after each step's messages, so that in a multi-process run it
-//! does not hold a core the lockstep needs for a whole batch (issue 15, BENCHMARKS.md).
+//! does not hold a core the lockstep needs for a whole batch (BENCHMARKS.md).
 //!
 //! Topics: `/vehicle` ([`VehicleRecord`]), `/damper/<position>` ([`DamperRecord`], position in
 //! snake case), `/coupling` (the coupling monitor's [`crate::observers::coupling::CouplingSample`] per step),
@@ -88,14 +88,14 @@ const QUEUE: usize = 16;
 /// the writer holds, one in hand), all allocated when the log is created and handed round, so a
 /// run never allocates a batch and never frees one. The logger's memory is then the same for every
 /// run longer than the pool's first round (≈ 4 600 steps) instead of depending on how far the
-/// writer fell behind once (issue 20: the orchestrator's peak spread by 2.8 MB between runs of one
+/// writer fell behind once (the orchestrator's peak spread by 2.8 MB between runs of one
 /// duration when batches were allocated on demand and dropped beyond 4 spares).
 const SPARES: usize = QUEUE + 2;
 
 /// Uncompressed size of an MCAP chunk, bytes. The `mcap` writer keeps one chunk index (≈ 0.3 kB,
 /// in a `Vec` grown by doubling) per chunk in memory until the summary is written, and
 /// `Writer::finish` clones them, so the chunk size sets how the memory grows with the run's
-/// length (issue 20): 16 MiB chunks (≈ 4 000 locomotive steps of 4.1 kB of JSON, ≈ 3.4 MB on
+/// length: 16 MiB chunks (≈ 4 000 locomotive steps of 4.1 kB of JSON, ≈ 3.4 MB on
 /// disk) hold a 600 s run at 0.1 ms (≈ 25 GB of JSON) in ≈ 1 500 indexes; 4 MiB chunks took
 /// ≈ 6 100, and with them the orchestrator's peak rose by 4.9 MB from 14 s to 600 s
 /// (`docs/reliability.md`, "Per process, and what grows"); the 256 KiB chunks before, ≈ 95 000
@@ -779,7 +779,7 @@ fn write_log(
 /// straight into a reused buffer: byte for byte what `serde_json` writes for [`VehicleRecord`],
 /// [`DamperRecord`] and [`crate::observers::coupling::CouplingSample`] (keys in declaration order, numbers
 /// by the same shortest round-trip formatter, `zmij`, non-finite numbers as `null`), without its
-/// per-key escaping and per-value writer calls (issue 15: the writer thread's CPU competes with
+/// per-key escaping and per-value writer calls (the writer thread's CPU competes with
 /// the participants in a multi-process run). The keys are the struct fields' own identifiers and
 /// each struct is destructured without `..`, so a field added to a record does not compile here
 /// until it is written; the tests compare the bytes with `serde_json`'s for every field.

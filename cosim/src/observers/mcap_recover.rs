@@ -1,5 +1,5 @@
 //! The MCAP recovery behind `orchestrator recover BROKEN.mcap [-o FIXED.mcap]`: rebuilds a valid
-//! MCAP from the log of a killed run (issue 20 item 5). The command (`commands/recover.rs`)
+//! MCAP from the log of a killed run. The command (`commands/recover.rs`)
 //! checks its arguments, reserves the output, calls [`recover_into`] and prints the [`Recovered`].
 //!
 //! A killed orchestrator leaves `RUN.mcap.partial`: the header, then every chunk the writer
@@ -84,7 +84,7 @@ fn mcap_text(x: &mcap::McapError) -> String {
 /// The longest MCAP record (and compressed or decompressed chunk) a reader of this project takes,
 /// bytes: 256 MiB, 16 times the chunks this project writes ([`crate::observers::mcap_log::CHUNK_SIZE`])
 /// and 341 times the 768 KiB default of the other MCAP writers. A record claiming more ends the
-/// reading as a damaged file, before memory is asked for it (issue 34: a chunk header claiming
+/// reading as a damaged file, before memory is asked for it (a chunk header claiming
 /// 2^40 or 2^62 bytes aborted `recover` and `report`).
 pub const MAX_RECORD_BYTES: usize = 256 << 20;
 
@@ -105,7 +105,7 @@ fn scan<R: Read + Seek>(
     while let Some(ev) = r.next_event() {
         match ev {
             // The reader asks for at most one record (or chunk) at a time, bounded by
-            // MAX_RECORD_BYTES: memory does not grow with the file (issue 34, case 7).
+            // MAX_RECORD_BYTES: memory does not grow with the file.
             Ok(LinearReadEvent::ReadRequest(n)) => {
                 // In pieces of at most 1 MiB: what a record or chunk may claim is bounded by the
                 // reader's own limit, not by the size of one buffer asked for here.
@@ -400,7 +400,7 @@ mod tests {
         let status: serde_json::Value = serde_json::from_str(&per[STATUS_TOPIC][0]).unwrap();
         assert_eq!(status["completed_steps"], n);
         assert_eq!(status["outcome"], "failed");
-        // Issue 34, case 2: the first chunk's header claiming 2^40 or 2^62 bytes (uncompressed,
+        // The first chunk's header claiming 2^40 or 2^62 bytes (uncompressed,
         // then compressed size); on 8d33ade `recover` aborted asking for the memory. Now it
         // returns (an uncompressed chunk's size field is not needed to read it, so that one may
         // read whole), and never more messages than were written. The compressed chunks of a

@@ -1,4 +1,4 @@
-//! Where the processes of one multi-process run execute, and how each waits (issue 15).
+//! Where the processes of one multi-process run execute, and how each waits.
 //!
 //! The step's critical path is the vehicle's own step (≈ 18 µs) while the four dampers
 //! (≈ 2.5 µs each) run beside it. On two cores that is only reached when the vehicle has a core

@@ -1,5 +1,5 @@
 //! `orchestrator recover BROKEN.mcap [-o FIXED.mcap]`: rebuilds a valid MCAP from the log of a
-//! killed run (issue 20 item 5). The recovery itself is
+//! killed run. The recovery itself is
 //! [`cosim::observers::mcap_recover`]; here the arguments are checked, the output reserved
 //! (written under its `.partial` name, renamed when whole) and the result printed.
 
@@ -35,7 +35,7 @@ pub(crate) fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
             out.display()
         )));
     }
-    // Opened, not read into memory: the recovery streams it (issue 34, case 7).
+    // Opened, not read into memory: the recovery streams it.
     let input = match std::fs::metadata(&a.mcap) {
         Ok(m) if m.is_file() => match std::fs::File::open(&a.mcap) {
             Ok(f) => f,
@@ -109,7 +109,7 @@ pub(crate) fn run(a: RecoverArgs) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::FAILURE)
         }
-        // The output's fault (a full disk, …), not the input's (issue 34, case 10: this was
+        // The output's fault (a full disk, …), not the input's (this was
         // reported as the input being unreadable).
         Err(e) => {
             res.abandon();

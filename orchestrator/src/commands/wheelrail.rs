@@ -113,7 +113,7 @@ pub(crate) fn irregularity(a: IrregularityArgs) -> anyhow::Result<ExitCode> {
         // The realisation asked for is not possible: bad input.
         Err(e @ ReportError::Irregularity(_)) => Ok(bad_input(e)),
         // A file or the directory could not be written (a full disk, …): exit 1 with the OS
-        // error and the file, as every other output (issue 34, case 10).
+        // error and the file, as every other output.
         Err(e) => Err(e.into()),
     }
 }

@@ -84,7 +84,7 @@ struct LogHead {
 
 /// Reads `len` bytes at `offset` of `file`: at most what the file holds there and at most
 /// [`cosim::observers::mcap_recover::MAX_RECORD_BYTES`], checked before the buffer is made (an
-/// index of a damaged file can claim any length, issue 34).
+/// index of a damaged file can claim any length).
 pub(super) fn read_at(file: &mut std::fs::File, offset: u64, len: u64) -> std::io::Result<Vec<u8>> {
     use std::io::{Read, Seek};
     let size = file.metadata()?.len();
@@ -125,7 +125,7 @@ pub(super) fn read_summary(file: &mut std::fs::File) -> mcap::McapResult<Option<
 /// Opens a finished run log: its summary, the `run` metadata (step) and the attached
 /// `scenario.toml`, each read from where the summary's indexes point; checks it has a
 /// `/vehicle` channel.
-/// Opens a run log for reading: a directory or another non-file is named as such (issue 33:
+/// Opens a run log for reading: a directory or another non-file is named as such (before,
 /// `report /tmp` said "invalid MCAP summary: I/O error …").
 pub(super) fn open_log(path: &Path) -> Result<std::fs::File, ReportError> {
     match std::fs::metadata(path) {

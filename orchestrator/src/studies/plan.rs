@@ -467,7 +467,7 @@ mod tests {
                 .to_string()
                 .contains("entries[0].outputs")
         );
-        // Issue 34, case 3: an entry named `../../x` (whose outputs, derived from the name, are
+        // An entry named `../../x` (whose outputs, derived from the name, are
         // then `runs/../../x.mcap`) is refused by name before anything is written; on 8d33ade
         // `run-plan` wrote its log and key outside `--out`.
         for name in ["../../x", "..", "a/b"] {

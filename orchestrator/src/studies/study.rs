@@ -523,7 +523,7 @@ pub fn run_key(sc: &Scenario, in_process: bool, binaries: &str) -> String {
 
 /// The one rule for a run's name, which names its output files under `runs/` (study files and run
 /// plans both): 1 to 64 characters out of A-Z a-z 0-9 - _ . and not only dots, so that no name
-/// is a path (no `/`) and none is `.` or `..` (issue 34: a plan entry named `../../x` wrote its log
+/// is a path (no `/`) and none is `.` or `..` (a plan entry named `../../x` wrote its log
 /// outside `--out`).
 pub(crate) fn check_run_name(name: &str) -> Result<(), &'static str> {
     let chars_ok = name

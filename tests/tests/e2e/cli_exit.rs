@@ -1,4 +1,4 @@
-//! Exit statuses of the CLI in the cases of issues 18 and 20: a run whose requested metrics cannot
+//! Exit statuses of the CLI: a run whose requested metrics cannot
 //! be computed is refused (2, bad input), and a closed standard output (`| head`) is a clean end.
 
 use std::process::{Command, Stdio};
@@ -7,8 +7,8 @@ use tests::{TestRun, output_within, wait_output};
 
 /// docs/guide.md, "Exit status": 2 means bad input, nothing started. `--metrics FILE` on a 2 s run of
 /// the default locomotive scenario cannot be computed (after the 2 s `skip_initial_s` no sample
-/// is left; the Welch segment needs 8 s), so the command is refused before it starts (issue 20
-/// item 6; issue 18 made it exit 1 after the run, before that it exited 0), says why and
+/// is left; the Welch segment needs 8 s), so the command is refused before it starts (earlier it
+/// exited 1 after the run, and before that 0), says why and
 /// leaves neither the file nor a log. A run too short for metrics that only the end can tell
 /// still exits 1 with the reason (commands/run.rs).
 #[test]
@@ -124,7 +124,7 @@ fn closed_standard_output_is_a_clean_exit() {
     run.assert_clean();
 }
 
-/// Issue 18 item 6: a locomotive run longer than its track says so (the leading wheelset of the
+/// A locomotive run longer than its track says so (the leading wheelset of the
 /// straight scenario reaches the 1000 m track's end at (1000 − 11.9 m) / (200/3.6 m/s) = 17.786 s);
 /// a run that ends before does not.
 #[test]

@@ -1,4 +1,4 @@
-//! Issue 33: shell completions and man pages generated from the clap definition, and the run's
+//! Shell completions and man pages generated from the clap definition, and the run's
 //! progress when stderr is not a terminal.
 
 use std::process::Command;

@@ -1,4 +1,4 @@
-//! The shipped coupling defaults are converged (issue 12): for a few scenario × damper cases,
+//! The shipped coupling defaults are converged: for a few scenario × damper cases,
 //! halving the scenario's own coupling step changes no reported metric by more than 1 %, and the
 //! coupling monitor judges both runs converged; the known bad case (Jacobi at 1 ms with C800
 //! dampers) is flagged. The whole matrix is `python3 tools/convergence.py` (docs/validation.md).
@@ -94,7 +94,7 @@ enum Record {
     /// The shortest run that gives every metric: the settling time the metrics skip, one Welch
     /// segment of the spectra, and 0.5 s. On straight track the irregularity is statistically
     /// the same along the track, so a step that is converged on this record is converged on the
-    /// whole (issue 35: 11.9 s of the 17.8 s track;
+    /// whole (11.9 s of the 17.8 s track;
     /// the whole-track halving of every damper at the shipped steps is the convergence matrix of
     /// docs/validation.md).
     Shortest,
@@ -174,9 +174,9 @@ fn s_curve_c200_default_is_converged() {
     halving_the_default_step_moves_no_metric("s_curve.toml", "c200", Record::Whole);
 }
 
-/// The case issue 12 found (C800, Jacobi at 1 ms: a 26 Hz interface oscillation) is flagged by
-/// the monitor, and `on_unconverged_coupling = "fail"` turns the flag into exit status 1 with a
-/// complete, valid log.
+/// The case the convergence matrix found (C800, Jacobi at 1 ms: a 26 Hz interface oscillation) is
+/// flagged by the monitor, and `on_unconverged_coupling = "fail"` turns the flag into exit status
+/// 1 with a complete, valid log.
 #[test]
 fn the_monitor_flags_jacobi_at_1_ms_with_c800() {
     let r = TestRun::new("conv-bad");

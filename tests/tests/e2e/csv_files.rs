@@ -1,5 +1,5 @@
 //! Every CSV the CLI writes, and every CSV shipped in `vehicle-proc/data/`, reads with typed
-//! columns in Python's `csv` module and in `pandas.read_csv` with its defaults (issue 18): one
+//! columns in Python's `csv` module and in `pandas.read_csv` with its defaults: one
 //! header line, numbers in the numeric columns, no comment lines that would become rows of text.
 //! Uses the venv's Python (`tests::python`); without one it prints SKIP and passes.
 

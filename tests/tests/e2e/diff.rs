@@ -1,4 +1,4 @@
-//! `orchestrator diff A B` (issue 33): exit status 0 for equal runs and studies, 1 for different
+//! `orchestrator diff A B`: exit status 0 for equal runs and studies, 1 for different
 //! ones (the differing items named), 2 for inputs that cannot be compared.
 
 use std::path::Path;

@@ -1,5 +1,5 @@
 //! `orchestrator export`: a locomotive run's log as CSV and Parquet tables, read back by pandas
-//! and polars with default arguments, every value equal to the log's record (issue 33).
+//! and polars with default arguments, every value equal to the log's record.
 
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -872,7 +872,7 @@ fn foxglove_layout_plots_fields_the_run_logs_have() {
             >= 4,
         "too few vehicle signals plotted"
     );
-    // Force against stroke for every position (issue 18), and the metrics record shown.
+    // Force against stroke for every position, and the metrics record shown.
     for p in Position::ALL {
         assert!(
             plotted.contains(&format!("x:/damper/{}.stroke_m", p.snake())),

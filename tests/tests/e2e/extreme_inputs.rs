@@ -1,4 +1,4 @@
-//! Valid but extreme coupling steps, issue 18 item 6: `--step 0.01` ended as "front-left did
+//! Valid but extreme coupling steps: `--step 0.01` ended as "front-left did
 //! not answer step 39 within 10 s", `--step 0.5` ran silently for 46 s. Now a step too coarse
 //! for the metrics' 40 Hz band is refused before anything starts (exit 2, the limit and the
 //! reason named), and a coarse step within it runs with the coupling monitor's verdict and the

@@ -22,7 +22,7 @@ model = "c800"
 /// KiB: the header, metadata and scenario take about 4 kB, the test bogie's steps about 0.47 kB
 /// each compressed (483 steps in 226 579 bytes, docs/reliability.md), so about 100 steps have
 /// been completed and logged, however loaded the machine. A condition, not a fixed sleep, so
-/// that the fault lands mid-run (issue 20 item 8: these tests failed with 0 steps under load).
+/// that the fault lands mid-run (these tests failed with 0 steps under load).
 fn wait_until_steps_are_logged(out: &std::path::Path) {
     let partial = std::path::PathBuf::from(format!("{}.partial", out.display()));
     let t0 = Instant::now();
@@ -347,7 +347,7 @@ fn a_participant_still_building_its_model_exits_when_the_orchestrator_dies() {
     );
 }
 
-/// Issue 34, case 9: a second run with the run id and prefix of a live run is refused before it
+/// A second run with the run id and prefix of a live run is refused before it
 /// starts anything (exit 2, naming the run id and the prefix), and the first run goes on. On
 /// 8d33ade the second run started its participants and failed after the start with iceoryx2's
 /// `ExceedsMaxSupportedPublishers`.

@@ -1,4 +1,4 @@
-//! FMI (issue 17): our dampers exported as FMI 2.0 co-simulation FMUs (`orchestrator
+//! FMI: our dampers exported as FMI 2.0 co-simulation FMUs (`orchestrator
 //! export-fmu`), checked by a third party, FMPy (PyPI `fmpy`, in the project venv like the other
 //! Python tests): its validator finds no problem, and its own co-simulation master, driving the
 //! FMU on a sine stroke, gets the forces of the native model stepped on the same inputs and step
@@ -281,7 +281,7 @@ fn forces(mcap: &Path) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// Round trip (issue 17): the exported FSD FMU imported back as the damper at one position
+/// Round trip: the exported FSD FMU imported back as the damper at one position
 /// (hosted by its damper-proc process), native FSD at the three others, against the all-native
 /// run: every force at every step of every position bit-identical, under the scenario's
 /// interface-Jacobian algorithm (the FMU reports the model's own ∂F/∂s output) and under Jacobi.
@@ -396,10 +396,11 @@ fn bad_fmus_exit_2_naming_file_and_problem_before_any_process_starts() {
         stroke_input: "force_n".into(),
         ..FmuParams::new(&good)
     };
-    // Issue 34, cases 4 and 11 (on 8d33ade these failed only after the start, or unpacked
-    // without a limit): a library that is not a shared object, a library that is a symbolic
-    // link (here to /etc/passwd), a resource that declares 2 GiB (the declared size patched in
-    // the archive's directory: a zip bomb's honest header, refused before anything is written).
+    // Cases 4 and 11 of docs/reliability.md, "Bad-input and kill cases" (on 8d33ade these failed
+    // only after the start, or unpacked without a limit): a library that is not a shared object, a
+    // library that is a symbolic link (here to /etc/passwd), a resource that declares 2 GiB (the
+    // declared size patched in the archive's directory: a zip bomb's honest header, refused before
+    // anything is written).
     let lib = "binaries/linux64/yawdamp_damper.so";
     let notlib = run.path("notlib.fmu");
     rewrite_fmu(&good, &notlib, |n, b| {
@@ -516,7 +517,7 @@ fn bad_fmus_exit_2_naming_file_and_problem_before_any_process_starts() {
 /// t = 0.2 s) fails the run with exit 1 naming the position and the step, and leaves a valid
 /// MCAP (checked by tools/mcap_check.py) with the run marked failed. The crashed damper process
 /// could not remove its unpacked FMU: it was in the run's own directory, which the orchestrator
-/// removes at the run's end (issue 34, case 4: on 8d33ade every FMU run left its folder in
+/// removes at the run's end (on 8d33ade every FMU run left its folder in
 /// /tmp, a crashed one too): the run's temporary directory (a private `TMPDIR`) is empty after it.
 #[test]
 fn fmu_crashing_mid_run_exits_1_naming_position_and_step_with_a_valid_log() {
@@ -566,7 +567,7 @@ fn fmu_crashing_mid_run_exits_1_naming_position_and_step_with_a_valid_log() {
     run.assert_clean();
 }
 
-/// A third-party FMU as a damper (issue 17): a linear dashpot F = c·v written as a pythonfmu
+/// A third-party FMU as a damper: a linear dashpot F = c·v written as a pythonfmu
 /// slave (`tests/fmu/LinearDashpot.py`) and built into an FMI 2.0 co-simulation FMU by pythonfmu
 /// (PyPI `pythonfmu`, another project's exporter and C wrapper), imported at front-left with its
 /// damping set through `parameters`. Checked two ways: against the closed form at every step

@@ -1,4 +1,4 @@
-//! Fuzz targets of every parser of outside input (issue 34): scenario TOML, study TOML, run-plan
+//! Fuzz targets of every parser of outside input: scenario TOML, study TOML, run-plan
 //! JSON, measured irregularity CSV, MCAP logs (`report`'s reader and `recover`), FMU archives
 //! (the zip and its `modelDescription.xml`). Property-based with `proptest` on stable Rust: each
 //! case is a seed input (the shipped files, or one made here with the project's own writers) with

@@ -1,4 +1,4 @@
-//! `report --html` and the study's `report.html` (issue 33): one self-contained file that headless
+//! `report --html` and the study's `report.html`: one self-contained file that headless
 //! Chromium renders with every figure decoded, its tables, and no console message.
 
 use std::time::Duration;

@@ -1,4 +1,4 @@
-//! Issue 20 item 7, the threat model of docs/reliability.md ("Shared memory and trust"): a
+//! The threat model of docs/reliability.md ("Shared memory and trust"): a
 //! process of another Unix user cannot open, read or write any iceoryx2 file of a live run —
 //! data segments, service and node files, event sockets, and the prefix's node counter
 //! `*.global_mgmt` that iceoryx2 creates world-writable — cannot remove them, and the run
@@ -399,7 +399,7 @@ fn a_node_counter_planted_by_another_user_is_refused() {
     );
 }
 
-/// Issue 34, case 11: a wake segment of the run (`/dev/shm/<prefix><hash>.wake`, named by the run
+/// A wake segment of the run (`/dev/shm/<prefix><hash>.wake`, named by the run
 /// id and the participant) created beforehand by another user is refused before any process
 /// starts (exit 2), naming the file and its owner by name and uid. On 8d33ade the run failed
 /// after its start (exit 1) and the message named a uid only.
@@ -448,7 +448,7 @@ fn reply_slots(seg: &[u8]) -> Vec<u64> {
         .collect()
 }
 
-/// Issue 20 item 7, the finding itself: a process of the same user (trusted by the threat model,
+/// The finding itself: a process of the same user (trusted by the threat model,
 /// so it can) writes into the run's data segments — it flips one bit of the first signal
 /// (`force_n` of a damper reply, `damper_stroke_m[0]` of the vehicle's, payload offset 104) of
 /// every reply slot, over and over. Before, this changed thousands of logged forces and the run
@@ -539,7 +539,7 @@ fn a_same_user_write_into_a_data_segment_is_detected_and_ends_the_run_naming_cha
     run.assert_clean();
 }
 
-/// Issue 33: `clean`, even run by root, removes only the calling user's leftovers. A run killed
+/// `clean`, even run by root, removes only the calling user's leftovers. A run killed
 /// just after its iceoryx2 node exists (`--inject-kill node`) leaves a dead node (monitor,
 /// context, owner lock, node directory and details) and the prefix's node counter; its files
 /// are then given to the probe user, as another user's dead run would be. `clean` keeps every

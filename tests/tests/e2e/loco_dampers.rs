@@ -1,6 +1,6 @@
 //! The locomotive model with damper models in the loop: quasi-static curving against the
 //! independent equilibrium, the S-curve to the end with its metrics, and the run-down against
-//! the linearised eigenvalue. Moved here from `vehicle-proc`'s unit tests (issue 19) so that the
+//! the linearised eigenvalue. Moved here from `vehicle-proc`'s unit tests so that the
 //! vehicle models do not depend on the damper models; the assertions are unchanged.
 //!
 //! These are model tests, not coupling tests: the dampers are stepped in a plain Gauss-Seidel

@@ -1,4 +1,4 @@
-//! The end-to-end tests: one test binary (issue 35: one link of the orchestrator and the models
+//! The end-to-end tests: one test binary (one link of the orchestrator and the models
 //! instead of one per file), a module per subject. They run the real binaries (orchestrator,
 //! damper-proc, vehicle-proc): build them first, `cargo build --release`. Run one subject with
 //! `cargo test --release -p tests --test e2e <module>::`.

@@ -1,4 +1,4 @@
-//! Outputs and inputs (issue 20 items 3–6 and 9), end to end with the release binaries:
+//! Outputs and inputs, end to end with the release binaries:
 //!
 //! * outputs are checked before anything starts (exit 2, the option and the path named):
 //!   distinct from each other and from the inputs, writable, not in use by another run;
@@ -81,7 +81,7 @@ fn wait_for_size(p: &Path, bytes: u64, timeout: Duration) -> bool {
     false
 }
 
-/// Issue 20 item 4: `--out X --metrics X` replaced the log by the metrics, `--out` = the
+/// `--out X --metrics X` replaced the log by the metrics, `--out` = the
 /// scenario overwrote the scenario. Every pair of outputs and every output/input pair that is
 /// the same file (also through `..` or a symbolic link) is refused before the run starts, the
 /// input left byte for byte as it was; an output in a place that cannot be written (a path
@@ -194,7 +194,7 @@ fn outputs_that_clash_or_cannot_be_written_are_refused_before_anything_starts() 
     run.assert_clean();
 }
 
-/// Issue 20 item 4: two runs with the same `--out` both exited 0 with a corrupt file. The
+/// Two runs with the same `--out` both exited 0 with a corrupt file. The
 /// second is now refused at once (the first holds the lock on `<out>.partial`) and starts no
 /// process; the first, interrupted, still finishes a valid log under the final name.
 #[test]
@@ -246,7 +246,7 @@ fn a_second_run_on_the_same_output_is_refused_while_the_first_runs() {
     run.assert_clean();
 }
 
-/// Issue 20 items 4 and 5: a rerun killed with SIGKILL used to destroy a good earlier log, and
+/// A rerun killed with SIGKILL used to destroy a good earlier log, and
 /// the killed run's own log was unreadable ("magic missing"). Now the earlier log stays byte
 /// for byte, the killed run leaves `<out>.partial`, a third run refuses to overwrite that, and
 /// `orchestrator recover` rebuilds from it a log that `tools/mcap_check.py` accepts as a failed
@@ -414,7 +414,7 @@ fn a_killed_rerun_keeps_the_earlier_log_and_recover_rebuilds_its_own() {
     run.assert_clean();
 }
 
-/// Issue 20 item 3: with a 2 MB filesystem for the log, a run computed to the end and then
+/// With a 2 MB filesystem for the log, a run computed to the end and then
 /// exited with a vague message and a `done:` line. Now the first failed write stops the run:
 /// exit 1, the OS error ("No space left on device") and the step named, no `done:`, no process
 /// left, what was written kept in the `.partial` — and recoverable (mcap_check.py). A metrics
@@ -528,7 +528,7 @@ fn a_full_disk_ends_the_run_at_once_with_the_os_error_and_the_step() {
     run.assert_clean();
 }
 
-/// Issue 20 item 6: a bad `--run-id` / `--iox-prefix` exited 1 after the `running` line with
+/// A bad `--run-id` / `--iox-prefix` exited 1 after the `running` line with
 /// an empty MCAP; a malformed irregularity CSV exited 1 after all five processes started. Now
 /// each exits 2 before anything is created, naming the option or the file and line. Item 9: a
 /// FIFO or `/dev/zero` as the scenario is not read (the test would hang), a file over 16 MiB is
@@ -650,7 +650,7 @@ fn bad_names_and_bad_referenced_files_exit_2_before_anything_starts() {
     run.assert_clean();
 }
 
-/// Issue 20 item 9: control characters in `run.name` were printed raw (a fake `error:` line
+/// Control characters in `run.name` were printed raw (a fake `error:` line
 /// could be forged), and a huge value was echoed whole in an error. The name is printed with
 /// its control characters escaped (no forged line, no escape sequence reaches the terminal),
 /// and an error about a 10-million-character name stays under 4 kB.
@@ -711,7 +711,7 @@ fn user_strings_are_cleaned_and_bounded_on_the_terminal() {
     run.assert_clean();
 }
 
-/// Issue 20 item 9: profile points that were sorted or dropped silently give a warning naming
+/// Profile points that were sorted or dropped silently give a warning naming
 /// the file and the count (`orchestrator conicity` with a wheel whose points are out of order
 /// and duplicated).
 #[test]

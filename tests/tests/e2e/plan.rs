@@ -349,7 +349,7 @@ fn run_plan_refuses_a_plan_of_other_binaries() {
 /// `run-plan` checks its process options as `run` does (`commands::preflight::
 /// check_process_args`): a `--run-id` or `--iox-prefix` iceoryx2 cannot hold (`a/b`) and a
 /// missing participant binary exit 2 naming the option, before the entry starts (its output
-/// directory is not even created). Validated against the exit-code rule of issue 20 (bad input:
+/// directory is not even created). Validated against the exit-code rule (bad input:
 /// exit 2, nothing started); before this check a bad run id failed after the start with exit 1.
 #[test]
 fn run_plan_refuses_bad_process_options_before_starting() {

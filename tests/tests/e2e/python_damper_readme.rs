@@ -1,4 +1,4 @@
-//! The scenario snippet of `examples/python_damper/README.md` works as written (issue 18: it
+//! The scenario snippet of `examples/python_damper/README.md` works as written (it
 //! lacked `[run]` and `[vehicle]`, so `orchestrator run my.toml` refused it).
 
 use std::time::Duration;
@@ -60,7 +60,7 @@ fn python_damper_readme_snippet_runs_as_written() {
     let o = output_within(c, Duration::from_secs(60));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
-    // Issue 33: converged as shipped, by the monitor's verdict.
+    // Converged as shipped, by the monitor's verdict.
     assert!(err.contains("coupling: converged"), "{err}");
     let m = read_mcap(&out);
     assert_eq!(m.status()["outcome"], "completed");

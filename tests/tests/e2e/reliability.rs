@@ -1,4 +1,4 @@
-//! Reliability (issue 9), tested systematically:
+//! Reliability, tested systematically:
 //!
 //! * a fault-injection matrix: for the vehicle and a damper, early and mid-run, SIGKILL, SIGSTOP
 //!   (a hang, caught by a short `step_timeout_s`) and a non-finite output (`--inject-nan`), and

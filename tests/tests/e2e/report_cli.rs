@@ -1,4 +1,4 @@
-//! `orchestrator report` on logs that cannot give the ride metrics (issue 18 item 5: a bench or
+//! `orchestrator report` on logs that cannot give the ride metrics (a bench or
 //! failed-run log was refused with a Sperling error and its path printed twice). The report
 //! writes the plots the log can give, says why there are no metrics, and exits 0 when the
 //! vehicle has none (test bogie, bench rig), 1 when a locomotive log is too short for them, 2
@@ -90,14 +90,14 @@ fn report_of_a_file_that_is_not_a_run_log_exits_2_naming_it_once() {
     let (code, err) = report(&run, &bad, &run.path("rep"));
     assert_eq!(code, Some(2), "{err}");
     assert_eq!(err.matches("not-a-log.mcap").count(), 1, "{err}");
-    // A directory is named as one (issue 33: it was "invalid MCAP summary: I/O error from
+    // A directory is named as one (it was "invalid MCAP summary: I/O error from
     // writing, or reading a compression stream").
     let (code, err) = report(&run, &run.dir, &run.path("rep-dir"));
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("is a directory, not a run log"), "{err}");
 }
 
-/// Issue 34, case 2: a run log whose first chunk claims 2^40 bytes uncompressed, or 2^62 bytes
+/// A run log whose first chunk claims 2^40 bytes uncompressed, or 2^62 bytes
 /// compressed. On 8d33ade `report` and `recover` aborted (exit 134) asking for that memory; now
 /// both end with their error status naming the file, and take no more memory than the log.
 #[test]

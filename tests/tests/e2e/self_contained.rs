@@ -29,9 +29,9 @@ fn tree_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// Issue 18: the tests read reference data from a folder beside the repository, which a user's clone does not have. No file of
-/// the tree (code, tests, README, docs, `.ci/run`) may name a location outside the repository
-/// for its data. Validated against the tree itself (every text file is read).
+/// The tests read reference data from a folder beside the repository, which a user's clone does not
+/// have. No file of the tree (code, tests, README, docs, `.ci/run`) may name a location outside the
+/// repository for its data. Validated against the tree itself (every text file is read).
 #[test]
 fn no_file_points_outside_the_repository() {
     let mut files = Vec::new();

@@ -1,4 +1,4 @@
-//! `orchestrator stability` (issue 29): the linear and the nonlinear analysis of the same model
+//! `orchestrator stability`: the linear and the nonlinear analysis of the same model
 //! agree, and bad input is refused by name.
 use std::time::Duration;
 use tests::{TestRun, output_within};

@@ -1,4 +1,4 @@
-//! Issue 20 item 2: a process SIGKILLed while it creates its iceoryx2 node (before step 0) left
+//! A process SIGKILLed while it creates its iceoryx2 node (before step 0) left
 //! `node_monitor` / `_context` / `_owner_lock` / `service_tag` / `node.details` files (and
 //! half-written `*.service` files) that iceoryx2's own dead-node cleanup never sees, so
 //! `orchestrator clean` removed nothing and still said it succeeded. Validated against the file
@@ -241,16 +241,16 @@ fn wait_no_process(run: &TestRun) {
     );
 }
 
-/// Issue 34, case 5: the orchestrator SIGKILLed at each point of its start-up and at its
-/// finalisation (`--inject-kill`, a hidden test hook that raises SIGKILL there). On 8d33ade a kill
-/// at the final rename of the log (`strace -e inject=rename:signal=SIGKILL`, the issue's
-/// reproduction) left all 66 of the run's shared-memory files, a kill during start-up 2–7.
-/// Now the run releases its node and sweeps as soon as its participants have ended, before its
-/// outputs are finalised, and participants of a killed orchestrator sweep when they notice:
-/// once the run's processes are gone, no file of the prefix is left (the node counter
-/// `*.global_mgmt` included), nor the run's own directory (issue 34, case 4). At `node` (the orchestrator's node made, no participant spawned)
-/// no process remains that could remove the orchestrator's own node files: `clean` (or the next
-/// run of the prefix) removes them, and nothing else is there.
+/// The orchestrator SIGKILLed at each point of its start-up and at its finalisation
+/// (`--inject-kill`, a hidden test hook that raises SIGKILL there). On 8d33ade a kill at the final
+/// rename of the log (`strace -e inject=rename:signal=SIGKILL`, the issue's reproduction) left all
+/// 66 of the run's shared-memory files, a kill during start-up 2–7. Now the run releases its node
+/// and sweeps as soon as its participants have ended, before its outputs are finalised, and
+/// participants of a killed orchestrator sweep when they notice: once the run's processes are gone,
+/// no file of the prefix is left (the node counter `*.global_mgmt` included), nor the run's own
+/// directory. At `node` (the orchestrator's node made, no participant spawned) no process remains
+/// that could remove the orchestrator's own node files: `clean` (or the next run of the prefix)
+/// removes them, and nothing else is there.
 #[test]
 fn an_orchestrator_killed_in_start_up_or_finalisation_leaves_no_shared_memory() {
     for point in ["vehicle", "spawned", "finalise", "node"] {
@@ -306,7 +306,7 @@ fn an_orchestrator_killed_in_start_up_or_finalisation_leaves_no_shared_memory() 
     }
 }
 
-/// Issue 34, case 6: a run that ends while another run of the same prefix is alive leaves none of
+/// A run that ends while another run of the same prefix is alive leaves none of
 /// its files: the prefix holds exactly the live run's files before and after. On 8d33ade the
 /// finished run's 6 `*.wake` files stayed for as long as the other run lived (the sweep keeps a
 /// prefix's files while any of its nodes is alive; the wake files are now removed by their

@@ -463,7 +463,7 @@ fn a_small_study_runs_skips_unchanged_runs_and_reports_a_failed_one() {
     run.assert_clean();
 }
 
-/// Realisations (issue 29): `seeds` runs each damper on tracks of other seeds; `straight.csv`
+/// Realisations: `seeds` runs each damper on tracks of other seeds; `straight.csv`
 /// gives each metric's mean over them with the 95 % interval (checked against the runs' metrics
 /// files and Student's t(0.975, 1) = 12.706), `straight_differences.csv` the paired difference
 /// between the dampers over the same seeds, and the report says which are significant; the

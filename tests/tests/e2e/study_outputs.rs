@@ -1,4 +1,4 @@
-//! Outputs and inputs of `study`, `bench` and `report` (issue 20 items 3, 4 and 9, the checks
+//! Outputs and inputs of `study`, `bench` and `report` (the checks
 //! `run` has, `tests/tests/e2e/outputs.rs`), end to end with the release binaries:
 //!
 //! * input files (study TOML, the scenario files a study names, the CSVs the scenarios read,
@@ -63,7 +63,7 @@ fn one_run_study(scenario: &str) -> String {
 /// size without being read (reading the FIFO or `/dev/zero` would hang the test until its
 /// timeout), and a scenario of a study run whose irregularity CSV is malformed is refused
 /// naming the CSV and its line — each with exit 2, before the output directory gets any run
-/// file. Validated against the exit-code rule of issue 20 (bad input: exit 2, nothing
+/// file. Validated against the exit-code rule (bad input: exit 2, nothing
 /// started) and the bound of `orchestrator::input::MAX_INPUT_BYTES` (16 MiB).
 #[test]
 fn study_and_bench_inputs_are_bounded_and_checked_before_anything_runs() {

@@ -1,4 +1,4 @@
-//! Issue 34, cases 7 and 10: the tools that write their outputs from an input (`irregularity`,
+//! The tools that write their outputs from an input (`irregularity`,
 //! `recover -o`, `export-fmu`, `report`, `export`) on a write error exit 1 with the OS error and the file named,
 //! nothing left under the final name and no `.partial`; `recover` streams its input (memory
 //! independent of the log's size).
@@ -48,7 +48,7 @@ fn assert_write_error(what: &str, o: &Output, dir: &Path, file: &Path) {
     );
 }
 
-/// Issue 34, case 10, on a 64 KiB filesystem (tmpfs; skipped where mounting is not permitted).
+/// On a 64 KiB filesystem (tmpfs; skipped where mounting is not permitted).
 /// On 8d33ade `irregularity` exited 2 (bad input) on a full disk, `recover -o` blamed its input
 /// ("nothing is readable"), `export-fmu` printed two messages on one line and left an empty
 /// `.partial`. Validated against ENOSPC semantics of tmpfs (a write past its size fails).
@@ -96,7 +96,7 @@ fn tools_on_a_full_disk_exit_1_naming_the_file_and_leave_nothing() {
         Duration::from_secs(120),
     );
     assert_write_error("export-fmu", &o, &fs.0, &fmu);
-    // export (issue 33): one table per channel; exit 1 (not bad input), the table named, no
+    // export: one table per channel; exit 1 (not bad input), the table named, no
     // `.partial` left, every file left complete.
     let exp = fs.0.join("exp");
     let o = output_within(
@@ -229,7 +229,7 @@ fn recover_peak_rss(input: &Path, out: &Path) -> Option<(i64, Option<i32>)> {
     Some((kib, code))
 }
 
-/// Issue 34, case 7: `recover` of a 16 MiB and a 96 MiB log peaks at about the same resident
+/// `recover` of a 16 MiB and a 96 MiB log peaks at about the same resident
 /// memory, far below the larger log (measured through Python: skipped without an interpreter,
 /// which CI requires). On 8d33ade it read the whole log into memory (633 MB for a
 /// 619 MB log). Validated against the kernel's peak-RSS account of the process.

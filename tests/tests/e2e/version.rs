@@ -1,5 +1,5 @@
 //! `orchestrator --version` names the git commit the binary was built from, and every run log
-//! records the same commit in its `run` metadata (issue 18: run metadata with version and git
+//! records the same commit in its `run` metadata (run metadata with version and git
 //! hash, so a result can be traced to its source).
 
 use std::time::Duration;

@@ -1,5 +1,5 @@
 //! The run metrics computed one sample at a time, in memory bounded by the metric definitions'
-//! windows instead of the run's length (issue 20: a 100 000 s run reserved 40 GB for its series).
+//! windows instead of the run's length (a 100 000 s run reserved 40 GB for its series).
 //!
 //! [`MetricsStream`] gives the [`Metrics`] of [`super::compute_with_dampers`] (the batch
 //! definition, which stays the reference of every closed-form test):
@@ -31,7 +31,7 @@
 //! 500 Hz), plus one window's transforms at each window's end, dropped before the next sample —
 //! the same at any run length (`windowed_stream_memory_is_one_window_at_any_length`). With
 //! `sperling_window_s = 0` the window is the whole record: `3 × 8 B × fs'` per simulated second
-//! and the whole-record transforms at the end (issue 20, `docs/reliability.md`). The agreement
+//! and the whole-record transforms at the end (`docs/reliability.md`). The agreement
 //! with the batch definition is tested on a broadband record, with and without windows
 //! (`stream_matches_the_batch_definition`, `windowed_stream_matches_the_windowed_batch_definition`).
 
@@ -163,7 +163,7 @@ impl<const C: usize> Decimator<C> {
     /// Reserves each signal's whole decimated record, `inputs` inputs long, at once: the record
     /// then never moves. Grown by doubling, each reallocation copied it into a new block, and
     /// the freed ones stayed resident in the allocator's heap (in the 600 s run the
-    /// orchestrator's RSS rose in steps of 1–3 MB; issue 20). Only address space is reserved
+    /// orchestrator's RSS rose in steps of 1–3 MB). Only address space is reserved
     /// (pages count once written); a reservation that fails leaves the growth by doubling.
     fn reserve_for(&mut self, inputs: usize) {
         let outputs = inputs.div_ceil(self.q);
@@ -664,7 +664,7 @@ impl MetricsStream {
 /// inverse one is built). For a record length with a large prime factor rustfft plans
 /// Bluestein's algorithm, whose plan holds an inner transform of ≥ 2m − 1 points and its
 /// multiplier: ≈ 25 MB at m = 298 307 (the default scenario's 600 s record), so two plans at
-/// once were ≈ 50 MB (issue 20, `docs/reliability.md`). The plans are built deterministically
+/// once were ≈ 50 MB (`docs/reliability.md`). The plans are built deterministically
 /// from the length and direction alone, so a fresh planner gives the same plan and the same
 /// result bit for bit.
 fn band_limited_max(x: &[f64], dt_s: f64, q: usize, n: usize, low_hz: f64, high_hz: f64) -> f64 {
@@ -1261,9 +1261,9 @@ mod tests {
         );
     }
 
-    /// The band-limited maximum before issue 20's memory work: `super::band_pass` (one forward
-    /// and one inverse transform) and a second forward transform of the same record for the
-    /// interpolant. Kept as the reference of [`band_limited_max`].
+    /// The band-limited maximum before the streamed computation's memory work: `super::band_pass`
+    /// (one forward and one inverse transform) and a second forward transform of the same record
+    /// for the interpolant. Kept as the reference of [`band_limited_max`].
     fn band_limited_max_two_ffts(
         x: &[f64],
         dt_s: f64,
@@ -1440,7 +1440,7 @@ mod tests {
                 .sum::<usize>()
     }
 
-    /// Issue 20 (memory independent of the run's length): after 1, 4 and 16 simulated seconds at
+    /// Memory independent of the run's length: after 1, 4 and 16 simulated seconds at
     /// the shipped 0.1 ms step, the stream's heap except the decimated record is the same to the
     /// byte (Welch ring and segment, Y/Q rings, FIR state), for the whole-record Sperling index
     /// and frame maxima (`sperling_window_s = 0`); the decimated record holds one sample
@@ -1514,7 +1514,7 @@ mod tests {
         }
     }
 
-    /// Issue 20, windowed metrics (`sperling_window_s` > 0): after 1, 4 and 16 windows of 0.5 s
+    /// Windowed metrics (`sperling_window_s` > 0): after 1, 4 and 16 windows of 0.5 s
     /// (and half a window more, so a window is being filled) at the shipped 0.1 ms step, the
     /// stream's whole heap — the current window's decimated record included — is the same to
     /// the byte, and that record's capacity is one window's decimated samples (5000 / q), reserved

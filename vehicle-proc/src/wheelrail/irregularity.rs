@@ -664,13 +664,13 @@ mod tests {
         assert_eq!(user.value_slope(0, 1.0).0, 0.0);
         assert!(Irregularity::parse_csv("u", "s_m,foo\n0,0\n1,1\n").is_err());
         assert!(Irregularity::parse_csv("u", "s_m,vertical_mm\n1,0\n0,1\n").is_err());
-        // Issue 34, case 1: two points at 1e9 m and 1e9 + 0.001 m resample to 1e12 samples
+        // Two points at 1e9 m and 1e9 + 0.001 m resample to 1e12 samples
         // (8 TB; on 8d33ade the process aborted asking for it): refused, naming the limit.
         let far = Irregularity::parse_csv("far", "s_m,vertical_mm\n1e9,0\n1000000000.001,1\n")
             .unwrap_err()
             .to_string();
         assert!(far.contains("far:") && far.contains("4000000"), "{far}");
-        // Issue 34, case 11: a value of 1e308 (on 8d33ade the run failed after its start, exit
+        // A value of 1e308 (on 8d33ade the run failed after its start, exit
         // 1) is refused naming the column, the value and where, in mm or m columns; 100 mm is
         // accepted. (Non-finite values are refused by the CSV reader, naming the line.)
         for (text, expect) in [

@@ -531,7 +531,7 @@ mod tests {
         assert_eq!(back.y_m.len(), 3);
     }
 
-    /// Issue 20 item 9: points out of order, duplicates and NaN points of a SIMPACK file are no
+    /// Points out of order, duplicates and NaN points of a SIMPACK file are no
     /// longer changed or dropped silently: each gives a warning naming the profile and the
     /// count. Validated by counting the points written into the test input.
     #[test]

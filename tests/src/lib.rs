@@ -7,6 +7,22 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
+/// How long a test waits, given the time `nominal` a step takes on an idle machine, before it
+/// calls the step hung: `nominal` times `YAWDAMP_TEST_PATIENCE` (default 5). Every deadline of
+/// these helpers (a command's hang guard, the wait for a process, a file or an exit) goes
+/// through it. They are guards, never assertions on speed (speed is measured in benchmarks):
+/// on a loaded machine (the README's test command with two CPU hogs on 2 cores,
+/// `tools/test_under_load.sh`) the five-process runs take 3-4 times as long, and a guard at
+/// the idle time would fail tests that do nothing wrong.
+pub fn patience(nominal: Duration) -> Duration {
+    let factor = std::env::var("YAWDAMP_TEST_PATIENCE")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|f| f.is_finite() && *f >= 1.0)
+        .unwrap_or(5.0);
+    nominal.mul_f64(factor)
+}
+
 /// The release binaries (`cargo build --release` first). `YAWDAMP_BIN_DIR` overrides.
 pub fn bin_dir() -> PathBuf {
     let dir = std::env::var_os("YAWDAMP_BIN_DIR")
@@ -92,8 +108,10 @@ impl TestRun {
             .collect()
     }
 
-    /// Waits up to `timeout` until no process mentioning this run id is left; whether none is.
+    /// Waits up to [`patience`]`(timeout)` until no process mentioning this run id is left;
+    /// whether none is.
     pub fn wait_no_process(&self, timeout: Duration) -> bool {
+        let timeout = patience(timeout);
         let t0 = Instant::now();
         while !self.processes().is_empty() && t0.elapsed() < timeout {
             std::thread::sleep(Duration::from_millis(20));
@@ -108,7 +126,7 @@ impl TestRun {
         // Also processes of derived prefixes (a Dask entry's `<prefix>e1_`), whose run ids differ:
         // a participant whose orchestrator was killed sweeps the files when it exits.
         while (!self.processes().is_empty() || !processes_mentioning(&self.prefix).is_empty())
-            && t0.elapsed() < Duration::from_secs(3)
+            && t0.elapsed() < patience(Duration::from_secs(3))
         {
             std::thread::sleep(Duration::from_millis(20));
         }
@@ -170,8 +188,10 @@ pub fn processes_mentioning(needle: &str) -> Vec<u32> {
     out
 }
 
-/// Waits for the pid of the participant `position` of a run to appear.
+/// Waits (up to [`patience`]`(timeout)`) for the pid of the participant `position` of a run to
+/// appear.
 pub fn wait_for_participant(run: &TestRun, position: &str, timeout: Duration) -> Option<u32> {
+    let timeout = patience(timeout);
     let t0 = Instant::now();
     while t0.elapsed() < timeout {
         for pid in run.processes() {
@@ -186,7 +206,8 @@ pub fn wait_for_participant(run: &TestRun, position: &str, timeout: Duration) ->
     None
 }
 
-/// Runs a command to completion, killing it (and every process it started) after `timeout`.
+/// Runs a command to completion, killing it (and every process it started) after
+/// [`patience`]`(timeout)`.
 pub fn output_within(mut c: Command, timeout: Duration) -> Output {
     let child = c
         .stdout(Stdio::piped())
@@ -226,8 +247,10 @@ pub fn descendants(pid: u32) -> Vec<u32> {
 /// never blocks on a full pipe). After `timeout` the child and every process it started are
 /// SIGKILLed (the orchestrator's participants run in their own process groups and hold its
 /// stderr: without this, reading the pipes after the kill could wait forever on a hung
-/// participant) and the test fails with what each of them was doing.
+/// participant) and the test fails with what each of them was doing. The guard is
+/// [`patience`]`(timeout)`: `timeout` is the time on an idle machine.
 pub fn wait_output(mut child: Child, timeout: Duration) -> Output {
+    let timeout = patience(timeout);
     use std::io::Read;
     fn reader(pipe: Option<impl Read + Send + 'static>) -> std::sync::mpsc::Receiver<Vec<u8>> {
         let (tx, rx) = std::sync::mpsc::channel();

@@ -267,7 +267,7 @@ fn a_real_dask_cluster_loses_a_worker_mid_plan_and_matches_the_local_study_file_
             break a;
         }
         assert!(
-            t0.elapsed() < Duration::from_secs(30),
+            t0.elapsed() < tests::patience(Duration::from_secs(30)),
             "the scheduler wrote no {}",
             sched_file.display()
         );
@@ -339,7 +339,7 @@ fn a_real_dask_cluster_loses_a_worker_mid_plan_and_matches_the_local_study_file_
             break c;
         }
         assert!(
-            t0.elapsed() < Duration::from_secs(60) && alive(driver_pid),
+            t0.elapsed() < tests::patience(Duration::from_secs(60)) && alive(driver_pid),
             "worker 1 ran no entry: {}",
             std::fs::read_to_string(&log).unwrap_or_default()
         );
@@ -350,7 +350,7 @@ fn a_real_dask_cluster_loses_a_worker_mid_plan_and_matches_the_local_study_file_
     let t0 = Instant::now();
     while alive(orphan) {
         assert!(
-            t0.elapsed() < Duration::from_secs(5),
+            t0.elapsed() < tests::patience(Duration::from_secs(5)),
             "the run-plan of the killed worker (pid {orphan}) lives on"
         );
         std::thread::sleep(Duration::from_millis(10));

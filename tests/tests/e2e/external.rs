@@ -499,7 +499,7 @@ fn an_attached_external_damper_killed_mid_run_is_detected_through_its_dead_node(
     let t0 = Instant::now();
     while ipc.live_nodes_named(&run.run_id) < 6 {
         assert!(
-            t0.elapsed() < Duration::from_secs(20),
+            t0.elapsed() < tests::patience(Duration::from_secs(20)),
             "the run's six nodes never came up"
         );
         assert!(

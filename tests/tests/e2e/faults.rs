@@ -28,7 +28,7 @@ fn wait_until_steps_are_logged(out: &std::path::Path) {
     let t0 = Instant::now();
     while std::fs::metadata(&partial).map_or(0, |m| m.len()) < 64 * 1024 {
         assert!(
-            t0.elapsed() < Duration::from_secs(60),
+            t0.elapsed() < tests::patience(Duration::from_secs(60)),
             "{} did not reach 64 KiB",
             partial.display()
         );
@@ -268,7 +268,7 @@ fn participants_exit_by_themselves_when_the_orchestrator_is_sigkilled() {
     kill(child.id(), libc::SIGKILL);
     let _ = wait_output(child, Duration::from_secs(5));
     let t0 = Instant::now();
-    while !run.processes().is_empty() && t0.elapsed() < Duration::from_secs(5) {
+    while !run.processes().is_empty() && t0.elapsed() < tests::patience(Duration::from_secs(5)) {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(
@@ -337,7 +337,7 @@ fn a_participant_still_building_its_model_exits_when_the_orchestrator_dies() {
     kill(child.id(), libc::SIGKILL);
     let _ = wait_output(child, Duration::from_secs(5));
     let t0 = Instant::now();
-    while !run.processes().is_empty() && t0.elapsed() < Duration::from_secs(10) {
+    while !run.processes().is_empty() && t0.elapsed() < tests::patience(Duration::from_secs(10)) {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(

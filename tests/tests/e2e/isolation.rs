@@ -217,7 +217,7 @@ fn another_user_cannot_open_write_or_remove_any_file_of_a_live_run() {
             .any(|p| p.to_string_lossy().ends_with(".data"))
     {
         assert!(
-            t0.elapsed() < Duration::from_secs(20),
+            t0.elapsed() < tests::patience(Duration::from_secs(20)),
             "the run's nodes never came up"
         );
         std::thread::sleep(Duration::from_millis(5));
@@ -474,7 +474,7 @@ fn a_same_user_write_into_a_data_segment_is_detected_and_ends_the_run_naming_cha
     let mut slots: Vec<(std::fs::File, u64)> = vec![];
     while slots.is_empty() {
         assert!(
-            t0.elapsed() < Duration::from_secs(20),
+            t0.elapsed() < tests::patience(Duration::from_secs(20)),
             "no reply slot found in the run's data segments"
         );
         assert!(

@@ -69,8 +69,9 @@ fn mcap_check(path: &Path, outcome: &str, steps: u64) -> Option<String> {
     Some(report)
 }
 
-/// Waits until `p` exists with at least `bytes` bytes.
+/// Waits (up to `tests::patience(timeout)`) until `p` exists with at least `bytes` bytes.
 fn wait_for_size(p: &Path, bytes: u64, timeout: Duration) -> bool {
+    let timeout = tests::patience(timeout);
     let t0 = Instant::now();
     while t0.elapsed() < timeout {
         if std::fs::metadata(p).is_ok_and(|m| m.len() >= bytes) {
@@ -288,7 +289,7 @@ fn a_killed_rerun_keeps_the_earlier_log_and_recover_rebuilds_its_own() {
     kill(child.id(), libc::SIGKILL);
     let _ = wait_output(child, Duration::from_secs(10));
     let t0 = Instant::now();
-    while !run.processes().is_empty() && t0.elapsed() < Duration::from_secs(10) {
+    while !run.processes().is_empty() && t0.elapsed() < tests::patience(Duration::from_secs(10)) {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert_eq!(

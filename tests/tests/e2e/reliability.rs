@@ -131,7 +131,7 @@ fn mcap_complete(path: &Path, outcome: &str, py: Option<&Path>) -> Result<u64, S
 /// No process and no iceoryx2 resource of the run left (waiting a little for exiting ones).
 fn clean(run: &TestRun) -> Result<(), String> {
     let t0 = Instant::now();
-    while !run.processes().is_empty() && t0.elapsed() < Duration::from_secs(3) {
+    while !run.processes().is_empty() && t0.elapsed() < tests::patience(Duration::from_secs(3)) {
         std::thread::sleep(Duration::from_millis(20));
     }
     ensure!(

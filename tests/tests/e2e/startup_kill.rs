@@ -59,7 +59,7 @@ fn wait_alive(prefix: &str, run_id: &str) {
             .any(|p| p.to_string_lossy().ends_with(".service"))
     {
         assert!(
-            t0.elapsed() < Duration::from_secs(10),
+            t0.elapsed() < tests::patience(Duration::from_secs(10)),
             "participant of {run_id} never came up"
         );
         std::thread::sleep(Duration::from_millis(5));
@@ -337,7 +337,7 @@ fn a_run_that_ends_beside_a_live_run_of_its_prefix_leaves_none_of_its_files() {
     let t0 = Instant::now();
     while std::fs::metadata(&partial).map_or(0, |m| m.len()) < 16 * 1024 {
         assert!(
-            t0.elapsed() < Duration::from_secs(60),
+            t0.elapsed() < tests::patience(Duration::from_secs(60)),
             "the live run did not start"
         );
         std::thread::sleep(Duration::from_millis(10));

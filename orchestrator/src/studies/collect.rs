@@ -1030,7 +1030,7 @@ fn write_report_md(
         "four damper processes and one vehicle process per run"
     };
     let bench = if plan.bench {
-        " and the SPEC §1.3 bench"
+        " and the EN 13802-style damper bench of the reference study"
     } else {
         ""
     };
@@ -1090,7 +1090,7 @@ fn write_report_md(
     if bench_ok {
         writeln!(
             s,
-            "## Bench (SPEC §1.3)\n\nResults: [`bench/results.csv`](bench/results.csv).\n"
+            "## Bench (EN 13802 style, the reference study's tests)\n\nResults: [`bench/results.csv`](bench/results.csv).\n"
         )?;
         // The DVR plot and a few loops (FSD open at low frequency / large stroke, closed at
         // high frequency); every other loop plot is listed.

@@ -9,28 +9,38 @@ use std::path::Path;
 use std::time::Duration;
 use tests::{TestRun, output_within, repo};
 
-/// The numbers of a metrics JSON by name (arrays indexed), without frequencies, windows,
-/// resolutions and the coupling verdict (the same rule as tools/convergence.py).
+/// The numbers of a metrics JSON by name (per-position, -wheelset and -frame values indexed in
+/// their order, `yq_max[0]`), without frequencies, windows, resolutions, the coupling verdict
+/// and the `meta` block (the same rule as tools/convergence.py). Any other value is an error:
+/// a metric this function cannot read must not drop out of the comparison unseen.
 fn numbers(v: &serde_json::Value) -> Vec<(String, f64)> {
     let mut out = Vec::new();
     for (k, x) in v.as_object().expect("metrics object") {
         if k == "coupling"
+            || k == "meta"
             || k.ends_with("_hz")
             || k.ends_with("_window_s")
             || k.contains("resolution")
         {
             continue;
         }
+        let number = |y: &serde_json::Value| {
+            y.as_f64()
+                .unwrap_or_else(|| panic!("metric {k}: {y} is not a number"))
+        };
         match x {
-            serde_json::Value::Array(a) => out.extend(
-                a.iter()
+            serde_json::Value::Object(o) => out.extend(
+                o.values()
                     .enumerate()
-                    .map(|(i, y)| (format!("{k}[{i}]"), y.as_f64().unwrap())),
+                    .map(|(i, y)| (format!("{k}[{i}]"), number(y))),
             ),
-            serde_json::Value::Number(n) => out.push((k.clone(), n.as_f64().unwrap())),
-            _ => {}
+            y => out.push((k.clone(), number(y))),
         }
     }
+    assert!(
+        out.iter().any(|(k, _)| k == "yq_max[3]"),
+        "the per-wheelset metrics were not read: {out:?}"
+    );
     out
 }
 

@@ -30,19 +30,19 @@ class MaxwellParams:
 
     #: Linear damping coefficient below blow-off, N*s/m.
     damping_ns_per_m: float = 800e3
-    #: Blow-off force, N: 16 kN, measured on the reference hydraulic yaw damper (SPEC 1.1).
+    #: Blow-off force, N: 16 kN, measured on the reference hydraulic yaw damper (the reference study).
     blowoff_force_n: float = 16e3
-    #: Damping past blow-off, N*s/m: 15 kN*s/m (16 kN -> ~20 kN up to ~0.3 m/s, SPEC 1.1).
+    #: Damping past blow-off, N*s/m: 15 kN*s/m (16 kN -> ~20 kN up to ~0.3 m/s, the reference damper).
     post_blowoff_damping_ns_per_m: float = 15e3
     #: Series stiffness of end joints and oil column, N/m: 13.8 MN/m, the hydraulic damper's own
-    #: (measured on the bench; SPEC 1.5: the presets share the physical damper's compliance).
+    #: (measured on the bench; the reference study's comparison dampers share the physical damper's compliance).
     series_stiffness_n_per_m: float = 13.8e6
     #: Largest internal integration step, s.
     max_substep_s: float = 1e-4
 
     @staticmethod
     def preset(damping_ns_per_m: float) -> "MaxwellParams":
-        """The comparison damper C<c/1000> of SPEC 1.5 (`MaxwellParams::preset`)."""
+        """The comparison damper C<c/1000> of the reference study's comparison set (`MaxwellParams::preset`)."""
         return MaxwellParams(damping_ns_per_m=damping_ns_per_m)
 
     def validate(self) -> None:

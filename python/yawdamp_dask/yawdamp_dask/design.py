@@ -222,7 +222,7 @@ def sensitivity(variables: list[str], bounds: list[tuple[float, float]], x: list
 SENSITIVITY_COLUMNS = ["objective", "parameter", "n", "rbd_fast_s1", "rbd_fast_s1_conf", "pawn_median", "spearman_rho", "spearman_p"]
 
 
-MARKERS = {"ref_fsd": ("*", "tab:red", "reference FSD (SPEC)"), "c200": ("s", "k", "C200"), "c800": ("^", "tab:blue", "C800")}
+MARKERS = {"ref_fsd": ("*", "tab:red", "reference FSD (the reference study's valve)"), "c200": ("s", "k", "C200"), "c800": ("^", "tab:blue", "C800")}
 
 
 def _label(col: str) -> str:

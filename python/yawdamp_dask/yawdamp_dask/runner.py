@@ -109,7 +109,7 @@ def run_entry(
 
 
 def run_bench(orchestrator: str, out: str, in_process: bool, iox_prefix: str, bin_dir: Optional[str] = None) -> dict:
-    """Runs the default bench (SPEC §1.3) into ``out/bench`` as the local study does (the task
+    """Runs the default bench (EN 13802 style) into ``out/bench`` as the local study does (the task
     body of a plan whose study asks for it)."""
     cmd = [orchestrator, "bench", "--out", str(Path(out) / "bench"), "--jobs", "1", "--iox-prefix", f"{iox_prefix}bench_"]
     if in_process:

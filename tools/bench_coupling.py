@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Cost of converged coupling (issue 12): wall time per simulated second, multi-process (four
+"""Cost of converged coupling: wall time per simulated second, multi-process (four
 damper processes, one vehicle process), for each algorithm at the step it needs for the 1 % rule
 on a case (the steps come from docs/validation.md, convergence table). Runs alternate between the
 configurations, --reps times; the median is reported with the range.

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The Rust names the Markdown docs cite exist in the sources (issue 35: docs that cannot drift).
+"""The Rust names the Markdown docs cite exist in the sources (docs that cannot drift).
 
 Scans the Markdown files of the repository (every *.md outside target/, .venv/, .git/ and
 tests/corpus/; or only the files given with --files) for code spans that are Rust paths,

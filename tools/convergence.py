@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Coupling convergence matrix (issue 12): scenario x damper x algorithm x step against a reference.
+"""Coupling convergence matrix: scenario x damper x algorithm x step against a reference.
 
 Runs `orchestrator run --in-process` (the same models and algorithm as the multi-process run,
 bit-identical, tested) for every combination, compares every reported metric with a reference

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 28: do the README's two quick-start commands work word for word on a fresh machine that has
+# Do the README's two quick-start commands work word for word on a fresh machine that has
 # only a Rust toolchain and the prerequisites the README states?
 #
 # Builds a minimal Debian bookworm root (debootstrap, variant minbase), installs in it only the

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The per-run coupling steps of the default study, checked (issue 15; docs/validation.md, "Per-run steps").
+"""The per-run coupling steps of the default study, checked (docs/validation.md, "Per-run steps").
 
 Runs `studies/per_run_steps.toml` in-process (every case at its study step `_a`, half of it `_b`,
 and a finer reference `_f` / `_c` where it has one) and prints, per case, the largest relative

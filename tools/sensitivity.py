@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""One-at-a-time sensitivity of the straight-track results to the assumed parameters (issue 29).
+"""One-at-a-time sensitivity of the straight-track results to the assumed parameters.
 
 Reads the runs of `studies/sensitivity.toml` (`<case>_base`, `<case>_<parameter>_lo|hi`) from a
 study directory and prints, per parameter and case, the relative change of the ride index W, the

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Yaw-damper strokes and FSD auxiliary-piston travel of finished runs (issue 13), from their MCAPs.
+"""Yaw-damper strokes and FSD auxiliary-piston travel of finished runs, from their MCAPs.
 
 For each RUN.mcap: per run, over the measured record (after the scenario's [metrics]
 skip_initial_s, read from the attached scenario.toml): the largest rms and the largest absolute

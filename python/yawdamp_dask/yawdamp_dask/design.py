@@ -1,4 +1,4 @@
-"""Objectives, Pareto front and global sensitivity of a finished design sweep (issue 16).
+"""Objectives, Pareto front and global sensitivity of a finished design sweep.
 
     python -m yawdamp_dask.design OUT_DIR [--sweep SWEEP.toml] [--figures DIR]
 

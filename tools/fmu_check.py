@@ -2,6 +2,8 @@
 """Third-party check of an FMU exported by `orchestrator export-fmu`, with FMPy (PyPI).
 
 1. `fmpy.validation.validate_fmu` on the file: every problem is printed, and any problem fails.
+   Then the model description as FMPy reads it (`read_model_description`): every variable has a
+   description, and every Real or Integer parameter a `min` and a `max` holding its start value.
 2. `fmpy.simulate_fmu` (FMI 2.0 co-simulation, FMPy's own master loop) on a sine stroke
    x(t) = A sin(2 pi f t), v(t) = A 2 pi f cos(2 pi f t), given to FMPy as an input table sampled
    at the communication step, with `stroke_m`, `stroke_velocity_mps` and `force_n` recorded at
@@ -21,7 +23,7 @@ import math
 import sys
 
 import numpy as np
-from fmpy import simulate_fmu
+from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 
@@ -41,6 +43,28 @@ def main():
     if problems:
         return 1
     print(f"{a.fmu}: fmpy.validate_fmu: no problems")
+
+    md = read_model_description(a.fmu)
+    bad = []
+    params = [v for v in md.modelVariables if v.causality == "parameter"]
+    for v in md.modelVariables:
+        if not (v.description or "").strip():
+            bad.append(f"{v.name}: no description")
+        if v.causality != "parameter" or v.type not in ("Real", "Integer"):
+            continue
+        if v.min is None or v.max is None:
+            bad.append(f"{v.name}: min {v.min}, max {v.max}")
+        elif not float(v.min) <= float(v.start) <= float(v.max):
+            bad.append(f"{v.name}: start {v.start} outside [{v.min}, {v.max}]")
+    for b in bad:
+        print(f"{a.fmu}: model description: {b}")
+    if bad:
+        return 1
+    numeric = sum(1 for v in params if v.type in ("Real", "Integer"))
+    print(
+        f"{a.fmu}: model description: {len(md.modelVariables)} variables described, "
+        f"{numeric} of {len(params)} parameters numeric, each with min and max"
+    )
 
     n = int(round(a.duration_s / a.step_s))
     t = np.arange(n + 1) * a.step_s

@@ -25,6 +25,7 @@
 //! bit-identical to `step`'s; for the hydraulic model this costs one extra probe step).
 
 use crate::{Damper, DamperConfig, DamperSignals, StrokeInput};
+use schemas::validate::{self, Validate};
 use serde_json::Value;
 
 /// The `modelIdentifier` of every FMU exported by this project (the shared library's name in
@@ -38,6 +39,8 @@ pub const INPUT_STROKE: &str = "stroke_m";
 pub const INPUT_VELOCITY: &str = "stroke_velocity_mps";
 /// Conventional force output name.
 pub const OUTPUT_FORCE: &str = "force_n";
+/// The unit of dimensionless variables in the model description (all base-unit exponents 0).
+const DIMENSIONLESS: &str = "1";
 /// Value reference of the first output (inputs are 0 and 1).
 const FIRST_OUTPUT_VR: u32 = 2;
 /// Value reference of the first parameter.
@@ -243,6 +246,140 @@ pub fn parameters(config: &DamperConfig) -> Vec<Parameter> {
     out
 }
 
+/// What the model description says of a parameter besides its name, type and start value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterDoc {
+    /// The first paragraph of its field's doc comment in the configuration structs (through
+    /// their JSON Schema, the text `docs/scenario_reference.md` shows), on one line.
+    pub description: String,
+    /// The range its validation accepts ([`validate::record_ranges`] over the configuration's
+    /// own `validate`): the model refuses a value outside it when the FMU is initialised. `min`
+    /// is exclusive where the check is `> min` (`positive`); ±∞ where the check sets no bound.
+    pub min: f64,
+    pub min_exclusive: bool,
+    pub max: f64,
+}
+
+/// The dotted path of a parameter as validation names it (`rebound_valves[0].preload_n`:
+/// indices 0-based, where the FMI name is 1-based).
+fn field_path(path: &[Key]) -> String {
+    let mut out = String::new();
+    for k in path {
+        match k {
+            Key::Field(f) => out = validate::join(&out, f),
+            Key::Index(i) => out = format!("{out}[{i}]"),
+        }
+    }
+    out
+}
+
+/// `node` with its `$ref`s followed and a lone `allOf` entry unwrapped.
+fn resolve<'a>(root: &'a Value, mut node: &'a Value) -> &'a Value {
+    for _ in 0..32 {
+        if let Some(r) = node.get("$ref").and_then(Value::as_str) {
+            let name = r.rsplit('/').next().unwrap_or(r);
+            match root
+                .get("$defs")
+                .or_else(|| root.get("definitions"))
+                .and_then(|d| d.get(name))
+            {
+                Some(def) => node = def,
+                None => return node,
+            }
+        } else if let Some([one]) = node
+            .get("allOf")
+            .and_then(Value::as_array)
+            .map(Vec::as_slice)
+        {
+            node = one;
+        } else {
+            return node;
+        }
+    }
+    node
+}
+
+/// The schema of field `key` below `node`, looking through `oneOf`/`anyOf` alternatives (the
+/// tagged enums and `Option`s) for the one that has it.
+fn property<'a>(root: &'a Value, node: &'a Value, key: &str) -> Option<&'a Value> {
+    let node = resolve(root, node);
+    if let Some(p) = node.get("properties").and_then(|p| p.get(key)) {
+        return Some(p);
+    }
+    ["oneOf", "anyOf"]
+        .iter()
+        .filter_map(|k| node.get(*k).and_then(Value::as_array))
+        .flatten()
+        .find_map(|alt| property(root, alt, key))
+}
+
+/// A doc comment's first paragraph on one line.
+fn first_paragraph(doc: &str) -> String {
+    let para = doc.split("\n\n").next().unwrap_or(doc);
+    para.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+/// The description of the variable at `path` in the schema `root` (the field's own doc, else
+/// its type's), empty where neither has one.
+fn schema_description(root: &Value, path: &[Key]) -> String {
+    let mut node = root;
+    let mut doc = root.get("description");
+    for k in path {
+        let next = match k {
+            Key::Field(f) => property(root, node, f),
+            Key::Index(_) => resolve(root, node).get("items"),
+        };
+        let Some(next) = next else {
+            return String::new();
+        };
+        node = next;
+        doc = match k {
+            // An array element: its type's doc when it has one, else the array field's.
+            Key::Index(_) => resolve(root, node).get("description").or(doc),
+            Key::Field(_) => node
+                .get("description")
+                .or_else(|| resolve(root, node).get("description")),
+        };
+    }
+    doc.and_then(Value::as_str)
+        .map(first_paragraph)
+        .unwrap_or_default()
+}
+
+/// The description and accepted range of every parameter of [`parameters`], in its order.
+pub fn parameter_docs(config: &DamperConfig) -> Vec<ParameterDoc> {
+    let schema = schemars::schema_for!(DamperConfig);
+    let root = schema.as_value();
+    let (_, ranges) = validate::record_ranges(|| config.validate(""));
+    parameters(config)
+        .iter()
+        .map(|p| {
+            let field = field_path(&p.path);
+            // Several checks of one field: what all of them accept.
+            let (mut min, mut min_exclusive, mut max) = (f64::NEG_INFINITY, false, f64::INFINITY);
+            for r in ranges.iter().filter(|r| r.field == field) {
+                if r.min > min || (r.min == min && r.min_exclusive) {
+                    min = r.min;
+                    min_exclusive = r.min_exclusive;
+                }
+                max = max.min(r.max);
+            }
+            ParameterDoc {
+                description: schema_description(root, &p.path),
+                min,
+                min_exclusive,
+                max,
+            }
+        })
+        .collect()
+}
+
+/// The description of each output (the field's doc in [`DamperSignals`]), by name.
+fn output_description(name: &str) -> String {
+    let schema = schemars::schema_for!(DamperSignals);
+    schema_description(schema.as_value(), &[Key::Field(name.to_string())])
+}
+
 fn leaf_mut<'a>(root: &'a mut Value, path: &[Key]) -> Option<&'a mut Value> {
     let mut v = root;
     for k in path {
@@ -327,16 +464,19 @@ pub fn model_description(config: &DamperConfig, model_name: &str) -> String {
             xml_escape(u.name)
         );
     }
+    let _ = writeln!(x, r#"    <Unit name="{DIMENSIONLESS}"><BaseUnit/></Unit>"#);
     let _ = writeln!(x, "  </UnitDefinitions>");
     let _ = writeln!(
         x,
         r#"  <DefaultExperiment startTime="0" stopTime="1" stepSize="1e-4"/>"#
     );
     let _ = writeln!(x, "  <ModelVariables>");
+    // A dimensionless Real (`air_fraction`, `cq_max`, …) has the unit "1" (no base unit), so that
+    // every Real states a unit.
     let unit_attr = |name: &str| {
         unit_of(name)
             .map(|u| format!(r#" unit="{}""#, xml_escape(u.name)))
-            .unwrap_or_default()
+            .unwrap_or_else(|| format!(r#" unit="{DIMENSIONLESS}""#))
     };
     let mut index = 0usize;
     let mut output_indices = Vec::new();
@@ -364,28 +504,49 @@ pub fn model_description(config: &DamperConfig, model_name: &str) -> String {
         let k = var(
             &mut x,
             format!(
-                r#"    <ScalarVariable name="{n}" valueReference="{vr}" causality="output" variability="continuous" initial="calculated"><Real{}/></ScalarVariable>"#,
+                r#"    <ScalarVariable name="{n}" valueReference="{vr}" description="{}" causality="output" variability="continuous" initial="calculated"><Real{}/></ScalarVariable>"#,
+                xml_escape(&output_description(n)),
                 unit_attr(n)
             ),
         );
         output_indices.push(k);
     }
-    for p in &params {
-        let (ty, start) = match &p.start {
-            ParamValue::Real(v) => (
-                "Real",
-                format!(r#"{} start="{}""#, unit_attr(&p.name), real(*v)),
-            ),
-            ParamValue::Integer(v) => ("Integer", format!(r#" start="{v}""#)),
+    for (p, doc) in params.iter().zip(parameter_docs(config)) {
+        // FMI's `min` and `max` are inclusive: an exclusive bound (`> 0`) is written as the bound
+        // and said in the description.
+        let bounds = |x: &mut String| {
+            if doc.min.is_finite() {
+                let _ = write!(x, r#" min="{}""#, real(doc.min));
+            }
+            if doc.max.is_finite() {
+                let _ = write!(x, r#" max="{}""#, real(doc.max));
+            }
+        };
+        let (ty, attrs) = match &p.start {
+            ParamValue::Real(v) => {
+                let mut a = format!(r#"{} start="{}""#, unit_attr(&p.name), real(*v));
+                bounds(&mut a);
+                ("Real", a)
+            }
+            ParamValue::Integer(v) => {
+                let mut a = format!(r#" start="{v}""#);
+                bounds(&mut a);
+                ("Integer", a)
+            }
             ParamValue::Boolean(v) => ("Boolean", format!(r#" start="{v}""#)),
             ParamValue::String(v) => ("String", format!(r#" start="{}""#, xml_escape(v))),
         };
+        let mut description = doc.description.clone();
+        if doc.min_exclusive {
+            let _ = write!(description, " Must be > {}.", doc.min);
+        }
         var(
             &mut x,
             format!(
-                r#"    <ScalarVariable name="{}" valueReference="{}" causality="parameter" variability="fixed" initial="exact"><{ty}{start}/></ScalarVariable>"#,
+                r#"    <ScalarVariable name="{}" valueReference="{}" description="{}" causality="parameter" variability="fixed" initial="exact"><{ty}{attrs}/></ScalarVariable>"#,
                 xml_escape(&p.name),
-                p.value_reference
+                p.value_reference,
+                xml_escape(&description)
             ),
         );
     }
@@ -739,6 +900,72 @@ mod tests {
         }
     }
 
+    /// Every parameter and output of every exported model has a description, and every number
+    /// parameter the range its validation accepts, finite at both ends and holding its start
+    /// value; the XML carries them (the boss height: its doc and the validated [0, 0.02] m).
+    #[test]
+    fn every_parameter_has_a_description_and_a_finite_validated_range() {
+        let mut missing = Vec::new();
+        for name in DamperConfig::names() {
+            let c = export_config(name).unwrap();
+            for (p, d) in parameters(&c).iter().zip(parameter_docs(&c)) {
+                if d.description.len() < 10 {
+                    missing.push(format!("{name}: {} has no description", p.name));
+                }
+                let start = match p.start {
+                    ParamValue::Real(v) => v,
+                    ParamValue::Integer(v) => f64::from(v),
+                    _ => continue,
+                };
+                if !(d.min.is_finite() && d.max.is_finite()) {
+                    missing.push(format!("{name}: {} accepts [{}, {}]", p.name, d.min, d.max));
+                } else {
+                    assert!(
+                        d.min <= start && start <= d.max && !(d.min_exclusive && start == d.min),
+                        "{name}: {} = {start} outside its range [{}, {}]",
+                        p.name,
+                        d.min,
+                        d.max
+                    );
+                }
+            }
+            let x = model_description(&c, name);
+            // Every variable has a description (the model's own is the one more).
+            assert_eq!(
+                x.matches("<ScalarVariable ").count(),
+                x.matches(r#"description=""#).count() - 1,
+                "{name}: a variable without a description"
+            );
+            for l in x.lines().filter(|l| l.contains(r#"description="""#)) {
+                missing.push(format!("{name}: empty description: {}", l.trim()));
+            }
+        }
+        assert!(missing.is_empty(), "{}", missing.join("\n"));
+        let x = model_description(&export_config("fsd").unwrap(), "fsd");
+        // Every Real states its unit, the dimensionless ones "1".
+        assert_eq!(
+            x.matches("<Real").count(),
+            x.matches("<Real unit=").count(),
+            "a Real without a unit"
+        );
+        assert!(
+            x.contains(r#"name="oil.air_fraction""#)
+                && x.contains(r#"<Real unit="1" start="1e-3""#)
+        );
+        let line = x
+            .lines()
+            .find(|l| l.contains(r#"name="fsd_rebound.boss_height_m""#))
+            .unwrap();
+        assert!(
+            line.contains(r#"start="1.4e-3" min="0e0" max="2e-2""#) && line.contains("oss"),
+            "{line}"
+        );
+        assert!(
+            x.contains(r#"name="force_n" valueReference="2" description=""#),
+            "the force output's description"
+        );
+    }
+
     /// The model description lists each parameter once with its start value, and the outputs
     /// in the model structure (an independent count of the XML against the parameter list).
     #[test]
@@ -754,7 +981,7 @@ mod tests {
         );
         assert!(x.contains(r#"name="fsd_rebound.boss_height_m" valueReference="#));
         assert!(
-            x.contains(r#"<Real unit="m" start="1.4e-3"/>"#),
+            x.contains(r#"<Real unit="m" start="1.4e-3" min="0e0" max="2e-2"/>"#),
             "boss height start"
         );
     }

@@ -87,18 +87,27 @@ impl MaxwellParams {
 
 impl Validate for MaxwellParams {
     fn validate(&self, path: &str) -> Result<(), ConfigError> {
-        validate::positive(path, "damping_ns_per_m", self.damping_ns_per_m)?;
-        validate::positive(path, "blowoff_force_n", self.blowoff_force_n)?;
-        validate::positive(
-            path,
-            "post_blowoff_damping_ns_per_m",
-            self.post_blowoff_damping_ns_per_m,
-        )?;
-        validate::positive(
-            path,
-            "series_stiffness_n_per_m",
-            self.series_stiffness_n_per_m,
-        )?;
+        // Each > 0, with an upper bound that catches a unit slip (kN·s/m given as N·s/m) rather
+        // than limits a design: 1e8 N·s/m of damping (the presets: 2e5–8e5), 1 MN of blow-off
+        // force (16 kN), 1e10 N/m of series stiffness (13.8 MN/m; the hydraulic damper's joint
+        // stiffness has the same bound).
+        for (field, value, max) in [
+            ("damping_ns_per_m", self.damping_ns_per_m, 1e8),
+            ("blowoff_force_n", self.blowoff_force_n, 1e6),
+            (
+                "post_blowoff_damping_ns_per_m",
+                self.post_blowoff_damping_ns_per_m,
+                1e8,
+            ),
+            (
+                "series_stiffness_n_per_m",
+                self.series_stiffness_n_per_m,
+                1e10,
+            ),
+        ] {
+            validate::positive(path, field, value)?;
+            validate::in_range(path, field, value, 0.0, max)?;
+        }
         validate::in_range(path, "max_substep_s", self.max_substep_s, 1e-7, 1e-2)
     }
 }

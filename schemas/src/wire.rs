@@ -218,24 +218,29 @@ pub mod flags {
 pub struct DamperSignals {
     /// Axial force, N, positive in tension.
     pub force_n: f64,
-    /// Rebound-chamber, compression-chamber and reservoir pressures, Pa (0 for non-hydraulic
-    /// models).
+    /// Rebound-chamber pressure, Pa (0 for non-hydraulic models).
     pub pressure_rebound_pa: f64,
+    /// Compression-chamber pressure, Pa (0 for non-hydraulic models).
     pub pressure_compression_pa: f64,
+    /// Reservoir pressure, Pa (0 for non-hydraulic models).
     pub pressure_reservoir_pa: f64,
-    /// FSD auxiliary-piston travel of the rebound and compression valves, m (0 without FSD).
+    /// FSD auxiliary-piston travel of the rebound valve, m (0 without FSD).
     pub aux_travel_rebound_m: f64,
+    /// FSD auxiliary-piston travel of the compression valve, m (0 without FSD).
     pub aux_travel_compression_m: f64,
-    /// Flow through the FSD bypass (rebound, compression valve), m³/s.
+    /// Flow through the FSD bypass of the rebound valve, m³/s (0 without FSD).
     pub fsd_flow_rebound_m3_per_s: f64,
+    /// Flow through the FSD bypass of the compression valve, m³/s (0 without FSD).
     pub fsd_flow_compression_m3_per_s: f64,
     /// Oil-column (piston) displacement relative to the damper body, m: stroke minus the joint
     /// deflection.
     pub piston_stroke_m: f64,
-    /// Interface Jacobian at the end of the step (only when asked by [`flags::JACOBIAN`],
+    /// Interface Jacobian ∂F/∂s at the end of the step (only when asked by [`flags::JACOBIAN`],
     /// otherwise 0): how the force changes with the stroke over the next coupling step, N/m (for
-    /// a spring-like element the discrete-step stiffness), and with the stroke velocity, N·s/m.
+    /// a spring-like element the discrete-step stiffness).
     pub dforce_dstroke_n_per_m: f64,
+    /// Interface Jacobian ∂F/∂v at the end of the step (only when asked by [`flags::JACOBIAN`],
+    /// otherwise 0): how the force changes with the stroke velocity, N·s/m.
     pub dforce_dvelocity_ns_per_m: f64,
     /// Oil temperature, °C (the hydraulic models' lumped thermal state; 0 for models without
     /// one: Maxwell, dashpot, external dampers that do not model it).

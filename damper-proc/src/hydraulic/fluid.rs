@@ -56,7 +56,10 @@ impl Validate for OilParams {
             500.0,
             1500.0,
         )?;
+        // > 0, and at most 10 Pa·s: an ISO VG 46 oil near −30 °C (≈ 5–10 Pa·s); above it the
+        // value is a unit slip (mPa·s given as Pa·s), not an oil.
         validate::positive(path, "viscosity_pa_s", self.viscosity_pa_s)?;
+        validate::in_range(path, "viscosity_pa_s", self.viscosity_pa_s, 0.0, 10.0)?;
         validate::in_range(path, "bulk_modulus_pa", self.bulk_modulus_pa, 1e8, 1e10)?;
         validate::in_range(path, "air_fraction", self.air_fraction, 0.0, 0.1)?;
         validate::in_range(

@@ -43,8 +43,13 @@ impl Default for ValveStage {
 
 impl Validate for ValveStage {
     fn validate(&self, path: &str) -> Result<(), ConfigError> {
-        validate::non_negative(path, "preload_n", self.preload_n)?;
+        // Upper bounds that catch a unit slip (kN or N/mm given as N or N/m) rather than limit a
+        // design: 10 kN of preload (the reference stacks: 60–300 N; on the largest seat area
+        // accepted, 1e-3 m², still 10 MPa of cracking pressure) and 1e9 N/m of stiffness, the
+        // bound of the stop stiffness below (the stacks: 90–280 N/mm).
+        validate::in_range(path, "preload_n", self.preload_n, 0.0, 1e4)?;
         validate::positive(path, "stiffness_n_per_m", self.stiffness_n_per_m)?;
+        validate::in_range(path, "stiffness_n_per_m", self.stiffness_n_per_m, 0.0, 1e9)?;
         validate::in_range(path, "seat_area_m2", self.seat_area_m2, 1e-8, 1e-3)?;
         validate::in_range(path, "flow_perimeter_m", self.flow_perimeter_m, 1e-4, 1.0)?;
         validate::in_range(path, "lift_max_m", self.lift_max_m, 1e-6, 1e-2)?;
@@ -218,6 +223,10 @@ impl Default for FsdParams {
 impl Validate for FsdParams {
     fn validate(&self, path: &str) -> Result<(), ConfigError> {
         validate::in_range(path, "upper_diameter_m", self.upper_diameter_m, 1e-3, 0.05)?;
+        // The absolute ranges of the two fields checked against others (what an FMU's model
+        // description states), then the relations.
+        validate::in_range(path, "lower_diameter_m", self.lower_diameter_m, 1e-3, 0.06)?;
+        validate::in_range(path, "travel_max_m", self.travel_max_m, 0.0, 0.05)?;
         if !(self.lower_diameter_m.is_finite()
             && self.lower_diameter_m > self.upper_diameter_m
             && self.lower_diameter_m < 0.06)
@@ -240,12 +249,21 @@ impl Validate for FsdParams {
             .validate(&validate::join(path, "orifice_law"))?;
         validate::in_range(path, "clearance_m", self.clearance_m, 0.0, 2e-4)?;
         validate::in_range(path, "land_length_m", self.land_length_m, 1e-4, 0.05)?;
+        // Spring: > 0 and at most 1e8 N/m (the reference springs: 54–60 N/mm), preload at most
+        // 10 kN (54–60 N) — bounds against a unit slip, as for the valve stacks.
         validate::positive(
             path,
             "spring_stiffness_n_per_m",
             self.spring_stiffness_n_per_m,
         )?;
-        validate::non_negative(path, "spring_preload_n", self.spring_preload_n)?;
+        validate::in_range(
+            path,
+            "spring_stiffness_n_per_m",
+            self.spring_stiffness_n_per_m,
+            0.0,
+            1e8,
+        )?;
+        validate::in_range(path, "spring_preload_n", self.spring_preload_n, 0.0, 1e4)?;
         validate::in_range(path, "mass_kg", self.mass_kg, 0.0, 1.0)?;
         validate::in_range(path, "port_width_m", self.port_width_m, 1e-4, 0.1)?;
         validate::in_range(path, "port_height_m", self.port_height_m, 1e-5, 0.02)?;
@@ -436,6 +454,12 @@ impl Validate for HydraulicParams {
         self.oil.validate(&j("oil"))?;
         self.orifice.validate(&j("orifice"))?;
         validate::in_range(path, "piston_diameter_m", self.piston_diameter_m, 0.01, 0.3)?;
+        // The absolute ranges of the fields checked against others (what an FMU's model
+        // description states), then the relations.
+        validate::positive(path, "rod_diameter_m", self.rod_diameter_m)?;
+        validate::in_range(path, "rod_diameter_m", self.rod_diameter_m, 0.0, 0.3)?;
+        validate::positive(path, "piston_length_m", self.piston_length_m)?;
+        validate::in_range(path, "piston_length_m", self.piston_length_m, 0.0, 1.0)?;
         if !(self.rod_diameter_m.is_finite()
             && self.rod_diameter_m > 0.0
             && self.rod_diameter_m < self.piston_diameter_m)

@@ -65,6 +65,14 @@ impl Validate for OilTemperatureLaw {
             -40.0,
             150.0,
         )?;
+        // The absolute range (what an FMU's model description states), then the relation.
+        validate::in_range(
+            path,
+            "second_point_temperature_c",
+            self.second_point_temperature_c,
+            -30.0,
+            200.0,
+        )?;
         if !(self.second_point_temperature_c.is_finite()
             && self.second_point_temperature_c > self.reference_temperature_c + 10.0
             && self.second_point_temperature_c < 200.0)

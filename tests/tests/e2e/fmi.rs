@@ -79,8 +79,9 @@ fn native_forces(model: &str, rows: &[Row]) -> Vec<f64> {
     out
 }
 
-/// Exports `model`, lets FMPy validate and simulate it on a 5 mm / 2 Hz sine at 0.1 ms for
-/// 0.5 s, and compares every force with the native model's: |ΔF| ≤ 1e-9 · max |F|.
+/// Exports `model`, lets FMPy validate it (and read a description on every variable, a min and
+/// max on every numeric parameter) and simulate it on a 5 mm / 2 Hz sine at 0.1 ms for 0.5 s,
+/// and compares every force with the native model's: |ΔF| ≤ 1e-9 · max |F|.
 fn check(model: &str) {
     let Some(py) = python() else { return };
     let run = TestRun::new(&format!("fmi-{model}"));
@@ -117,6 +118,12 @@ fn check(model: &str) {
     );
     assert!(
         stdout.contains("fmpy.validate_fmu: no problems"),
+        "{stdout}"
+    );
+    // FMPy's reader of the model description: a description on every variable, min and max on
+    // every numeric parameter (the script fails on any that lacks them).
+    assert!(
+        stdout.contains("variables described") && stdout.contains("each with min and max"),
         "{stdout}"
     );
     let rows = read_rows(&csv);

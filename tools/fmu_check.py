@@ -14,7 +14,9 @@
    and step sizes and compares.
 
 Usage: fmu_check.py FILE.fmu OUT.csv [--amplitude-m A] [--frequency-hz F] [--step-s H]
-                    [--duration-s T]
+                    [--duration-s T] [--start NAME=VALUE ...]
+`--start` sets a parameter's start value for the simulation (`true`/`false` for a Boolean, a
+number otherwise), e.g. `--start thermal.heating=false`.
 Exit status 0 when valid and simulated, 1 on a validation problem or a failed simulation.
 """
 
@@ -35,7 +37,16 @@ def main():
     ap.add_argument("--frequency-hz", type=float, default=2.0)
     ap.add_argument("--step-s", type=float, default=1e-4)
     ap.add_argument("--duration-s", type=float, default=0.5)
+    ap.add_argument("--start", action="append", default=[], metavar="NAME=VALUE")
     a = ap.parse_args()
+    start_values = {}
+    for item in a.start:
+        name, sep, value = item.partition("=")
+        if not sep:
+            ap.error(f"--start {item!r}: expected NAME=VALUE")
+        start_values[name] = {"true": True, "false": False}.get(value.lower(), None)
+        if start_values[name] is None:
+            start_values[name] = float(value)
 
     problems = validate_fmu(a.fmu)
     for p in problems:
@@ -82,6 +93,7 @@ def main():
         output_interval=a.step_s,
         input=signals,
         output=["stroke_m", "stroke_velocity_mps", "force_n"],
+        start_values=start_values,
     )
     with open(a.out_csv, "w") as f:
         f.write("time_s,stroke_m,stroke_velocity_mps,force_n\n")

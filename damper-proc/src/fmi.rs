@@ -985,4 +985,74 @@ mod tests {
             "boss height start"
         );
     }
+
+    /// The FMU against the bench, and what separates them. Driven as FMPy drives it (the exact
+    /// sine sampled at each communication point, constant velocity over the step), the FMU with
+    /// the bench's configuration (oil at the point's 40 °C, heating off) gives the native bench
+    /// loop (`bench::run_in_process`: the exact sine at both ends of each step) at 5 mm / 2 Hz
+    /// within 0.05 N at 0.1 ms: the input extrapolation's error, of second order in the step
+    /// (halving it divides the difference by ≈ 4: measured 0.047, 0.012, 0.0030 N at 0.1, 0.05,
+    /// 0.025 ms). The exported default has heating on: the oil warms by the damper's own
+    /// dissipation and the valve transitions move, hundreds of newtons over the point's two
+    /// cycles, and the same native model stepped on the bench's exact input with heating on is
+    /// again within the input error of that FMU: the oil temperature alone is the difference.
+    #[test]
+    fn the_fmu_gives_the_bench_loop_and_heating_is_the_only_difference() {
+        let w = 2.0 * std::f64::consts::PI * 2.0;
+        let point = crate::bench::BenchPoint::new(
+            "fsd-5mm-2hz",
+            "fmu",
+            export_config("fsd").unwrap(),
+            5e-3,
+            2.0,
+        );
+        // Largest |F_fmu − F_reference| over the point, and the reference's peak.
+        let fmu_against = |config: &DamperConfig, h: f64, reference: &[f64]| {
+            let mut s = Slave::new(config);
+            s.setup_experiment(0.0).unwrap();
+            s.enter_initialization().unwrap();
+            s.set_real(0, 0.0).unwrap();
+            s.set_real(1, 5e-3 * w).unwrap();
+            s.exit_initialization().unwrap();
+            let mut worst = 0.0f64;
+            for (k, f_ref) in reference.iter().enumerate() {
+                let t = k as f64 * h;
+                s.set_real(0, 5e-3 * (w * t).sin()).unwrap();
+                s.set_real(1, 5e-3 * w * (w * t).cos()).unwrap();
+                s.do_step(t, h).unwrap();
+                worst = worst.max((s.get_real(2).unwrap() - f_ref).abs());
+            }
+            worst
+        };
+        let bench = |h: f64| -> Vec<f64> {
+            let tr = crate::bench::run_in_process(&point, h).unwrap();
+            tr.signals[1..].iter().map(|s| s.force_n).collect()
+        };
+        let errors: Vec<f64> = [1e-4, 5e-5, 2.5e-5]
+            .iter()
+            .map(|&h| fmu_against(&point.bench_model(), h, &bench(h)))
+            .collect();
+        assert!(errors[0] < 0.05, "{errors:?}");
+        for pair in errors.windows(2) {
+            let ratio = pair[0] / pair[1];
+            assert!((3.0..5.0).contains(&ratio), "second order: {errors:?}");
+        }
+        // Heating on (the exported default) against the bench: the oil temperature moves the loop.
+        let h = 1e-4;
+        let exported = export_config("fsd").unwrap();
+        let heated = fmu_against(&exported, h, &bench(h));
+        assert!(heated > 100.0, "{heated} N");
+        // The same heated model on the bench's exact input: within the input error again.
+        let mut d = exported.build().unwrap();
+        let n = (point.duration_s() / h).round() as u64;
+        d.initialize(0.0, 5e-3 * w);
+        let heated_native: Vec<f64> = (0..n)
+            .map(|k| {
+                d.step(&crate::bench::bench_step_input(&point, k, h), h)
+                    .force_n
+            })
+            .collect();
+        let input_only = fmu_against(&exported, h, &heated_native);
+        assert!(input_only < 0.05, "{input_only} N (heated {heated} N)");
+    }
 }

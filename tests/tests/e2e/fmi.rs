@@ -85,6 +85,7 @@ fn native_forces(model: &str, rows: &[Row]) -> Vec<f64> {
 fn check(model: &str) {
     let Some(py) = python() else { return };
     let run = TestRun::new(&format!("fmi-{model}"));
+    let rows = fmpy_sine(&py, &run, model, 0.5, &[]);
     assert_eq!(
         export_config(model).map(|c| c.model_name()),
         Some(if model.starts_with('c') {
@@ -93,52 +94,6 @@ fn check(model: &str) {
             model
         })
     );
-    let fmu = export(&run, model);
-    let csv = run.path(&format!("{model}.csv"));
-    let mut c = Command::new(py);
-    c.arg(repo().join("tools/fmu_check.py"))
-        .arg(&fmu)
-        .arg(&csv)
-        .args([
-            "--amplitude-m",
-            "5e-3",
-            "--frequency-hz",
-            "2",
-            "--step-s",
-            "1e-4",
-            "--duration-s",
-            "0.5",
-        ]);
-    let o = output_within(c, Duration::from_secs(60));
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "fmu_check.py {model}: {stdout}{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(
-        stdout.contains("fmpy.validate_fmu: no problems"),
-        "{stdout}"
-    );
-    // FMPy's reader of the model description: a description on every variable, min and max on
-    // every numeric parameter (the script fails on any that lacks them).
-    assert!(
-        stdout.contains("variables described") && stdout.contains("each with min and max"),
-        "{stdout}"
-    );
-    let rows = read_rows(&csv);
-    assert_eq!(rows.len(), 5001, "FMPy rows");
-    // The inputs FMPy set are the sine (so the FMU was driven, not left at its start values).
-    let w = 2.0 * std::f64::consts::PI * 2.0;
-    for r in rows.iter().skip(1).step_by(97) {
-        let t_set = r.t - 1e-4;
-        assert!(
-            (r.x - 5e-3 * (w * t_set).sin()).abs() < 1e-9,
-            "stroke at {}: {}",
-            r.t,
-            r.x
-        );
-    }
     let native = native_forces(model, &rows);
     let fmax = native.iter().fold(0.0f64, |a, f| a.max(f.abs()));
     assert!(fmax > 5e3, "{model}: the sine loads the damper ({fmax} N)");
@@ -162,11 +117,120 @@ fn check(model: &str) {
     );
 }
 
+/// Exports `model` and runs tools/fmu_check.py on it: FMPy validates the FMU, reads its model
+/// description and simulates it on a 5 mm / 2 Hz sine at 0.1 ms for `duration_s` (with the
+/// parameter start values `starts`, `NAME=VALUE`); returns FMPy's rows.
+fn fmpy_sine(py: &Path, run: &TestRun, model: &str, duration_s: f64, starts: &[&str]) -> Vec<Row> {
+    let fmu = export(run, model);
+    let csv = run.path(&format!("{model}.csv"));
+    let mut c = Command::new(py);
+    c.arg(repo().join("tools/fmu_check.py"))
+        .arg(&fmu)
+        .arg(&csv)
+        .args([
+            "--amplitude-m",
+            "5e-3",
+            "--frequency-hz",
+            "2",
+            "--step-s",
+            "1e-4",
+            "--duration-s",
+            &duration_s.to_string(),
+        ]);
+    for s in starts {
+        c.args(["--start", s]);
+    }
+    let o = output_within(c, Duration::from_secs(60));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "fmu_check.py {model}: {stdout}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("fmpy.validate_fmu: no problems"),
+        "{stdout}"
+    );
+    // FMPy's reader of the model description: a description on every variable, min and max on
+    // every numeric parameter (the script fails on any that lacks them).
+    assert!(
+        stdout.contains("variables described") && stdout.contains("each with min and max"),
+        "{stdout}"
+    );
+    let rows = read_rows(&csv);
+    assert_eq!(
+        rows.len(),
+        (duration_s / 1e-4).round() as usize + 1,
+        "FMPy rows"
+    );
+    // The inputs FMPy set are the sine (so the FMU was driven, not left at its start values).
+    let w = 2.0 * std::f64::consts::PI * 2.0;
+    for r in rows.iter().skip(1).step_by(97) {
+        let t_set = r.t - 1e-4;
+        assert!(
+            (r.x - 5e-3 * (w * t_set).sin()).abs() < 1e-9,
+            "stroke at {}: {}",
+            r.t,
+            r.x
+        );
+    }
+    rows
+}
+
 /// The hydraulic FSD damper (the reference damper's defaults as FMU parameter start values) through
 /// FMPy against the native model (independent master: FMPy's loop, FMPy's input handling).
 #[test]
 fn exported_fsd_fmu_validates_and_matches_the_native_model_in_fmpy() {
     check("fsd");
+}
+
+/// The exported FSD FMU in FMPy against the native EN 13802-style bench loop at 5 mm / 2 Hz
+/// (`damper_proc::bench::run_in_process`, 0.1 ms, its settle and measured cycle): with the
+/// bench's configuration (`thermal.heating = false`, set through FMPy's start values; the oil at
+/// the bench's 40 °C, the FMU's default initial temperature) every force is within 0.1 N of
+/// the bench's. The bound is twice the input error measured in
+/// `damper_proc::fmi::tests::the_fmu_gives_the_bench_loop_and_heating_is_the_only_difference`
+/// (0.047 N: the FMU holds the velocity over a step where the bench follows the sine, second
+/// order in the step). With the exported default, heating on, the loops differ by up to 295 N
+/// (1.8 % of the peak) around the valve transitions: the oil warms by the damper's own
+/// dissipation, which the bench excludes (that test shows it).
+#[test]
+fn fsd_fmu_in_fmpy_gives_the_native_bench_loop_with_the_benchs_configuration() {
+    let Some(py) = python() else { return };
+    let run = TestRun::new("fmi-bench");
+    let point = damper_proc::bench::BenchPoint::new(
+        "fsd-5mm-2hz",
+        "fmu",
+        export_config("fsd").unwrap(),
+        5e-3,
+        2.0,
+    );
+    let rows = fmpy_sine(
+        &py,
+        &run,
+        "fsd",
+        point.duration_s(),
+        &["thermal.heating=false"],
+    );
+    let bench = damper_proc::bench::run_in_process(&point, 1e-4).unwrap();
+    assert_eq!(bench.signals.len(), rows.len());
+    let (mut worst, mut at, mut fmax) = (0.0f64, 0, 0.0f64);
+    for (k, (r, s)) in rows.iter().zip(&bench.signals).enumerate() {
+        assert!((r.t - bench.t_s[k]).abs() < 1e-9, "row {k}: {} s", r.t);
+        fmax = fmax.max(s.force_n.abs());
+        let d = (r.f - s.force_n).abs();
+        if d > worst {
+            (worst, at) = (d, k);
+        }
+    }
+    println!(
+        "fsd vs bench: {} rows, peak {fmax:.0} N, max |F_fmpy − F_bench| {worst:.4} N at t = {:.4} s",
+        rows.len(),
+        rows[at].t
+    );
+    assert!(fmax > 1.5e4, "the point loads the damper to {fmax} N");
+    assert!(worst <= 0.1, "{worst} N at t = {} s", rows[at].t);
+    run.assert_clean();
 }
 
 /// A C-preset (C800: Maxwell 800 kN·s/m, blow-off 16 kN, 13.8 MN/m) the same way.

@@ -139,8 +139,7 @@ impl DamperConfig {
                     "it runs as its own process".into(),
                 ));
             }
-            DamperConfig::Fmu(p) => crate::fmu_import::build(p)
-                .map_err(|e| ModelError::NotBuildable("fmu".into(), e))?,
+            DamperConfig::Fmu(p) => crate::fmu_import::build(p).map_err(ModelError::Fmu)?,
         })
     }
 

@@ -102,6 +102,10 @@ pub enum ModelError {
     Config(#[from] schemas::validate::ConfigError),
     #[error("damper model `{0}` is not served by this library: {1}")]
     NotBuildable(String, String),
+    /// An FMU damper that did not open, load or instantiate (the FMU host's message, which
+    /// names the file).
+    #[error("{0}")]
+    Fmu(String),
 }
 
 #[cfg(test)]

@@ -7,7 +7,9 @@ use crate::input::{InputError, read_input};
 use crate::runner::BinDirError;
 use crate::scenario::{Scenario, ScenarioError};
 use cosim::outfile::same_file;
+use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 use vehicle_proc::wheelrail::irregularity::IrregularityError;
 use vehicle_proc::wheelrail::track::IrregularitySource;
 
@@ -95,6 +97,134 @@ pub enum PreflightError {
         input: String,
         input_path: String,
     },
+    /// An FMU damper whose library does not load or instantiate (the probe's own message, the
+    /// loader's or the FMU's).
+    #[error("dampers.{position}.path = {path}: the FMU does not load: {message}")]
+    FmuProbe {
+        position: String,
+        path: String,
+        message: String,
+    },
+}
+
+/// Longest wait for an FMU probe, s (ASSUMED: unpacking and instantiating an FMU takes 0.1 s for
+/// ours and ≈ 1 s for a pythonfmu one, whose library starts a Python interpreter; 30 s leaves
+/// room for a loaded machine without letting a library that hangs in `fmi2Instantiate` hold the
+/// command).
+pub const FMU_PROBE_TIMEOUT_S: u64 = 30;
+
+/// Every FMU damper of the scenario unpacked, loaded and instantiated once, then freed, before
+/// anything of the run starts: a library that cannot load (a missing shared library, a Python
+/// runtime it does not find) is bad input naming the position, the file and the loader's
+/// message, not a failure at the run's first step. A multi-process run probes in the damper
+/// binary (`damper-proc --probe`, in `bin_dir`), the process that will host the FMU, so that no
+/// foreign code is loaded into the orchestrator; an in-process run, which hosts the FMU itself,
+/// builds the damper here. One probe per distinct configuration.
+pub fn probe_fmu_dampers(
+    sc: &Scenario,
+    bin_dir: Option<&Path>,
+    in_process: bool,
+) -> Result<(), PreflightError> {
+    let mut probed: Vec<String> = Vec::new();
+    for p in sc.positions() {
+        let Some(cfg @ damper_proc::DamperConfig::Fmu(fmu)) = sc.damper(p) else {
+            continue;
+        };
+        let json = cfg.to_json();
+        if probed.contains(&json) {
+            continue;
+        }
+        let fail = |message: String| PreflightError::FmuProbe {
+            position: p.name().into(),
+            path: fmu.path.display().to_string(),
+            message,
+        };
+        if in_process {
+            drop(cfg.build().map_err(|e| fail(e.to_string()))?);
+        } else {
+            let bin = crate::runner::find_bin_dir(bin_dir)?.join("damper-proc");
+            // The probe unpacks the FMU into a directory of its own (the run directory a damper
+            // is given), removed here whatever the probe did, a killed one included.
+            let dir = std::env::temp_dir().join(format!(
+                "yawdamp-probe-{}-{}",
+                std::process::id(),
+                probed.len()
+            ));
+            std::fs::create_dir_all(&dir).map_err(|e| fail(format!("{}: {e}", dir.display())))?;
+            let out = std::process::Command::new(&bin)
+                .args(["--probe", "--run-id", "probe", "--position", p.name()])
+                .args(["--config-json", &json])
+                .env(schemas::RUN_DIR_ENV, &dir)
+                .stdin(std::process::Stdio::null())
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .and_then(|child| {
+                    wait_with_timeout(child, Duration::from_secs(FMU_PROBE_TIMEOUT_S))
+                });
+            let _ = std::fs::remove_dir_all(&dir);
+            let out = out.map_err(|e| fail(format!("{}: {e}", bin.display())))?;
+            let Some(out) = out else {
+                return Err(fail(format!(
+                    "loading and instantiating it took more than {FMU_PROBE_TIMEOUT_S} s (stopped)"
+                )));
+            };
+            if !out.status.success() {
+                let err = String::from_utf8_lossy(&out.stderr);
+                // The probe's message without its `damper-proc <position>:` prefix.
+                let prefix = format!("damper-proc {}: ", p.name());
+                let msg = err
+                    .lines()
+                    .map(|l| l.strip_prefix(&prefix).unwrap_or(l))
+                    .filter(|l| !l.trim().is_empty())
+                    .collect::<Vec<_>>()
+                    .join("; ");
+                let how = match (out.status.code(), out.status.signal()) {
+                    (_, Some(sig)) => format!(" (the probe was killed by signal {sig})"),
+                    _ => String::new(),
+                };
+                return Err(fail(format!("{msg}{how}")));
+            }
+        }
+        probed.push(json);
+    }
+    Ok(())
+}
+
+/// `child`'s output, or `None` (the child killed and reaped) when it runs longer than `timeout`.
+/// Standard error is read on its own thread while waiting, so a chatty FMU cannot fill the pipe
+/// and stall the probe.
+fn wait_with_timeout(
+    mut child: std::process::Child,
+    timeout: Duration,
+) -> std::io::Result<Option<std::process::Output>> {
+    use std::io::Read;
+    let mut stderr = child.stderr.take();
+    let reader = std::thread::spawn(move || {
+        let mut buf = Vec::new();
+        if let Some(e) = stderr.as_mut() {
+            let _ = e.read_to_end(&mut buf);
+        }
+        buf
+    });
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait()? {
+            break status;
+        }
+        if t0.elapsed() > timeout {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Ok(None);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let stderr = reader.join().unwrap_or_default();
+    Ok(Some(std::process::Output {
+        status,
+        stdout: Vec::new(),
+        stderr,
+    }))
 }
 
 /// Reads and validates a scenario file ([`read_input`], then [`Scenario::parse`]).

@@ -25,13 +25,20 @@ pub struct ParticipantArgs {
     /// Test hook: return a non-finite output from this step on.
     #[arg(long, hide = true)]
     pub inject_nan_at_step: Option<u64>,
+    /// Build the model from `--config-json`, drop it and exit, attaching to no run: 0 when it
+    /// builds, 2 with the reason on standard error when it does not. The orchestrator's check,
+    /// before a run, of a model that loads foreign code (an FMU's library), in the kind of process
+    /// that will run it.
+    #[arg(long)]
+    pub probe: bool,
 }
 
 /// Runs a participant process: parses [`ParticipantArgs`] (`binary` and `about` name it in
 /// `--help`), builds its model handler with `make`, installs the SIGTERM/SIGINT handler (which
 /// ends the serve loop so the node is removed cleanly) and serves until the orchestrator ends
 /// the run. Exit 0 when the run ended; 1 with `binary position: error` otherwise; a stop by a
-/// signal says so in those words (the orchestrator reports why it stopped the run).
+/// signal says so in those words (the orchestrator reports why it stopped the run). With
+/// `--probe` only the model is built (see [`ParticipantArgs::probe`]).
 pub fn participant_main<C, R, H>(
     binary: &'static str,
     about: &'static str,
@@ -63,6 +70,18 @@ where
         eprintln!("{binary}: --position is required");
         return ExitCode::from(2);
     };
+    if args.probe {
+        return match make(&args) {
+            Ok(handler) => {
+                drop(handler);
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("{binary} {position}: {e:#}");
+                ExitCode::from(2)
+            }
+        };
+    }
     let run = || -> anyhow::Result<()> {
         let mut handler = make(&args)?;
         let term = opts.terminate.clone();

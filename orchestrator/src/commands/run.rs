@@ -76,6 +76,13 @@ pub(crate) fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     {
         return Ok(bad_input(e));
     }
+    if let Err(e) = orchestrator::preflight::probe_fmu_dampers(
+        &sc,
+        a.process.ipc.bin_dir.as_deref(),
+        a.process.in_process,
+    ) {
+        return Ok(bad_input(e));
+    }
     // The outputs reserved: `.partial` created and locked (writable, not in use by another
     // run, no killed run's log overwritten); renamed when finished.
     let out_res = match Reserved::reserve(&a.out, false) {

@@ -584,6 +584,101 @@ fn bad_fmus_exit_2_naming_file_and_problem_before_any_process_starts() {
     run.assert_clean();
 }
 
+/// An FMU whose library needs a shared library that is not there (`libyawdamp_gone.so`, built
+/// here with the C compiler and deleted: the FMU is a valid archive with an ELF library, which
+/// the checks of the archive accept) is refused before the run, multi-process and in-process, with
+/// exit 2 naming the position, the file and the dynamic loader's own message; no log, no process,
+/// nothing left in the run's temporary directory. Before the probe it failed at the run's first
+/// step (the damper process could not build its model).
+#[test]
+fn an_fmu_whose_library_does_not_load_is_refused_before_the_run_with_the_loaders_message() {
+    let run = TestRun::new("fmi-noload");
+    let good = export(&run, "c800");
+    let dir = run.path("cc");
+    std::fs::create_dir_all(&dir).unwrap();
+    let c_file = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let gone_c = c_file("gone.c", "int yawdamp_gone(void) { return 1; }\n");
+    let lib_c = c_file(
+        "lib.c",
+        "int yawdamp_gone(void);\nint fmi2GetTypesPlatform(void) { return yawdamp_gone(); }\n",
+    );
+    let gone_so = dir.join("libyawdamp_gone.so");
+    let lib_so = dir.join("yawdamp_damper.so");
+    let cc = |args: &[&std::ffi::OsStr]| {
+        let o = Command::new("cc").args(args).output().expect("cc");
+        assert!(
+            o.status.success(),
+            "cc: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    cc(&[
+        "-shared".as_ref(),
+        "-fPIC".as_ref(),
+        "-o".as_ref(),
+        gone_so.as_os_str(),
+        gone_c.as_os_str(),
+    ]);
+    cc(&[
+        "-shared".as_ref(),
+        "-fPIC".as_ref(),
+        "-o".as_ref(),
+        lib_so.as_os_str(),
+        lib_c.as_os_str(),
+        "-L".as_ref(),
+        dir.as_os_str(),
+        "-lyawdamp_gone".as_ref(),
+    ]);
+    std::fs::remove_file(&gone_so).unwrap();
+    let needs = run.path("needs.fmu");
+    let lib_bytes = std::fs::read(&lib_so).unwrap();
+    rewrite_fmu(&good, &needs, |n, b| {
+        Some(if n == "binaries/linux64/yawdamp_damper.so" {
+            lib_bytes.clone()
+        } else {
+            b
+        })
+    });
+    let sc = scenario(Some((
+        Position::RearLeft,
+        DamperConfig::Fmu(FmuParams::new(&needs)),
+    )));
+    for (name, extra) in [("multi", &[][..]), ("inproc", &["--in-process"][..])] {
+        let tmp = run.path(&format!("tmp-{name}"));
+        std::fs::create_dir_all(&tmp).unwrap();
+        let (code, err, out) =
+            run_scenario(&run, name, &sc, extra, &[("TMPDIR", tmp.to_str().unwrap())]);
+        assert_eq!(code, Some(2), "{name}: {err}");
+        for want in [
+            "dampers.rear-left.path",
+            needs.to_str().unwrap(),
+            "the FMU does not load",
+            "libyawdamp_gone.so",
+        ] {
+            assert!(
+                err.contains(want),
+                "{name}: the message names `{want}`: {err}"
+            );
+        }
+        assert!(
+            !out.exists() && !run.path(&format!("{name}.mcap.partial")).exists(),
+            "{name}: nothing ran"
+        );
+        let left: Vec<_> = std::fs::read_dir(&tmp)
+            .unwrap()
+            .flatten()
+            .map(|e| e.path())
+            .collect();
+        assert!(left.is_empty(), "{name}: left in TMPDIR: {left:?}");
+        println!("{name}: {}", err.trim());
+    }
+    run.assert_clean();
+}
+
 /// An FMU that crashes mid-run (the test hook of the exported FMU aborts its process at
 /// t = 0.2 s) fails the run with exit 1 naming the position and the step, and leaves a valid
 /// MCAP (checked by tools/mcap_check.py) with the run marked failed. The crashed damper process

@@ -40,7 +40,7 @@ pub const INPUT_VELOCITY: &str = "stroke_velocity_mps";
 /// Conventional force output name.
 pub const OUTPUT_FORCE: &str = "force_n";
 /// The unit of dimensionless variables in the model description (all base-unit exponents 0).
-const DIMENSIONLESS: &str = "1";
+pub(crate) const DIMENSIONLESS: &str = "1";
 /// Value reference of the first output (inputs are 0 and 1).
 const FIRST_OUTPUT_VR: u32 = 2;
 /// Value reference of the first parameter.
@@ -124,7 +124,7 @@ pub enum ParamValue {
 
 /// One step of a parameter's path in the configuration's JSON.
 #[derive(Debug, Clone, PartialEq)]
-enum Key {
+pub(crate) enum Key {
     Field(String),
     Index(usize),
 }
@@ -137,7 +137,7 @@ pub struct Parameter {
     pub name: String,
     pub value_reference: u32,
     pub start: ParamValue,
-    path: Vec<Key>,
+    pub(crate) path: Vec<Key>,
 }
 
 /// The output variables: the fields of [`DamperSignals`], `force_n` first (value reference 2),
@@ -175,8 +175,13 @@ pub enum FmiError {
 /// The configuration exported for a model name: the C-presets resolved to their Maxwell
 /// parameters (so they appear as FMU parameters), everything else as [`DamperConfig::from_name`].
 pub fn export_config(name: &str) -> Option<DamperConfig> {
-    let c = DamperConfig::from_name(name)?;
-    Some(match c {
+    Some(expand_preset(DamperConfig::from_name(name)?))
+}
+
+/// A configuration with its parameters spelled out: a C-preset as the Maxwell parameters it
+/// stands for (a preset has none of its own); any other configuration unchanged.
+pub fn expand_preset(c: DamperConfig) -> DamperConfig {
+    match c {
         DamperConfig::C200(_) => {
             DamperConfig::Maxwell(crate::maxwell::MaxwellParams::preset(200e3))
         }
@@ -190,7 +195,7 @@ pub fn export_config(name: &str) -> Option<DamperConfig> {
             DamperConfig::Maxwell(crate::maxwell::MaxwellParams::preset(800e3))
         }
         other => other,
-    })
+    }
 }
 
 /// The parameters of a configuration: every leaf of its JSON but the `model` tag, in order.
@@ -380,7 +385,7 @@ fn output_description(name: &str) -> String {
     schema_description(schema.as_value(), &[Key::Field(name.to_string())])
 }
 
-fn leaf_mut<'a>(root: &'a mut Value, path: &[Key]) -> Option<&'a mut Value> {
+pub(crate) fn leaf_mut<'a>(root: &'a mut Value, path: &[Key]) -> Option<&'a mut Value> {
     let mut v = root;
     for k in path {
         v = match k {
@@ -397,14 +402,14 @@ pub fn guid(config: &DamperConfig) -> String {
     format!("{{yawdamp-{:016x}}}", config.digest())
 }
 
-fn xml_escape(s: &str) -> String {
+pub(crate) fn xml_escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
 }
 
-fn real(x: f64) -> String {
+pub(crate) fn real(x: f64) -> String {
     // `{:e}` is the shortest representation that reads back to the same f64.
     format!("{x:e}")
 }

@@ -34,6 +34,7 @@ pub mod fmu_import;
 pub mod hydraulic;
 pub mod maxwell;
 pub mod participant;
+pub mod ssv;
 
 pub use config::DamperConfig;
 pub use schemas::wire::DamperSignals;

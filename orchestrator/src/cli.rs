@@ -50,6 +50,9 @@ pub(crate) enum Command {
     /// Build an FMI 2.0 co-simulation FMU of one of our dampers (parameters, stroke/velocity
     /// inputs, force and state outputs).
     ExportFmu(ExportFmuArgs),
+    /// Write a damper's parameters as SSP parameter values (`.ssv`, SSP 1.0): a model's defaults
+    /// (`--model`) or a scenario's damper at a position; read back by `--damper POS=FILE.ssv`.
+    ExportSsv(ExportSsvArgs),
     /// Running stability of the locomotive with its dampers: linear eigenvalues over speed (root
     /// locus, linear critical speed) and nonlinear runs after a kick on perfect track (growth
     /// rate, limit cycle, nonlinear critical speed).
@@ -222,7 +225,8 @@ pub(crate) struct RunArgs {
     /// Coupling algorithm (overrides the scenario's).
     #[arg(long, value_parser = algorithm_parser())]
     pub algorithm: Option<schemas::Algorithm>,
-    /// Damper model at a position, e.g. `front-left=c200` or `all=c800` (repeatable).
+    /// Damper model at a position, e.g. `front-left=c200` or `all=c800` (repeatable); MODEL may
+    /// be an SSP parameter-values file, `front-left=design.ssv` (`export-ssv` writes one).
     #[arg(long = "damper", value_name = "POSITION=MODEL")]
     pub dampers: Vec<String>,
     /// Coupling step, s (overrides the scenario's).
@@ -433,6 +437,27 @@ pub(crate) struct ExportFmuArgs {
     /// Directory of the FMU library `libyawdamp_fmu.so` (default: next to this binary).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+#[command(group(clap::ArgGroup::new("source").required(true).args(["model", "scenario"])))]
+pub(crate) struct ExportSsvArgs {
+    /// Damper model whose defaults to write, as for `--damper` (c200 … c800 as their Maxwell
+    /// parameters, maxwell, fsd, hydraulic).
+    #[arg(long)]
+    pub model: Option<String>,
+    /// A scenario file: write the parameters of its damper at `--position`.
+    #[arg(long, requires = "position")]
+    pub scenario: Option<PathBuf>,
+    /// Position of the damper in `--scenario` (front-left, front-right, rear-left, rear-right).
+    #[arg(long)]
+    pub position: Option<String>,
+    /// Name of the parameter set (default: the model, or the scenario's run name and the position).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Output `.ssv` file.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 #[derive(Args, Debug)]

@@ -195,17 +195,27 @@ impl Scenario {
                 .name()
                 .to_string()
         };
-        let cfg = DamperConfig::from_name(model).ok_or_else(|| {
-            ConfigError::new(
-                "--damper",
-                model,
-                format!(
-                    "unknown damper model (known: {}){}",
-                    DamperConfig::names_list(),
-                    did_you_mean(model, DamperConfig::names())
-                ),
-            )
-        })?;
+        let cfg = if model.ends_with(".ssv") {
+            // SSP parameter values (`orchestrator export-ssv`): the model they name with their
+            // values.
+            let path = std::path::Path::new(model);
+            let text = crate::input::read_input(path, "SSP parameter values")
+                .map_err(|e| ConfigError::new("--damper", spec, e.to_string()))?;
+            damper_proc::ssv::from_ssv(&text)
+                .map_err(|e| ConfigError::new("--damper", spec, format!("{model}: {e}")))?
+        } else {
+            DamperConfig::from_name(model).ok_or_else(|| {
+                ConfigError::new(
+                    "--damper",
+                    model,
+                    format!(
+                        "unknown damper model (known: {}, or a FILE.ssv){}",
+                        DamperConfig::names_list(),
+                        did_you_mean(model, DamperConfig::names())
+                    ),
+                )
+            })?
+        };
         if key == "all" {
             self.dampers.clear();
         }

@@ -6,6 +6,7 @@ pub(crate) mod diff;
 pub(crate) mod docs;
 pub(crate) mod export;
 pub(crate) mod export_fmu;
+pub(crate) mod export_ssv;
 pub(crate) mod preflight;
 pub(crate) mod recover;
 pub(crate) mod report;
@@ -39,6 +40,7 @@ pub(crate) fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Recover(a) => recover::run(a),
         Command::RunPlan(a) => run_plan::run(a),
         Command::ExportFmu(a) => export_fmu::run(a),
+        Command::ExportSsv(a) => export_ssv::run(a),
         Command::Stability(a) => stability::run(a),
         Command::Completions(a) => docs::completions(a),
         Command::Man(a) => docs::man(a),

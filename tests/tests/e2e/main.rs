@@ -28,6 +28,7 @@ mod reliability;
 mod report_cli;
 mod scenario_schema;
 mod self_contained;
+mod ssp;
 mod stability;
 mod startup_kill;
 mod study;

@@ -318,12 +318,6 @@ fn property<'a>(root: &'a Value, node: &'a Value, key: &str) -> Option<&'a Value
         .find_map(|alt| property(root, alt, key))
 }
 
-/// A doc comment's first paragraph on one line.
-fn first_paragraph(doc: &str) -> String {
-    let para = doc.split("\n\n").next().unwrap_or(doc);
-    para.split_whitespace().collect::<Vec<_>>().join(" ")
-}
-
 /// The description of the variable at `path` in the schema `root` (the field's own doc, else
 /// its type's), empty where neither has one.
 fn schema_description(root: &Value, path: &[Key]) -> String {
@@ -347,7 +341,7 @@ fn schema_description(root: &Value, path: &[Key]) -> String {
         };
     }
     doc.and_then(Value::as_str)
-        .map(first_paragraph)
+        .map(schemas::doc::first_paragraph)
         .unwrap_or_default()
 }
 

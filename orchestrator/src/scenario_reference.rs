@@ -312,15 +312,12 @@ fn merge(into: &mut Map<String, Value>, from: &Map<String, Value>) {
 /// A doc comment as one paragraph of Markdown (line breaks joined, rustdoc's link brackets
 /// dropped, table pipes escaped).
 fn description(s: &Value) -> String {
-    s.get("description")
-        .and_then(Value::as_str)
-        .unwrap_or_default()
-        .split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
-        .replace("[`", "`")
-        .replace("`]", "`")
-        .replace('|', "\\|")
+    schemas::doc::plain(
+        s.get("description")
+            .and_then(Value::as_str)
+            .unwrap_or_default(),
+    )
+    .replace('|', "\\|")
 }
 
 /// A JSON value as TOML writes it.

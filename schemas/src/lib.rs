@@ -26,6 +26,7 @@
 //! assert_eq!(f.applied(0, 0.5, 0.0, 0.0), 1.0e3);
 //! ```
 
+pub mod doc;
 pub mod protocol;
 pub mod time;
 pub mod validate;

@@ -172,7 +172,7 @@ pub fn meta() -> BTreeMap<String, MetricMeta> {
                 .find(|(n, _)| *n == name)
                 .map_or("", |(_, u)| u)
                 .to_string();
-            let definition = plain(
+            let definition = schemas::doc::plain(
                 p.get("description")
                     .and_then(|d| d.as_str())
                     .unwrap_or_default(),
@@ -195,16 +195,6 @@ pub fn meta() -> BTreeMap<String, MetricMeta> {
             )
         })
         .collect()
-}
-
-/// A doc comment as one line of text: its line breaks as spaces, rustdoc's link brackets
-/// (``[`Self::x`]``) dropped.
-fn plain(doc: &str) -> String {
-    doc.split_whitespace()
-        .collect::<Vec<_>>()
-        .join(" ")
-        .replace("[`", "`")
-        .replace("`]", "`")
 }
 
 #[cfg(test)]

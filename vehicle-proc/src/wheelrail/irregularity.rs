@@ -377,6 +377,15 @@ impl Irregularity {
             }
         }
         let step = (s[s.len() - 1] - s[0]) / (s.len() - 1) as f64;
+        // Distances that are each finite but span more than an f64 holds (−1e308 … 1e308, found
+        // by the fuzz target): the mean spacing is infinite and every resampled value NaN.
+        if !step.is_finite() {
+            return Err(IrregularityError::Invalid(format!(
+                "{name}: `s_m` from {:e} to {:e} m is not a distance this record can span (the mean spacing overflows); give the distances along the track in metres",
+                s[0],
+                s[s.len() - 1]
+            )));
+        }
         // Bounded before anything is allocated: the samples from s = 0 to the last
         // point at the mean spacing.
         let samples = s[s.len() - 1] / step + 1.0;
@@ -670,6 +679,24 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(far.contains("far:") && far.contains("4000000"), "{far}");
+        // Distances each finite but spanning more than an f64 (the fuzz target's case in
+        // tests/corpus/fuzz/irregularity.txt): the spacing overflowed and the record resampled
+        // to NaN, which was accepted; refused, naming the span.
+        let span = Irregularity::parse_csv(
+            "span",
+            "s_m,alignment_mm,vertical_mm
+-1e308,0,0
+1,0.5,-0.2
+2.5,1.0,0.1
+1e308,0,0
+",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            span.contains("span:") && span.contains("-1e308 to 1e308 m"),
+            "{span}"
+        );
         // A value of 1e308 (on 8d33ade the run failed after its start, exit
         // 1) is refused naming the column, the value and where, in mm or m columns; 100 mm is
         // accepted. (Non-finite values are refused by the CSV reader, naming the line.)

@@ -103,6 +103,25 @@ const UNITS: &[(&str, Unit)] = &[
     ("_s", u("s", 0, 0, 1, 0)),
 ];
 
+/// The attributes of a unit's `BaseUnit` element (FMI 2.0 and SSP write it alike): the nonzero
+/// SI exponents, the offset of °C, the factor of mm²/s.
+pub(crate) fn base_unit_attributes(u: &Unit) -> String {
+    use std::fmt::Write;
+    let mut base = String::new();
+    for (k, e) in [("kg", u.kg), ("m", u.m), ("s", u.s), ("K", u.k)] {
+        if e != 0 {
+            let _ = write!(base, r#" {k}="{e}""#);
+        }
+    }
+    if u.offset != 0.0 {
+        let _ = write!(base, r#" offset="{}""#, real(u.offset));
+    }
+    if u.name == "mm2/s" {
+        base.push_str(r#" factor="1e-6""#);
+    }
+    base
+}
+
 /// The unit of a variable by its name's suffix (`…_n_per_m` → N/m); `None` for dimensionless
 /// names (`air_fraction`, `polytropic_index`, `cq_max`, …).
 pub fn unit_of(name: &str) -> Option<Unit> {
@@ -445,22 +464,11 @@ pub fn model_description(config: &DamperConfig, model_name: &str) -> String {
     );
     let _ = writeln!(x, "  <UnitDefinitions>");
     for u in &units {
-        let mut base = String::new();
-        for (k, e) in [("kg", u.kg), ("m", u.m), ("s", u.s), ("K", u.k)] {
-            if e != 0 {
-                let _ = write!(base, r#" {k}="{e}""#);
-            }
-        }
-        if u.offset != 0.0 {
-            let _ = write!(base, r#" offset="{}""#, real(u.offset));
-        }
-        if u.name == "mm2/s" {
-            base.push_str(r#" factor="1e-6""#);
-        }
         let _ = writeln!(
             x,
-            r#"    <Unit name="{}"><BaseUnit{base}/></Unit>"#,
-            xml_escape(u.name)
+            r#"    <Unit name="{}"><BaseUnit{}/></Unit>"#,
+            xml_escape(u.name),
+            base_unit_attributes(u)
         );
     }
     let _ = writeln!(x, r#"    <Unit name="{DIMENSIONLESS}"><BaseUnit/></Unit>"#);

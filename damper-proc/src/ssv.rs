@@ -124,22 +124,11 @@ pub fn to_ssv(config: &DamperConfig, set_name: &str) -> String {
     if !units.is_empty() || dimensionless {
         let _ = writeln!(x, "  <ssv:Units>");
         for u in &units {
-            let mut base = String::new();
-            for (k, e) in [("kg", u.kg), ("m", u.m), ("s", u.s), ("K", u.k)] {
-                if e != 0 {
-                    let _ = write!(base, r#" {k}="{e}""#);
-                }
-            }
-            if u.offset != 0.0 {
-                let _ = write!(base, r#" offset="{}""#, real(u.offset));
-            }
-            if u.name == "mm2/s" {
-                base.push_str(r#" factor="1e-6""#);
-            }
             let _ = writeln!(
                 x,
-                r#"    <ssc:Unit name="{}"><ssc:BaseUnit{base}/></ssc:Unit>"#,
-                esc(u.name)
+                r#"    <ssc:Unit name="{}"><ssc:BaseUnit{}/></ssc:Unit>"#,
+                esc(u.name),
+                crate::fmi::base_unit_attributes(u)
             );
         }
         if dimensionless {

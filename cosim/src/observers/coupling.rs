@@ -275,13 +275,20 @@ struct Acc {
     m2: f64,
 }
 
+/// Shortest stroke path the force floor's work is taken over, m (ASSUMED: 1 µm, the resolution of
+/// a bench displacement transducer; the yaw dampers travel metres over a run, 0.7–1.9 mm rms on
+/// track). Without it a damper that hardly moves (the C800 in the default scenario's first 2 s of
+/// run-in: 1e-20 m of stroke, 1e-13 N) has a work scale of round-off and its round-off residual
+/// was called "NOT converged, 5.0".
+const MIN_STROKE_PATH_M: f64 = 1e-6;
+
 impl Acc {
     /// What the residual is relative to: |Σ W_d|, or the work of the floor force along the
-    /// stroke path where that is larger, J.
+    /// stroke path (at least [`MIN_STROKE_PATH_M`]) where that is larger, J.
     fn work_scale_j(&self, force_floor_n: f64) -> f64 {
         self.dissipated_j
             .abs()
-            .max(force_floor_n * self.stroke_path_m)
+            .max(force_floor_n * self.stroke_path_m.max(MIN_STROKE_PATH_M))
             .max(f64::MIN_POSITIVE)
     }
 }
@@ -565,6 +572,34 @@ mod tests {
             verdict(1e3, 0.0).energy_residual["front-left"],
             max_relative = 1e-9
         );
+    }
+
+    /// A damper that does not move (the C800 in the default scenario's run-in: strokes of 1e-20 m,
+    /// forces of 1e-13 N, residuals of round-off) is converged: the floor's work is taken over at
+    /// least 1 µm of stroke. With the floor off the same exchange is flagged (its residual is
+    /// relative to round-off).
+    #[test]
+    fn a_damper_that_does_not_move_is_converged() {
+        let verdict = |force_floor_n: f64| {
+            let limits = CouplingLimits {
+                force_floor_n,
+                ..CouplingLimits::default()
+            };
+            let mut m = CouplingMonitor::new(limits, &info(rec(0, 0.0, [0.0, 0.0], 0.0, 0.0)));
+            let mut f_held = 0.0;
+            for n in 0..8000u64 {
+                let t = (n + 1) as f64 * 2.5e-4;
+                let x = 1e-20 * (2.0 * std::f64::consts::PI * t).sin();
+                let f = 1e-13 * (2.0 * std::f64::consts::PI * 3.0 * t).cos();
+                m.update(&rec(n, x, [f_held, f_held], f, x));
+                f_held = f;
+            }
+            m.summary()
+        };
+        let still = verdict(1.0);
+        assert!(still.converged, "{still:?}");
+        assert!(still.energy_residual["front-left"] < 1e-20, "{still:?}");
+        assert!(!verdict(0.0).converged);
     }
 
     /// The spectral check: a 26 Hz force oscillation is flagged, a 1 Hz one is not.

@@ -392,12 +392,6 @@ pub fn parameter_docs(config: &DamperConfig) -> Vec<ParameterDoc> {
         .collect()
 }
 
-/// The description of each output (the field's doc in [`DamperSignals`]), by name.
-fn output_description(name: &str) -> String {
-    let schema = schemars::schema_for!(DamperSignals);
-    schema_description(schema.as_value(), &[Key::Field(name.to_string())])
-}
-
 pub(crate) fn leaf_mut<'a>(root: &'a mut Value, path: &[Key]) -> Option<&'a mut Value> {
     let mut v = root;
     for k in path {
@@ -506,6 +500,10 @@ pub fn model_description(config: &DamperConfig, model_name: &str) -> String {
             unit_attr(INPUT_VELOCITY)
         ),
     );
+    // The outputs' descriptions: their fields' docs in `DamperSignals`.
+    let signals_schema = schemars::schema_for!(DamperSignals);
+    let output_description =
+        |name: &str| schema_description(signals_schema.as_value(), &[Key::Field(name.into())]);
     for (i, n) in outputs.iter().enumerate() {
         let vr = FIRST_OUTPUT_VR + i as u32;
         let k = var(

@@ -179,10 +179,11 @@ pub fn probe_fmu_dampers(
                     .filter(|l| !l.trim().is_empty())
                     .collect::<Vec<_>>()
                     .join("; ");
-                let how = match (out.status.code(), out.status.signal()) {
-                    (_, Some(sig)) => format!(" (the probe was killed by signal {sig})"),
-                    _ => String::new(),
-                };
+                let how = out
+                    .status
+                    .signal()
+                    .map(|sig| format!(" (the probe was killed by signal {sig})"))
+                    .unwrap_or_default();
                 return Err(fail(format!("{msg}{how}")));
             }
         }

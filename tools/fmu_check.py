@@ -4,7 +4,7 @@
 1. `fmpy.validation.validate_fmu` on the file: every problem is printed, and any problem fails.
    Then the model description as FMPy reads it (`read_model_description`): every variable has a
    description, and every Real or Integer parameter a `min` and a `max` holding its start value.
-2. `fmpy.simulate_fmu` (FMI 2.0 co-simulation, FMPy's own master loop) on a sine stroke
+2. `fmpy.simulate_fmu` (co-simulation, FMI 2.0 or 3.0 as the FMU declares; FMPy's own master loop) on a sine stroke
    x(t) = A sin(2 pi f t), v(t) = A 2 pi f cos(2 pi f t), given to FMPy as an input table sampled
    at the communication step, with `stroke_m`, `stroke_velocity_mps` and `force_n` recorded at
    every communication point.
@@ -27,6 +27,10 @@ import sys
 import numpy as np
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
+
+
+# FMPy's names of the numeric types: FMI 2.0's Real and Integer, FMI 3.0's Float64 and Int32.
+NUMERIC = ("Real", "Integer", "Float64", "Int32")
 
 
 def main():
@@ -61,7 +65,7 @@ def main():
     for v in md.modelVariables:
         if not (v.description or "").strip():
             bad.append(f"{v.name}: no description")
-        if v.causality != "parameter" or v.type not in ("Real", "Integer"):
+        if v.causality != "parameter" or v.type not in NUMERIC:
             continue
         if v.min is None or v.max is None:
             bad.append(f"{v.name}: min {v.min}, max {v.max}")
@@ -71,7 +75,7 @@ def main():
         print(f"{a.fmu}: model description: {b}")
     if bad:
         return 1
-    numeric = sum(1 for v in params if v.type in ("Real", "Integer"))
+    numeric = sum(1 for v in params if v.type in NUMERIC)
     print(
         f"{a.fmu}: model description: {len(md.modelVariables)} variables described, "
         f"{numeric} of {len(params)} parameters numeric, each with min and max"

@@ -1,6 +1,7 @@
-//! The FMI 2.0 co-simulation view of a damper model, without any C: the variable table, the
-//! `modelDescription.xml` generated from it, and the slave state machine that the `fmu` crate's
-//! C API (`fmi2DoStep`, `fmi2GetReal`, …) calls. Safe Rust, testable here.
+//! The FMI co-simulation view of a damper model, without any C: the variable table, the
+//! `modelDescription.xml` generated from it (FMI 2.0 or 3.0, [`model_description_of`]), and the
+//! slave state machine that the `fmu` crate's C APIs (`fmi2DoStep`, `fmi3DoStep`,
+//! `fmi2GetReal`, `fmi3GetFloat64`, …) call. Safe Rust, testable here.
 //!
 //! **One parameter list.** The FMU parameters are the leaves of the model's own configuration as it
 //! serialises ([`DamperConfig::to_json`]): `piston_diameter_m`, `oil.density_kg_per_m3`,
@@ -29,7 +30,7 @@ use schemas::validate::{self, Validate};
 use serde_json::Value;
 
 /// The `modelIdentifier` of every FMU exported by this project (the shared library's name in
-/// `binaries/linux64/`); which model it runs is in `resources/` ([`CONFIG_RESOURCE`]).
+/// `binaries/linux64/`, FMI 3.0: `binaries/x86_64-linux/`); which model it runs is in `resources/` ([`CONFIG_RESOURCE`]).
 pub const MODEL_IDENTIFIER: &str = "yawdamp_damper";
 /// The configuration the FMU runs with, inside the FMU's `resources/` folder (JSON of
 /// [`DamperConfig`], the parameters' start values).
@@ -421,43 +422,232 @@ pub(crate) fn real(x: f64) -> String {
     format!("{x:e}")
 }
 
-/// The FMI 2.0 `modelDescription.xml` of a configuration (co-simulation).
-pub fn model_description(config: &DamperConfig, model_name: &str) -> String {
-    use std::fmt::Write;
+/// The FMI version of a model description.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FmiVersion {
+    /// FMI 2.0 co-simulation: `<ScalarVariable>`, `binaries/linux64`.
+    V2,
+    /// FMI 3.0 co-simulation: typed variable elements, `binaries/x86_64-linux`, a `time` variable.
+    V3,
+}
+
+impl FmiVersion {
+    /// `fmiVersion` as written in the model description.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FmiVersion::V2 => "2.0",
+            FmiVersion::V3 => "3.0",
+        }
+    }
+
+    /// The folder of the Linux x86-64 binary inside the FMU (the platform names of each version).
+    pub fn platform_dir(self) -> &'static str {
+        match self {
+            FmiVersion::V2 => "binaries/linux64",
+            FmiVersion::V3 => "binaries/x86_64-linux",
+        }
+    }
+}
+
+/// The value reference of FMI 3.0's independent variable `time` (FMI 2.0 has none): below the
+/// parameters, above every output.
+pub const TIME_VR: u32 = FIRST_PARAMETER_VR - 1;
+
+/// The type, start value and bounds of one variable of the model description.
+enum VarType {
+    /// A Real (FMI 3.0: Float64) with its unit.
+    Real {
+        unit: String,
+        start: Option<f64>,
+        min: f64,
+        max: f64,
+    },
+    /// An Integer (FMI 3.0: Int32).
+    Integer {
+        start: i32,
+        min: f64,
+        max: f64,
+    },
+    Boolean(bool),
+    String(String),
+}
+
+/// One variable of the model description, whatever the FMI version.
+struct VarSpec {
+    name: String,
+    value_reference: u32,
+    description: String,
+    /// `input`, `output` or `parameter`.
+    causality: &'static str,
+    /// `continuous` (inputs, outputs) or `fixed` (parameters).
+    variability: &'static str,
+    /// `calculated` (outputs) or `exact` (parameters); inputs have none.
+    initial: Option<&'static str>,
+    ty: VarType,
+}
+
+/// The variables of a configuration's FMU (inputs, outputs, parameters, in that order) and the
+/// units they use: what both model descriptions are written from.
+fn variable_table(config: &DamperConfig) -> (Vec<Unit>, Vec<VarSpec>) {
     let params = parameters(config);
     let outputs = output_names();
     let mut units: Vec<Unit> = Vec::new();
-    let mut note = |name: &str| {
-        if let Some(u) = unit_of(name)
-            && !units.iter().any(|x| x.name == u.name)
-        {
-            units.push(u);
-        }
-    };
     for n in [INPUT_STROKE, INPUT_VELOCITY]
         .iter()
         .map(|s| s.to_string())
         .chain(outputs.iter().cloned())
         .chain(params.iter().map(|p| p.name.clone()))
     {
-        note(&n);
+        if let Some(u) = unit_of(&n)
+            && !units.iter().any(|x| x.name == u.name)
+        {
+            units.push(u);
+        }
     }
-    let mut x = String::new();
+    // A dimensionless Real (`air_fraction`, `cq_max`, …) has the unit "1" (no base unit), so that
+    // every Real states a unit.
+    let unit = |name: &str| unit_of(name).map_or(DIMENSIONLESS, |u| u.name).to_string();
+    let unbounded = |unit: String, start: Option<f64>| VarType::Real {
+        unit,
+        start,
+        min: f64::NEG_INFINITY,
+        max: f64::INFINITY,
+    };
+    let input = |name: &str, vr: u32, description: &str| VarSpec {
+        name: name.to_string(),
+        value_reference: vr,
+        description: description.to_string(),
+        causality: "input",
+        variability: "continuous",
+        initial: None,
+        ty: unbounded(unit(name), Some(0.0)),
+    };
+    let mut vars = vec![
+        input(INPUT_STROKE, 0, "Stroke, positive in extension (rebound)"),
+        input(INPUT_VELOCITY, 1, "Stroke velocity, positive in extension"),
+    ];
+    // The outputs' descriptions: their fields' docs in `DamperSignals`.
+    let signals_schema = schemars::schema_for!(DamperSignals);
+    for (i, n) in outputs.iter().enumerate() {
+        vars.push(VarSpec {
+            name: n.clone(),
+            value_reference: FIRST_OUTPUT_VR + i as u32,
+            description: schema_description(signals_schema.as_value(), &[Key::Field(n.into())]),
+            causality: "output",
+            variability: "continuous",
+            initial: Some("calculated"),
+            ty: unbounded(unit(n), None),
+        });
+    }
+    for (p, doc) in params.iter().zip(parameter_docs(config)) {
+        let ty = match &p.start {
+            ParamValue::Real(v) => VarType::Real {
+                unit: unit(&p.name),
+                start: Some(*v),
+                min: doc.min,
+                max: doc.max,
+            },
+            ParamValue::Integer(v) => VarType::Integer {
+                start: *v,
+                min: doc.min,
+                max: doc.max,
+            },
+            ParamValue::Boolean(v) => VarType::Boolean(*v),
+            ParamValue::String(v) => VarType::String(v.clone()),
+        };
+        // FMI's `min` and `max` are inclusive: an exclusive bound (`> 0`) is written as the bound
+        // and said in the description.
+        let mut description = doc.description.clone();
+        if doc.min_exclusive {
+            description.push_str(&format!(" Must be > {}.", doc.min));
+        }
+        vars.push(VarSpec {
+            name: p.name.clone(),
+            value_reference: p.value_reference,
+            description,
+            causality: "parameter",
+            variability: "fixed",
+            initial: Some("exact"),
+            ty,
+        });
+    }
+    (units, vars)
+}
+
+/// The `start`, `min` and `max` attributes of a variable (the finite bounds only).
+fn value_attributes(ty: &VarType) -> String {
+    let bounds = |min: f64, max: f64| {
+        let mut a = String::new();
+        if min.is_finite() {
+            a.push_str(&format!(r#" min="{}""#, real(min)));
+        }
+        if max.is_finite() {
+            a.push_str(&format!(r#" max="{}""#, real(max)));
+        }
+        a
+    };
+    match ty {
+        VarType::Real {
+            unit,
+            start,
+            min,
+            max,
+        } => {
+            let start = start.map_or(String::new(), |v| format!(r#" start="{}""#, real(v)));
+            format!(
+                r#" unit="{}"{start}{}"#,
+                xml_escape(unit),
+                bounds(*min, *max)
+            )
+        }
+        VarType::Integer { start, min, max } => {
+            format!(r#" start="{start}"{}"#, bounds(*min, *max))
+        }
+        VarType::Boolean(v) => format!(r#" start="{v}""#),
+        VarType::String(v) => format!(r#" start="{}""#, xml_escape(v)),
+    }
+}
+
+/// The head of a model description and its units, common to both versions.
+fn description_head(
+    x: &mut String,
+    version: FmiVersion,
+    config: &DamperConfig,
+    model_name: &str,
+    units: &[Unit],
+) {
+    use std::fmt::Write;
+    let token = match version {
+        FmiVersion::V2 => "guid",
+        FmiVersion::V3 => "instantiationToken",
+    };
     let _ = writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let v = version.as_str();
     let _ = writeln!(
         x,
-        r#"<fmiModelDescription fmiVersion="2.0" modelName="{}" guid="{}" description="yawdamp yaw damper {} (FMI 2.0 co-simulation)" generationTool="yawdamp {}" variableNamingConvention="structured" numberOfEventIndicators="0">"#,
+        r#"<fmiModelDescription fmiVersion="{v}" modelName="{}" {token}="{}" description="yawdamp yaw damper {} (FMI {v} co-simulation)" generationTool="yawdamp {}" variableNamingConvention="structured"{}>"#,
         xml_escape(model_name),
         guid(config),
         xml_escape(model_name),
-        env!("CARGO_PKG_VERSION")
+        env!("CARGO_PKG_VERSION"),
+        if version == FmiVersion::V2 {
+            r#" numberOfEventIndicators="0""#
+        } else {
+            ""
+        }
     );
     let _ = writeln!(
         x,
-        r#"  <CoSimulation modelIdentifier="{MODEL_IDENTIFIER}" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false"/>"#
+        "  <CoSimulation modelIdentifier=\"{MODEL_IDENTIFIER}\" {}/>",
+        match version {
+            FmiVersion::V2 =>
+                r#"canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false""#,
+            FmiVersion::V3 =>
+                r#"canHandleVariableCommunicationStepSize="true" canBeInstantiatedOnlyOncePerProcess="false" canGetAndSetFMUState="false" canSerializeFMUState="false" providesDirectionalDerivatives="false" providesAdjointDerivatives="false" hasEventMode="false" providesIntermediateUpdate="false" canReturnEarlyAfterIntermediateUpdate="false""#,
+        }
     );
     let _ = writeln!(x, "  <UnitDefinitions>");
-    for u in &units {
+    for u in units {
         let _ = writeln!(
             x,
             r#"    <Unit name="{}"><BaseUnit{}/></Unit>"#,
@@ -471,103 +661,122 @@ pub fn model_description(config: &DamperConfig, model_name: &str) -> String {
         x,
         r#"  <DefaultExperiment startTime="0" stopTime="1" stepSize="1e-4"/>"#
     );
+}
+
+/// The FMI 2.0 `modelDescription.xml` of a configuration (co-simulation).
+pub fn model_description(config: &DamperConfig, model_name: &str) -> String {
+    model_description_of(FmiVersion::V2, config, model_name)
+}
+
+/// The `modelDescription.xml` of a configuration (co-simulation) in FMI 2.0 or 3.0: the same
+/// variables, value references, units, descriptions and bounds in each; FMI 3.0 adds its
+/// independent variable `time` ([`TIME_VR`]).
+pub fn model_description_of(
+    version: FmiVersion,
+    config: &DamperConfig,
+    model_name: &str,
+) -> String {
+    use std::fmt::Write;
+    let (units, vars) = variable_table(config);
+    let mut x = String::new();
+    description_head(&mut x, version, config, model_name, &units);
     let _ = writeln!(x, "  <ModelVariables>");
-    // A dimensionless Real (`air_fraction`, `cq_max`, …) has the unit "1" (no base unit), so that
-    // every Real states a unit.
-    let unit_attr = |name: &str| {
-        unit_of(name)
-            .map(|u| format!(r#" unit="{}""#, xml_escape(u.name)))
-            .unwrap_or_else(|| format!(r#" unit="{DIMENSIONLESS}""#))
-    };
-    let mut index = 0usize;
-    let mut output_indices = Vec::new();
-    let mut var = |x: &mut String, body: String| {
-        index += 1;
-        let _ = writeln!(x, "    <!-- {index} -->\n{body}");
-        index
-    };
-    var(
-        &mut x,
-        format!(
-            r#"    <ScalarVariable name="{INPUT_STROKE}" valueReference="0" causality="input" variability="continuous" description="Stroke, positive in extension (rebound)"><Real{} start="0"/></ScalarVariable>"#,
-            unit_attr(INPUT_STROKE)
-        ),
-    );
-    var(
-        &mut x,
-        format!(
-            r#"    <ScalarVariable name="{INPUT_VELOCITY}" valueReference="1" causality="input" variability="continuous" description="Stroke velocity, positive in extension"><Real{} start="0"/></ScalarVariable>"#,
-            unit_attr(INPUT_VELOCITY)
-        ),
-    );
-    // The outputs' descriptions: their fields' docs in `DamperSignals`.
-    let signals_schema = schemars::schema_for!(DamperSignals);
-    let output_description =
-        |name: &str| schema_description(signals_schema.as_value(), &[Key::Field(name.into())]);
-    for (i, n) in outputs.iter().enumerate() {
-        let vr = FIRST_OUTPUT_VR + i as u32;
-        let k = var(
-            &mut x,
-            format!(
-                r#"    <ScalarVariable name="{n}" valueReference="{vr}" description="{}" causality="output" variability="continuous" initial="calculated"><Real{}/></ScalarVariable>"#,
-                xml_escape(&output_description(n)),
-                unit_attr(n)
-            ),
-        );
-        output_indices.push(k);
-    }
-    for (p, doc) in params.iter().zip(parameter_docs(config)) {
-        // FMI's `min` and `max` are inclusive: an exclusive bound (`> 0`) is written as the bound
-        // and said in the description.
-        let bounds = |x: &mut String| {
-            if doc.min.is_finite() {
-                let _ = write!(x, r#" min="{}""#, real(doc.min));
+    let mut outputs = Vec::new();
+    match version {
+        FmiVersion::V2 => {
+            for (i, v) in vars.iter().enumerate() {
+                let index = i + 1;
+                let ty = match v.ty {
+                    VarType::Real { .. } => "Real",
+                    VarType::Integer { .. } => "Integer",
+                    VarType::Boolean(_) => "Boolean",
+                    VarType::String(_) => "String",
+                };
+                let initial = v
+                    .initial
+                    .map_or(String::new(), |i| format!(r#" initial="{i}""#));
+                // The inputs' attributes in the order they always had (cosmetic).
+                let _ = writeln!(
+                    x,
+                    "    <!-- {index} -->\n    <ScalarVariable name=\"{}\" valueReference=\"{}\" {}><{ty}{}/></ScalarVariable>",
+                    xml_escape(&v.name),
+                    v.value_reference,
+                    if v.causality == "input" {
+                        format!(
+                            r#"causality="input" variability="continuous" description="{}""#,
+                            xml_escape(&v.description)
+                        )
+                    } else {
+                        format!(
+                            r#"description="{}" causality="{}" variability="{}"{initial}"#,
+                            xml_escape(&v.description),
+                            v.causality,
+                            v.variability
+                        )
+                    },
+                    value_attributes(&v.ty)
+                );
+                if v.causality == "output" {
+                    outputs.push(index.to_string());
+                }
             }
-            if doc.max.is_finite() {
-                let _ = write!(x, r#" max="{}""#, real(doc.max));
-            }
-        };
-        let (ty, attrs) = match &p.start {
-            ParamValue::Real(v) => {
-                let mut a = format!(r#"{} start="{}""#, unit_attr(&p.name), real(*v));
-                bounds(&mut a);
-                ("Real", a)
-            }
-            ParamValue::Integer(v) => {
-                let mut a = format!(r#" start="{v}""#);
-                bounds(&mut a);
-                ("Integer", a)
-            }
-            ParamValue::Boolean(v) => ("Boolean", format!(r#" start="{v}""#)),
-            ParamValue::String(v) => ("String", format!(r#" start="{}""#, xml_escape(v))),
-        };
-        let mut description = doc.description.clone();
-        if doc.min_exclusive {
-            let _ = write!(description, " Must be > {}.", doc.min);
         }
-        var(
-            &mut x,
-            format!(
-                r#"    <ScalarVariable name="{}" valueReference="{}" description="{}" causality="parameter" variability="fixed" initial="exact"><{ty}{attrs}/></ScalarVariable>"#,
-                xml_escape(&p.name),
-                p.value_reference,
-                xml_escape(&description)
-            ),
-        );
+        FmiVersion::V3 => {
+            let _ = writeln!(
+                x,
+                r#"    <Float64 name="time" valueReference="{TIME_VR}" description="Simulation time, s" causality="independent" variability="continuous"/>"#
+            );
+            for v in &vars {
+                let ty = match v.ty {
+                    VarType::Real { .. } => "Float64",
+                    VarType::Integer { .. } => "Int32",
+                    VarType::Boolean(_) => "Boolean",
+                    VarType::String(_) => "String",
+                };
+                let initial = v
+                    .initial
+                    .map_or(String::new(), |i| format!(r#" initial="{i}""#));
+                let head = format!(
+                    r#"<{ty} name="{}" valueReference="{}" description="{}" causality="{}" variability="{}"{initial}"#,
+                    xml_escape(&v.name),
+                    v.value_reference,
+                    xml_escape(&v.description),
+                    v.causality,
+                    v.variability
+                );
+                // FMI 3.0 gives a String its start value as a child element.
+                let _ = match &v.ty {
+                    VarType::String(s) => writeln!(
+                        x,
+                        r#"    {head}><Start value="{}"/></String>"#,
+                        xml_escape(s)
+                    ),
+                    ty => writeln!(x, "    {head}{}/>", value_attributes(ty)),
+                };
+                if v.causality == "output" {
+                    outputs.push(v.value_reference.to_string());
+                }
+            }
+        }
     }
-    let _ = writeln!(x, "  </ModelVariables>");
-    let _ = writeln!(x, "  <ModelStructure>\n    <Outputs>");
-    for k in &output_indices {
-        let _ = writeln!(x, r#"      <Unknown index="{k}"/>"#);
+    let _ = writeln!(x, "  </ModelVariables>\n  <ModelStructure>");
+    let (output, initial_unknown, attr, wrap) = match version {
+        FmiVersion::V2 => ("Unknown", "Unknown", "index", true),
+        FmiVersion::V3 => ("Output", "InitialUnknown", "valueReference", false),
+    };
+    for (list, element) in [("Outputs", output), ("InitialUnknowns", initial_unknown)] {
+        if wrap {
+            let _ = writeln!(x, "    <{list}>");
+        }
+        for k in &outputs {
+            let indent = if wrap { "      " } else { "    " };
+            let _ = writeln!(x, r#"{indent}<{element} {attr}="{k}"/>"#);
+        }
+        if wrap {
+            let _ = writeln!(x, "    </{list}>");
+        }
     }
-    let _ = writeln!(x, "    </Outputs>\n    <InitialUnknowns>");
-    for k in &output_indices {
-        let _ = writeln!(x, r#"      <Unknown index="{k}"/>"#);
-    }
-    let _ = writeln!(
-        x,
-        "    </InitialUnknowns>\n  </ModelStructure>\n</fmiModelDescription>"
-    );
+    let _ = writeln!(x, "  </ModelStructure>\n</fmiModelDescription>");
     x
 }
 
@@ -989,6 +1198,120 @@ mod tests {
             x.contains(r#"<Real unit="m" start="1.4e-3" min="0e0" max="2e-2"/>"#),
             "boss height start"
         );
+    }
+
+    /// The FMI 3.0 description has the FMI 2.0 one's variables: the same names, value
+    /// references, causalities, types (Real → Float64, Integer → Int32), start values, bounds
+    /// and descriptions (read back with an XML parser from both), plus the independent `time`,
+    /// whose value reference no other variable has; the outputs in the model structure.
+    #[test]
+    fn the_fmi3_description_has_the_fmi2_variables_and_time() {
+        for name in ["fsd", "c800"] {
+            let c = export_config(name).unwrap();
+            let x2 = model_description_of(FmiVersion::V2, &c, name);
+            let x3 = model_description_of(FmiVersion::V3, &c, name);
+            let d2 = roxmltree::Document::parse(&x2).unwrap();
+            let d3 = roxmltree::Document::parse(&x3).unwrap();
+            let r3 = d3.root_element();
+            assert_eq!(r3.attribute("fmiVersion"), Some("3.0"));
+            assert_eq!(r3.attribute("instantiationToken"), Some(guid(&c).as_str()));
+            assert!(r3.attribute("guid").is_none());
+            let cs = r3
+                .children()
+                .find(|n| n.has_tag_name("CoSimulation"))
+                .unwrap();
+            assert_eq!(cs.attribute("modelIdentifier"), Some(MODEL_IDENTIFIER));
+            let vars3: Vec<_> = r3
+                .children()
+                .find(|n| n.has_tag_name("ModelVariables"))
+                .unwrap()
+                .children()
+                .filter(|n| n.is_element())
+                .collect();
+            let vars2: Vec<_> = d2
+                .descendants()
+                .filter(|n| n.has_tag_name("ScalarVariable"))
+                .collect();
+            let time = vars3[0];
+            assert_eq!(
+                (time.tag_name().name(), time.attribute("name")),
+                ("Float64", Some("time"))
+            );
+            assert_eq!(time.attribute("causality"), Some("independent"));
+            assert_eq!(
+                time.attribute("valueReference"),
+                Some(TIME_VR.to_string().as_str())
+            );
+            assert_eq!(vars3.len(), vars2.len() + 1, "{name}");
+            for (v2, v3) in vars2.iter().zip(&vars3[1..]) {
+                let t2 = v2.children().find(|n| n.is_element()).unwrap();
+                let ty = match t2.tag_name().name() {
+                    "Real" => "Float64",
+                    "Integer" => "Int32",
+                    other => other,
+                };
+                assert_eq!(v3.tag_name().name(), ty, "{:?}", v2.attribute("name"));
+                for a in [
+                    "name",
+                    "valueReference",
+                    "causality",
+                    "variability",
+                    "initial",
+                    "description",
+                ] {
+                    assert_eq!(
+                        v3.attribute(a),
+                        v2.attribute(a),
+                        "{name}: {a} of {:?}",
+                        v2.attribute("name")
+                    );
+                }
+                let start3 = if ty == "String" {
+                    v3.children()
+                        .find(|n| n.has_tag_name("Start"))
+                        .and_then(|s| s.attribute("value"))
+                } else {
+                    v3.attribute("start")
+                };
+                assert_eq!(start3, t2.attribute("start"), "{:?}", v2.attribute("name"));
+                for a in ["min", "max", "unit"] {
+                    assert_eq!(
+                        v3.attribute(a),
+                        t2.attribute(a),
+                        "{a} of {:?}",
+                        v2.attribute("name")
+                    );
+                }
+                let vr: u32 = v3.attribute("valueReference").unwrap().parse().unwrap();
+                assert_ne!(vr, TIME_VR);
+            }
+            let structure = r3
+                .children()
+                .find(|n| n.has_tag_name("ModelStructure"))
+                .unwrap();
+            let outputs: Vec<_> = structure
+                .children()
+                .filter(|n| n.has_tag_name("Output"))
+                .map(|n| {
+                    n.attribute("valueReference")
+                        .unwrap()
+                        .parse::<u32>()
+                        .unwrap()
+                })
+                .collect();
+            let expected: Vec<u32> = (0..output_names().len() as u32)
+                .map(|i| FIRST_OUTPUT_VR + i)
+                .collect();
+            assert_eq!(outputs, expected);
+            assert_eq!(
+                structure
+                    .children()
+                    .filter(|n| n.has_tag_name("InitialUnknown"))
+                    .count(),
+                expected.len()
+            );
+            assert!(*expected.last().unwrap() < TIME_VR);
+        }
     }
 
     /// The FMU against the bench, and what separates them. Driven as FMPy drives it (the exact

@@ -114,7 +114,7 @@ fn with(
     }
 }
 
-fn status<T>(r: Result<T, damper_proc::fmi::FmiError>) -> Result<Fmi2Status, String> {
+pub(crate) fn status<T>(r: Result<T, damper_proc::fmi::FmiError>) -> Result<Fmi2Status, String> {
     r.map(|_| OK).map_err(|e| e.to_string())
 }
 
@@ -122,7 +122,7 @@ fn status<T>(r: Result<T, damper_proc::fmi::FmiError>) -> Result<Fmi2Status, Str
 ///
 /// SAFETY (for callers): `vr` and `values` point to `n` elements each (or `n` is 0), as FMI
 /// requires of the importer.
-unsafe fn slices<'a, T>(
+pub(crate) unsafe fn slices<'a, T>(
     vr: *const Fmi2ValueReference,
     n: usize,
     values: *const T,

@@ -1,12 +1,15 @@
-//! The shared library inside the FMUs of `orchestrator export-fmu`: the FMI 2.0 co-simulation C
-//! API over [`damper_proc::fmi::Slave`]. Why hand-written: the kept Rust crate for FMU export
-//! (`fmi-export` 0.3) produces FMI 3.0 only, and FMI 2.0 co-simulation is what the importing
-//! tools load (Simpack, Dymola, Simulink, OMSimulator, FMPy); the C API is a
-//! flat set of functions, and the model logic stays in safe Rust in `damper_proc::fmi`.
+//! The shared library inside the FMUs of `orchestrator export-fmu`: the FMI 2.0 and the FMI 3.0
+//! co-simulation C APIs over [`damper_proc::fmi::Slave`], both exported by the one library (the
+//! functions' prefixes, `fmi2` and `fmi3`, keep them apart; an FMU of either version packs the
+//! same file). Why hand-written: the kept Rust crate for FMU export (`fmi-export` 0.3) produces
+//! FMI 3.0 only, and FMI 2.0 co-simulation is what most importing tools load (Simpack, Dymola,
+//! Simulink, OMSimulator, FMPy); each C API is a flat set of functions, and the model logic
+//! stays in safe Rust in `damper_proc::fmi`, shared by both.
 //!
 //! Which model an FMU runs is its `resources/damper.json` (a [`damper_proc::DamperConfig`]);
-//! `fmi2Instantiate` reads it and checks it against the GUID of the model description.
-//! All `unsafe` code is in the module `ffi`, the only place it is allowed.
+//! `fmi2Instantiate` (`fmi3InstantiateCoSimulation`) reads it and checks it against the GUID
+//! (the instantiation token) of the model description. All `unsafe` code is in the modules
+//! `ffi` (FMI 2.0) and `ffi3` (FMI 3.0), the only places it is allowed.
 //!
 //! ```no_run
 //! // Not called from Rust: an importing tool loads the library and calls the FMI functions.
@@ -17,6 +20,8 @@
 
 #[allow(unsafe_code)]
 mod ffi;
+#[allow(unsafe_code)]
+mod ffi3;
 
 use damper_proc::DamperConfig;
 use damper_proc::fmi::{CONFIG_RESOURCE, Slave, guid};
@@ -65,10 +70,16 @@ pub fn path_of_file_uri(uri: &str) -> Result<PathBuf, String> {
         .map_err(|_| format!("fmuResourceLocation `{uri}` is not UTF-8"))
 }
 
-/// Reads the configuration of an FMU from its resources and checks it against the GUID the
-/// importer read from the model description.
+/// Reads the configuration of an FMU from its resources (FMI 2.0: `fmuResourceLocation`, a
+/// `file:` URI) and checks it against the GUID the importer read from the model description.
 pub fn load_config(resource_uri: &str, expected_guid: &str) -> Result<DamperConfig, String> {
-    let path = path_of_file_uri(resource_uri)?.join(CONFIG_RESOURCE);
+    load_config_in(&path_of_file_uri(resource_uri)?, expected_guid)
+}
+
+/// Reads the configuration from the resources folder `dir` (FMI 3.0: `resourcePath`, a native
+/// path) and checks it against the GUID (FMI 3.0: the instantiation token) of the description.
+pub fn load_config_in(dir: &std::path::Path, expected_guid: &str) -> Result<DamperConfig, String> {
+    let path = dir.join(CONFIG_RESOURCE);
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
     let config: DamperConfig =
         serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;

@@ -434,9 +434,16 @@ pub(crate) struct ExportFmuArgs {
     /// Output FMU file.
     #[arg(long)]
     pub out: std::path::PathBuf,
+    /// FMI version of the FMU: 2 (FMI 2.0, what most importing tools load) or 3 (FMI 3.0).
+    #[arg(long, default_value = "2", value_parser = ["2", "3", "2.0", "3.0"])]
+    pub fmi_version: String,
     /// Directory of the FMU library `libyawdamp_fmu.so` (default: next to this binary).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "library")]
     pub bin_dir: Option<PathBuf>,
+    /// The FMU library to pack, e.g. the portable build `target/portable/libyawdamp_fmu.so`
+    /// (`tools/portable_fmu_lib.sh`: loads on glibc >= 2.17) instead of this machine's build.
+    #[arg(long)]
+    pub library: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

@@ -1,10 +1,12 @@
-//! `orchestrator export-fmu --model MODEL --out FILE.fmu`: one of our dampers as an FMI 2.0
-//! co-simulation FMU (see `orchestrator::fmu` and `damper_proc::fmi`).
+//! `orchestrator export-fmu --model MODEL --out FILE.fmu [--fmi-version 2|3] [--library LIB]`:
+//! one of our dampers as an FMI 2.0 or 3.0 co-simulation FMU (see `orchestrator::fmu` and
+//! `damper_proc::fmi`), with the oldest glibc its binary loads on.
 
 use crate::cli::ExportFmuArgs;
 use crate::commands::bad_input;
-use damper_proc::{DamperConfig, fmi::export_config};
-use orchestrator::fmu::{FMU_LIBRARY, write_fmu};
+use damper_proc::DamperConfig;
+use damper_proc::fmi::{FmiVersion, export_config};
+use orchestrator::fmu::{FMU_LIBRARY, PORTABLE_LIBRARY, write_fmu};
 use std::process::ExitCode;
 
 pub(crate) fn run(a: ExportFmuArgs) -> anyhow::Result<ExitCode> {
@@ -15,25 +17,57 @@ pub(crate) fn run(a: ExportFmuArgs) -> anyhow::Result<ExitCode> {
             DamperConfig::names_list()
         )));
     };
-    let bin_dir = match a.bin_dir {
-        Some(d) => d,
-        None => std::env::current_exe()?
+    let version = if a.fmi_version.starts_with('3') {
+        FmiVersion::V3
+    } else {
+        FmiVersion::V2
+    };
+    let library = match (a.library, a.bin_dir) {
+        (Some(l), _) => l,
+        (None, Some(d)) => d.join(FMU_LIBRARY),
+        (None, None) => std::env::current_exe()?
             .parent()
             .map(std::path::Path::to_path_buf)
-            .unwrap_or_default(),
+            .unwrap_or_default()
+            .join(FMU_LIBRARY),
     };
-    let library = bin_dir.join(FMU_LIBRARY);
-    match write_fmu(&config, &a.model, &library, &a.out) {
-        Ok(()) => {
+    match write_fmu(&config, &a.model, version, &library, &a.out) {
+        Ok(done) => {
             out!(
-                "wrote {} (FMI 2.0 co-simulation, model `{}`, {} parameters)",
+                "wrote {} (FMI {} co-simulation, model `{}`, {} parameters)",
                 a.out.display(),
+                version.as_str(),
                 a.model,
                 damper_proc::fmi::parameters(&config).len()
             );
+            let beyond_portable = done.glibc.as_ref().is_some_and(|v| *v > vec![2, 17]);
+            let glibc = done
+                .glibc
+                .map(|v| v.iter().map(u32::to_string).collect::<Vec<_>>().join("."));
+            out!(
+                "{}/{}.so: {} ({:.1} MB), from {}",
+                version.platform_dir(),
+                damper_proc::fmi::MODEL_IDENTIFIER,
+                glibc.as_deref().map_or_else(
+                    || "needs no versioned glibc symbol".to_string(),
+                    |g| format!(
+                        "Linux x86-64, needs glibc >= {g} (its newest GLIBC_ symbol version)"
+                    )
+                ),
+                done.library_bytes as f64 / 1e6,
+                library.display()
+            );
+            if beyond_portable {
+                out!(
+                    "  (this machine's build; for an FMU that loads on older systems (glibc 2.17: RHEL 7 and 8, SLES 12 and 15, Ubuntu 16.04+) run tools/portable_fmu_lib.sh and pass --library {PORTABLE_LIBRARY})"
+                );
+            }
             Ok(ExitCode::SUCCESS)
         }
-        Err(e @ orchestrator::fmu::ExportError::MissingLibrary(_)) => Ok(bad_input(e)),
+        Err(
+            e @ (orchestrator::fmu::ExportError::MissingLibrary(_)
+            | orchestrator::fmu::ExportError::NotALibrary { .. }),
+        ) => Ok(bad_input(e)),
         // Reading the library or writing the FMU failed: exit 1, the file and the OS error.
         Err(e) => Err(e.into()),
     }

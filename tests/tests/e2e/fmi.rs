@@ -16,24 +16,32 @@ use tests::{TestRun, output_within, python, repo};
 
 /// Builds the FMU of `model` with the CLI; panics with its output on failure.
 fn export(run: &TestRun, model: &str) -> std::path::PathBuf {
-    let fmu = run.path(&format!("{model}.fmu"));
-    let o = output_within(
-        run.tool(&[
-            "export-fmu",
-            "--model",
-            model,
-            "--out",
-            fmu.to_str().unwrap(),
-        ]),
-        Duration::from_secs(30),
-    );
+    export_with(run, model, &[]).0
+}
+
+/// Builds the FMU of `model` with the CLI and the further `export-fmu` arguments `extra`
+/// (`--fmi-version 3`, `--library …`); returns the file and what the command printed.
+fn export_with(run: &TestRun, model: &str, extra: &[&str]) -> (std::path::PathBuf, String) {
+    let fmu = run.path(&format!(
+        "{model}{}.fmu",
+        extra.concat().replace(['/', '.', '-'], "")
+    ));
+    let mut args = vec![
+        "export-fmu",
+        "--model",
+        model,
+        "--out",
+        fmu.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = output_within(run.tool(&args), Duration::from_secs(30));
     assert!(
         o.status.success(),
         "export-fmu {model}: {}{}",
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     );
-    fmu
+    (fmu, String::from_utf8_lossy(&o.stdout).into_owned())
 }
 
 /// One row of the FMPy result: time and the inputs that were set for the step ending there.
@@ -79,13 +87,15 @@ fn native_forces(model: &str, rows: &[Row]) -> Vec<f64> {
     out
 }
 
-/// Exports `model`, lets FMPy validate it (and read a description on every variable, a min and
-/// max on every numeric parameter) and simulate it on a 5 mm / 2 Hz sine at 0.1 ms for 0.5 s,
-/// and compares every force with the native model's: |ΔF| ≤ 1e-9 · max |F|.
-fn check(model: &str) {
+/// Exports `model` (with the further `export-fmu` arguments `extra`), lets FMPy validate it (and
+/// read a description on every variable, a min and max on every numeric parameter) and simulate
+/// it on a 5 mm / 2 Hz sine at 0.1 ms for 0.5 s, and compares every force with the native
+/// model's: |ΔF| ≤ 1e-9 · max |F|.
+fn check(model: &str, extra: &[&str]) {
     let Some(py) = python() else { return };
     let run = TestRun::new(&format!("fmi-{model}"));
-    let rows = fmpy_sine(&py, &run, model, 0.5, &[]);
+    let fmu = export_with(&run, model, extra).0;
+    let rows = fmpy_sine(&py, &run, &fmu, 0.5, &[]);
     assert_eq!(
         export_config(model).map(|c| c.model_name()),
         Some(if model.starts_with('c') {
@@ -117,15 +127,15 @@ fn check(model: &str) {
     );
 }
 
-/// Exports `model` and runs tools/fmu_check.py on it: FMPy validates the FMU, reads its model
-/// description and simulates it on a 5 mm / 2 Hz sine at 0.1 ms for `duration_s` (with the
-/// parameter start values `starts`, `NAME=VALUE`); returns FMPy's rows.
-fn fmpy_sine(py: &Path, run: &TestRun, model: &str, duration_s: f64, starts: &[&str]) -> Vec<Row> {
-    let fmu = export(run, model);
+/// Runs tools/fmu_check.py on an FMU: FMPy validates it, reads its model description and
+/// simulates it on a 5 mm / 2 Hz sine at 0.1 ms for `duration_s` (with the parameter start
+/// values `starts`, `NAME=VALUE`); returns FMPy's rows.
+fn fmpy_sine(py: &Path, run: &TestRun, fmu: &Path, duration_s: f64, starts: &[&str]) -> Vec<Row> {
+    let model = fmu.file_stem().unwrap().to_string_lossy();
     let csv = run.path(&format!("{model}.csv"));
     let mut c = Command::new(py);
     c.arg(repo().join("tools/fmu_check.py"))
-        .arg(&fmu)
+        .arg(fmu)
         .arg(&csv)
         .args([
             "--amplitude-m",
@@ -181,7 +191,103 @@ fn fmpy_sine(py: &Path, run: &TestRun, model: &str, duration_s: f64, starts: &[&
 /// FMPy against the native model (independent master: FMPy's loop, FMPy's input handling).
 #[test]
 fn exported_fsd_fmu_validates_and_matches_the_native_model_in_fmpy() {
-    check("fsd");
+    check("fsd", &[]);
+}
+
+/// The same FMU as FMI 3.0 (`--fmi-version 3`: typed variables, `binaries/x86_64-linux`, the
+/// `fmi3` functions of the same library): FMPy's FMI 3.0 validator and master, the same bound
+/// against the native model.
+#[test]
+fn exported_fsd_fmi3_fmu_validates_and_matches_the_native_model_in_fmpy() {
+    check("fsd", &["--fmi-version", "3"]);
+}
+
+/// The portable build of the FMU library (`tools/portable_fmu_lib.sh`: linked by zig against
+/// glibc 2.17's symbols, `target/portable/libyawdamp_fmu.so`) packed into FMI 2.0 and 3.0 FMUs:
+/// the newest glibc symbol version that binutils' `objdump -T` lists in the packed binary is at
+/// most 2.28 (the bound: RHEL 8, Ubuntu 20.04 and SLES 15 load it), `export-fmu` reports
+/// that version, every FMI function of the version is exported, and FMPy validates and
+/// simulates both FMUs with the native model's forces. Without that library the test prints
+/// `SKIP` (fails when `YAWDAMP_REQUIRE_PORTABLE_FMU` is set, as in CI, which builds it).
+#[test]
+fn the_portable_fmu_binary_needs_at_most_glibc_2_28_and_runs_in_fmpy() {
+    let lib = repo().join("target/portable/libyawdamp_fmu.so");
+    if !lib.is_file() {
+        assert!(
+            std::env::var_os("YAWDAMP_REQUIRE_PORTABLE_FMU").is_none(),
+            "{} is missing (tools/portable_fmu_lib.sh builds it) and YAWDAMP_REQUIRE_PORTABLE_FMU is set",
+            lib.display()
+        );
+        println!(
+            "SKIP the_portable_fmu_binary_needs_at_most_glibc_2_28_and_runs_in_fmpy: no {} (tools/portable_fmu_lib.sh)",
+            lib.display()
+        );
+        return;
+    }
+    let run = TestRun::new("fmi-portable");
+    for (version, platform) in [("2", "binaries/linux64"), ("3", "binaries/x86_64-linux")] {
+        let (fmu, said) = export_with(
+            &run,
+            "c800",
+            &["--fmi-version", version, "--library", lib.to_str().unwrap()],
+        );
+        // The packed binary, out of the FMU, read by binutils.
+        let so = run.path(&format!("portable{version}.so"));
+        let mut zip = zip::ZipArchive::new(std::fs::File::open(&fmu).unwrap()).unwrap();
+        let mut entry = zip
+            .by_name(&format!("{platform}/yawdamp_damper.so"))
+            .unwrap();
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut entry, &mut bytes).unwrap();
+        std::fs::write(&so, &bytes).unwrap();
+        let o = Command::new("objdump").arg("-T").arg(&so).output().unwrap();
+        assert!(o.status.success(), "objdump -T {}", so.display());
+        let listing = String::from_utf8_lossy(&o.stdout);
+        let newest = listing
+            .split(|c: char| c.is_whitespace() || c == '(' || c == ')')
+            .filter_map(|w| w.strip_prefix("GLIBC_"))
+            .filter_map(|v| {
+                v.split('.')
+                    .map(|p| p.parse::<u32>().ok())
+                    .collect::<Option<Vec<u32>>>()
+            })
+            .max()
+            .unwrap();
+        let dotted = newest
+            .iter()
+            .map(u32::to_string)
+            .collect::<Vec<_>>()
+            .join(".");
+        println!(
+            "FMI {version}: {platform}: newest glibc symbol version GLIBC_{dotted}, {} bytes",
+            bytes.len()
+        );
+        assert!(newest <= vec![2, 28], "FMI {version}: needs GLIBC_{dotted}");
+        // export-fmu reports the version binutils finds.
+        assert!(
+            said.contains(&format!("needs glibc >= {dotted} ")),
+            "FMI {version}: objdump finds GLIBC_{dotted}; export-fmu said: {said}"
+        );
+        let exports = listing
+            .lines()
+            .filter(|l| {
+                l.contains(" .text") && l.contains(if version == "2" { " fmi2" } else { " fmi3" })
+            })
+            .count();
+        assert!(
+            exports >= if version == "2" { 30 } else { 75 },
+            "FMI {version}: {exports} exports"
+        );
+    }
+    // FMPy loads and runs the portable binary (FMI 3.0 and 2.0) with the native model's forces:
+    // the hydraulic FSD damper, whose oil laws call `exp` and `pow` (linked to glibc's older
+    // symbol versions here).
+    check(
+        "fsd",
+        &["--fmi-version", "3", "--library", lib.to_str().unwrap()],
+    );
+    check("fsd", &["--library", lib.to_str().unwrap()]);
+    run.assert_clean();
 }
 
 /// The exported FSD FMU in FMPy against the native EN 13802-style bench loop at 5 mm / 2 Hz
@@ -205,10 +311,11 @@ fn fsd_fmu_in_fmpy_gives_the_native_bench_loop_with_the_benchs_configuration() {
         5e-3,
         2.0,
     );
+    let fsd = export(&run, "fsd");
     let rows = fmpy_sine(
         &py,
         &run,
-        "fsd",
+        &fsd,
         point.duration_s(),
         &["thermal.heating=false"],
     );
@@ -236,7 +343,7 @@ fn fsd_fmu_in_fmpy_gives_the_native_bench_loop_with_the_benchs_configuration() {
 /// A C-preset (C800: Maxwell 800 kN·s/m, blow-off 16 kN, 13.8 MN/m) the same way.
 #[test]
 fn exported_c800_fmu_validates_and_matches_the_native_model_in_fmpy() {
-    check("c800");
+    check("c800", &[]);
 }
 
 /// export-fmu refuses an unknown model and a missing FMU library with exit 2, naming them.
@@ -274,6 +381,29 @@ fn export_fmu_bad_input_exits_2_naming_the_problem() {
         e.contains("libyawdamp_fmu.so") && e.contains("missing"),
         "{e}"
     );
+    // A `--library` that is not a shared library, and an FMI version that does not exist.
+    let not_elf = run.path("not-a-library.so");
+    std::fs::write(&not_elf, "plain text").unwrap();
+    for (args, named) in [
+        (
+            vec!["--library", not_elf.to_str().unwrap()],
+            "not-a-library.so: not a readable ELF64",
+        ),
+        (vec!["--fmi-version", "4"], "--fmi-version"),
+    ] {
+        let mut a = vec![
+            "export-fmu",
+            "--model",
+            "fsd",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        a.extend(args);
+        let o = output_within(run.tool(&a), Duration::from_secs(10));
+        assert_eq!(o.status.code(), Some(2), "{a:?}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains(named), "{a:?}: {e}");
+    }
     assert!(!out.exists());
 }
 

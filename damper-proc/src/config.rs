@@ -33,8 +33,9 @@ pub enum DamperConfig {
     Hydraulic(HydraulicParams),
     /// A damper served by a process outside this library (any language), see docs/protocol.md.
     External(ExternalParams),
-    /// A damper served by an FMI 2.0 co-simulation FMU (any supplier's), hosted by the damper
-    /// process through the `fmu-import` crate, see [`crate::fmu_import`].
+    /// A damper served by an FMI 2.0 or FMI 3.0 co-simulation FMU (any supplier's; the version
+    /// from its model description), hosted by the damper process through the `fmu-import` crate,
+    /// see [`crate::fmu_import`].
     Fmu(FmuParams),
 }
 

@@ -26,13 +26,14 @@ pub enum FmuStart {
 pub struct FmuParams {
     /// The FMU file (relative paths from the working directory of the run).
     pub path: PathBuf,
-    /// FMU input (causality input, Real) that takes the stroke, m.
+    /// FMU input (causality input, Real; FMI 3.0: Float64) that takes the stroke, m.
     #[serde(default = "default_stroke")]
     pub stroke_input: String,
     /// FMU input that takes the stroke velocity, m/s; empty: the FMU has none.
     #[serde(default = "default_velocity")]
     pub velocity_input: String,
-    /// FMU output (causality output, Real) that is the force, N, positive in tension.
+    /// FMU output (causality output, Real; FMI 3.0: Float64) that is the force, N, positive in
+    /// tension.
     #[serde(default = "default_force")]
     pub force_output: String,
     /// Start values of FMU parameters by variable name, set before initialisation.
@@ -66,9 +67,9 @@ fn default_force() -> String {
 /// What opens and runs an FMU: installed once per program by `fmu_import::install()`.
 #[derive(Debug, Clone, Copy)]
 pub struct FmuHost {
-    /// Opens the FMU and checks it against the mapping (FMI 2.0, co-simulation, a binary for this
-    /// platform, each mapped variable with its causality and type), loading no library: the
-    /// preflight check. The message names the problem; the caller names the file.
+    /// Opens the FMU and checks it against the mapping (FMI 2.0 or 3.0, co-simulation, a binary
+    /// for this platform, each mapped variable with its causality and type), loading no library:
+    /// the preflight check. The message names the problem; the caller names the file.
     pub check: fn(&FmuParams) -> Result<(), String>,
     /// Unpacks, loads and instantiates the FMU as a damper.
     pub build: fn(&FmuParams) -> Result<Box<dyn Damper>, String>,

@@ -2,6 +2,7 @@
 //! counted), its `modelDescription.xml`, and the part of it a run needs unpacked into a temporary
 //! folder that is removed when the damper is dropped.
 
+use crate::description::FmiVersion;
 use std::fs::File;
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -12,22 +13,30 @@ pub(crate) const MAX_DESCRIPTION_BYTES: u64 = 64 << 20;
 /// The most bytes unpacked from one FMU (its binary for this platform and `resources/`).
 pub(crate) const MAX_UNPACKED_BYTES: u64 = 1 << 30;
 
-/// This platform's folder under `binaries/` and its shared-library suffix (FMI 2.0 §2.1.8).
-pub(crate) fn platform() -> (&'static str, &'static str) {
-    let folder = match (std::env::consts::OS, std::env::consts::ARCH) {
-        ("linux", "x86") => "linux32",
-        ("linux", _) => "linux64",
-        ("windows", "x86") => "win32",
-        ("windows", _) => "win64",
-        ("macos", _) => "darwin64",
-        _ => "unknown",
+/// This platform's folder under `binaries/` and its shared-library suffix: FMI 2.0 §2.1.8
+/// (`linux64`, `win64`, …), FMI 3.0 §2.5.1.4 (the platform tuple `<arch>-<os>`: `x86_64-linux`,
+/// `aarch64-darwin`, …).
+pub(crate) fn platform(version: FmiVersion) -> (String, &'static str) {
+    let (os, arch) = (std::env::consts::OS, std::env::consts::ARCH);
+    let folder = match version {
+        FmiVersion::V2 => match (os, arch) {
+            ("linux", "x86") => "linux32",
+            ("linux", _) => "linux64",
+            ("windows", "x86") => "win32",
+            ("windows", _) => "win64",
+            ("macos", _) => "darwin64",
+            _ => "unknown",
+        }
+        .to_string(),
+        // Rust's architecture names are FMI 3.0's (x86_64, x86, aarch64); macOS is `darwin`.
+        FmiVersion::V3 => format!("{arch}-{}", if os == "macos" { "darwin" } else { os }),
     };
     (folder, std::env::consts::DLL_SUFFIX)
 }
 
 /// The path inside the FMU of the shared library of `model_identifier` for this platform.
-pub(crate) fn library_entry(model_identifier: &str) -> String {
-    let (folder, suffix) = platform();
+pub(crate) fn library_entry(version: FmiVersion, model_identifier: &str) -> String {
+    let (folder, suffix) = platform(version);
     format!("binaries/{folder}/{model_identifier}{suffix}")
 }
 
@@ -69,12 +78,13 @@ impl Archive {
             .map_err(|e| format!("not a readable FMU (modelDescription.xml is not UTF-8: {e})"))
     }
 
-    /// The sizes the archive declares for what a run unpacks (this platform's binaries and
+    /// The sizes the archive declares for what a run unpacks (this platform's binaries, in the
+    /// folder of the FMU's FMI version, and
     /// `resources/`) are within [`MAX_UNPACKED_BYTES`]: checked before a run and before
     /// unpacking (a zip bomb declares its size honestly; one that lies is stopped by the count
     /// while unpacking).
-    pub(crate) fn check_declared_size(&mut self) -> Result<(), String> {
-        let (folder, _) = platform();
+    pub(crate) fn check_declared_size(&mut self, version: FmiVersion) -> Result<(), String> {
+        let (folder, _) = platform(version);
         let binaries = format!("binaries/{folder}/");
         let mut declared = 0u64;
         for i in 0..self.zip.len() {
@@ -119,14 +129,15 @@ impl Archive {
             .map_err(|why| format!("{name} is not a loadable library: {why}"))
     }
 
-    /// Unpacks the entries under `binaries/<this platform>/` and `resources/` into `dir`, at
+    /// Unpacks the entries under `binaries/<this platform>/` (the folder of the FMU's FMI
+    /// version: only this platform's binary) and `resources/` into `dir`, at
     /// most [`MAX_UNPACKED_BYTES`] in all (the sizes the archive declares are checked before
     /// anything is written, the bytes written are counted); entries whose names leave `dir`, and
     /// symbolic links, are refused.
-    pub(crate) fn unpack_runtime(&mut self, dir: &Path) -> Result<(), String> {
-        let (folder, _) = platform();
+    pub(crate) fn unpack_runtime(&mut self, dir: &Path, version: FmiVersion) -> Result<(), String> {
+        let (folder, _) = platform(version);
         let binaries = format!("binaries/{folder}/");
-        self.check_declared_size()?;
+        self.check_declared_size(version)?;
         let mut left = MAX_UNPACKED_BYTES;
         for i in 0..self.zip.len() {
             let mut entry = self
@@ -259,6 +270,74 @@ mod tests {
                 shared_object_header(&exec)
                     .unwrap_err()
                     .contains("ELF type 2")
+            );
+        }
+    }
+
+    /// The platform folder follows the FMU's FMI version (`linux64` for 2.0, `x86_64-linux` for
+    /// 3.0 on this machine), and unpacking takes only that folder and `resources/`: from an
+    /// archive with binaries for both versions' folders, another platform and sources, an FMI 3.0
+    /// run gets `binaries/x86_64-linux/` and `resources/`, an FMI 2.0 run `binaries/linux64/`.
+    #[test]
+    fn the_platform_folder_is_the_fmi_versions_and_only_it_is_unpacked() {
+        use std::io::Write;
+        if !(cfg!(target_os = "linux") && cfg!(target_arch = "x86_64")) {
+            return;
+        }
+        assert_eq!(library_entry(FmiVersion::V2, "m"), "binaries/linux64/m.so");
+        assert_eq!(
+            library_entry(FmiVersion::V3, "m"),
+            "binaries/x86_64-linux/m.so"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("both.fmu");
+        let mut z = zip::ZipWriter::new(File::create(&path).unwrap());
+        let o = zip::write::SimpleFileOptions::default();
+        for name in [
+            "modelDescription.xml",
+            "binaries/linux64/m.so",
+            "binaries/x86_64-linux/m.so",
+            "binaries/x86_64-windows/m.dll",
+            "resources/data.txt",
+            "sources/m.c",
+        ] {
+            z.start_file(name, o).unwrap();
+            z.write_all(name.as_bytes()).unwrap();
+        }
+        z.finish().unwrap();
+        for (version, want) in [
+            (
+                FmiVersion::V3,
+                ["binaries/x86_64-linux/m.so", "resources/data.txt"],
+            ),
+            (
+                FmiVersion::V2,
+                ["binaries/linux64/m.so", "resources/data.txt"],
+            ),
+        ] {
+            let out = dir.path().join(format!("{version:?}"));
+            Archive::open(&path)
+                .unwrap()
+                .unpack_runtime(&out, version)
+                .unwrap();
+            let mut got = Vec::new();
+            let mut stack = vec![out.clone()];
+            while let Some(d) = stack.pop() {
+                for e in std::fs::read_dir(d).unwrap().flatten() {
+                    if e.file_type().unwrap().is_dir() {
+                        stack.push(e.path());
+                    } else {
+                        let rel = e.path().strip_prefix(&out).unwrap().to_path_buf();
+                        got.push(rel.to_str().unwrap().to_string());
+                    }
+                }
+            }
+            got.sort();
+            assert_eq!(got, want, "{version:?}");
+            assert_eq!(
+                std::fs::read_to_string(out.join(want[0])).unwrap(),
+                want[0],
+                "{version:?}"
             );
         }
     }

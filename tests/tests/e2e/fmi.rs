@@ -292,10 +292,10 @@ use tests::read_mcap;
 /// is excited).
 const BASE_SCENARIO: &str = include_str!("../../../scenarios/straight_low_conicity.toml");
 const RUN_DURATION_S: f64 = 0.5;
-const RUN_STEPS: usize = 500;
+pub(super) const RUN_STEPS: usize = 500;
 
 /// The base scenario with FSD everywhere except `special` at one position.
-fn scenario(special: Option<(Position, DamperConfig)>) -> Scenario {
+pub(super) fn scenario(special: Option<(Position, DamperConfig)>) -> Scenario {
     let mut sc = Scenario::parse(BASE_SCENARIO, "BASE_SCENARIO").expect("base scenario");
     sc.run.duration_s = RUN_DURATION_S;
     sc.run.step_s = 0.001;
@@ -312,7 +312,7 @@ fn scenario(special: Option<(Position, DamperConfig)>) -> Scenario {
 }
 
 /// Runs the orchestrator on `sc` (extra args after), returning (exit code, stderr, MCAP path).
-fn run_scenario(
+pub(super) fn run_scenario(
     run: &TestRun,
     name: &str,
     sc: &Scenario,
@@ -339,7 +339,7 @@ fn run_scenario(
 }
 
 /// Force history per position from a log.
-fn forces(mcap: &Path) -> Vec<Vec<f64>> {
+pub(super) fn forces(mcap: &Path) -> Vec<Vec<f64>> {
     let m = read_mcap(mcap);
     Position::ALL
         .iter()
@@ -733,6 +733,36 @@ fn fmu_crashing_mid_run_exits_1_naming_position_and_step_with_a_valid_log() {
     run.assert_clean();
 }
 
+/// What a pythonfmu or pythonfmu3 FMU needs in a non-Python host: the path of the interpreter's
+/// shared `libpython` (for `LD_PRELOAD`, pythonfmu's documented way) and its `site-packages`
+/// (for `PYTHONPATH`). `None`, the test skipped with the reason, for a Python built without a
+/// shared libpython.
+pub(super) fn python_runtime_for_a_host(py: &Path) -> Option<(String, String)> {
+    let q = |code: &str| {
+        let o = output_within(
+            {
+                let mut c = Command::new(py);
+                c.args(["-c", code]);
+                c
+            },
+            Duration::from_secs(30),
+        );
+        String::from_utf8_lossy(&o.stdout).trim().to_string()
+    };
+    let libpython = q(
+        "import sysconfig, os; print(os.path.join(sysconfig.get_config_var('LIBDIR'), sysconfig.get_config_var('LDLIBRARY')) if sysconfig.get_config_var('Py_ENABLE_SHARED') else '')",
+    );
+    if libpython.is_empty() || !Path::new(&libpython).is_file() {
+        tests::skip(format!(
+            "{} has no shared libpython, which pythonfmu's FMUs need in a non-Python host",
+            py.display()
+        ));
+        return None;
+    }
+    let site = q("import site; print(site.getsitepackages()[0])");
+    Some((libpython, site))
+}
+
 /// A third-party FMU as a damper: a linear dashpot F = c·v written as a pythonfmu
 /// slave (`tests/fmu/LinearDashpot.py`) and built into an FMI 2.0 co-simulation FMU by pythonfmu
 /// (PyPI `pythonfmu`, another project's exporter and C wrapper), imported at front-left with its
@@ -749,28 +779,9 @@ fn fmu_crashing_mid_run_exits_1_naming_position_and_step_with_a_valid_log() {
 fn a_third_party_pythonfmu_damper_runs_in_the_cosimulation_and_matches_the_closed_form() {
     let Some(py) = python() else { return };
     let run = TestRun::new("fmi-3rdparty");
-    let q = |code: &str| {
-        let o = output_within(
-            {
-                let mut c = Command::new(&py);
-                c.args(["-c", code]);
-                c
-            },
-            Duration::from_secs(30),
-        );
-        String::from_utf8_lossy(&o.stdout).trim().to_string()
-    };
-    let libpython = q(
-        "import sysconfig, os; print(os.path.join(sysconfig.get_config_var('LIBDIR'), sysconfig.get_config_var('LDLIBRARY')) if sysconfig.get_config_var('Py_ENABLE_SHARED') else '')",
-    );
-    if libpython.is_empty() || !Path::new(&libpython).is_file() {
-        tests::skip(format!(
-            "{} has no shared libpython, which pythonfmu's FMUs need in a non-Python host",
-            py.display()
-        ));
+    let Some((libpython, site)) = python_runtime_for_a_host(&py) else {
         return;
-    }
-    let site = q("import site; print(site.getsitepackages()[0])");
+    };
     let dir = run.path("pythonfmu");
     let mut build = Command::new(&py);
     build.args([

@@ -16,6 +16,7 @@ mod external;
 mod extreme_inputs;
 mod faults;
 mod fmi;
+mod fmi3_import;
 mod fuzz;
 mod html_report;
 mod isolation;

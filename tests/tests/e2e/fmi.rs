@@ -422,10 +422,10 @@ use tests::read_mcap;
 /// is excited).
 const BASE_SCENARIO: &str = include_str!("../../../scenarios/straight_low_conicity.toml");
 const RUN_DURATION_S: f64 = 0.5;
-const RUN_STEPS: usize = 500;
+pub(super) const RUN_STEPS: usize = 500;
 
 /// The base scenario with FSD everywhere except `special` at one position.
-fn scenario(special: Option<(Position, DamperConfig)>) -> Scenario {
+pub(super) fn scenario(special: Option<(Position, DamperConfig)>) -> Scenario {
     let mut sc = Scenario::parse(BASE_SCENARIO, "BASE_SCENARIO").expect("base scenario");
     sc.run.duration_s = RUN_DURATION_S;
     sc.run.step_s = 0.001;
@@ -442,7 +442,7 @@ fn scenario(special: Option<(Position, DamperConfig)>) -> Scenario {
 }
 
 /// Runs the orchestrator on `sc` (extra args after), returning (exit code, stderr, MCAP path).
-fn run_scenario(
+pub(super) fn run_scenario(
     run: &TestRun,
     name: &str,
     sc: &Scenario,
@@ -469,7 +469,7 @@ fn run_scenario(
 }
 
 /// Force history per position from a log.
-fn forces(mcap: &Path) -> Vec<Vec<f64>> {
+pub(super) fn forces(mcap: &Path) -> Vec<Vec<f64>> {
     let m = read_mcap(mcap);
     Position::ALL
         .iter()
@@ -482,31 +482,22 @@ fn forces(mcap: &Path) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// Round trip: the exported FSD FMU imported back as the damper at one position
-/// (hosted by its damper-proc process), native FSD at the three others, against the all-native
-/// run: every force at every step of every position bit-identical, under the scenario's
-/// interface-Jacobian algorithm (the FMU reports the model's own ∂F/∂s output) and under Jacobi.
-/// Why bit for bit is the expectation: both algorithms send the dampers the stroke extrapolated
-/// at constant velocity from (x_n, v_n), which is what the FMU computes from its inputs at t_n,
-/// and the FMU runs the same model code on the same f64 step size. (Gauss-Seidel is not
-/// compared: an FMI 2.0 slave gets no end-of-step stroke, see docs.)
+/// Round trip: the exported FSD FMU, FMI 2.0 and FMI 3.0, imported back as the damper at one
+/// position (hosted by its damper-proc process), native FSD at the three others, against the
+/// all-native run: every force at every step of every position bit-identical, under the
+/// scenario's interface-Jacobian algorithm (the FMU reports the model's own ∂F/∂s output) and
+/// under Jacobi. Why bit for bit is the expectation: both algorithms send the dampers the stroke
+/// extrapolated at constant velocity from (x_n, v_n), which is what the FMU computes from its
+/// inputs at t_n, and the FMU runs the same model code on the same f64 step size. (Gauss-Seidel
+/// is not compared: an FMI slave gets no end-of-step stroke, see docs.)
 #[test]
 fn exported_fsd_fmu_in_the_cosimulation_matches_the_all_native_run_bit_for_bit() {
     let run = TestRun::new("fmi-roundtrip");
-    let fmu = export(&run, "fsd");
+    let fmus = [
+        ("2.0", export(&run, "fsd")),
+        ("3.0", export_with(&run, "fsd", &["--fmi-version", "3"]).0),
+    ];
     for alg in ["interface-jacobian", "jacobi"] {
-        let mixed = scenario(Some((
-            Position::FrontLeft,
-            DamperConfig::Fmu(FmuParams::new(&fmu)),
-        )));
-        let (code, err, mixed_out) = run_scenario(
-            &run,
-            &format!("mixed-{alg}"),
-            &mixed,
-            &["--algorithm", alg],
-            &[],
-        );
-        assert_eq!(code, Some(0), "{alg}: {err}");
         let (code, err, native_out) = run_scenario(
             &run,
             &format!("native-{alg}"),
@@ -515,29 +506,48 @@ fn exported_fsd_fmu_in_the_cosimulation_matches_the_all_native_run_bit_for_bit()
             &[],
         );
         assert_eq!(code, Some(0), "{alg}: {err}");
-        let (fm, fnat) = (forces(&mixed_out), forces(&native_out));
-        let mut peak = 0.0f64;
-        for (p, (a, b)) in fm.iter().zip(&fnat).enumerate() {
-            assert_eq!(a.len(), RUN_STEPS, "{alg}: steps at position {p}");
-            for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        let fnat = forces(&native_out);
+        for (version, fmu) in &fmus {
+            let mixed = scenario(Some((
+                Position::FrontLeft,
+                DamperConfig::Fmu(FmuParams::new(fmu)),
+            )));
+            let (code, err, mixed_out) = run_scenario(
+                &run,
+                &format!("mixed-{alg}-{version}"),
+                &mixed,
+                &["--algorithm", alg],
+                &[],
+            );
+            assert_eq!(code, Some(0), "{alg}, FMI {version}: {err}");
+            let fm = forces(&mixed_out);
+            let mut peak = 0.0f64;
+            for (p, (a, b)) in fm.iter().zip(&fnat).enumerate() {
                 assert_eq!(
-                    x.to_bits(),
-                    y.to_bits(),
-                    "{alg}: position {p} step {k}: FMU run {x} N, native {y} N"
+                    a.len(),
+                    RUN_STEPS,
+                    "{alg}, FMI {version}: steps at position {p}"
                 );
-                peak = peak.max(y.abs());
+                for (k, (x, y)) in a.iter().zip(b).enumerate() {
+                    assert_eq!(
+                        x.to_bits(),
+                        y.to_bits(),
+                        "{alg}, FMI {version}: position {p} step {k}: FMU run {x} N, native {y} N"
+                    );
+                    peak = peak.max(y.abs());
+                }
             }
+            assert!(
+                peak > 100.0,
+                "{alg}: the run loads the dampers (peak {peak} N)"
+            );
+            let md = &read_mcap(&mixed_out).metadata
+                [&format!("participant/{}", Position::FrontLeft.name())];
+            assert_eq!(md["implementation"], "fmu", "{md:?}");
+            println!(
+                "{alg}: FSD FMU (FMI {version}) at front-left: {RUN_STEPS} steps x 4 positions bit-identical to the all-native run, peak {peak:.1} N"
+            );
         }
-        assert!(
-            peak > 100.0,
-            "{alg}: the run loads the dampers (peak {peak} N)"
-        );
-        let md =
-            &read_mcap(&mixed_out).metadata[&format!("participant/{}", Position::FrontLeft.name())];
-        assert_eq!(md["implementation"], "fmu", "{md:?}");
-        println!(
-            "{alg}: FSD FMU at front-left: {RUN_STEPS} steps x 4 positions bit-identical to the all-native run, peak {peak:.1} N"
-        );
     }
 }
 
@@ -863,6 +873,36 @@ fn fmu_crashing_mid_run_exits_1_naming_position_and_step_with_a_valid_log() {
     run.assert_clean();
 }
 
+/// What a pythonfmu or pythonfmu3 FMU needs in a non-Python host: the path of the interpreter's
+/// shared `libpython` (for `LD_PRELOAD`, pythonfmu's documented way) and its `site-packages`
+/// (for `PYTHONPATH`). `None`, the test skipped with the reason, for a Python built without a
+/// shared libpython.
+pub(super) fn python_runtime_for_a_host(py: &Path) -> Option<(String, String)> {
+    let q = |code: &str| {
+        let o = output_within(
+            {
+                let mut c = Command::new(py);
+                c.args(["-c", code]);
+                c
+            },
+            Duration::from_secs(30),
+        );
+        String::from_utf8_lossy(&o.stdout).trim().to_string()
+    };
+    let libpython = q(
+        "import sysconfig, os; print(os.path.join(sysconfig.get_config_var('LIBDIR'), sysconfig.get_config_var('LDLIBRARY')) if sysconfig.get_config_var('Py_ENABLE_SHARED') else '')",
+    );
+    if libpython.is_empty() || !Path::new(&libpython).is_file() {
+        tests::skip(format!(
+            "{} has no shared libpython, which pythonfmu's FMUs need in a non-Python host",
+            py.display()
+        ));
+        return None;
+    }
+    let site = q("import site; print(site.getsitepackages()[0])");
+    Some((libpython, site))
+}
+
 /// A third-party FMU as a damper: a linear dashpot F = c·v written as a pythonfmu
 /// slave (`tests/fmu/LinearDashpot.py`) and built into an FMI 2.0 co-simulation FMU by pythonfmu
 /// (PyPI `pythonfmu`, another project's exporter and C wrapper), imported at front-left with its
@@ -879,28 +919,9 @@ fn fmu_crashing_mid_run_exits_1_naming_position_and_step_with_a_valid_log() {
 fn a_third_party_pythonfmu_damper_runs_in_the_cosimulation_and_matches_the_closed_form() {
     let Some(py) = python() else { return };
     let run = TestRun::new("fmi-3rdparty");
-    let q = |code: &str| {
-        let o = output_within(
-            {
-                let mut c = Command::new(&py);
-                c.args(["-c", code]);
-                c
-            },
-            Duration::from_secs(30),
-        );
-        String::from_utf8_lossy(&o.stdout).trim().to_string()
-    };
-    let libpython = q(
-        "import sysconfig, os; print(os.path.join(sysconfig.get_config_var('LIBDIR'), sysconfig.get_config_var('LDLIBRARY')) if sysconfig.get_config_var('Py_ENABLE_SHARED') else '')",
-    );
-    if libpython.is_empty() || !Path::new(&libpython).is_file() {
-        tests::skip(format!(
-            "{} has no shared libpython, which pythonfmu's FMUs need in a non-Python host",
-            py.display()
-        ));
+    let Some((libpython, site)) = python_runtime_for_a_host(&py) else {
         return;
-    }
-    let site = q("import site; print(site.getsitepackages()[0])");
+    };
     let dir = run.path("pythonfmu");
     let mut build = Command::new(&py);
     build.args([
@@ -986,6 +1007,113 @@ fn a_third_party_pythonfmu_damper_runs_in_the_cosimulation_and_matches_the_close
     }
     println!(
         "pythonfmu LinearDashpot FMU at front-left: {RUN_STEPS} steps, F = c·v exactly (peak {peak:.1} N), all 4 positions bit-identical to the native linear damper"
+    );
+    run.assert_clean();
+}
+
+/// An FMI 3.0 Reference FMU (the Modelica Association's `Feedthrough`, built from its source with
+/// CMake) as a damper at front-left: its continuous Float64 output is its continuous Float64 input,
+/// so mapped as `velocity_input = "Float64_continuous_input"` and `force_output =
+/// "Float64_continuous_output"` (the stroke on its discrete Float64 input) it is a 1 N·s/m dashpot.
+/// Its force is the velocity at every step, and the run is bit-identical at every position to one
+/// with the native `linear` damper of 1 N·s/m there. The Reference FMUs are not in this repository
+/// (their sources are the Modelica Association's, BSD-2-Clause): the test builds them from a
+/// checkout named by `YAWDAMP_REFERENCE_FMUS` (with `cmake` on PATH or `YAWDAMP_CMAKE`) and prints
+/// `SKIP` without one.
+#[test]
+fn an_fmi3_reference_fmu_built_from_source_runs_as_a_damper() {
+    let Some(src) = std::env::var_os("YAWDAMP_REFERENCE_FMUS").map(PathBuf::from) else {
+        println!(
+            "SKIP an_fmi3_reference_fmu_built_from_source_runs_as_a_damper: YAWDAMP_REFERENCE_FMUS (a checkout of github.com/modelica/Reference-FMUs) is not set"
+        );
+        return;
+    };
+    let cmake = std::env::var("YAWDAMP_CMAKE").unwrap_or_else(|_| "cmake".into());
+    let run = TestRun::new("fmi-reference");
+    let build = run.path("reference-fmus-build");
+    let configure = output_within(
+        {
+            let mut c = Command::new(&cmake);
+            c.arg("-S")
+                .arg(&src)
+                .arg("-B")
+                .arg(&build)
+                .args(["-DFMI_VERSION=3", "-DCMAKE_BUILD_TYPE=Release"]);
+            c
+        },
+        Duration::from_secs(120),
+    );
+    assert!(
+        configure.status.success(),
+        "cmake configure: {}{}",
+        String::from_utf8_lossy(&configure.stdout),
+        String::from_utf8_lossy(&configure.stderr)
+    );
+    let make = output_within(
+        {
+            let mut c = Command::new(&cmake);
+            c.arg("--build")
+                .arg(&build)
+                .args(["--target", "Feedthrough"]);
+            c
+        },
+        Duration::from_secs(300),
+    );
+    assert!(
+        make.status.success(),
+        "cmake --build: {}{}",
+        String::from_utf8_lossy(&make.stdout),
+        String::from_utf8_lossy(&make.stderr)
+    );
+    let fmu = build.join("fmus/Feedthrough.fmu");
+    let mut p = FmuParams::new(&fmu);
+    p.stroke_input = "Float64_discrete_input".into();
+    p.velocity_input = "Float64_continuous_input".into();
+    p.force_output = "Float64_continuous_output".into();
+    let (code, err, fmu_out) = run_scenario(
+        &run,
+        "reference-feedthrough",
+        &scenario(Some((Position::FrontLeft, DamperConfig::Fmu(p)))),
+        &["--algorithm", "jacobi"],
+        &[],
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let native = DamperConfig::Linear(damper_proc::maxwell::LinearParams {
+        damping_ns_per_m: 1.0,
+    });
+    let (code, err, native_out) = run_scenario(
+        &run,
+        "native-linear-1",
+        &scenario(Some((Position::FrontLeft, native))),
+        &["--algorithm", "jacobi"],
+        &[],
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let m = read_mcap(&fmu_out);
+    let rows = m.json("/damper/front_left");
+    assert_eq!(rows.len(), RUN_STEPS);
+    let mut moving = 0;
+    for (k, r) in rows.iter().enumerate() {
+        let (f, v) = (
+            r["force_n"].as_f64().unwrap(),
+            r["velocity_m_per_s"].as_f64().unwrap(),
+        );
+        assert_eq!(f.to_bits(), v.to_bits(), "step {k}: F = {f} N, v = {v} m/s");
+        moving += usize::from(v != 0.0);
+    }
+    assert!(moving > RUN_STEPS / 2, "the damper moves ({moving} steps)");
+    let (a, b) = (forces(&fmu_out), forces(&native_out));
+    for (p, (x, y)) in a.iter().zip(&b).enumerate() {
+        for (k, (fx, fy)) in x.iter().zip(y).enumerate() {
+            assert_eq!(
+                fx.to_bits(),
+                fy.to_bits(),
+                "position {p} step {k}: Reference FMU run {fx} N, native linear {fy} N"
+            );
+        }
+    }
+    println!(
+        "Reference FMU Feedthrough (FMI 3.0) at front-left: {RUN_STEPS} steps, F = v exactly, all 4 positions bit-identical to the native 1 N·s/m linear damper"
     );
     run.assert_clean();
 }

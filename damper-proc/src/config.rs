@@ -68,6 +68,17 @@ fn default_attach_timeout() -> f64 {
 }
 
 impl DamperConfig {
+    /// The configuration as it rides on a vehicle moving at `speed_m_per_s`: a hydraulic
+    /// damper's cooling air follows the vehicle speed (`thermal.vehicle_speed_m_per_s`, see
+    /// [`crate::hydraulic::ThermalParams`]); the other models have no thermal state and are
+    /// unchanged.
+    pub fn on_vehicle(mut self, speed_m_per_s: f64) -> Self {
+        if let DamperConfig::Fsd(p) | DamperConfig::Hydraulic(p) = &mut self {
+            p.thermal.vehicle_speed_m_per_s = speed_m_per_s;
+        }
+        self
+    }
+
     /// Parses a model name as given on the command line (`--damper front-left=c200`): the
     /// presets and the parameter-free models with their defaults ([`Self::BY_NAME`]).
     pub fn from_name(name: &str) -> Option<DamperConfig> {

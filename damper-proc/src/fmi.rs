@@ -1039,6 +1039,8 @@ mod tests {
             "cq_max",
             "critical_flow_number",
             "heating",
+            "air_speed_fraction_of_vehicle_speed",
+            "emissivity",
         ];
         for name in DamperConfig::names() {
             let c = export_config(name).unwrap();

@@ -358,7 +358,7 @@ fn in_process(sc: &Scenario, opts: &RunOptions) -> Result<Coupled, RunnerError> 
     ));
     let mut dampers = Vec::new();
     for p in sc.positions() {
-        let cfg = sc.damper(p).expect("position has a damper");
+        let cfg = &sc.damper_on_vehicle(p).expect("position has a damper");
         if matches!(cfg, DamperConfig::External(_)) {
             return Err(RunnerError::ExternalInProcess {
                 position: p.to_string(),
@@ -466,7 +466,7 @@ fn spawn_all(
         run_dir.display().to_string(),
     ));
     for p in sc.positions() {
-        let cfg = sc.damper(p).expect("position has a damper");
+        let cfg = &sc.damper_on_vehicle(p).expect("position has a damper");
         let name = p.name();
         let (remote, digest, timeout) = match cfg {
             DamperConfig::External(ext) => {

@@ -159,6 +159,17 @@ impl Scenario {
             .or_else(|| self.dampers.get("all"))
     }
 
+    /// The damper of `p` as the run builds it: on the locomotive, with the vehicle's speed set
+    /// for its cooling air ([`DamperConfig::on_vehicle`]); on the bench rig and the test bogie,
+    /// as configured.
+    pub fn damper_on_vehicle(&self, p: Position) -> Option<DamperConfig> {
+        let cfg = self.damper(p)?.clone();
+        Some(match &self.vehicle {
+            VehicleConfig::Locomotive(l) => cfg.on_vehicle(l.speed_m_per_s()),
+            _ => cfg,
+        })
+    }
+
     /// Positions that have a damper, in wire order.
     pub fn positions(&self) -> Vec<Position> {
         Position::ALL
@@ -578,6 +589,30 @@ mod tests {
     /// refused with the field and value (the message a scenario file gets, without the file: see
     /// the next test), an unknown `--damper` position names the option. Validated against the
     /// values given and the scenario's own validation.
+    /// The run gives a hydraulic damper on the locomotive the vehicle's speed for its cooling
+    /// air (200 km/h in the default scenario), leaves the presets as they are, and leaves a
+    /// damper on the bench rig as configured.
+    #[test]
+    fn dampers_on_the_locomotive_get_its_speed_for_their_cooling_air() {
+        let sc = Scenario::default_scenario();
+        let Some(DamperConfig::Fsd(p)) = sc.damper_on_vehicle(Position::FrontLeft) else {
+            panic!("the default scenario runs FSD dampers");
+        };
+        assert_eq!(p.thermal.vehicle_speed_m_per_s, 200.0 / 3.6);
+        let Some(DamperConfig::Fsd(configured)) = sc.damper(Position::FrontLeft) else {
+            panic!()
+        };
+        assert_eq!(configured.thermal.vehicle_speed_m_per_s, 0.0);
+        let c800 = DamperConfig::from_name("c800").unwrap();
+        assert_eq!(c800.clone().on_vehicle(55.0), c800);
+        let mut bench = sc.clone();
+        bench.vehicle = vehicle_proc::VehicleConfig::BenchRig(Default::default());
+        assert_eq!(
+            bench.damper_on_vehicle(Position::FrontLeft).as_ref(),
+            bench.damper(Position::FrontLeft)
+        );
+    }
+
     #[test]
     fn run_overrides_replace_the_scenario_values_and_are_validated() {
         let mut s = Scenario::parse(OK, "t.toml").unwrap();

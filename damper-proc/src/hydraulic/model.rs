@@ -318,9 +318,11 @@ pub struct HydraulicDamper {
     heat_capacity_j_per_k: f64,
     /// Convective conductance h A_s, W/K.
     conductance_w_per_k: f64,
-    /// Energy dissipated (work done on the damper) and convected to ambient since the start, J.
+    /// Energy dissipated (work done on the damper), convected and radiated to ambient since the
+    /// start, J.
     dissipated_j: f64,
     convected_j: f64,
+    radiated_j: f64,
 }
 
 impl HydraulicDamper {
@@ -392,6 +394,7 @@ impl HydraulicDamper {
                 * p.thermal.surface_area_m2,
             dissipated_j: 0.0,
             convected_j: 0.0,
+            radiated_j: 0.0,
             p,
         };
         d.initialize(0.0, 0.0);
@@ -433,9 +436,9 @@ impl HydraulicDamper {
         self.conductance_w_per_k
     }
 
-    /// Work done on the damper and heat convected to ambient since `initialize`, J.
-    pub fn energy_balance_j(&self) -> (f64, f64) {
-        (self.dissipated_j, self.convected_j)
+    /// Work done on the damper, heat convected and heat radiated to ambient since `initialize`, J.
+    pub fn energy_balance_j(&self) -> (f64, f64, f64) {
+        (self.dissipated_j, self.convected_j, self.radiated_j)
     }
 
     /// The parameters.
@@ -1093,6 +1096,7 @@ impl Damper for HydraulicDamper {
         self.set_temperature(self.p.thermal.initial_temperature_c);
         self.dissipated_j = 0.0;
         self.convected_j = 0.0;
+        self.radiated_j = 0.0;
         let p0 = self.p.reservoir_pressure_pa;
         let mut u = Vec5::zeros();
         u[PR] = p0;
@@ -1179,16 +1183,20 @@ impl Damper for HydraulicDamper {
         }
         if self.p.thermal.heating {
             // Work done on the damper over the step (trapezoid), then the lumped heat balance by
-            // backward Euler: C (T₁ − T₀) = E − hA dt (T₁ − T_amb).
+            // backward Euler, the radiation linearised at T₀:
+            // C (T₁ − T₀) = E − (hA + h_r(T₀) A) dt (T₁ − T_amb).
             let e = 0.5 * (f0 + self.hydraulic_force(&self.cur.u)) * (self.stroke_m - x0);
-            let (c, ga, ta) = (
+            let th = &self.p.thermal;
+            let (c, ga, gr, ta) = (
                 self.heat_capacity_j_per_k,
                 self.conductance_w_per_k * dt_s,
-                self.p.thermal.ambient_temperature_c,
+                th.radiation_coefficient_w_per_m2_k(self.temp_c) * th.surface_area_m2 * dt_s,
+                th.ambient_temperature_c,
             );
-            let t1 = (c * self.temp_c + e + ga * ta) / (c + ga);
+            let t1 = (c * self.temp_c + e + (ga + gr) * ta) / (c + ga + gr);
             self.dissipated_j += e;
             self.convected_j += ga * (t1 - ta);
+            self.radiated_j += gr * (t1 - ta);
             if t1 != self.temp_c {
                 self.set_temperature(t1);
             }

@@ -855,17 +855,18 @@ fn damping_force_varies_with_temperature() {
 
 /// Heating energy balance: a 25 mm / 1.911 Hz stroke for 20 s heats the damper from
 /// 20 °C in 10 °C air (2 m/s across the body). The stored heat `C (T_end − T_0)` equals the
-/// work done on the damper minus the heat convected, within 1 %, with both terms computed here
-/// independently of the model's bookkeeping: the work as the trapezoid integral of force
-/// against stroke over the recorded samples, the convection as `h A ∫ (T − T_amb) dt` over the
-/// recorded temperatures. The damper warms (by several K) and its temperature rise agrees.
+/// work done on the damper minus the heat convected and radiated, within 1 %, with every term
+/// computed here independently of the model's bookkeeping: the work as the trapezoid integral
+/// of force against stroke over the recorded samples, the convection as `h A ∫ (T − T_amb) dt`
+/// and the radiation as `ε σ A ∫ (T⁴ − T_amb⁴) dt` (kelvin, not linearised) over the recorded
+/// temperatures. The damper warms (by several K) and its temperature rise agrees.
 #[test]
 fn heating_stores_dissipated_minus_convected_energy() {
     let mut hp = HydraulicParams::default();
     hp.thermal.initial_temperature_c = 20.0;
     hp.thermal.ambient_temperature_c = 10.0;
     hp.thermal.air_speed_m_per_s = 2.0;
-    let mut d = HydraulicDamper::new(hp, true);
+    let mut d = HydraulicDamper::new(hp.clone(), true);
     let pt = point("fsd", 0.025, 1.911);
     let dt = 1e-3;
     let s0 = d.initialize(0.0, 0.0);
@@ -890,6 +891,13 @@ fn heating_stores_dissipated_minus_convected_energy() {
         work += 0.5 * (s.force_n + f_prev) * (xb - x_prev);
         let t = d.oil_temperature_c();
         conv += ga * dt * (0.5 * (t + t_prev) - 10.0);
+        let q4 = |t: f64| (t + 273.15).powi(4) - (10.0f64 + 273.15).powi(4);
+        conv += hp.thermal.emissivity
+            * super::thermal::STEFAN_BOLTZMANN_W_PER_M2_K4
+            * hp.thermal.surface_area_m2
+            * dt
+            * 0.5
+            * (q4(t) + q4(t_prev));
         (f_prev, x_prev, t_prev) = (s.force_n, xb, t);
     }
     let stored = c * (d.oil_temperature_c() - 20.0);
@@ -1006,4 +1014,81 @@ fn analytic_interface_jacobian_matches_finite_differences() {
     );
     // The velocity sensitivity was really exercised (the substepped cases).
     assert!(nonzero_c >= 20, "{nonzero_c}");
+}
+
+/// Cooling on the vehicle: a damper at 80 °C standing still (no stroke, no work) on a locomotive
+/// at 200 km/h in 20 °C air cools by forced convection at half the vehicle speed
+/// (`air_speed_fraction_of_vehicle_speed` 0.5: 27.8 m/s across the 0.1 m body, Hilpert's
+/// correlation) and by radiation (ε 0.9). Its temperature over 600 s against an independent
+/// integration of the lumped balance `C dT/dt = −h A (T − T_amb) − ε σ A (T⁴ − T_amb⁴)` (RK4 at
+/// 0.01 s, kelvin, the radiation not linearised): within 0.05 K at every 10 s; the same damper
+/// in still air (the vehicle speed not set) cools more slowly, and without radiation slower
+/// still, so each term acts.
+#[test]
+fn on_the_vehicle_the_damper_cools_by_forced_convection_and_radiation() {
+    let mut hp = HydraulicParams::default();
+    hp.thermal.initial_temperature_c = 80.0;
+    hp.thermal.ambient_temperature_c = 20.0;
+    hp.thermal.vehicle_speed_m_per_s = 200.0 / 3.6;
+    let cool = |hp: &HydraulicParams| {
+        let mut d = HydraulicDamper::new(hp.clone(), true);
+        d.initialize(0.0, 0.0);
+        let mut temps = vec![d.oil_temperature_c()];
+        for _ in 0..60 {
+            for _ in 0..100 {
+                d.step(&StrokeInput::extrapolated(0.0, 0.0, 0.1), 0.1);
+            }
+            temps.push(d.oil_temperature_c());
+        }
+        (
+            temps,
+            d.heat_capacity_j_per_k(),
+            d.convective_conductance_w_per_k(),
+        )
+    };
+    let (temps, c, ga) = cool(&hp);
+    let th = hp.thermal;
+    let (ta, area, eps) = (
+        th.ambient_temperature_c + 273.15,
+        th.surface_area_m2,
+        th.emissivity,
+    );
+    let sigma = super::thermal::STEFAN_BOLTZMANN_W_PER_M2_K4;
+    let rate = |t: f64| -(ga * (t - ta) + eps * sigma * area * (t.powi(4) - ta.powi(4))) / c;
+    let (mut t, h) = (80.0 + 273.15, 0.01);
+    let mut worst = 0.0f64;
+    for (k, model) in temps.iter().enumerate() {
+        worst = worst.max((model + 273.15 - t).abs());
+        if k == 0 {
+            assert_eq!(*model, 80.0);
+        }
+        for _ in 0..1000 {
+            let k1 = rate(t);
+            let k2 = rate(t + 0.5 * h * k1);
+            let k3 = rate(t + 0.5 * h * k2);
+            let k4 = rate(t + h * k3);
+            t += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+    }
+    let h_rad = th.radiation_coefficient_w_per_m2_k(80.0);
+    println!(
+        "C = {c:.0} J/K; at 80 °C: convection {:.1} W/(m²K) at {:.1} m/s, radiation {h_rad:.1} W/(m²K); T(600 s) = {:.2} °C; max |model − RK4| {worst:.4} K",
+        ga / area,
+        th.effective_air_speed_m_per_s(),
+        temps[60]
+    );
+    assert!((th.effective_air_speed_m_per_s() - 0.5 * 200.0 / 3.6).abs() < 1e-12);
+    assert!(worst < 0.05, "{worst} K");
+    assert!(temps[60] < 60.0, "cooled to {} °C in 600 s", temps[60]);
+    let mut still = hp.clone();
+    still.thermal.vehicle_speed_m_per_s = 0.0;
+    let still_air = cool(&still).0[60];
+    let mut dark = still.clone();
+    dark.thermal.emissivity = 0.0;
+    let no_radiation = cool(&dark).0[60];
+    println!(
+        "T(600 s): on the vehicle {:.2} °C, still air {still_air:.2} °C, still air without radiation {no_radiation:.2} °C",
+        temps[60]
+    );
+    assert!(temps[60] + 5.0 < still_air && still_air + 1.0 < no_radiation);
 }

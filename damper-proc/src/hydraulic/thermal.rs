@@ -13,9 +13,14 @@
 //! ends as heat) and cooled by convection to ambient air, `h(v_air) A_s (T − T_amb)`, with `h`
 //! the sum of a natural-convection coefficient and forced convection across a cylinder
 //! (Hilpert's correlation `Nu = C Re^m Pr^{1/3}`, as tabulated in Incropera & DeWitt,
-//! *Fundamentals of Heat and Mass Transfer*, Table 7.2). Integrated per coupling step by
-//! backward Euler, `C (T₁ − T₀) = E_step − h A_s dt (T₁ − T_amb)`, so that the bookkeeping
-//! `stored = dissipated − convected` holds step by step.
+//! *Fundamentals of Heat and Mass Transfer*, Table 7.2), and by radiation to surroundings at the
+//! ambient temperature, `ε σ A_s (T⁴ − T_amb⁴)` (kelvin). The air speed across the body is the
+//! configured `air_speed_m_per_s` plus a fraction of the vehicle's speed, which the orchestrator
+//! sets from the scenario ([`ThermalParams::vehicle_speed_m_per_s`]; 0 on the bench). Integrated
+//! per coupling step by backward Euler with the radiation linearised at the step's start
+//! temperature, `C (T₁ − T₀) = E_step − (h + h_r(T₀)) A_s dt (T₁ − T_amb)`, `h_r = ε σ (T₀² +
+//! T_amb²)(T₀ + T_amb)`, so that the bookkeeping `stored = dissipated − convected − radiated`
+//! holds step by step.
 
 use schemas::validate::{self, ConfigError, Validate};
 use serde::{Deserialize, Serialize};
@@ -131,9 +136,26 @@ pub struct ThermalParams {
     /// Whether the dissipated power heats the damper (`false`: the temperature stays at
     /// `initial_temperature_c`, as on a temperature-controlled bench; bench points set this).
     pub heating: bool,
-    /// Air speed across the damper body, m/s (0: natural convection only). Not known to the
-    /// damper process: a scenario value, e.g. a fraction of the train speed under the carbody.
+    /// Air speed across the damper body besides the vehicle's own motion, m/s (a fan on a
+    /// bench, a head wind; 0: none). The air speed the convection sees is this plus
+    /// `air_speed_fraction_of_vehicle_speed` × `vehicle_speed_m_per_s`.
     pub air_speed_m_per_s: f64,
+    /// Speed of the vehicle the damper rides on, m/s. Set by the orchestrator from the scenario's
+    /// vehicle (the locomotive's speed; 0 for the bench rig and the test bogie, which stand
+    /// still); a host of the exported FMU sets it itself.
+    pub vehicle_speed_m_per_s: f64,
+    /// Air speed across the damper body as a fraction of the vehicle speed. ASSUMED 0.5: the flow
+    /// between a train's underbody and the track is Couette-like (Jönsson, Wagner & Loose 2014,
+    /// PIV of the underfloor flow of generic high-speed trains; Baker 2010, *The flow around high
+    /// speed trains*, J. Wind Eng. Ind. Aerodyn. 98), the air at rest against the track and moving
+    /// with the train at the underbody, so a body halfway between them sees about half the
+    /// train speed; the bogie's own sheltering is not known. docs/validation.md shows the oil
+    /// temperature's dependence on it (0.25 and 0.75).
+    pub air_speed_fraction_of_vehicle_speed: f64,
+    /// Emissivity of the body's surface for radiation to the surroundings. ASSUMED 0.9: painted
+    /// or coated steel (paints 0.90–0.98 in Incropera & DeWitt, Table A.11); the surroundings
+    /// (bogie, track, carbody underside) are taken at the ambient temperature.
+    pub emissivity: f64,
     /// Mass of the pressure (inner) tube, kg. ASSUMED 1.5 kg (steel, Ø 76 × 3 mm × 0.34 m ≈
     /// 1.9 kg less the ports).
     pub inner_tube_mass_kg: f64,
@@ -159,6 +181,9 @@ impl Default for ThermalParams {
             ambient_temperature_c: 40.0,
             heating: true,
             air_speed_m_per_s: 0.0,
+            vehicle_speed_m_per_s: 0.0,
+            air_speed_fraction_of_vehicle_speed: 0.5,
+            emissivity: 0.9,
             inner_tube_mass_kg: 1.5,
             housing_mass_kg: 3.5,
             steel_specific_heat_j_per_kg_k: 460.0,
@@ -195,6 +220,21 @@ impl Validate for ThermalParams {
         )?;
         validate::in_range(
             path,
+            "vehicle_speed_m_per_s",
+            self.vehicle_speed_m_per_s,
+            0.0,
+            150.0,
+        )?;
+        validate::in_range(
+            path,
+            "air_speed_fraction_of_vehicle_speed",
+            self.air_speed_fraction_of_vehicle_speed,
+            0.0,
+            1.5,
+        )?;
+        validate::in_range(path, "emissivity", self.emissivity, 0.0, 1.0)?;
+        validate::in_range(
+            path,
             "inner_tube_mass_kg",
             self.inner_tube_mass_kg,
             0.0,
@@ -227,12 +267,30 @@ impl Validate for ThermalParams {
     }
 }
 
+/// The Stefan–Boltzmann constant, W/(m²·K⁴) (CODATA 2018, exact in the SI).
+pub const STEFAN_BOLTZMANN_W_PER_M2_K4: f64 = 5.670_374_419e-8;
+
 impl ThermalParams {
-    /// Convection coefficient at the given air speed, W/(m²·K): natural plus Hilpert's forced
-    /// convection across a cylinder, air at 300 K (k 0.0263 W/(m·K), ν 1.59e-5 m²/s, Pr 0.707).
+    /// The air speed across the body, m/s: `air_speed_m_per_s` plus the fraction of the
+    /// vehicle's speed.
+    pub fn effective_air_speed_m_per_s(&self) -> f64 {
+        self.air_speed_m_per_s
+            + self.air_speed_fraction_of_vehicle_speed * self.vehicle_speed_m_per_s
+    }
+
+    /// Radiation coefficient `h_r = ε σ (T² + T_amb²)(T + T_amb)` at the body temperature
+    /// `t_c`, W/(m²·K): radiation `ε σ (T⁴ − T_amb⁴)` written as `h_r (T − T_amb)`.
+    pub fn radiation_coefficient_w_per_m2_k(&self, t_c: f64) -> f64 {
+        let (t, ta) = (t_c + 273.15, self.ambient_temperature_c + 273.15);
+        self.emissivity * STEFAN_BOLTZMANN_W_PER_M2_K4 * (t * t + ta * ta) * (t + ta)
+    }
+
+    /// Convection coefficient at the effective air speed, W/(m²·K): natural plus Hilpert's
+    /// forced convection across a cylinder, air at 300 K (k 0.0263 W/(m·K), ν 1.59e-5 m²/s,
+    /// Pr 0.707).
     pub fn convection_coefficient_w_per_m2_k(&self) -> f64 {
         let (k, nu, pr): (f64, f64, f64) = (0.0263, 1.59e-5, 0.707);
-        let re = self.air_speed_m_per_s * self.outer_diameter_m / nu;
+        let re = self.effective_air_speed_m_per_s() * self.outer_diameter_m / nu;
         if re < 0.4 {
             return self.natural_convection_w_per_m2_k;
         }

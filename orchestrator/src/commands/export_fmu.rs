@@ -1,6 +1,7 @@
 //! `orchestrator export-fmu --model MODEL --out FILE.fmu [--fmi-version 2|3] [--library LIB]`:
 //! one of our dampers as an FMI 2.0 or 3.0 co-simulation FMU (see `orchestrator::fmu` and
-//! `damper_proc::fmi`), with the oldest glibc its binary loads on.
+//! `damper_proc::fmi`), with the oldest glibc its binary loads on; the written FMU is loaded,
+//! instantiated and initialised before the command says it is done.
 
 use crate::cli::ExportFmuArgs;
 use crate::commands::bad_input;
@@ -33,6 +34,19 @@ pub(crate) fn run(a: ExportFmuArgs) -> anyhow::Result<ExitCode> {
     };
     match write_fmu(&config, &a.model, version, &library, &a.out) {
         Ok(done) => {
+            // The FMU as an importer would use it: unpacked, its library loaded, instantiated
+            // with its own resources and initialised. A library built from other sources than
+            // this program (a stale copy, say) fails here rather than at its user's: the FMU is
+            // removed and the library named.
+            let mut probe = damper_proc::fmu_import::FmuParams::new(&a.out);
+            probe.velocity_input = damper_proc::fmi::INPUT_VELOCITY.into();
+            if let Err(e) = DamperConfig::Fmu(probe).build() {
+                let _ = std::fs::remove_file(&a.out);
+                return Ok(bad_input(format!(
+                    "{}: the FMU packing it does not run this model ({e}); is the library built from these sources? (cargo build --release; for the portable one tools/portable_fmu_lib.sh)",
+                    library.display()
+                )));
+            }
             out!(
                 "wrote {} (FMI {} co-simulation, model `{}`, {} parameters)",
                 a.out.display(),

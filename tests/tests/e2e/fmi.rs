@@ -404,6 +404,41 @@ fn export_fmu_bad_input_exits_2_naming_the_problem() {
         let e = String::from_utf8_lossy(&o.stderr);
         assert!(e.contains(named), "{a:?}: {e}");
     }
+    // A shared library that is not this program's FMU library (here: one with no FMI function;
+    // a stale build of an older model fails alike, its instantiation refusing the
+    // configuration): the written FMU is tried, refused and removed, the library named.
+    let c = run.path("other.c");
+    std::fs::write(&c, "int not_an_fmu = 1;\n").unwrap();
+    let other = run.path("libother.so");
+    let cc = Command::new("cc")
+        .args(["-shared", "-fPIC", "-o"])
+        .arg(&other)
+        .arg(&c)
+        .output()
+        .unwrap();
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let o = output_within(
+        run.tool(&[
+            "export-fmu",
+            "--model",
+            "c800",
+            "--out",
+            out.to_str().unwrap(),
+            "--library",
+            other.to_str().unwrap(),
+        ]),
+        Duration::from_secs(10),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("libother.so: the FMU packing it does not run this model"),
+        "{e}"
+    );
     assert!(!out.exists());
 }
 
@@ -508,10 +543,14 @@ fn exported_fsd_fmu_in_the_cosimulation_matches_the_all_native_run_bit_for_bit()
         assert_eq!(code, Some(0), "{alg}: {err}");
         let fnat = forces(&native_out);
         for (version, fmu) in &fmus {
-            let mixed = scenario(Some((
-                Position::FrontLeft,
-                DamperConfig::Fmu(FmuParams::new(fmu)),
-            )));
+            // The vehicle's speed, which the run gives its native dampers' cooling air, is a
+            // parameter a host sets on the FMU.
+            let mut p = FmuParams::new(fmu);
+            p.parameters.insert(
+                "thermal.vehicle_speed_m_per_s".into(),
+                damper_proc::fmu_import::FmuStart::Real(200.0 / 3.6),
+            );
+            let mixed = scenario(Some((Position::FrontLeft, DamperConfig::Fmu(p))));
             let (code, err, mixed_out) = run_scenario(
                 &run,
                 &format!("mixed-{alg}-{version}"),

@@ -53,7 +53,9 @@ fn an_exported_ssv_reads_in_fmpy_and_runs_bit_identical_to_its_model() {
             ssv.to_str().unwrap(),
         ],
     );
-    assert!(said.contains("110 parameters"), "{said}");
+    let n = damper_proc::fmi::parameters(&damper_proc::fmi::export_config("fsd").unwrap()).len();
+    assert!(n > 100, "{n}");
+    assert!(said.contains(&format!("{n} parameters")), "{said}");
     let text = std::fs::read_to_string(&ssv).unwrap();
 
     // The third-party read, schema-validated.

@@ -590,6 +590,75 @@ fn exported_fsd_fmu_in_the_cosimulation_matches_the_all_native_run_bit_for_bit()
     }
 }
 
+/// An FMU mapped as a linear dashpot of `c` N·s/m at front-left, against the native `linear`
+/// damper of `c` there (both runs Jacobi, the base scenario): at front-left its force is c·v bit
+/// for bit at every step (`v` the velocity the damper was driven at) and it is hosted as an
+/// FMU; at every position every force equals the native run's bit for bit. Returns the peak
+/// force at front-left and the number of steps at which the damper moved.
+pub(super) fn assert_fmu_dashpot_is_the_linear_damper(
+    run: &TestRun,
+    name: &str,
+    fmu: FmuParams,
+    c: f64,
+    env: &[(&str, &str)],
+) -> (f64, usize) {
+    let (code, err, fmu_out) = run_scenario(
+        run,
+        name,
+        &scenario(Some((Position::FrontLeft, DamperConfig::Fmu(fmu)))),
+        &["--algorithm", "jacobi"],
+        env,
+    );
+    assert_eq!(code, Some(0), "{name}: {err}");
+    let native = DamperConfig::Linear(damper_proc::maxwell::LinearParams {
+        damping_ns_per_m: c,
+    });
+    let (code, err, native_out) = run_scenario(
+        run,
+        &format!("{name}-native-linear"),
+        &scenario(Some((Position::FrontLeft, native))),
+        &["--algorithm", "jacobi"],
+        &[],
+    );
+    assert_eq!(code, Some(0), "{name}, native: {err}");
+    // Closed form at front-left.
+    let m = read_mcap(&fmu_out);
+    let rows = m.json("/damper/front_left");
+    assert_eq!(rows.len(), RUN_STEPS);
+    let (mut peak, mut moving) = (0.0f64, 0);
+    for (k, r) in rows.iter().enumerate() {
+        let (f, v) = (
+            r["force_n"].as_f64().unwrap(),
+            r["velocity_m_per_s"].as_f64().unwrap(),
+        );
+        assert_eq!(
+            f.to_bits(),
+            (c * v).to_bits(),
+            "{name}: step {k}: F = {f} N, c·v = {} N",
+            c * v
+        );
+        peak = peak.max(f.abs());
+        moving += usize::from(v != 0.0);
+    }
+    assert_eq!(
+        m.metadata["participant/front-left"]["implementation"],
+        "fmu"
+    );
+    // The independent native run, every position.
+    let (a, b) = (forces(&fmu_out), forces(&native_out));
+    for (p, (x, y)) in a.iter().zip(&b).enumerate() {
+        assert_eq!(x.len(), RUN_STEPS);
+        for (k, (fx, fy)) in x.iter().zip(y).enumerate() {
+            assert_eq!(
+                fx.to_bits(),
+                fy.to_bits(),
+                "{name}: position {p} step {k}: FMU run {fx} N, native linear {fy} N"
+            );
+        }
+    }
+    (peak, moving)
+}
+
 /// Rewrites the FMU `src` into `dst`, `edit` deciding for each entry (name, bytes) what is kept.
 fn rewrite_fmu(src: &Path, dst: &Path, edit: impl Fn(&str, Vec<u8>) -> Option<Vec<u8>>) {
     let mut zin = zip::ZipArchive::new(std::fs::File::open(src).unwrap()).unwrap();
@@ -990,60 +1059,8 @@ fn a_third_party_pythonfmu_damper_runs_in_the_cosimulation_and_matches_the_close
         ("LD_PRELOAD", libpython.as_str()),
         ("PYTHONPATH", site.as_str()),
     ];
-    let (code, err, fmu_out) = run_scenario(
-        &run,
-        "pythonfmu",
-        &scenario(Some((Position::FrontLeft, DamperConfig::Fmu(p)))),
-        &["--algorithm", "jacobi"],
-        &env,
-    );
-    assert_eq!(code, Some(0), "{err}");
-    let native = DamperConfig::Linear(damper_proc::maxwell::LinearParams {
-        damping_ns_per_m: c,
-    });
-    let (code, err, native_out) = run_scenario(
-        &run,
-        "native-linear",
-        &scenario(Some((Position::FrontLeft, native))),
-        &["--algorithm", "jacobi"],
-        &[],
-    );
-    assert_eq!(code, Some(0), "{err}");
-    // Closed form at front-left.
-    let m = read_mcap(&fmu_out);
-    let rows = m.json("/damper/front_left");
-    assert_eq!(rows.len(), RUN_STEPS);
-    let mut peak = 0.0f64;
-    for (k, r) in rows.iter().enumerate() {
-        let (f, v) = (
-            r["force_n"].as_f64().unwrap(),
-            r["velocity_m_per_s"].as_f64().unwrap(),
-        );
-        assert_eq!(
-            f.to_bits(),
-            (c * v).to_bits(),
-            "step {k}: F = {f} N, c·v = {} N",
-            c * v
-        );
-        peak = peak.max(f.abs());
-    }
+    let (peak, _) = assert_fmu_dashpot_is_the_linear_damper(&run, "pythonfmu", p, c, &env);
     assert!(peak > 10.0, "the run loads the damper (peak {peak} N)");
-    assert_eq!(
-        m.metadata["participant/front-left"]["implementation"],
-        "fmu"
-    );
-    // The independent native run, every position.
-    let (a, b) = (forces(&fmu_out), forces(&native_out));
-    for (p, (x, y)) in a.iter().zip(&b).enumerate() {
-        assert_eq!(x.len(), RUN_STEPS);
-        for (k, (fx, fy)) in x.iter().zip(y).enumerate() {
-            assert_eq!(
-                fx.to_bits(),
-                fy.to_bits(),
-                "position {p} step {k}: pythonfmu run {fx} N, native linear {fy} N"
-            );
-        }
-    }
     println!(
         "pythonfmu LinearDashpot FMU at front-left: {RUN_STEPS} steps, F = c·v exactly (peak {peak:.1} N), all 4 positions bit-identical to the native linear damper"
     );
@@ -1109,48 +1126,9 @@ fn an_fmi3_reference_fmu_built_from_source_runs_as_a_damper() {
     p.stroke_input = "Float64_discrete_input".into();
     p.velocity_input = "Float64_continuous_input".into();
     p.force_output = "Float64_continuous_output".into();
-    let (code, err, fmu_out) = run_scenario(
-        &run,
-        "reference-feedthrough",
-        &scenario(Some((Position::FrontLeft, DamperConfig::Fmu(p)))),
-        &["--algorithm", "jacobi"],
-        &[],
-    );
-    assert_eq!(code, Some(0), "{err}");
-    let native = DamperConfig::Linear(damper_proc::maxwell::LinearParams {
-        damping_ns_per_m: 1.0,
-    });
-    let (code, err, native_out) = run_scenario(
-        &run,
-        "native-linear-1",
-        &scenario(Some((Position::FrontLeft, native))),
-        &["--algorithm", "jacobi"],
-        &[],
-    );
-    assert_eq!(code, Some(0), "{err}");
-    let m = read_mcap(&fmu_out);
-    let rows = m.json("/damper/front_left");
-    assert_eq!(rows.len(), RUN_STEPS);
-    let mut moving = 0;
-    for (k, r) in rows.iter().enumerate() {
-        let (f, v) = (
-            r["force_n"].as_f64().unwrap(),
-            r["velocity_m_per_s"].as_f64().unwrap(),
-        );
-        assert_eq!(f.to_bits(), v.to_bits(), "step {k}: F = {f} N, v = {v} m/s");
-        moving += usize::from(v != 0.0);
-    }
+    let (_, moving) =
+        assert_fmu_dashpot_is_the_linear_damper(&run, "reference-feedthrough", p, 1.0, &[]);
     assert!(moving > RUN_STEPS / 2, "the damper moves ({moving} steps)");
-    let (a, b) = (forces(&fmu_out), forces(&native_out));
-    for (p, (x, y)) in a.iter().zip(&b).enumerate() {
-        for (k, (fx, fy)) in x.iter().zip(y).enumerate() {
-            assert_eq!(
-                fx.to_bits(),
-                fy.to_bits(),
-                "position {p} step {k}: Reference FMU run {fx} N, native linear {fy} N"
-            );
-        }
-    }
     println!(
         "Reference FMU Feedthrough (FMI 3.0) at front-left: {RUN_STEPS} steps, F = v exactly, all 4 positions bit-identical to the native 1 N·s/m linear damper"
     );

@@ -9,7 +9,10 @@
 //! CI). The bad-input test needs no Python (its FMUs are written here, their library compiled
 //! with the C compiler).
 
-use super::fmi::{RUN_STEPS, forces, python_runtime_for_a_host, run_scenario, scenario};
+use super::fmi::{
+    RUN_STEPS, assert_fmu_dashpot_is_the_linear_damper, python_runtime_for_a_host, run_scenario,
+    scenario,
+};
 use damper_proc::DamperConfig;
 use damper_proc::fmu_import::{FmuParams, FmuStart};
 use schemas::Position;
@@ -97,60 +100,8 @@ fn a_third_party_pythonfmu_damper_runs_in_the_cosimulation_and_matches_the_close
         ("LD_PRELOAD", libpython.as_str()),
         ("PYTHONPATH", site.as_str()),
     ];
-    let (code, err, fmu_out) = run_scenario(
-        &run,
-        "pythonfmu3",
-        &scenario(Some((Position::FrontLeft, DamperConfig::Fmu(p)))),
-        &["--algorithm", "jacobi"],
-        &env,
-    );
-    assert_eq!(code, Some(0), "{err}");
-    let native = DamperConfig::Linear(damper_proc::maxwell::LinearParams {
-        damping_ns_per_m: c,
-    });
-    let (code, err, native_out) = run_scenario(
-        &run,
-        "native-linear",
-        &scenario(Some((Position::FrontLeft, native))),
-        &["--algorithm", "jacobi"],
-        &[],
-    );
-    assert_eq!(code, Some(0), "{err}");
-    // Closed form at front-left.
-    let m = read_mcap(&fmu_out);
-    let rows = m.json("/damper/front_left");
-    assert_eq!(rows.len(), RUN_STEPS);
-    let mut peak = 0.0f64;
-    for (k, r) in rows.iter().enumerate() {
-        let (f, v) = (
-            r["force_n"].as_f64().unwrap(),
-            r["velocity_m_per_s"].as_f64().unwrap(),
-        );
-        assert_eq!(
-            f.to_bits(),
-            (c * v).to_bits(),
-            "step {k}: F = {f} N, c·v = {} N",
-            c * v
-        );
-        peak = peak.max(f.abs());
-    }
+    let (peak, _) = assert_fmu_dashpot_is_the_linear_damper(&run, "pythonfmu3", p, c, &env);
     assert!(peak > 10.0, "the run loads the damper (peak {peak} N)");
-    assert_eq!(
-        m.metadata["participant/front-left"]["implementation"],
-        "fmu"
-    );
-    // The independent native run, every position.
-    let (a, b) = (forces(&fmu_out), forces(&native_out));
-    for (p, (x, y)) in a.iter().zip(&b).enumerate() {
-        assert_eq!(x.len(), RUN_STEPS);
-        for (k, (fx, fy)) in x.iter().zip(y).enumerate() {
-            assert_eq!(
-                fx.to_bits(),
-                fy.to_bits(),
-                "position {p} step {k}: pythonfmu3 run {fx} N, native linear {fy} N"
-            );
-        }
-    }
     println!(
         "pythonfmu3 LinearDashpot3 FMI 3.0 FMU at front-left: {RUN_STEPS} steps, F = c·v exactly (peak {peak:.1} N), all 4 positions bit-identical to the native linear damper"
     );

@@ -641,6 +641,73 @@ mod tests {
     use crate::maxwell::{LinearParams, MaxwellParams};
     use approx::assert_relative_eq;
 
+    /// The loop-measured DVR against a constructed loop: a "conventional" trace F = c·v and an
+    /// "FSD" trace equal to it but at 0.3 of it where the stroke is in [−0.2 A, 0.6 A] moving in
+    /// rebound and in [−0.7 A, −0.1 A] moving in compression, the low-force stroke fractions of
+    /// the definition (x_fr, x_fc over twice the amplitude, per cycle) are 0.4 and 0.3 by
+    /// construction; `analyze` measures them from the force traces alone (no valve state in
+    /// them) within the resampling grid's resolution, 2π/2000 per boundary, and their mean. A
+    /// reduction to 0.9 of the conventional force, above the low-force ratio of 0.8, counts
+    /// nothing.
+    #[test]
+    fn the_loop_dvr_measures_a_constructed_loop() {
+        let point = BenchPoint::new(
+            "t",
+            "dynamic",
+            DamperConfig::from_name("fsd").unwrap(),
+            0.025,
+            1.0,
+        );
+        let c = 1.0e6;
+        let trace = |low: f64| {
+            let mut t = Trace::default();
+            let h = 1e-4;
+            let n = (point.duration_s() / h).round() as usize;
+            for k in 0..=n {
+                let ts = k as f64 * h;
+                let (x, v) = bench_stroke(&point, ts);
+                let xa = x / point.amplitude_m;
+                let reduced = (v > 0.0 && (-0.2..=0.6).contains(&xa))
+                    || (v < 0.0 && (-0.7..=-0.1).contains(&xa));
+                let f = c * v * if reduced { low } else { 1.0 };
+                t.push(
+                    ts,
+                    x,
+                    v,
+                    DamperSignals {
+                        force_n: f,
+                        ..Default::default()
+                    },
+                );
+            }
+            t
+        };
+        let conventional = trace(1.0);
+        let r = analyze(&point, &trace(0.3), Some(&conventional));
+        let tol = 2.0 * PI / SAMPLES_PER_CYCLE as f64;
+        println!(
+            "constructed loop: x_fr/2A {:.5} (0.4), x_fc/2A {:.5} (0.3), DVR {:.5} (0.35); grid tolerance {tol:.4}",
+            r.dvr_from_loop_rebound, r.dvr_from_loop_compression, r.dvr_from_loop
+        );
+        assert!(
+            (r.dvr_from_loop_rebound - 0.4).abs() <= tol,
+            "{}",
+            r.dvr_from_loop_rebound
+        );
+        assert!(
+            (r.dvr_from_loop_compression - 0.3).abs() <= tol,
+            "{}",
+            r.dvr_from_loop_compression
+        );
+        assert!((r.dvr_from_loop - 0.35).abs() <= tol);
+        // A reduction to 0.9 of the conventional force is above the low-force ratio (0.8).
+        let r = analyze(&point, &trace(0.9), Some(&conventional));
+        assert_eq!(
+            (r.dvr_from_loop_rebound, r.dvr_from_loop_compression),
+            (0.0, 0.0)
+        );
+    }
+
     /// The embedded default bench holds the reference study's bench tests (EN 13802 style): static
     /// (25 mm; 0.064, 0.318, 0.637, 1.237, 1.274, 1.911 Hz) and dynamic (0.5,
     /// 1, 2, 4 mm × 0.5, 1, 2, 3, 5, 10, 15 Hz) example points for both `fsd` and `hydraulic`, and

@@ -1092,3 +1092,58 @@ fn on_the_vehicle_the_damper_cools_by_forced_convection_and_radiation() {
     );
     assert!(temps[60] + 5.0 < still_air && still_air + 1.0 < no_radiation);
 }
+
+/// FSD valves only add flow area to the piston, so the damper's hydraulic element dissipates no
+/// more with them than without: with the end joints made rigid (2 GN/m instead of the assumed
+/// 20 MN/m), the FSD damper's energy per cycle is at most the conventional damper's at every
+/// point of the bench's dynamic grid (0.5, 1, 2, 4 mm × 0.5 … 15 Hz) and at the static points
+/// (25 mm), measured 0.53–0.999 of it. With the joints in series the complete damper can
+/// dissipate more, and does at 2 mm / 2 Hz: the FSD's lower force near the stroke ends lets the
+/// joints unload, the piston travels further (1.84 mm at most against 1.63 mm, of the 2 mm
+/// stroke) and
+/// works along the valves' high-force line over the longer travel. That is the mechanics of a
+/// force-limited element in series with a spring (its dissipation peaks at a force level and
+/// falls beyond it), not a valve that adds force: the excess vanishes with the joints rigid.
+#[test]
+fn fsd_dissipates_no_more_than_the_conventional_damper_with_rigid_joints() {
+    let energy = |model: &str, a: f64, f: f64, joints: f64| {
+        let pt = with_params(model, a, f, |p| p.joint_stiffness_n_per_m = joints);
+        let tr = crate::bench::run_in_process(&pt, 1e-3).unwrap();
+        crate::bench::analyze(&pt, &tr, None).energy_per_cycle_j
+    };
+    let mut grid: Vec<(f64, f64)> = Vec::new();
+    for a in [0.5e-3, 1e-3, 2e-3, 4e-3] {
+        for f in [0.5, 1.0, 2.0, 3.0, 5.0, 10.0, 15.0] {
+            grid.push((a, f));
+        }
+    }
+    for f in [0.064, 0.318, 0.637, 1.237, 1.274, 1.911] {
+        grid.push((0.025, f));
+    }
+    let mut worst = (0.0f64, 0.0, 0.0);
+    for &(a, f) in &grid {
+        let (e_fsd, e_conv) = (energy("fsd", a, f, 2e9), energy("hydraulic", a, f, 2e9));
+        assert!(e_conv > 0.0);
+        let q = e_fsd / e_conv;
+        if q > worst.0 {
+            worst = (q, a, f);
+        }
+        assert!(
+            e_fsd <= e_conv,
+            "{} mm / {f} Hz, rigid joints: FSD {e_fsd:.3} J per cycle > conventional {e_conv:.3} J",
+            a * 1e3
+        );
+    }
+    let with_joints = energy("fsd", 2e-3, 2.0, 20e6) / energy("hydraulic", 2e-3, 2.0, 20e6);
+    println!(
+        "rigid joints: FSD / conventional energy per cycle at most {:.4} ({} mm / {} Hz) over {} points; with the 20 MN/m joints at 2 mm / 2 Hz: {with_joints:.4}",
+        worst.0,
+        worst.1 * 1e3,
+        worst.2,
+        grid.len()
+    );
+    assert!(
+        with_joints > 1.0,
+        "the series joints' effect at 2 mm / 2 Hz: {with_joints}"
+    );
+}

@@ -122,10 +122,19 @@ pub(crate) enum CallError {
     Load(String, String),
     #[error("the FMU's library has no function {0} ({1})")]
     Symbol(&'static str, String),
-    #[error("fmi2Instantiate returned no instance")]
-    Instantiate,
+    /// The instantiate function (`fmi2Instantiate`, `fmi3InstantiateCoSimulation`) returned null.
+    #[error("{0} returned no instance")]
+    Instantiate(&'static str),
     #[error("{0}: a string with a NUL byte")]
     Nul(&'static str),
+    #[error("fmi3DoStep asked to terminate the simulation (terminateSimulation = true)")]
+    Terminate,
+    #[error(
+        "fmi3DoStep returned early at t = {0} s (earlyReturn = true, which the host did not allow)"
+    )]
+    EarlyReturn(f64),
+    #[error("{0} after an earlier fmi3Error or fmi3Fatal")]
+    Failed(&'static str),
 }
 
 fn status(function: &'static str, s: Status) -> Result<(), CallError> {
@@ -214,7 +223,7 @@ impl Instance {
             )
         };
         if component.is_null() {
-            return Err(CallError::Instantiate);
+            return Err(CallError::Instantiate("fmi2Instantiate"));
         }
         Ok(Self {
             f,
@@ -391,29 +400,6 @@ struct Functions3 {
     do_step: DoStep3,
 }
 
-/// An error of an FMI 3.0 call.
-#[derive(Debug, thiserror::Error)]
-pub(crate) enum CallError3 {
-    #[error("{0} returned {1}")]
-    Status(&'static str, &'static str),
-    #[error("cannot load the FMU's library {0}: {1}")]
-    Load(String, String),
-    #[error("the FMU's library has no function {0} ({1})")]
-    Symbol(&'static str, String),
-    #[error("fmi3InstantiateCoSimulation returned no instance")]
-    Instantiate,
-    #[error("{0}: a string with a NUL byte")]
-    Nul(&'static str),
-    #[error("fmi3DoStep asked to terminate the simulation (terminateSimulation = true)")]
-    Terminate,
-    #[error(
-        "fmi3DoStep returned early at t = {0} s (earlyReturn = true, which the host did not allow)"
-    )]
-    EarlyReturn(f64),
-    #[error("{0} after an earlier fmi3Error or fmi3Fatal")]
-    Failed(&'static str),
-}
-
 /// An integer start value of the FMI 3.0 type it is set as.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Int3 {
@@ -496,18 +482,18 @@ impl Instance3 {
         name: &str,
         instantiation_token: &str,
         resource_path: &str,
-    ) -> Result<Self, CallError3> {
+    ) -> Result<Self, CallError> {
         // SAFETY: loading a library runs its initialisers: the FMU's code, which the user chose to
         // run (as any FMI importer does). The symbols are taken with the signatures of the FMI 3.0
         // standard's headers, which an FMI 3.0 co-simulation library must export.
         let lib = unsafe { libloading::Library::new(library) }
-            .map_err(|e| CallError3::Load(library.display().to_string(), e.to_string()))?;
+            .map_err(|e| CallError::Load(library.display().to_string(), e.to_string()))?;
         macro_rules! sym {
             ($name:literal) => {
                 // SAFETY: see above: the symbol's type is its FMI 3.0 declaration; the function
                 // pointer is copied out and used only while `lib` is loaded (held by Instance3).
                 *unsafe { lib.get(concat!($name, "\0").as_bytes()) }
-                    .map_err(|e| CallError3::Symbol($name, e.to_string()))?
+                    .map_err(|e| CallError::Symbol($name, e.to_string()))?
             };
         }
         let f = Functions3 {
@@ -521,7 +507,7 @@ impl Instance3 {
             do_step: sym!("fmi3DoStep"),
         };
         let c =
-            |s: &str| CString::new(s).map_err(|_| CallError3::Nul("fmi3InstantiateCoSimulation"));
+            |s: &str| CString::new(s).map_err(|_| CallError::Nul("fmi3InstantiateCoSimulation"));
         let (c_name, token, resources) = (c(name)?, c(instantiation_token)?, c(resource_path)?);
         let environment = Box::new(Environment {
             name: name.to_string(),
@@ -550,7 +536,7 @@ impl Instance3 {
             )
         };
         if instance.is_null() {
-            return Err(CallError3::Instantiate);
+            return Err(CallError::Instantiate("fmi3InstantiateCoSimulation"));
         }
         Ok(Self {
             f,
@@ -564,7 +550,7 @@ impl Instance3 {
 
     /// The status of `function`'s call: OK and Warning pass; Error and Fatal are remembered
     /// (they restrict what may be called after, [`Drop`]).
-    fn status(&mut self, function: &'static str, s: Status3) -> Result<(), CallError3> {
+    fn status(&mut self, function: &'static str, s: Status3) -> Result<(), CallError> {
         if s == OK3 || s == WARNING3 {
             return Ok(());
         }
@@ -576,23 +562,20 @@ impl Instance3 {
             .and_then(|i| STATUS3_NAMES.get(i))
             .copied()
             .unwrap_or("an unknown status");
-        Err(CallError3::Status(function, name))
+        Err(CallError::Status(function, name))
     }
 
     /// No call after an fmi3Error or fmi3Fatal (FMI 3.0: only fmi3FreeInstance, or nothing).
-    fn live(&self, function: &'static str) -> Result<(), CallError3> {
+    fn live(&self, function: &'static str) -> Result<(), CallError> {
         match self.failed {
             None => Ok(()),
-            Some(_) => Err(CallError3::Failed(function)),
+            Some(_) => Err(CallError::Failed(function)),
         }
     }
 
     /// `fmi3EnterInitializationMode(toleranceDefined = false, startTime, stopTimeDefined =
     /// false)`.
-    pub(crate) fn enter_initialization_mode(
-        &mut self,
-        start_time_s: f64,
-    ) -> Result<(), CallError3> {
+    pub(crate) fn enter_initialization_mode(&mut self, start_time_s: f64) -> Result<(), CallError> {
         self.live("fmi3EnterInitializationMode")?;
         // SAFETY: a live instance of this library; plain values.
         let s = unsafe {
@@ -601,7 +584,7 @@ impl Instance3 {
         self.status("fmi3EnterInitializationMode", s)
     }
 
-    pub(crate) fn exit_initialization_mode(&mut self) -> Result<(), CallError3> {
+    pub(crate) fn exit_initialization_mode(&mut self) -> Result<(), CallError> {
         self.live("fmi3ExitInitializationMode")?;
         // SAFETY: a live instance of this library.
         let s = unsafe { (self.f.exit_initialization_mode)(self.instance) };
@@ -610,7 +593,7 @@ impl Instance3 {
         Ok(())
     }
 
-    pub(crate) fn set_float64(&mut self, vr: &[u32], v: &[f64]) -> Result<(), CallError3> {
+    pub(crate) fn set_float64(&mut self, vr: &[u32], v: &[f64]) -> Result<(), CallError> {
         assert_eq!(vr.len(), v.len(), "one value per value reference");
         self.live("fmi3SetFloat64")?;
         // SAFETY: both arrays hold `vr.len()` elements (scalar variables: one value each) and
@@ -621,7 +604,7 @@ impl Instance3 {
         self.status("fmi3SetFloat64", s)
     }
 
-    pub(crate) fn get_float64(&mut self, vr: &[u32], v: &mut [f64]) -> Result<(), CallError3> {
+    pub(crate) fn get_float64(&mut self, vr: &[u32], v: &mut [f64]) -> Result<(), CallError> {
         assert_eq!(vr.len(), v.len(), "one value per value reference");
         self.live("fmi3GetFloat64")?;
         // SAFETY: both arrays hold `vr.len()` elements (scalar variables: one value each); the
@@ -640,25 +623,25 @@ impl Instance3 {
 
     /// Sets one scalar through `fmi3Set<T>` named `function`, resolved now. Private: each caller
     /// below names the function whose value type is `T` (the header's declaration).
-    fn set_one<T>(&mut self, function: &'static str, vr: u32, v: T) -> Result<(), CallError3> {
+    fn set_one<T>(&mut self, function: &'static str, vr: u32, v: T) -> Result<(), CallError> {
         self.live(function)?;
         let symbol = format!("{function}\0");
         // SAFETY: the symbol is the FMI 3.0 setter whose value type is `T` (the callers pair
         // them as fmi3FunctionTypes.h declares); the pointer is used only in this call, while
         // the library is loaded.
         let set: Set3<T> = *unsafe { self.library.get::<Set3<T>>(symbol.as_bytes()) }
-            .map_err(|e| CallError3::Symbol(function, e.to_string()))?;
+            .map_err(|e| CallError::Symbol(function, e.to_string()))?;
         // SAFETY: a live instance; one value reference and one value, both live through the
         // call.
         let s = unsafe { set(self.instance, &vr, 1, &v, 1) };
         self.status(function, s)
     }
 
-    pub(crate) fn set_float32(&mut self, vr: u32, v: f32) -> Result<(), CallError3> {
+    pub(crate) fn set_float32(&mut self, vr: u32, v: f32) -> Result<(), CallError> {
         self.set_one::<f32>("fmi3SetFloat32", vr, v)
     }
 
-    pub(crate) fn set_int(&mut self, vr: u32, v: Int3) -> Result<(), CallError3> {
+    pub(crate) fn set_int(&mut self, vr: u32, v: Int3) -> Result<(), CallError> {
         match v {
             Int3::Int8(x) => self.set_one::<i8>("fmi3SetInt8", vr, x),
             Int3::UInt8(x) => self.set_one::<u8>("fmi3SetUInt8", vr, x),
@@ -671,19 +654,19 @@ impl Instance3 {
         }
     }
 
-    pub(crate) fn set_boolean(&mut self, vr: u32, v: bool) -> Result<(), CallError3> {
+    pub(crate) fn set_boolean(&mut self, vr: u32, v: bool) -> Result<(), CallError> {
         self.set_one::<Boolean3>("fmi3SetBoolean", vr, v)
     }
 
-    pub(crate) fn set_string(&mut self, vr: u32, v: &str) -> Result<(), CallError3> {
-        let c = CString::new(v).map_err(|_| CallError3::Nul("fmi3SetString"))?;
+    pub(crate) fn set_string(&mut self, vr: u32, v: &str) -> Result<(), CallError> {
+        let c = CString::new(v).map_err(|_| CallError::Nul("fmi3SetString"))?;
         // The FMU copies the string (FMI 3.0 §2.2.6.2): `c` outlives the call.
         self.set_one::<FmiString>("fmi3SetString", vr, c.as_ptr())
     }
 
     /// `fmi3DoStep(t, h, noSetFMUStatePriorToCurrentPoint = true)`: an error status, a request
     /// to terminate the simulation, or an early return (not allowed at instantiation) fail.
-    pub(crate) fn do_step(&mut self, t: f64, h: f64) -> Result<(), CallError3> {
+    pub(crate) fn do_step(&mut self, t: f64, h: f64) -> Result<(), CallError> {
         self.live("fmi3DoStep")?;
         // `eventHandlingNeeded` is for an importer that enabled event mode (this one does not:
         // eventModeUsed = false); the step is complete without it.
@@ -704,10 +687,10 @@ impl Instance3 {
         };
         self.status("fmi3DoStep", s)?;
         if terminate {
-            return Err(CallError3::Terminate);
+            return Err(CallError::Terminate);
         }
         if early {
-            return Err(CallError3::EarlyReturn(last));
+            return Err(CallError::EarlyReturn(last));
         }
         Ok(())
     }

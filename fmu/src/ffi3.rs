@@ -308,39 +308,9 @@ pub unsafe extern "C" fn fmi3Reset(c: Fmi3Instance) -> Fmi3Status {
     })
 }
 
-/// `fmi3GetFloat64`: the inputs, outputs, Real parameters, and `time`.
-///
-/// # Safety
-/// `c` is an instance from `fmi3InstantiateCoSimulation`; `vr` holds `n_vr` elements and
-/// `values` `n_values`.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi3GetFloat64(
-    c: Fmi3Instance,
-    vr: *const Fmi3ValueReference,
-    n_vr: usize,
-    values: *mut c_double,
-    n_values: usize,
-) -> Fmi3Status {
-    with(c, "fmi3GetFloat64", |comp| {
-        scalar_count(n_vr, n_values)?;
-        // SAFETY: `n_vr` elements each, by the FMI contract (n_values == n_vr).
-        let (vrs, out) = unsafe { slices(vr, n_vr, values as *const c_double) }?;
-        for (i, &r) in vrs.iter().enumerate() {
-            let v = if r == TIME_VR {
-                comp.instance.time_s
-            } else {
-                comp.instance.slave.get_real(r).map_err(|e| e.to_string())?
-            };
-            // SAFETY: `out` holds `n_vr` writable elements (FMI contract), i < n_vr.
-            unsafe { *(out as *mut c_double).add(i) = v };
-        }
-        Ok(OK)
-    })
-}
-
-/// A get of one type (the parameters, Int32 and Boolean).
+/// A get of one type: `|instance, value reference| value` gives each value.
 macro_rules! get3 {
-    ($get:ident, $cty:ty, $getter:ident) => {
+    ($get:ident, $cty:ty, |$inst:ident, $r:ident| $value:expr) => {
         /// # Safety
         /// `c` is an instance from `fmi3InstantiateCoSimulation`; `vr` holds `n_vr` elements
         /// and `values` `n_values`.
@@ -356,8 +326,9 @@ macro_rules! get3 {
                 scalar_count(n_vr, n_values)?;
                 // SAFETY: `n_vr` elements each, by the FMI contract.
                 let (vrs, out) = unsafe { slices(vr, n_vr, values as *const $cty) }?;
-                for (i, &r) in vrs.iter().enumerate() {
-                    let v = comp.instance.slave.$getter(r).map_err(|e| e.to_string())?;
+                for (i, &$r) in vrs.iter().enumerate() {
+                    let $inst = &comp.instance;
+                    let v: $cty = $value.map_err(|e| e.to_string())?;
                     // SAFETY: `out` holds `n_vr` writable elements, i < n_vr.
                     unsafe { *(out as *mut $cty).add(i) = v };
                 }
@@ -402,8 +373,14 @@ macro_rules! set3 {
     };
 }
 
-get3!(fmi3GetInt32, i32, get_integer);
-get3!(fmi3GetBoolean, bool, get_boolean);
+// `fmi3GetFloat64`: the inputs, outputs, Real parameters, and `time`.
+get3!(fmi3GetFloat64, c_double, |inst, r| if r == TIME_VR {
+    Ok(inst.time_s)
+} else {
+    inst.slave.get_real(r)
+});
+get3!(fmi3GetInt32, i32, |inst, r| inst.slave.get_integer(r));
+get3!(fmi3GetBoolean, bool, |inst, r| inst.slave.get_boolean(r));
 set3!(fmi3SetFloat64, c_double, set_real);
 set3!(fmi3SetInt32, i32, set_integer);
 set3!(fmi3SetBoolean, bool, set_boolean);

@@ -143,6 +143,17 @@ fn algorithm_parser() -> impl TypedValueParser<Value = schemas::Algorithm> {
         .map(|s| schemas::Algorithm::parse(&s).expect("one of the possible values"))
 }
 
+/// `--fmi-version`: 2 or 3 (also written 2.0, 3.0).
+fn fmi_version_parser() -> impl TypedValueParser<Value = damper_proc::fmi::FmiVersion> {
+    PossibleValuesParser::new(["2", "3", "2.0", "3.0"]).map(|s| {
+        if s.starts_with('3') {
+            damper_proc::fmi::FmiVersion::V3
+        } else {
+            damper_proc::fmi::FmiVersion::V2
+        }
+    })
+}
+
 /// `--inject-nan`: which participant returns NaN, from which step on (a fault test hook).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum InjectNan {
@@ -435,8 +446,8 @@ pub(crate) struct ExportFmuArgs {
     #[arg(long)]
     pub out: std::path::PathBuf,
     /// FMI version of the FMU: 2 (FMI 2.0, what most importing tools load) or 3 (FMI 3.0).
-    #[arg(long, default_value = "2", value_parser = ["2", "3", "2.0", "3.0"])]
-    pub fmi_version: String,
+    #[arg(long, default_value = "2", value_parser = fmi_version_parser())]
+    pub fmi_version: damper_proc::fmi::FmiVersion,
     /// Directory of the FMU library `libyawdamp_fmu.so` (default: next to this binary).
     #[arg(long, conflicts_with = "library")]
     pub bin_dir: Option<PathBuf>,

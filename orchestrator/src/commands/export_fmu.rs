@@ -6,7 +6,7 @@
 use crate::cli::ExportFmuArgs;
 use crate::commands::bad_input;
 use damper_proc::DamperConfig;
-use damper_proc::fmi::{FmiVersion, export_config};
+use damper_proc::fmi::export_config;
 use orchestrator::fmu::{FMU_LIBRARY, PORTABLE_LIBRARY, write_fmu};
 use std::process::ExitCode;
 
@@ -18,11 +18,7 @@ pub(crate) fn run(a: ExportFmuArgs) -> anyhow::Result<ExitCode> {
             DamperConfig::names_list()
         )));
     };
-    let version = if a.fmi_version.starts_with('3') {
-        FmiVersion::V3
-    } else {
-        FmiVersion::V2
-    };
+    let version = a.fmi_version;
     let library = match (a.library, a.bin_dir) {
         (Some(l), _) => l,
         (None, Some(d)) => d.join(FMU_LIBRARY),
@@ -38,8 +34,7 @@ pub(crate) fn run(a: ExportFmuArgs) -> anyhow::Result<ExitCode> {
             // with its own resources and initialised. A library built from other sources than
             // this program (a stale copy, say) fails here rather than at its user's: the FMU is
             // removed and the library named.
-            let mut probe = damper_proc::fmu_import::FmuParams::new(&a.out);
-            probe.velocity_input = damper_proc::fmi::INPUT_VELOCITY.into();
+            let probe = damper_proc::fmu_import::FmuParams::new(&a.out);
             if let Err(e) = DamperConfig::Fmu(probe).build() {
                 let _ = std::fs::remove_file(&a.out);
                 return Ok(bad_input(format!(

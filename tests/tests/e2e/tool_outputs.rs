@@ -83,7 +83,7 @@ fn tools_on_a_full_disk_exit_1_naming_the_file_and_leave_nothing() {
         "recover blamed its input: {}",
         stderr(&o)
     );
-    // export-fmu: the FMU holds the 30 MB library.
+    // export-fmu: the FMU holds the 1.2 MB library, far more than the 64 KiB disk.
     let fmu = fs.0.join("c800.fmu");
     let o = output_within(
         run.tool(&[
